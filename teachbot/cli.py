@@ -1,0 +1,104 @@
+"""Command-line entry point: ``teachbot`` and its subcommands (see README and the design brief).
+
+Heavy modules (pybullet, speech engines, matplotlib) are imported inside the
+subcommand that needs them, so start-up to the first prompt stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+STAGE_NAMES = ("greeting", "background", "introduction", "stepwise", "demonstration", "learning", "practice")
+BENCH_NAMES = ("dialogue", "segmentation", "adaptation", "asr", "sim", "vision", "latency")
+
+
+def _common_options(parser: argparse.ArgumentParser, *, suppress: bool) -> None:
+    """Options accepted both before and after the subcommand.
+
+    Sub-parsers use ``SUPPRESS`` defaults so a value given before the subcommand
+    is not overwritten by the sub-parser's default.
+    """
+
+    def default(value):
+        return argparse.SUPPRESS if suppress else value
+
+    parser.add_argument("--db", metavar="PATH", default=default(None),
+                        help="knowledge base file (default: teachbot.sqlite in your data directory)")
+    parser.add_argument("--json", action="store_true", default=default(False),
+                        help="print machine-readable JSON (knowledge, learn, bench)")
+    parser.add_argument("--text-only", action="store_true", default=default(False),
+                        help="print replies only, never speak them")
+    parser.add_argument("--speak", action="store_true", default=default(False),
+                        help="speak replies aloud in replay, learn, bench and knowledge")
+    parser.add_argument("--confirm", choices=("always", "adaptive"), default=default("adaptive"),
+                        help="confirmation policy in the task introduction (default: adaptive)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="teachbot",
+        description="Teach a simulated robot arm object-manipulation tasks by talking to it and showing it once. "
+                    "Without a subcommand, starts the interactive teaching session (type what you would say).",
+    )
+    _common_options(parser, suppress=False)
+    parser.add_argument("--voice", action="store_true", help="listen to the microphone as well as the keyboard")
+    parser.add_argument("--gui", action="store_true", help="open the PyBullet window of the simulated arm")
+    parser.add_argument("--record", metavar="FILE", help="write this session as a replayable transcript")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    def add(name: str, help_text: str) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        _common_options(p, suppress=True)
+        return p
+
+    add("demo", "a narrated end-to-end teaching of Lay out Table from a bundled transcript")
+
+    p = add("replay", "replay transcripts as tests: one PASS/FAIL line per file, then 'N passed, N failed'")
+    p.add_argument("files", nargs="+", metavar="FILE", help="transcript files")
+
+    p = add("learn", "learn a task offline from a recorded demonstration")
+    p.add_argument("demo", metavar="DEMO", help="teachbot-demonstration/1 JSON file")
+    p.add_argument("--task", required=True, metavar="TASK", help="task structure file (teachbot-task/1) or a task name in the knowledge base")
+    p.add_argument("--plot", metavar="DIR", help="write plots of the learning result into DIR")
+
+    p = add("demo-gen", "generate a synthetic human-like demonstration with ground truth")
+    p.add_argument("--task", required=True, metavar="TASK")
+    p.add_argument("--scene", required=True, metavar="SCENE")
+    p.add_argument("--seed", type=int, default=0, metavar="N")
+    p.add_argument("-o", "--output", required=True, metavar="DEMO")
+
+    p = add("knowledge", "inspect the knowledge base")
+    p.add_argument("what", choices=("objects", "tasks", "task"))
+    p.add_argument("name", nargs="*", metavar="NAME", help="task name (for 'task')")
+
+    p = add("listen", "recognize a WAV clip through a stage's grammar: words on line 1, intent on line 2")
+    p.add_argument("wav", metavar="FILE.wav")
+    p.add_argument("--stage", choices=STAGE_NAMES, default="greeting")
+
+    p = add("bench", "run a benchmark and print what it measured beside the reference's figure")
+    p.add_argument("name", choices=BENCH_NAMES, metavar="NAME", help=", ".join(BENCH_NAMES))
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        import importlib
+
+        module = importlib.import_module("teachbot.commands." + (args.command or "repl").replace("-", "_"))
+        return int(module.run(args) or 0)
+    except KeyboardInterrupt:
+        print("\nBye.", file=sys.stderr)
+        return 130
+    except Exception as exc:  # never a traceback for a teacher
+        from teachbot.errors import describe
+
+        print(f"teachbot: {describe(exc)}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
