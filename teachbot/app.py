@@ -1,0 +1,55 @@
+"""Composition root: opens the knowledge base and builds the dialogue for the commands."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from teachbot.grammar import Vocabulary, load_grammar
+from teachbot.grammar.vocabulary import DEFAULT_VOCAB_DIR
+from teachbot.knowledge.base import KnowledgeBase
+from teachbot.knowledge.seed import seed_initial_knowledge
+
+DB_FILENAME = "teachbot.sqlite"
+
+
+def default_db_path() -> Path:
+    from platformdirs import user_data_dir
+
+    return Path(user_data_dir("teachbot", appauthor=False)) / DB_FILENAME
+
+
+def open_knowledge_base(path: str | Path | None = None, vocab_dir: Path | None = None) -> KnowledgeBase:
+    """The knowledge base at ``path`` (default: the user's data directory), seeded when new (§6.2.1)."""
+    vocab_dir = Path(vocab_dir) if vocab_dir else DEFAULT_VOCAB_DIR
+
+    def seed(kb: KnowledgeBase) -> None:
+        grammar = load_grammar(Vocabulary.load(vocab_dir))
+
+        def slots(name: str):
+            s = grammar.parse_name(name)
+            return s.as_dict() if s else None
+
+        seed_initial_knowledge(kb, vocab_dir, slots)
+
+    return KnowledgeBase(path if path is not None else default_db_path(), seed=seed)
+
+
+def build_manager(kb: KnowledgeBase, options: dict[str, str] | None = None, *, vocab_dir: Path | None = None):
+    """A dialogue manager on ``kb`` with run-time options given as strings (``--confirm``, ``@option``)."""
+    from teachbot.dialogue.manager import DialogueManager
+
+    manager = DialogueManager(kb, vocab_dir=vocab_dir)
+    for key, value in (options or {}).items():
+        manager.set_option(key, value)
+    return manager
+
+
+def make_replayer(observer=None):
+    from teachbot.dialogue.transcript import Replayer
+
+    return Replayer(make_manager=lambda db, options: build_manager(open_knowledge_base(db), options),
+                    make_db=lambda db: open_knowledge_base(db).close(), observer=observer)
+
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+DEMO_TRANSCRIPT = REPO_ROOT / "transcripts" / "demo_lay_out_table.transcript"

@@ -1,0 +1,118 @@
+"""`teachbot`: the interactive teaching session (typed input, printed and spoken replies)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from teachbot.errors import TeachbotError
+
+
+class _Output:
+    """Prints every robot line; speaking comes through the speaker when one is available."""
+
+    def __init__(self, console, speaker=None) -> None:
+        self.console, self.speaker = console, speaker
+
+    def reply(self, reply) -> None:
+        for line in reply.utterances:
+            self.console.print(f"[bold green]robot:[/bold green] {line}", highlight=False)
+            if self.speaker is not None:
+                self.speaker.speak(line)
+        for renderable in reply.displays:
+            self.console.print(renderable)
+
+
+def _completer(manager):
+    from prompt_toolkit.completion import Completer, Completion
+
+    class StageCompleter(Completer):
+        """Completes the utterances most useful in the current stage, then vocabulary words."""
+
+        def get_completions(self, document, complete_event):
+            text = document.text_before_cursor.lower()
+            for example in manager.stage.examples:
+                if example.lower().startswith(text) and example.lower() != text:
+                    yield Completion(example, start_position=-len(document.text_before_cursor))
+            word = document.get_word_before_cursor().lower()
+            if word:
+                for w in sorted(manager.grammar.known_words):
+                    if w.startswith(word) and w != word:
+                        yield Completion(w, start_position=-len(word))
+
+    return StageCompleter()
+
+
+def _toolbar(manager):
+    status = manager.status()
+    parts = [f"stage: {status['stage']}"]
+    if status["focus"]:
+        parts.append(f"focus: {status['focus']}")
+    if status["node"]:
+        parts.append(status["node"])
+    return "  |  ".join(parts) + "  |  'what can I say' for help, Ctrl-D to leave"
+
+
+def run(args) -> int:
+    from rich.console import Console
+
+    from teachbot.app import build_manager, default_db_path, open_knowledge_base
+    from teachbot.dialogue.transcript import TranscriptRecorder
+
+    console = Console()
+    if args.voice:
+        console.print("Voice input is not available yet; please type what you would say.")
+    if args.gui:
+        console.print("The simulator window is not available yet; continuing without it.")
+    kb = open_knowledge_base(args.db)
+    manager = build_manager(kb, {"confirm": args.confirm})
+    output = _Output(console)
+    recorder = None
+    record_file = None
+    if args.record:
+        try:
+            record_file = open(args.record, "w", encoding="utf-8")
+        except OSError as exc:
+            raise TeachbotError(f"cannot write the transcript {args.record}: {exc.strerror}.") from None
+        recorder = TranscriptRecorder(record_file)
+        if args.confirm != "adaptive":
+            recorder.directive("option", f"confirm={args.confirm}")
+    console.print(f"[dim]teachbot — knowledge base {args.db or default_db_path()}. "
+                  "Type what you would say to the robot, e.g. 'hi robot'.[/dim]")
+    interactive = sys.stdin.isatty() and sys.stdout.isatty()
+    if interactive:
+        from prompt_toolkit import PromptSession
+        from prompt_toolkit.history import FileHistory
+
+        history = Path(default_db_path()).parent / "history.txt"
+        history.parent.mkdir(parents=True, exist_ok=True)
+        prompt = PromptSession(history=FileHistory(str(history)), completer=_completer(manager),
+                               bottom_toolbar=lambda: _toolbar(manager), complete_while_typing=False)
+    try:
+        while True:
+            try:
+                if interactive:
+                    text = prompt.prompt("you> ")
+                else:
+                    line = sys.stdin.readline()
+                    if not line:
+                        break
+                    text = line.rstrip("\n")
+            except EOFError:
+                break
+            except KeyboardInterrupt:
+                text = "stop"  # Ctrl-C stops the robot, it does not kill the teaching
+            if not text.strip():
+                continue
+            reply = manager.handle_text(text)
+            if recorder:
+                recorder.teacher(text)
+                recorder.robot(reply.utterances)
+            output.reply(reply)
+            if reply.quit:
+                break
+    finally:
+        kb.close()
+        if record_file:
+            record_file.close()
+    return 0

@@ -1,0 +1,204 @@
+"""The dialogue manager: text → intent → the current stage → robot utterances.
+
+One manager per running session; everything it knows persistently is in the
+knowledge base, so dropping the manager (a killed process, ``@restart``) and
+making a new one on the same knowledge base loses no confirmed answer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from teachbot import intents as I
+from teachbot.dialogue.confirmation import ConfirmationPolicy
+from teachbot.dialogue.tree_view import task_tree
+from teachbot.dialogue.wording import STAGE_TITLES, Wording
+from teachbot.grammar import Grammar, Vocabulary
+from teachbot.knowledge.base import KnowledgeBase
+from teachbot.stages.base import Options, StageContext
+from teachbot.stages.machine import FINISHED, build_stages, resolve
+
+
+@dataclass
+class Reply:
+    """What the robot does in answer to one teacher turn."""
+
+    utterances: list[str] = field(default_factory=list)  # spoken and printed
+    displays: list[Any] = field(default_factory=list)  # printed only (rich renderables)
+    intent: I.Intent | None = None
+    quit: bool = False
+
+
+class DialogueManager:
+    def __init__(self, kb: KnowledgeBase, *, options: Options | None = None, vocab_dir: Path | None = None,
+                 perception: Any = None, robot: Any = None, wording: Wording | None = None) -> None:
+        self.kb = kb
+        self.options = options or Options()
+        self.base_vocabulary = Vocabulary.load(vocab_dir)
+        self.grammar = Grammar(self.base_vocabulary.with_words(kb.learned_words()))
+        self.wording = wording or Wording()
+        self.stages = build_stages()
+        self.current = "greeting"
+        self._reply = Reply()
+        self.ctx = StageContext(
+            kb=kb, options=self.options, say=self._say, show=self._reply_show,
+            name_slots=self._name_slots, unknown_name_words=self.grammar_name_problems,
+            learn_word=self._learn_word, perception=perception, robot=robot,
+            confirmation=ConfirmationPolicy(mode=self.options.confirm, streak=self.options.confirm_streak),
+        )
+
+    # ------------------------------------------------------------------ context callbacks
+    def _say(self, key: str, **params: Any) -> None:
+        self._reply.utterances.append(self.wording.render(key, **params))
+
+    def _reply_show(self, renderable: Any) -> None:
+        self._reply.displays.append(renderable)
+
+    def _name_slots(self, name: str) -> dict | None:
+        slots = self.grammar.parse_name(name)
+        return slots.as_dict() if slots else None
+
+    def grammar_name_problems(self, name: str) -> tuple[str, ...]:
+        return self.grammar.name_problem_words(name)
+
+    def _learn_word(self, word: str, category: str) -> None:
+        self.kb.add_word(word, category)
+        self.grammar = Grammar(self.base_vocabulary.with_words(self.kb.learned_words()))
+
+    def set_option(self, key: str, value: str) -> None:
+        if key == "confirm":
+            if value not in ("always", "adaptive"):
+                raise ValueError("confirm must be always or adaptive")
+            self.options.confirm = value
+            self.ctx.confirmation = ConfirmationPolicy(mode=value, streak=self.options.confirm_streak)
+        elif key == "vision_noise":
+            self.options.vision_noise = value not in ("off", "false", "0", "no")
+        elif key == "seed":
+            self.options.seed = int(value)
+        else:
+            self.options.extra[key] = value
+
+    # ------------------------------------------------------------------ turns
+    @property
+    def stage(self):
+        return self.stages[self.current]
+
+    def start(self) -> Reply:
+        """Nothing is said until the teacher speaks; kept for symmetry with speech front ends."""
+        return Reply()
+
+    def handle_text(self, text: str) -> Reply:
+        return self.handle_intent(self.grammar.parse(text, self.current))
+
+    def handle_intent(self, intent: I.Intent) -> Reply:
+        self._reply = Reply(intent=intent)
+        self.ctx.show = self._reply_show
+        try:
+            self._route(intent)
+        except Exception as exc:  # a teacher never sees a traceback; the turn is refused, nothing is lost
+            from teachbot.errors import describe
+
+            self._reply.utterances.append(f"Sorry, something went wrong on my side: {describe(exc)}")
+        return self._reply
+
+    def _route(self, intent: I.Intent) -> None:
+        stage = self.stage
+        if isinstance(intent, I.Stop):
+            stop = getattr(self.ctx.robot, "stop", None)
+            if stop is not None:
+                stop()
+            self._say("stopped")
+            return
+        if isinstance(intent, I.Quit):
+            self._say("goodbye")
+            self._reply.quit = True
+            return
+        if isinstance(intent, I.Help):
+            examples = list(stage.examples) or ["go to the next teaching and learning stage"]
+            self._say("help", title=STAGE_TITLES.get(self.current, self.current), examples=examples)
+            return
+        if isinstance(intent, I.ShowStructure):
+            self._show_structure()
+            return
+        if isinstance(intent, I.GoToStage):
+            self._navigate(intent.target)
+            return
+        if intent.family in stage.accepts:
+            target = stage.handle(intent, self.ctx)
+            if target is not None:
+                self._transition(target)
+            return
+        if isinstance(intent, (I.Greeting, I.TeachTask)):
+            greeting = self.stages["greeting"]
+            if self.current != "greeting":
+                self._leave_to("greeting", announce=False)
+            target = greeting.handle(intent, self.ctx)
+            if target is not None:
+                self._transition(target)
+            return
+        if isinstance(intent, I.PerformTask):
+            task = self.kb.find_task(intent.name)
+            self._say("perform_unavailable" if task else "unknown_task", name=intent.name)
+            return
+        if isinstance(intent, I.Unparsed):
+            if intent.unknown_words:
+                self._say("not_understood_words", words=list(intent.unknown_words))
+            else:
+                self._say("not_understood")
+            return
+        self._say("cant_now", examples=list(stage.examples))
+
+    # ------------------------------------------------------------------ stages
+    def _navigate(self, target: str) -> None:
+        if self.ctx.session is None:
+            self._say("no_teaching_yet")
+            return
+        destination = resolve(self.current, target)
+        if destination is None:
+            self._say("no_stage_there", direction=target)
+            return
+        self._transition(destination)
+
+    def _leave_to(self, name: str, announce: bool = True) -> None:
+        self.stage.leave(self.ctx)
+        self.current = name
+        if announce:
+            self.stage.enter(self.ctx)
+
+    def _transition(self, target: str) -> None:
+        destination = resolve(self.current, target) if target in ("next", "previous") else target
+        if destination is None:
+            self._say("no_stage_there", direction=target)
+            return
+        if destination == FINISHED:
+            self.ctx.save_progress(finished=True)
+            self.ctx.session = None
+            self._leave_to("greeting")
+            return
+        if destination != "greeting":
+            self.ctx.save_progress(stage=destination)
+        self._leave_to(destination)
+
+    def _show_structure(self) -> None:
+        task_id = self.ctx.task_id
+        if task_id is None:
+            tasks = self.kb.tasks()
+            if not tasks:
+                self._say("no_structure")
+                return
+            task = tasks[-1]
+        else:
+            task = self.kb.task(task_id)
+        if task.root.name is None and not task.root.children:
+            self._say("no_structure")
+            return
+        self._say("structure_caption", name=task.root.name or "this task")
+        self._reply.displays.append(task_tree(task.root))
+
+    def status(self) -> dict[str, str]:
+        """What the REPL's toolbar shows."""
+        return {"stage": STAGE_TITLES.get(self.current, self.current),
+                "focus": self.ctx.memory.get("focus", "objects") if self.current == "background" else "",
+                "node": self.stage.status(self.ctx)}

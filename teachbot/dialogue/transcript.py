@@ -1,0 +1,222 @@
+"""Transcripts (brief, "Transcript"): replay them as tests, record live sessions as them."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, TextIO
+
+from teachbot.errors import TeachbotError
+
+_LINE = re.compile(r"^(?P<kind>T|R|R~|R!)(?:@(?P<time>[0-9]+(?:\.[0-9]*)?))?(?P<sep>:|\s)\s?(?P<text>.*)$")
+
+
+@dataclass(frozen=True)
+class Item:
+    line: int
+    kind: str  # T, R, R~, R!, or a directive such as @scene
+    text: str
+    time: float | None = None
+
+
+class TranscriptError(TeachbotError):
+    pass
+
+
+def parse_transcript(path: Path) -> list[Item]:
+    items: list[Item] = []
+    try:
+        lines = Path(path).read_text(encoding="utf-8").splitlines()
+    except UnicodeDecodeError:
+        raise TranscriptError(f"{path} is not a UTF-8 text file.") from None
+    for number, raw in enumerate(lines, start=1):
+        line = raw.rstrip()
+        stripped = line.strip()
+        if not stripped or stripped.startswith("#"):
+            continue
+        if stripped.startswith("@"):
+            name, _, arg = stripped.partition(" ")
+            items.append(Item(number, name, arg.strip()))
+            continue
+        m = _LINE.match(stripped)
+        if m is None or (m.group("kind") == "T" and m.group("sep") != ":") or \
+                (m.group("kind") == "R" and m.group("sep") != ":"):
+            raise TranscriptError(f"{path}:{number}: cannot read this line: {stripped!r}")
+        if m.group("time") is not None and m.group("kind") != "T":
+            raise TranscriptError(f"{path}:{number}: only teacher lines can carry a time")
+        items.append(Item(number, m.group("kind"), m.group("text").strip(),
+                          float(m.group("time")) if m.group("time") else None))
+    return items
+
+
+def fold(text: str) -> str:
+    """Case, spacing and final punctuation folded, as R: lines are compared."""
+    return re.sub(r"\s+", " ", text).strip().rstrip(".!?").strip().lower()
+
+
+@dataclass
+class Outcome:
+    name: str
+    passed: bool
+    line: int | None = None
+    expected: str = ""
+    got: list[str] = field(default_factory=list)
+
+    def summary(self) -> str:
+        if self.passed:
+            return f"PASS {self.name}"
+        said = " | ".join(self.got) if self.got else "(nothing)"
+        return f"FAIL {self.name}:{self.line} expected {self.expected} got {said}"
+
+
+class _Mismatch(Exception):
+    def __init__(self, item: Item, expected: str, got: list[str]) -> None:
+        self.item, self.expected, self.got = item, expected, got
+
+
+ManagerFactory = Callable[[Path, dict[str, str]], object]  # (db path, options) -> DialogueManager-like
+
+
+class Replayer:
+    """Replays one transcript file against a fresh dialogue (headless, as fast as it can)."""
+
+    def __init__(self, make_manager: ManagerFactory, make_db: Callable[[Path], None],
+                 observer: Callable[[str, object], None] | None = None) -> None:
+        self.make_manager = make_manager
+        self.make_db = make_db  # creates a fresh seeded knowledge base at the given path
+        self.observer = observer or (lambda kind, payload: None)  # sees "T" lines and replies, for narration
+
+    def run(self, path: Path) -> Outcome:
+        path = Path(path)
+        name = path.stem
+        try:
+            items = parse_transcript(path)
+        except (OSError, TranscriptError) as exc:
+            from teachbot.errors import describe
+
+            return Outcome(name, False, 0, "a readable transcript", [describe(exc)])
+        with tempfile.TemporaryDirectory(prefix="teachbot-replay-") as tmp:
+            try:
+                self._replay(items, path, Path(tmp))
+            except _Mismatch as m:
+                return Outcome(name, False, m.item.line, m.expected, m.got)
+        return Outcome(name, True)
+
+    def _replay(self, items: list[Item], path: Path, tmp: Path) -> None:
+        db_path = tmp / "knowledge.sqlite"
+        options: dict[str, str] = {}
+        manager = None
+        said: list[str] = []  # robot utterances since the latest T
+        cursor = 0  # index in `said` that the last R line matched
+        forbidden: list[Item] = []
+
+        def ensure_manager():
+            nonlocal manager
+            if manager is None:
+                if not db_path.exists():
+                    self.make_db(db_path)
+                manager = self.make_manager(db_path, dict(options))
+            return manager
+
+        def check_forbidden():
+            for item in forbidden:
+                rx = _regex(item)
+                hit = next((u for u in said if rx.search(u)), None)
+                if hit is not None:
+                    raise _Mismatch(item, f"nothing matching /{item.text}/", [hit])
+            forbidden.clear()
+
+        for item in items:
+            if item.kind == "T":
+                check_forbidden()
+                self.observer("T", item.text)
+                reply = ensure_manager().handle_text(item.text)
+                self.observer("reply", reply)
+                said, cursor = list(reply.utterances), 0
+            elif item.kind in ("R", "R~"):
+                match = None
+                if item.kind == "R":
+                    want = fold(item.text)
+                    match = next((i for i in range(cursor, len(said)) if fold(said[i]) == want), None)
+                else:
+                    rx = _regex(item)
+                    match = next((i for i in range(cursor, len(said)) if rx.search(said[i])), None)
+                if match is None:
+                    shown = item.text if item.kind == "R" else f"/{item.text}/"
+                    raise _Mismatch(item, repr(shown) if item.kind == "R" else shown, said[cursor:])
+                cursor = match
+            elif item.kind == "R!":
+                forbidden.append(item)
+            elif item.kind == "@db":
+                if manager is not None:
+                    raise _Mismatch(item, "@db before the first teacher line", [])
+                if item.text and item.text != "fresh":
+                    source = (path.parent / item.text).resolve()
+                    if not source.is_file():
+                        raise _Mismatch(item, f"a knowledge base file at {item.text}", ["no such file"])
+                    shutil.copy(source, db_path)
+            elif item.kind == "@option":
+                key, sep, value = item.text.partition("=")
+                if not sep:
+                    raise _Mismatch(item, "@option key=value", [item.text])
+                options[key.strip()] = value.strip()
+                if manager is not None:
+                    try:
+                        manager.set_option(key.strip(), value.strip())
+                    except ValueError as exc:
+                        raise _Mismatch(item, "a valid option", [str(exc)]) from None
+            elif item.kind == "@restart":
+                check_forbidden()
+                if manager is not None:
+                    manager.kb.close()
+                manager = None  # as if killed: all in-memory state is gone, the knowledge base stays
+                said, cursor = [], 0
+            elif item.kind == "@scene":
+                options["scene"] = item.text
+                if manager is not None:
+                    manager.set_option("scene", item.text)
+            elif item.kind == "@wait":
+                waited = getattr(ensure_manager(), "wait", None)
+                if waited is not None:
+                    said.extend(waited(item.text))
+            elif item.kind in ("@teleop", "@audio"):
+                feed = getattr(ensure_manager(), item.kind[1:], None)
+                if feed is None:
+                    raise _Mismatch(item, f"{item.kind} support", ["not available yet in this build"])
+                said.extend(feed(path.parent / item.text))
+            else:
+                raise _Mismatch(item, "a known directive (@scene @teleop @wait @audio @db @restart @option)",
+                                [item.kind])
+        check_forbidden()
+        if manager is not None:
+            manager.kb.close()
+
+
+def _regex(item: Item) -> re.Pattern:
+    try:
+        return re.compile(item.text)
+    except re.error as exc:
+        raise _Mismatch(item, "a valid regular expression", [str(exc)]) from None
+
+
+class TranscriptRecorder:
+    """Writes a live session in transcript form, so it can be replayed as a test."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        self.stream.write("# recorded by teachbot --record\n")
+
+    def directive(self, name: str, arg: str = "") -> None:
+        self.stream.write(f"@{name} {arg}".rstrip() + "\n")
+
+    def teacher(self, text: str, at: float | None = None) -> None:
+        stamp = f"@{at:g}" if at is not None else ""
+        self.stream.write(f"T{stamp}: {text}\n")
+
+    def robot(self, utterances: list[str]) -> None:
+        for u in utterances:
+            self.stream.write(f"R: {u}\n")
+        self.stream.flush()

@@ -1,0 +1,251 @@
+"""Everything the robot says, in one catalogue: ``render(key, **params) -> str``.
+
+Stages name what to say (a key and its facts); the sentences live here so the
+robot's voice stays consistent and can be reworded in one place.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+_NUMBERS = ["zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven",
+            "twelve", "thirteen", "fourteen", "fifteen", "sixteen", "seventeen", "eighteen", "nineteen", "twenty"]
+_ORDINALS = ["zeroth", "first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth", "tenth",
+             "eleventh", "twelfth"]
+STAGE_TITLES = {
+    "greeting": "greeting", "exploration": "workspace exploration",
+    "background": "check background knowledge", "introduction": "introduce overall task",
+    "stepwise": "teach task step by step", "demonstration": "demonstrate task in whole",
+    "learning": "robot learning", "practice": "practice task",
+}
+
+
+def number(n: int) -> str:
+    return _NUMBERS[n] if 0 <= n < len(_NUMBERS) else str(n)
+
+
+def ordinal(n: int) -> str:
+    return _ORDINALS[n] if 0 <= n < len(_ORDINALS) else f"{n}th"
+
+
+def listing(items: list[str], conj: str = "and") -> str:
+    items = [str(i) for i in items]
+    if not items:
+        return "nothing"
+    if len(items) == 1:
+        return items[0]
+    if len(items) == 2:
+        return f"{items[0]} {conj} {items[1]}"
+    return ", ".join(items[:-1]) + f", {conj} {items[-1]}"
+
+
+def hand_phrase(actions) -> str:
+    actions = list(actions or [])
+    if not actions:
+        return "no hand action"
+    return listing([f"{a} gripper" for a in actions])
+
+
+def plural(n: int, word: str) -> str:
+    return f"{number(n)} {word}{'' if n == 1 else 's'}"
+
+
+def _answer_phrase(answers, kind: str) -> str:
+    parts = []
+    for f, value in answers:
+        if f == "name":
+            parts.append(f"the {kind} name is {value}")
+        elif f == "steps":
+            parts.append(f"the {kind} has {plural(int(value), 'step')}" if value else f"the {kind} has zero steps")
+        elif f == "hand":
+            parts.append(f"the involved robot hand action is {hand_phrase(value)}" if len(value) < 2
+                         else f"the involved robot hand actions are {hand_phrase(value)}")
+    text = ", and ".join(parts)
+    return text[:1].upper() + text[1:]
+
+
+def _object_summary(name, roles, places, docking, grasping, identifiable) -> str:
+    out = [f"The name of the object is {name}."]
+    out.append(f"Its task-related functional role is {roles}." if roles else "Its functional role is not specified yet.")
+    if places:
+        out.append(f"Its typical staying places are {listing(places)}.")
+    if docking or grasping:
+        out.append(f"It has {number(docking)} docking pose and {number(grasping)} grasping pose."
+                   if docking == grasping == 1 else
+                   f"It has {plural(docking, 'docking pose')} and {plural(grasping, 'grasping pose')}.")
+    if not identifiable:
+        out.append("I know its name but cannot identify it by sight yet.")
+    return " ".join(out)
+
+
+def _task_summary(name, goal, children, hand_count, object_count, primitive, hand_actions) -> str:
+    out = [f"Its name is {name}."]
+    if goal:
+        out.append(f"Its goal is {goal}.")
+    if primitive:
+        out.append(f"It is a primitive subtask with {hand_phrase(hand_actions)}.")
+    else:
+        out.append(f"It has {plural(len(children), 'subtask')}: {listing(children)}.")
+        out.append(f"{plural(hand_count, 'robot gripper action').capitalize()} "
+                   f"{'is' if hand_count == 1 else 'are'} involved.")
+    out.append(f"{plural(object_count, 'object').capitalize()} {'is' if object_count == 1 else 'are'} involved.")
+    return " ".join(out)
+
+
+def _changed(attribute, old, new) -> str:
+    label = {"color": "main color", "roles": "functional role", "places": "typical staying places",
+             "name": "name"}.get(attribute, attribute)
+    fmt = lambda v: listing(v) if isinstance(v, list) else v  # noqa: E731
+    verb = "are" if attribute == "places" else "is"
+    if old in (None, "", []):
+        return f"Its {label} {verb} now {fmt(new)}."
+    return f"Its {label} {'have' if attribute == 'places' else 'has'} changed from {fmt(old)} to {fmt(new)}."
+
+
+def _review(name, steps, hand, kind) -> str:
+    if steps == 0:
+        detail = f"a primitive subtask with {hand_phrase(hand)}" if hand is not None else "a primitive subtask"
+    elif steps is None:
+        detail = "its number of steps is not known yet"
+    else:
+        detail = f"it has {plural(steps, 'step')}"
+    return f"This {kind} is {name}; {detail}. Is this right?"
+
+
+TEMPLATES: dict[str, str | Callable[..., str]] = {
+    # greeting and start
+    "greeting": "Hi, what can I do for you?",
+    "greeting_daytime": lambda daytime: f"Good {daytime}, what can I do for you?",
+    "what_can_i_do": "What can I do for you? You can say 'I would like to teach you a task'.",
+    "lets_start": "That is great. Let's start.",
+    "resume_offer": lambda task: (f"The last task, {task}, has not been completely taught and learned yet. "
+                                  "Do you want to continue this teaching?"),
+    "resuming": lambda stage: f"Good, we continue where we stopped, in the {STAGE_TITLES.get(stage, stage)} stage.",
+    "exploration_prompt": ("Please put the objects involved in the task in place, then say 'it is ready' to me, "
+                           "and I will explore my workspace to find them."),
+    "no_vision_exploration": ("Thank you. My vision is not available yet, so I cannot explore the workspace; "
+                              "I will work with what I already know."),
+    "exploration_done": lambda count: f"Exploration is finished. {plural(count, 'object').capitalize()} "
+                                      f"{'is' if count == 1 else 'are'} detected.",
+    "say_ready": "When the objects are in place, please say 'it is ready'.",
+    "stage_entered": lambda title: f"We are now in the {title} stage.",
+    "stage_unavailable": lambda title, needs: (f"The {title} stage is not available yet: it needs {needs}, which "
+                                               "has not been built. You can go back to the previous stage, or to "
+                                               "the introduce overall task stage."),
+    # stage 1
+    "background_offer": ("We are now in the stage of checking my background knowledge. "
+                         "Do you want to test my background knowledge needed for the new task?"),
+    "background_instructions": ("You can ask me about the objects and tasks I know: an object's name, colour, "
+                                "typical places and functional roles; a task's name, goal and subtasks. "
+                                "When you are done, say 'go to the next teaching stage'."),
+    "focus_now": lambda focus, other: (f"We are now focusing on {focus}. To ask about {other}, "
+                                       f"say 'switch to {other}'."),
+    "background_what_next": "Ask me about an object or a task, or say 'go to the next teaching stage'.",
+    "no_teleoperation_yet": "Teleoperation is not available yet, so I cannot follow your hand.",
+    "already_explored": "I have already explored the workspace for this teaching.",
+    "word_learned": lambda word, category: f"Thank you. I have learned that {word} is "
+                                           f"{'a direction' if category == 'dir_prep' else 'an ' + category if category[0] in 'aeiou' else 'a ' + category}.",
+    "which_word": "Which word do you mean? You can say, for example, 'wipe is an action'.",
+    "which_object": "Which object do you mean? Please name it, for example 'tell me your knowledge about knife'.",
+    "unknown_object": lambda name: f"I do not know an object called {name}.",
+    "which_task": "Which task do you mean? Please name it, for example 'tell me your knowledge about pour juice'.",
+    "unknown_task": lambda name: f"I do not know a task or subtask called {name}.",
+    "objects_known": lambda count, names, other_count, others: (
+        f"There {'is' if count == 1 else 'are'} {plural(count, 'object')} I can identify: {listing(names)}. "
+        f"There {'is' if other_count == 1 else 'are'} also {plural(other_count, 'object')} I know only by name: "
+        f"{listing(others)}."),
+    "object_summary": _object_summary,
+    "cannot_see_yet": "I cannot see yet: my vision is not available, so I cannot tell which object this is.",
+    "nothing_under_gripper": "I do not see any object under my gripper.",
+    "object_name": lambda name: f"The name of the object is {name}.",
+    "cannot_recognize": "I cannot recognise this object. Please tell me its name.",
+    "object_color": lambda color: f"Its main color is {color}." if color else "Its main color is not specified yet.",
+    "object_roles": lambda roles: (f"Its task-related functional role is {roles}." if roles
+                                   else "Its functional role is not specified yet."),
+    "object_places": lambda places: (f"Its typical staying places are {listing(places)}." if places
+                                     else "Its typical staying places are not specified yet."),
+    "object_pose": lambda pose, count: (f"It has {plural(count, pose)}." if count
+                                        else f"I do not have a {pose} for it yet."),
+    "object_attribute_changed": _changed,
+    "object_learned": lambda name, existed: (f"Thank you. I will recognise this object as {name} from now on."),
+    "name_taken": lambda name: f"I already know an object called {name}.",
+    "tasks_known": lambda count, names, unfinished: (
+        f"I have learned {plural(count, 'task')}: {listing(names)}."
+        + (f" I have also started to learn {listing(unfinished)}." if unfinished else "")),
+    "task_summary": _task_summary,
+    "task_steps": lambda count, children: (f"It has {plural(count, 'subtask')}: {listing(children)}." if count
+                                           else "It is a primitive subtask; it has no steps."),
+    "task_name": lambda name: f"Its name is {name}.",
+    "task_goal": lambda goal: f"Its goal is {goal}." if goal else "Its goal is not specified yet.",
+    "task_goal_changed": lambda goal: f"The goal is now {goal}.",
+    "task_actions": lambda actions: f"The involved actions are {listing(actions)}.",
+    "task_objects": lambda objects: f"The involved objects are {listing(objects)}.",
+    "task_hand_actions": lambda actions: (f"The involved robot hand actions are {hand_phrase(actions)}." if actions
+                                          else "No robot hand action is involved."),
+    "task_name_changed": lambda old, new: f"The name has changed from {old} to {new}.",
+    "hand_actions_only_primitive": lambda name: (f"Only a primitive subtask has hand actions, and {name} "
+                                                 "has steps of its own."),
+    "hand_actions_changed": lambda name, actions: f"The hand action of {name} is now {hand_phrase(actions)}.",
+    "cannot_change_steps": "I cannot change the number of subtasks of a task I already know.",
+    # stage 2
+    "introduction_entered": ("We are now in the overall task introduction stage. You will describe the task's "
+                             "structure to me by voice; please use complete sentences."),
+    "building_step": lambda ordinal, parent_kind, parent: (f"Now, we are to build the {_ordinal(ordinal)} step of "
+                                                           f"the {parent_kind}: {parent}."),
+    "ask_name": lambda kind: f"Please tell me the name of this {kind}.",
+    "ask_steps": lambda kind: f"How many steps does this {kind} include?",
+    "ask_hand_actions": "Please tell me the hand action involved in this primitive subtask.",
+    "propose_hand_actions": lambda actions: (f"I think the involved robot hand action is {hand_phrase(actions)}. "
+                                             "Is this right?"),
+    "confirm_answers": lambda answers, kind: f"{_answer_phrase(answers, kind)}. Is this right?",
+    "read_back": lambda answers, kind: f"{_answer_phrase(answers, kind)}.",
+    "nothing_to_confirm": "There is nothing to confirm just now.",
+    "nothing_to_undo": "There is no answer to take back just now.",
+    "undone": "All right, I have taken back that answer.",
+    "introduction_expected": "I need an answer to my question.",
+    "say_name_first": "Please tell me the name first.",
+    "say_steps_first": "Please tell me first how many steps it has, or that it is a primitive subtask.",
+    "unknown_word": lambda word: (f"I do not know the word {word}. Is it an object, an action, a direction or a "
+                                  f"modifier? You can say, for example, '{word} is an action'."),
+    "name_syntax_help": lambda name: (f"I cannot use {name} as a name. A name starts with an action and names the "
+                                      "object, for example 'pick up knife' or 'place knife onto placemat'."),
+    "primitive_needs_target": lambda name, action, object: (
+        f"A primitive subtask that {action}s something must say where it goes, for example "
+        f"'{action} {object} onto placemat'."),
+    "no_such_node": lambda where: f"There is no {where} subtask from here.",
+    "review_node": _review,
+    "introduction_done": lambda name, responses, minimum, efficiency: (
+        f"Thank you. The structure of {name} is complete. You needed {responses} responses; the reference dialogue "
+        f"needs at least {minimum}, an efficiency of {efficiency:.2f}. "
+        "We are going to the next teaching and learning stage."),
+    # dialogue manager
+    "cant_now": lambda examples: f"I can't do that now; here you can say: {listing(examples, 'or')}.",
+    "not_understood": "Sorry, I did not understand that. Say 'what can I say' to hear what works here.",
+    "not_understood_words": lambda words: (f"Sorry, I did not understand that; I do not know the word "
+                                           f"{listing(words, 'or')}."),
+    "not_caught": "Sorry, I did not catch that.",
+    "stopped": "Stopped.",
+    "help": lambda title, examples: f"In the {title} stage you can say: {listing(examples, 'or')}.",
+    "goodbye": "Goodbye. Everything you taught me is saved.",
+    "no_teaching_yet": "We have not started a teaching yet. Say 'I would like to teach you a task' first.",
+    "perform_unavailable": lambda name: (f"I know {name}, but I cannot perform tasks yet: the robot arm is not "
+                                         "available."),
+    "no_stage_there": lambda direction: f"There is no {direction} stage.",
+    "structure_caption": lambda name: f"Here is the structure of {name}.",
+    "no_structure": "There is no task structure yet.",
+}
+
+
+def _ordinal(n: int) -> str:
+    return ordinal(n)
+
+
+class Wording:
+    """Renders catalogue keys into sentences."""
+
+    def __init__(self, templates: dict[str, str | Callable[..., str]] | None = None) -> None:
+        self.templates = dict(TEMPLATES if templates is None else templates)
+
+    def render(self, key: str, **params: Any) -> str:
+        template = self.templates[key]
+        return template(**params) if callable(template) else template

@@ -1,0 +1,321 @@
+"""Stage 1: check and teach background knowledge about objects and tasks (§3.2.1, §7.1.1.1, A.2)."""
+
+from __future__ import annotations
+
+from teachbot import intents as I
+from teachbot.knowledge.base import NodeRecord, ObjectRecord, TaskRecord
+from teachbot.stages.base import Stage, StageContext
+
+_TASK_ATTRIBUTES = {"steps", "actions", "hand_actions", "objects", "goal"}
+
+
+def involved_objects(node: NodeRecord) -> list[str]:
+    """Objects named in a node's subtree (object, source and target slots), in order of appearance."""
+    seen: list[str] = []
+    for n in node.walk():
+        for key in ("object", "source", "target"):
+            word = (n.slots or {}).get(key)
+            if word and word not in seen:
+                seen.append(word)
+    return seen
+
+
+def involved_actions(node: NodeRecord) -> list[str]:
+    seen: list[str] = []
+    for n in node.walk():
+        word = (n.slots or {}).get("action")
+        if word and word not in seen:
+            seen.append(word)
+    return seen
+
+
+def involved_hand_actions(node: NodeRecord) -> list[str]:
+    return [a for n in node.walk() if n.is_primitive for a in (n.hand_actions or [])]
+
+
+class BackgroundStage(Stage):
+    name = "background"
+    title = "checking and teaching background knowledge"
+    accepts = frozenset({"yes", "no", "focus", "list_objects", "list_tasks", "ask_about", "ask_attribute",
+                         "set_attribute", "name_is", "steps", "hand_actions", "involved_objects", "teach_word",
+                         "follow", "stop_following", "ready"})
+    examples = ("what objects do you know about", "tell me your knowledge about knife", "tell me its color",
+                "switch to tasks", "go to the next teaching and learning stage")
+
+    def enter(self, ctx: StageContext) -> None:
+        ctx.memory.setdefault("focus", "objects")
+        ctx.memory["background_offer"] = True
+        ctx.say("background_offer")
+
+    # ---------------------------------------------------------------- dispatch
+    def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
+        if ctx.memory.pop("background_offer", False) and isinstance(intent, (I.Yes, I.No)):
+            if isinstance(intent, I.No):
+                return "next"
+            ctx.say("background_instructions")
+            ctx.say("focus_now", focus=ctx.memory["focus"], other=_other(ctx.memory["focus"]))
+            return None
+        if isinstance(intent, (I.Yes, I.No)):
+            ctx.say("background_what_next")
+            return None
+        if isinstance(intent, I.SwitchFocus):
+            ctx.memory["focus"] = intent.focus
+            ctx.say("focus_now", focus=intent.focus, other=_other(intent.focus))
+            return None
+        if isinstance(intent, I.ListObjects):
+            self._list_objects(ctx)
+        elif isinstance(intent, I.ListTasks):
+            self._list_tasks(ctx)
+        elif isinstance(intent, I.AskAbout):
+            self._about(intent.subject, ctx)
+        elif isinstance(intent, I.AskAttribute):
+            self._ask_attribute(intent, ctx)
+        elif isinstance(intent, I.SetAttribute):
+            self._set_object_attribute(intent, ctx)
+        elif isinstance(intent, I.NameIs):
+            self._teach_name(intent, ctx)
+        elif isinstance(intent, I.StepsAre):
+            ctx.say("cannot_change_steps")
+        elif isinstance(intent, I.HandActionsAre):
+            self._teach_hand_actions(intent, ctx)
+        elif isinstance(intent, I.InvolvedObjectsAre):
+            self._teach_objects(intent, ctx)
+        elif isinstance(intent, (I.FollowMe, I.StopFollowing)):
+            ctx.say("no_teleoperation_yet")
+        elif isinstance(intent, I.Ready):
+            ctx.say("already_explored")
+        elif isinstance(intent, I.TeachWord):
+            if intent.word:
+                ctx.learn_word(intent.word, intent.category)
+                ctx.say("word_learned", word=intent.word, category=intent.category)
+            else:
+                ctx.say("which_word")
+        return None
+
+    # ---------------------------------------------------------------- subjects
+    def _subject_kind(self, subject: I.Subject, ctx: StageContext) -> str:
+        """"object" or "task": explicit kind, a known name, else the current focus."""
+        if subject.kind in ("object",):
+            return "object"
+        if subject.kind in ("task", "subtask"):
+            return "task"
+        if subject.name:
+            if ctx.kb.get_object(subject.name) is not None:
+                return "object"
+            if ctx.kb.find_node(subject.name) is not None:
+                return "task"
+        return "objects" == ctx.memory.get("focus", "objects") and "object" or "task"
+
+    def _resolve_object(self, subject: I.Subject, ctx: StageContext) -> ObjectRecord | None:
+        name = subject.name or ctx.memory.get("last_object")
+        if name is None:
+            ctx.say("which_object")
+            return None
+        record = ctx.kb.get_object(name)
+        if record is None:
+            ctx.say("unknown_object", name=name)
+            return None
+        ctx.memory["last_object"] = record.name
+        return record
+
+    def _resolve_node(self, subject: I.Subject, ctx: StageContext) -> tuple[TaskRecord, NodeRecord] | None:
+        name = subject.name or ctx.memory.get("last_task")
+        if name is None:
+            ctx.say("which_task")
+            return None
+        found = ctx.kb.find_node(name)
+        if found is None:
+            ctx.say("unknown_task", name=name)
+            return None
+        ctx.memory["last_task"] = found[1].name
+        return found
+
+    # ---------------------------------------------------------------- objects
+    def _list_objects(self, ctx: StageContext) -> None:
+        objects = ctx.kb.objects()
+        named = [o.name for o in objects if o.identifiable]
+        unnamed = [o.name for o in objects if not o.identifiable]
+        ctx.say("objects_known", count=len(named), names=named, other_count=len(unnamed), others=unnamed)
+
+    def _describe_object(self, obj: ObjectRecord, ctx: StageContext) -> None:
+        ctx.say("object_summary", name=obj.name, roles=obj.roles, places=obj.places,
+                docking=len(obj.docking_poses), grasping=len(obj.grasping_poses), identifiable=obj.identifiable)
+
+    def _about(self, subject: I.Subject, ctx: StageContext) -> None:
+        if self._subject_kind(subject, ctx) == "object":
+            obj = self._resolve_object(subject, ctx)
+            if obj:
+                self._describe_object(obj, ctx)
+        else:
+            found = self._resolve_node(subject, ctx)
+            if found:
+                self._describe_node(*found, ctx)
+
+    def _pointed_object(self, ctx: StageContext) -> None:
+        """"tell me the name of this object": ask the vision agent what is under the gripper."""
+        perceive = getattr(ctx.perception, "object_under_gripper", None)
+        if perceive is None:
+            ctx.say("cannot_see_yet")
+            return
+        seen = perceive()
+        if seen is None:
+            ctx.say("nothing_under_gripper")
+        elif getattr(seen, "name", None):
+            ctx.memory["last_object"] = seen.name
+            ctx.memory["pointed"] = seen
+            ctx.say("object_name", name=seen.name)
+        else:
+            ctx.memory["pointed"] = seen
+            ctx.say("cannot_recognize")
+
+    def _ask_attribute(self, intent: I.AskAttribute, ctx: StageContext) -> None:
+        subject = intent.subject
+        if intent.attribute == "name" and subject.kind in ("object", None, "it") and not subject.name \
+                and "this object" in intent.text:
+            self._pointed_object(ctx)
+            return
+        kind = "task" if intent.attribute in _TASK_ATTRIBUTES else self._subject_kind(subject, ctx)
+        if kind == "task":
+            found = self._resolve_node(subject, ctx)
+            if found:
+                self._answer_task_attribute(intent.attribute, *found, ctx)
+            return
+        obj = self._resolve_object(subject, ctx)
+        if obj is None:
+            return
+        attr = intent.attribute
+        if attr == "name":
+            ctx.say("object_name", name=obj.name)
+        elif attr == "color":
+            ctx.say("object_color", color=obj.color)
+        elif attr == "roles":
+            ctx.say("object_roles", roles=obj.roles)
+        elif attr in ("places", "whereabouts"):
+            ctx.say("object_places", places=obj.places)
+        elif attr in ("docking_pose", "grasping_pose"):
+            count = len(obj.docking_poses if attr == "docking_pose" else obj.grasping_poses)
+            ctx.say("object_pose", pose=attr.replace("_", " "), count=count)
+
+    def _set_object_attribute(self, intent: I.SetAttribute, ctx: StageContext) -> None:
+        if intent.attribute == "goal":
+            found = self._resolve_node(I.Subject(), ctx)
+            if found:
+                ctx.kb.set_task_goal(found[0].id, intent.value)
+                ctx.say("task_goal_changed", goal=intent.value)
+            return
+        obj = self._resolve_object(intent.subject, ctx)
+        if obj is None:
+            return
+        value: object = intent.value
+        if intent.attribute == "places":
+            value = [p.strip() for p in intent.value.replace(" and ", ",").split(",") if p.strip()]
+        old = ctx.kb.set_object_attribute(obj.name, intent.attribute, value)
+        ctx.say("object_attribute_changed", attribute=intent.attribute, old=old, new=value)
+
+    def _teach_name(self, intent: I.NameIs, ctx: StageContext) -> None:
+        pointed = ctx.memory.pop("pointed", None)
+        focus_tasks = ctx.memory.get("focus") == "tasks"
+        if intent.kind in ("task", "subtask") or (intent.kind is None and focus_tasks and pointed is None):
+            found = self._resolve_node(I.Subject(), ctx)
+            if found:
+                _, node = found
+                slots = ctx.name_slots(intent.name)
+                if slots is None:
+                    ctx.say("name_syntax_help", name=intent.name)
+                    return
+                ctx.kb.set_node_name(node.id, intent.name, slots)
+                ctx.memory["last_task"] = intent.name
+                ctx.say("task_name_changed", old=node.name, new=intent.name)
+            return
+        if pointed is not None:
+            learn = getattr(ctx.perception, "learn_name", None)
+            if learn is None:
+                ctx.say("cannot_see_yet")
+                return
+            features = learn(pointed, intent.name)
+            existed = ctx.kb.get_object(intent.name) is not None
+            ctx.kb.set_object_attribute(intent.name, "features", features)
+            ctx.kb.set_object_attribute(intent.name, "identifiable", True)
+            ctx.learn_word(intent.name, "object")
+            ctx.memory["last_object"] = intent.name
+            ctx.say("object_learned", name=intent.name, existed=existed)
+            return
+        obj = self._resolve_object(I.Subject(), ctx)
+        if obj is None:
+            return
+        if ctx.kb.get_object(intent.name) is not None:
+            ctx.say("name_taken", name=intent.name)
+            return
+        ctx.kb.rename_object(obj.name, intent.name)
+        ctx.learn_word(intent.name, "object")
+        ctx.memory["last_object"] = intent.name
+        ctx.say("object_attribute_changed", attribute="name", old=obj.name, new=intent.name)
+
+    # ---------------------------------------------------------------- tasks
+    def _list_tasks(self, ctx: StageContext) -> None:
+        tasks = ctx.kb.tasks()
+        learned = [t.name for t in tasks if t.learned]
+        unfinished = [t.name for t in tasks if not t.learned]
+        ctx.say("tasks_known", count=len(learned), names=learned, unfinished=unfinished)
+
+    def _describe_node(self, task: TaskRecord, node: NodeRecord, ctx: StageContext) -> None:
+        goal = task.goal if node.parent_id is None else None
+        ctx.say("task_summary", name=node.name, goal=goal, children=[c.name for c in node.children],
+                hand_count=len(involved_hand_actions(node)), object_count=len(involved_objects(node)),
+                primitive=node.is_primitive, hand_actions=node.hand_actions or [])
+
+    def _answer_task_attribute(self, attr: str, task: TaskRecord, node: NodeRecord, ctx: StageContext) -> None:
+        if attr == "steps":
+            ctx.say("task_steps", count=len(node.children), children=[c.name for c in node.children])
+        elif attr == "name":
+            ctx.say("task_name", name=node.name)
+        elif attr == "goal":
+            ctx.say("task_goal", goal=task.goal if node.parent_id is None else None)
+        elif attr == "actions":
+            ctx.say("task_actions", actions=involved_actions(node))
+        elif attr == "objects":
+            ctx.say("task_objects", objects=involved_objects(node))
+        elif attr == "hand_actions":
+            ctx.say("task_hand_actions", actions=involved_hand_actions(node))
+        else:
+            self._describe_node(task, node, ctx)
+
+    def _teach_hand_actions(self, intent: I.HandActionsAre, ctx: StageContext) -> None:
+        found = self._resolve_node(I.Subject(), ctx)
+        if not found:
+            return
+        _, node = found
+        if not node.is_primitive:
+            ctx.say("hand_actions_only_primitive", name=node.name)
+            return
+        ctx.kb.set_hand_actions(node.id, list(intent.actions))
+        ctx.say("hand_actions_changed", name=node.name, actions=list(intent.actions))
+
+    def _teach_objects(self, intent: I.InvolvedObjectsAre, ctx: StageContext) -> None:
+        """Replace the objects a (sub)task names, in the order they appear in its name."""
+        found = self._resolve_node(I.Subject(), ctx)
+        if not found:
+            return
+        _, node = found
+        slots = dict(node.slots or {})
+        keys = [k for k in ("object", "target") if slots.get(k)]
+        if not keys:
+            ctx.say("which_task")
+            return
+        words = node.name.split()
+        for key, new in zip(keys, intent.objects):
+            old = slots[key]
+            words = " ".join(words).replace(old, new, 1).split()
+            slots[key] = new
+        new_name = " ".join(words)
+        new_slots = ctx.name_slots(new_name)
+        if new_slots is None:
+            ctx.say("name_syntax_help", name=new_name)
+            return
+        ctx.kb.set_node_name(node.id, new_name, new_slots)
+        ctx.memory["last_task"] = new_name
+        ctx.say("task_name_changed", old=node.name, new=new_name)
+
+
+def _other(focus: str) -> str:
+    return "tasks" if focus == "objects" else "objects"

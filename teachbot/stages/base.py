@@ -1,0 +1,80 @@
+"""The narrow interface every teaching stage implements, and the context it works in."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Protocol
+
+from teachbot.intents import Intent
+from teachbot.knowledge.base import KnowledgeBase, SessionRecord
+
+
+@dataclass
+class Options:
+    """Run-time options (``--confirm``, transcript ``@option`` lines)."""
+
+    confirm: str = "adaptive"  # always | adaptive
+    confirm_streak: int = 2  # adaptive: positive confirmations in a row before reading answers back
+    vision_noise: bool = True
+    seed: int = 0
+    extra: dict[str, str] = field(default_factory=dict)
+
+
+class Perception(Protocol):
+    """What stage 1 needs from the vision agent (implemented by the simulated workcell)."""
+
+    def object_under_gripper(self) -> Any: ...
+
+
+@dataclass
+class StageContext:
+    """Everything a stage may use; built by the dialogue manager and handed to each call."""
+
+    kb: KnowledgeBase
+    options: Options
+    say: Callable[..., None]  # say(key, **params): one robot utterance from the wording catalogue
+    show: Callable[[Any], None]  # show(renderable): printed only (e.g. the task tree)
+    name_slots: Callable[[str], dict | None]  # §3.2.2 slots of a name, None if it breaks the syntax
+    unknown_name_words: Callable[[str], tuple[str, ...]]
+    learn_word: Callable[[str, str], None]  # learn_word(word, category): stored and added to the grammar
+    confirmation: Any = None  # the confirmation policy of the introduction (dialogue.confirmation)
+    session: SessionRecord | None = None
+    perception: Perception | None = None
+    robot: Any = None
+    memory: dict[str, Any] = field(default_factory=dict)  # in-memory state shared by stages (focus, last object)
+
+    @property
+    def task_id(self) -> int | None:
+        return self.session.task_id if self.session else None
+
+    def save_progress(self, **changes: Any) -> None:
+        """Commit teaching progress now (called after every confirmed answer)."""
+        if self.session is None:
+            return
+        self.kb.update_session(self.session.id, **changes)
+        self.session = self.kb.session(self.session.id)
+
+
+class Stage:
+    """A teaching stage: entered, given the intents it accepts one by one, left.
+
+    ``handle`` returns the name of the stage to go to next (or "next"), or None to stay.
+    """
+
+    name: str = ""
+    title: str = ""
+    accepts: frozenset[str] = frozenset()
+    examples: tuple[str, ...] = ()  # the few utterances most useful here (§8.1.1)
+
+    def enter(self, ctx: StageContext) -> None:
+        ctx.say("stage_entered", title=self.title)
+
+    def handle(self, intent: Intent, ctx: StageContext) -> str | None:
+        raise NotImplementedError
+
+    def leave(self, ctx: StageContext) -> None:
+        return None
+
+    def status(self, ctx: StageContext) -> str:
+        """A short line for the REPL's toolbar."""
+        return ""

@@ -1,0 +1,82 @@
+"""Idle/greeting and the exploration prompt that opens every teaching (A.2, §5.4)."""
+
+from __future__ import annotations
+
+from teachbot import intents as I
+from teachbot.stages.base import Stage, StageContext
+
+
+class GreetingStage(Stage):
+    """Greets, starts a new teaching or offers to resume an unfinished one (§4.2.5)."""
+
+    name = "greeting"
+    title = "greeting"
+    accepts = frozenset({"greeting", "teach", "perform", "yes", "no", "list_tasks", "list_objects"})
+    examples = ("hi robot", "I would like to teach you a task", "please perform the task pour juice for me")
+
+    def enter(self, ctx: StageContext) -> None:
+        ctx.memory.pop("resume_offer", None)
+
+    def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
+        offer = ctx.memory.get("resume_offer")
+        if isinstance(intent, I.Greeting):
+            daytime = next((w for w in ("morning", "afternoon", "evening") if w in intent.text.split()), None)
+            ctx.say("greeting_daytime" if daytime else "greeting", daytime=daytime)
+            return None
+        if isinstance(intent, I.TeachTask):
+            return self._teach(ctx)
+        if offer is not None and isinstance(intent, I.Yes):
+            ctx.memory.pop("resume_offer")
+            ctx.session = ctx.kb.session(offer)
+            ctx.say("resuming", stage=ctx.session.stage)
+            return ctx.session.stage
+        if offer is not None and isinstance(intent, I.No):
+            ctx.memory.pop("resume_offer")
+            return self._start_new(ctx)
+        if isinstance(intent, (I.Yes, I.No)):
+            ctx.say("what_can_i_do")
+            return None
+        return None
+
+    def _teach(self, ctx: StageContext) -> str | None:
+        ctx.say("lets_start")
+        unfinished = ctx.kb.unfinished_session()
+        if unfinished is not None:
+            task = ctx.kb.task(unfinished.task_id)
+            if task.name:
+                ctx.memory["resume_offer"] = unfinished.id
+                ctx.say("resume_offer", task=task.name)
+                return None
+            ctx.session = unfinished  # nothing was confirmed in it yet: carry on with it
+            return "exploration"
+        return self._start_new(ctx)
+
+    def _start_new(self, ctx: StageContext) -> str:
+        task = ctx.kb.create_task()
+        ctx.session = ctx.kb.start_session(task.id, stage="exploration")
+        return "exploration"
+
+
+class ExplorationStage(Stage):
+    """The robot asks for the objects to be put in place and explores after "it is ready"."""
+
+    name = "exploration"
+    title = "workspace exploration"
+    accepts = frozenset({"ready", "yes", "no"})
+    examples = ("it is ready", "go to the check background knowledge stage")
+
+    def enter(self, ctx: StageContext) -> None:
+        ctx.say("exploration_prompt")
+
+    def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
+        if isinstance(intent, I.Ready):
+            explore = getattr(ctx.perception, "explore", None)
+            if explore is None:
+                ctx.say("no_vision_exploration")
+            else:
+                report = explore()
+                ctx.memory["exploration"] = report
+                ctx.say("exploration_done", count=len(report.objects))
+            return "background"
+        ctx.say("say_ready")
+        return None

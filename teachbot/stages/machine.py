@@ -1,0 +1,41 @@
+"""The stage table (§3.1.2, §4.2.5, Fig 4-10): which stage follows which, and the stage objects.
+
+A plain data table rather than a framework: navigation needs only "next",
+"previous" and jumps to a named stage, and progress lives in the knowledge base.
+"""
+
+from __future__ import annotations
+
+from teachbot.stages.background import BackgroundStage
+from teachbot.stages.base import Stage
+from teachbot.stages.greeting import ExplorationStage, GreetingStage
+from teachbot.stages.introduction import IntroductionStage
+from teachbot.stages.unavailable import UnavailableStage
+
+FINISHED = "finished"
+TEACHING_ORDER: tuple[str, ...] = ("exploration", "background", "introduction", "stepwise", "demonstration",
+                                   "learning", "practice")
+NEXT: dict[str, str] = {"greeting": "exploration", **{a: b for a, b in zip(TEACHING_ORDER, TEACHING_ORDER[1:])},
+                        "practice": FINISHED}
+PREVIOUS: dict[str, str] = {b: a for a, b in zip(TEACHING_ORDER[1:], TEACHING_ORDER[2:])}
+"""``previous`` of the background stage is none: the exploration is not a stage one goes back to."""
+
+
+def resolve(current: str, target: str) -> str | None:
+    """The stage that navigation ``target`` ("next", "previous" or a stage name) leads to from ``current``."""
+    if target == "next":
+        return NEXT.get(current)
+    if target == "previous":
+        return PREVIOUS.get(current)
+    return target if target in TEACHING_ORDER or target == "greeting" else None
+
+
+def build_stages() -> dict[str, Stage]:
+    stages: list[Stage] = [
+        GreetingStage(), ExplorationStage(), BackgroundStage(), IntroductionStage(),
+        UnavailableStage("stepwise", "teach task step by step", "the simulated arm and teleoperation"),
+        UnavailableStage("demonstration", "demonstrate task in whole", "the simulated arm and teleoperation"),
+        UnavailableStage("learning", "robot learning", "a demonstration and the learner"),
+        UnavailableStage("practice", "practice task", "the simulated arm and the learned task"),
+    ]
+    return {s.name: s for s in stages}
