@@ -175,6 +175,7 @@ class DialogueManager:
         if destination == FINISHED:
             self.ctx.save_progress(finished=True)
             self.ctx.session = None
+            self._say("teaching_finished")
             self._leave_to("greeting")
             return
         if destination != "greeting":

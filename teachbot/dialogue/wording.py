@@ -58,8 +58,11 @@ def _answer_phrase(answers, kind: str) -> str:
         elif f == "steps":
             parts.append(f"the {kind} has {plural(int(value), 'step')}" if value else f"the {kind} has zero steps")
         elif f == "hand":
-            parts.append(f"the involved robot hand action is {hand_phrase(value)}" if len(value) < 2
-                         else f"the involved robot hand actions are {hand_phrase(value)}")
+            if not value:
+                parts.append("there is no hand action")
+            else:
+                parts.append(f"the involved robot hand action is {hand_phrase(value)}" if len(value) < 2
+                             else f"the involved robot hand actions are {hand_phrase(value)}")
     text = ", and ".join(parts)
     return text[:1].upper() + text[1:]
 
@@ -116,6 +119,7 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     # greeting and start
     "greeting": "Hi, what can I do for you?",
     "greeting_daytime": lambda daytime: f"Good {daytime}, what can I do for you?",
+    "teaching_finished": "This teaching is finished. What else can I do for you?",
     "what_can_i_do": "What can I do for you? You can say 'I would like to teach you a task'.",
     "lets_start": "That is great. Let's start.",
     "resume_offer": lambda task: (f"The last task, {task}, has not been completely taught and learned yet. "
@@ -195,8 +199,9 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "ask_name": lambda kind: f"Please tell me the name of this {kind}.",
     "ask_steps": lambda kind: f"How many steps does this {kind} include?",
     "ask_hand_actions": "Please tell me the hand action involved in this primitive subtask.",
-    "propose_hand_actions": lambda actions: (f"I think the involved robot hand action is {hand_phrase(actions)}. "
-                                             "Is this right?"),
+    "propose_hand_actions": lambda actions: (
+        (f"I think the involved robot hand action is {hand_phrase(actions)}. " if actions
+         else "I think there is no hand action in this subtask. ") + "Is this right?"),
     "confirm_answers": lambda answers, kind: f"{_answer_phrase(answers, kind)}. Is this right?",
     "read_back": lambda answers, kind: f"{_answer_phrase(answers, kind)}.",
     "nothing_to_confirm": "There is nothing to confirm just now.",

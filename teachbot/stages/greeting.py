@@ -11,7 +11,7 @@ class GreetingStage(Stage):
 
     name = "greeting"
     title = "greeting"
-    accepts = frozenset({"greeting", "teach", "perform", "yes", "no", "list_tasks", "list_objects"})
+    accepts = frozenset({"greeting", "teach", "yes", "no"})
     examples = ("hi robot", "I would like to teach you a task", "please perform the task pour juice for me")
 
     def enter(self, ctx: StageContext) -> None:
