@@ -44,6 +44,19 @@ def build_manager(kb: KnowledgeBase, options: dict[str, str] | None = None, *, v
     return manager
 
 
+def stage_grammar(kb: KnowledgeBase | None = None, vocab_dir: Path | None = None):
+    """The grammar with the knowledge base's learned words and every stage's accepted families."""
+    from teachbot import intents
+    from teachbot.stages.machine import build_stages
+
+    vocabulary = Vocabulary.load(vocab_dir)
+    if kb is not None:
+        vocabulary = vocabulary.with_words(kb.learned_words())
+    grammar = load_grammar(vocabulary)
+    grammar.stage_families = {name: stage.accepts | intents.ALWAYS_ACCEPTED for name, stage in build_stages().items()}
+    return grammar
+
+
 def make_replayer(observer=None):
     from teachbot.dialogue.transcript import Replayer
 

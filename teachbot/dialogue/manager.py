@@ -37,9 +37,9 @@ class DialogueManager:
         self.kb = kb
         self.options = options or Options()
         self.base_vocabulary = Vocabulary.load(vocab_dir)
-        self.grammar = Grammar(self.base_vocabulary.with_words(kb.learned_words()))
-        self.wording = wording or Wording()
         self.stages = build_stages()
+        self.grammar = self._build_grammar()
+        self.wording = wording or Wording()
         self.current = "greeting"
         self._reply = Reply()
         self.ctx = StageContext(
@@ -63,9 +63,14 @@ class DialogueManager:
     def grammar_name_problems(self, name: str) -> tuple[str, ...]:
         return self.grammar.name_problem_words(name)
 
+    def _build_grammar(self) -> Grammar:
+        grammar = Grammar(self.base_vocabulary.with_words(self.kb.learned_words()))
+        grammar.stage_families = {name: stage.accepts | I.ALWAYS_ACCEPTED for name, stage in self.stages.items()}
+        return grammar
+
     def _learn_word(self, word: str, category: str) -> None:
         self.kb.add_word(word, category)
-        self.grammar = Grammar(self.base_vocabulary.with_words(self.kb.learned_words()))
+        self.grammar = self._build_grammar()
 
     def set_option(self, key: str, value: str) -> None:
         if key == "confirm":

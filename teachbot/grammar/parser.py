@@ -83,6 +83,18 @@ class Grammar:
         self.lark = Lark(self.text, start=list(FAMILY_ORDER) + ["utterance", "task_name"], parser="earley",
                          lexer="dynamic", ambiguity="resolve", keep_all_tokens=True)
         self._first_words = _first_words(self.lark)
+        # Families each stage accepts (filled in by whoever knows the stages: the dialogue); for speech grammars.
+        self.stage_families: dict[str, frozenset[str]] = {}
+
+    def families_for(self, stage: str) -> list[str]:
+        """Rule names (``i_<family>``) of the speech grammar for ``stage``: what it accepts, "stop" always.
+
+        An unknown stage gets every family.
+        """
+        accepted = self.stage_families.get(stage)
+        if accepted is None:
+            return list(FAMILY_ORDER)
+        return [rule for rule in FAMILY_ORDER if rule[2:] in accepted or rule == "i_stop"]
 
     # ------------------------------------------------------------------ names
     def parse_name(self, name: str) -> NameSlots | None:
