@@ -193,9 +193,11 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "cannot_change_steps": "I cannot change the number of subtasks of a task I already know.",
     # stage 2
     "introduction_entered": ("We are now in the overall task introduction stage. You will describe the task's "
-                             "structure to me by voice; please use complete sentences."),
+                             "structure to me; please answer in complete sentences, such as 'the task name is "
+                             "lay out table', 'it has two steps' or 'it is a primitive subtask'."),
     "building_step": lambda ordinal, parent_kind, parent: (f"Now, we are to build the {_ordinal(ordinal)} step of "
                                                            f"the {parent_kind}: {parent}."),
+    "at_node": lambda kind, name: f"We are at the {kind} {name}.",
     "ask_name": lambda kind: f"Please tell me the name of this {kind}.",
     "ask_steps": lambda kind: f"How many steps does this {kind} include?",
     "ask_hand_actions": "Please tell me the hand action involved in this primitive subtask.",

@@ -160,6 +160,8 @@ class IntroductionStage(Stage):
         if f == "name" and parent is not None and not again and state.asking != (node.id, f):
             ctx.say("building_step", ordinal=node.position + 1,
                     parent_kind="task" if root.parent_of(parent.id) is None else "subtask", parent=parent.name)
+        if state.asking is None and node.name and f != "name":
+            ctx.say("at_node", kind=kind, name=node.name)  # first question after entering, e.g. on resume
         state.asking = (node.id, f)
         if ctx.session and ctx.session.cursor_id != node.id:
             ctx.save_progress(cursor_id=node.id)
