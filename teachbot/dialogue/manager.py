@@ -57,13 +57,17 @@ class DialogueManager:
         self._reply.displays.append(renderable)
 
     def _name_slots(self, name: str) -> dict | None:
-        slots = self.grammar.parse_name(name)
-        return slots.as_dict() if slots else None
+        if name not in self._slot_cache:  # a name is checked several times per answer
+            slots = self.grammar.parse_name(name)
+            self._slot_cache[name] = slots.as_dict() if slots else None
+        cached = self._slot_cache[name]
+        return dict(cached) if cached is not None else None
 
     def grammar_name_problems(self, name: str) -> tuple[str, ...]:
         return self.grammar.name_problem_words(name)
 
     def _build_grammar(self) -> Grammar:
+        self._slot_cache: dict[str, dict | None] = {}
         grammar = Grammar(self.base_vocabulary.with_words(self.kb.learned_words()))
         grammar.stage_families = {name: stage.accepts | I.ALWAYS_ACCEPTED for name, stage in self.stages.items()}
         return grammar

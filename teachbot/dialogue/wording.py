@@ -225,6 +225,39 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         f"Thank you. The structure of {name} is complete. You needed {responses} responses; the reference dialogue "
         f"needs at least {minimum}, an efficiency of {efficiency:.2f}. "
         "We are going to the next teaching and learning stage."),
+    # stages 3 and 4
+    "exploration_report": lambda count, named, unnamed: (
+        f"Exploration is finished. {plural(count, 'object').capitalize()} {'is' if count == 1 else 'are'} detected"
+        + (f": {listing(named)}" if named else "")
+        + (f", and {number(unnamed)} I cannot name yet" if unnamed else "") + "."),
+    "following": lambda reason: "I am following you now.",
+    "cannot_follow": lambda reason: f"I cannot follow you: {reason}.",
+    "not_following": "I am not following you at the moment; say 'teleoperation system follow me' first.",
+    "cue_heard": "Yes.",
+    "pouring": lambda direction, reason: f"Pouring to the {direction}.",
+    "cannot_pour": lambda direction, reason: f"I cannot pour: {reason}.",
+    "pour_stopped": "Pouring stopped.",
+    "nothing_recorded": "I did not record any motion; please demonstrate again.",
+    "ask_satisfied": lambda seconds, events: (f"I recorded {seconds:.1f} seconds of demonstration with "
+                                              f"{plural(events, 'cue')} and commands. Are you satisfied with the "
+                                              "demonstration?"),
+    "demonstration_entered": ("We are now in the demonstrate task in whole stage. Say 'teleoperation system follow "
+                              "me', show me the whole task, say 'next step' at each new step, and say "
+                              "'teleoperation system stop following me' at the end."),
+    "demonstration_kept": "Thank you. I have kept this demonstration.",
+    "demonstrate_again": "All right. Please demonstrate again: say 'teleoperation system follow me' when you start.",
+    "demonstration_what_next": "Say 'teleoperation system follow me' to start the demonstration.",
+    "stepwise_entered": ("We are now in the teach task step by step stage. Tell me which subtask you will show, "
+                         "for example 'the next subtask is pick up knife', or go to the next stage to skip this one."),
+    "step_subtask_known": lambda name, primitive, children, hand_actions: (
+        f"I have not learned {name} yet. "
+        + (f"It is a primitive subtask with {hand_phrase(hand_actions)}." if primitive
+           else f"It has {plural(len(children), 'step')}: {listing(children)}.")),
+    "step_demonstrate": lambda name: (f"Please demonstrate {name}: say 'teleoperation system follow me' to start and "
+                                      "'next step' between its steps."),
+    "step_kept": "Thank you. Tell me the next subtask, or go to the next teaching and learning stage.",
+    "which_subtask_first": "Please tell me first which subtask you will show, for example 'the next subtask is pick up knife'.",
+    "stepwise_what_next": "Tell me the next subtask to teach, or say 'go to the next teaching and learning stage'.",
     # dialogue manager
     "cant_now": lambda examples: f"I can't do that now; here you can say: {listing(examples, 'or')}.",
     "not_understood": "Sorry, I did not understand that. Say 'what can I say' to hear what works here.",

@@ -157,20 +157,54 @@ class Grammar:
             return I.Unparsed(text="")
         if len(norm.split()) > MAX_WORDS:
             return I.Unparsed(text=norm, unknown_words=self.unknown_words(norm))
-        first = norm.split()[0]
-        words = set(norm.split())
         for rule in FAMILY_ORDER:
-            if rule == "i_compound" and "and" not in words:
-                continue  # the costliest family; it always joins its answers with "and"
-            starts = self._first_words[rule]
-            if first not in starts and "*" not in starts and not (first.isdigit() and "#" in starts):
+            if rule == "i_compound":
+                compound = self._compound(norm)
+                if compound is not None:
+                    return compound
                 continue
-            try:
-                tree = self.lark.parse(norm, start=rule)
-                return _build(tree, norm, self.vocabulary)
-            except (LarkError, RecursionError, ValueError, IndexError, KeyError):
-                continue
+            intent = self._parse_family(norm, rule)
+            if intent is not None:
+                return intent
         return I.Unparsed(text=norm, unknown_words=self.unknown_words(norm))
+
+    def _parse_family(self, norm: str, rule: str) -> I.Intent | None:
+        first = norm.split()[0]
+        starts = self._first_words[rule]
+        if first not in starts and "*" not in starts and not (first.isdigit() and "#" in starts):
+            return None
+        try:
+            return _build(self.lark.parse(norm, start=rule), norm, self.vocabulary)
+        except (LarkError, RecursionError, ValueError, IndexError, KeyError):
+            return None
+
+    def _compound(self, norm: str) -> I.Intent | None:
+        """Several answers joined by "and" (the ``i_compound`` rule), parsed piece by piece.
+
+        Every way of cutting at the "and"s is tried, most pieces first; each piece must be a
+        name, steps or hand-action answer. Same result as the rule, at a fraction of the cost.
+        """
+        words = norm.split()
+        cuts = [i for i, w in enumerate(words) if w == "and" and 0 < i < len(words) - 1]
+        if not cuts or len(cuts) > 4:
+            return None
+        memo: dict[tuple[int, int], I.Intent | None] = {}
+
+        def piece(a: int, b: int) -> I.Intent | None:
+            if (a, b) not in memo:
+                text = " ".join(words[a:b])
+                memo[(a, b)] = next((p for rule in _ANSWER_RULES if (p := self._parse_family(text, rule))), None)
+            return memo[(a, b)]
+
+        for used in sorted(_subsets(cuts), key=len, reverse=True):
+            bounds = [-1, *used, len(words)]
+            parts = [piece(s + 1, e) for s, e in zip(bounds, bounds[1:])]
+            if all(parts):
+                merged = _merge_hand_actions(parts)
+                if len(merged) > 1:
+                    return I.Compound(text=norm, parts=tuple(merged))
+                return None  # one answer after all: the family itself will parse it
+        return None
 
     def candidate_families(self, text: str) -> list[str]:
         """Families whose first word fits ``text`` (for diagnostics and tests)."""
@@ -314,6 +348,26 @@ def _build_hand(t: Tree, norm: str, vocab: Vocabulary) -> I.Intent:
     if t.data == "no_hand_action":
         return I.HandActionsAre(text=norm, actions=())
     return I.HandActionsAre(text=norm, actions=_hand_actions(t))
+
+
+_ANSWER_RULES = ("i_steps", "i_hand_actions", "i_name_is")
+
+
+def _subsets(items: list[int]) -> list[tuple[int, ...]]:
+    from itertools import combinations
+
+    return [c for r in range(1, len(items) + 1) for c in combinations(items, r)]
+
+
+def _merge_hand_actions(parts: list[I.Intent]) -> list[I.Intent]:
+    """"close hand and open hand" is one answer with two hand actions, not two answers."""
+    out: list[I.Intent] = []
+    for intent in parts:
+        if out and isinstance(intent, I.HandActionsAre) and isinstance(out[-1], I.HandActionsAre):
+            last = out.pop()
+            intent = I.HandActionsAre(text=last.text + " and " + intent.text, actions=last.actions + intent.actions)
+        out.append(intent)
+    return out
 
 
 def _build_compound(t: Tree, norm: str, vocab: Vocabulary) -> I.Intent:

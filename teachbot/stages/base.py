@@ -41,7 +41,17 @@ class StageContext:
     session: SessionRecord | None = None
     perception: Perception | None = None
     robot: Any = None
+    robot_side: Callable[[], Any] | None = None  # the simulated workcell (arm, vision, teleoperation), made on demand
     memory: dict[str, Any] = field(default_factory=dict)  # in-memory state shared by stages (focus, last object)
+
+    def known_features(self) -> dict[str, list[dict]]:
+        """Visual features of the objects the robot can identify, for the vision agent (§4.2.4)."""
+        out: dict[str, list[dict]] = {}
+        for obj in self.kb.objects():
+            if obj.identifiable and obj.features:
+                feats = obj.features if isinstance(obj.features, list) else [obj.features]
+                out[obj.name] = list(feats)
+        return out
 
     @property
     def task_id(self) -> int | None:
