@@ -1,0 +1,198 @@
+"""Demonstration records (`teachbot-demonstration/1`) as typed values.
+
+A record holds what the robot observed while it was teleoperated: the sampled
+end-effector poses, the gripper status, the objects found before the
+demonstration and the teacher's timed utterances. ``ground_truth`` of generated
+records is deliberately never read here.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from teachbot.errors import FormatError
+
+FORMAT = "teachbot-demonstration/1"
+
+
+@dataclass(frozen=True)
+class DemoObject:
+    """An object found by the exploration: ``name`` is None when it cannot be named yet."""
+
+    name: str | None
+    model: str
+    pose: tuple[float, ...]  # (x, y, z, qx, qy, qz, qw), metres
+
+    @property
+    def position(self) -> np.ndarray:
+        return np.asarray(self.pose[:3], dtype=float)
+
+
+@dataclass(frozen=True)
+class DemoEvent:
+    """A timed utterance: ``kind`` is "cue" (segmentation cue) or "command" (e.g. pour)."""
+
+    t: float
+    kind: str
+    text: str
+
+
+@dataclass
+class Demonstration:
+    """One teleoperated demonstration: samples are arrays of equal length."""
+
+    rate_hz: float
+    robot_start: tuple[float, ...]
+    objects: list[DemoObject]
+    t: np.ndarray  # (n,) seconds
+    pose: np.ndarray  # (n, 7) position + unit quaternion xyzw
+    gripper: np.ndarray  # (n,) 0 open, 1 closed
+    events: list[DemoEvent] = field(default_factory=list)
+    source: str = "<memory>"
+
+    def __post_init__(self) -> None:
+        self.t = np.asarray(self.t, dtype=float)
+        self.pose = np.asarray(self.pose, dtype=float)
+        self.gripper = np.asarray(self.gripper, dtype=int)
+        norms = np.linalg.norm(self.pose[:, 3:], axis=1, keepdims=True)
+        self.pose[:, 3:] /= np.where(norms > 0, norms, 1.0)
+
+    @property
+    def n(self) -> int:
+        return len(self.t)
+
+    @property
+    def positions(self) -> np.ndarray:
+        return self.pose[:, :3]
+
+    @property
+    def quaternions(self) -> np.ndarray:
+        return self.pose[:, 3:]
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0]) if self.n else 0.0
+
+    def index_at(self, time: float) -> int:
+        """Index of the sample nearest to ``time``."""
+        i = int(np.searchsorted(self.t, time))
+        if i <= 0:
+            return 0
+        if i >= self.n:
+            return self.n - 1
+        return i if self.t[i] - time < time - self.t[i - 1] else i - 1
+
+    def events_of(self, kind: str, contains: str | None = None) -> list[DemoEvent]:
+        return [e for e in self.events
+                if e.kind == kind and (contains is None or contains in e.text.lower())]
+
+
+def _require(data: dict, key: str, path) -> object:
+    if not isinstance(data, dict) or key not in data:
+        raise FormatError(path, key)
+    return data[key]
+
+
+def _pose(value, path, key: str) -> tuple[float, ...]:
+    try:
+        pose = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise FormatError(path, key, "is not a list of 7 numbers") from None
+    if len(pose) != 7 or not np.all(np.isfinite(pose)):
+        raise FormatError(path, key, "is not a list of 7 numbers")
+    if np.linalg.norm(pose[3:]) < 1e-9:
+        raise FormatError(path, key, "has a zero quaternion")
+    return pose
+
+
+def demonstration_from_dict(data: dict, path="<memory>") -> Demonstration:
+    """Build a Demonstration from the parsed JSON; raises FormatError naming the key."""
+    fmt = _require(data, "format", path)
+    if fmt != FORMAT:
+        raise FormatError(path, "format", f"is '{fmt}', expected '{FORMAT}'")
+    try:
+        rate = float(_require(data, "rate_hz", path))
+    except (TypeError, ValueError):
+        raise FormatError(path, "rate_hz", "is not a number") from None
+    if not rate > 0:
+        raise FormatError(path, "rate_hz", "must be positive")
+    robot_start = _pose(_require(data, "robot_start", path), path, "robot_start")
+    objects = []
+    raw_objects = _require(data, "objects", path)
+    if not isinstance(raw_objects, list):
+        raise FormatError(path, "objects", "is not a list")
+    for k, obj in enumerate(raw_objects):
+        if not isinstance(obj, dict):
+            raise FormatError(path, f"objects[{k}]", "is not an object")
+        if "pose" not in obj:
+            raise FormatError(path, f"objects[{k}].pose")
+        name = obj.get("name")
+        if name is not None and not isinstance(name, str):
+            raise FormatError(path, f"objects[{k}].name", "is not a string or null")
+        model = obj.get("model") or (name or "object")
+        objects.append(DemoObject(name=name, model=str(model),
+                                  pose=_pose(obj["pose"], path, f"objects[{k}].pose")))
+    samples = _require(data, "samples", path)
+    t = _require(samples, "t", path)
+    pose = _require(samples, "pose", path)
+    grip = _require(samples, "gripper", path)
+    try:
+        t = np.asarray(t, dtype=float)
+        pose = np.asarray(pose, dtype=float)
+        grip = np.asarray(grip, dtype=float)
+    except (TypeError, ValueError):
+        raise FormatError(path, "samples", "holds values that are not numbers") from None
+    if t.ndim != 1 or len(t) < 3:
+        raise FormatError(path, "samples.t", "needs at least 3 times")
+    if pose.shape != (len(t), 7):
+        raise FormatError(path, "samples.pose", "must hold one 7-number pose per time")
+    if grip.shape != t.shape or not np.all(np.isin(grip, (0, 1))):
+        raise FormatError(path, "samples.gripper", "must hold one 0 or 1 per time")
+    if np.any(np.diff(t) <= 0):
+        raise FormatError(path, "samples.t", "is not strictly increasing")
+    if not np.all(np.isfinite(pose)) or np.any(np.linalg.norm(pose[:, 3:], axis=1) < 1e-9):
+        raise FormatError(path, "samples.pose", "holds a non-finite value or a zero quaternion")
+    events = []
+    raw_events = data.get("events", [])
+    if not isinstance(raw_events, list):
+        raise FormatError(path, "events", "is not a list")
+    for k, ev in enumerate(raw_events):
+        for key in ("t", "kind", "text"):
+            if not isinstance(ev, dict) or key not in ev:
+                raise FormatError(path, f"events[{k}].{key}")
+        try:
+            et = float(ev["t"])
+        except (TypeError, ValueError):
+            raise FormatError(path, f"events[{k}].t", "is not a number") from None
+        events.append(DemoEvent(t=et, kind=str(ev["kind"]), text=str(ev["text"])))
+    events.sort(key=lambda e: e.t)
+    return Demonstration(rate_hz=rate, robot_start=robot_start, objects=objects, t=t, pose=pose,
+                         gripper=grip.astype(int), events=events, source=str(path))
+
+
+def load_demonstration(path) -> Demonstration:
+    """Read a `teachbot-demonstration/1` JSON file."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise FormatError(path, "format", f"cannot be read: the file is not valid JSON ({exc.msg})") from None
+    if not isinstance(data, dict):
+        raise FormatError(path, "format", "cannot be read: the file is not a JSON object")
+    return demonstration_from_dict(data, path)
+
+
+def demonstration_to_dict(demo: Demonstration) -> dict:
+    """The JSON object of a Demonstration (without ground truth)."""
+    return {
+        "format": FORMAT,
+        "rate_hz": demo.rate_hz,
+        "robot_start": list(demo.robot_start),
+        "objects": [{"name": o.name, "model": o.model, "pose": list(o.pose)} for o in demo.objects],
+        "samples": {"t": demo.t.tolist(), "pose": demo.pose.tolist(), "gripper": demo.gripper.tolist()},
+        "events": [{"t": e.t, "kind": e.kind, "text": e.text} for e in demo.events],
+    }

@@ -1,0 +1,291 @@
+"""Generalization of the demonstrated trajectory (§3.3.3.1).
+
+* docking poses for grasps and releases (Fig 3-4) and straight critical episodes;
+* the adjacent episodes bent smoothly into the new docking poses;
+* smoothing and time scaling under speed, acceleration and jerk limits → Γ_W (eq. 3-13);
+* Γ_W in every engaged object's frame (eq. 3-14) and object-oriented frame (eq. 3-15);
+* the blending indices h_k, b_k, p_k, q_k (§5.2.3) and weights λ1, λ2 (eqs. 3-17, 3-21).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+from scipy.spatial.transform import Rotation, Slerp
+
+from teachbot.learning.motion import consistent_signs, cumulative_distance, window_samples
+from teachbot.learning.parameters import LearningParameters
+
+
+@dataclass(frozen=True)
+class DockingPose:
+    """The docking pose paired with a grasp or a release (Fig 3-4)."""
+
+    kind: str  # "grasp" or "release"
+    object_index: int | None  # into demo.objects: the grasped object or the target
+    docking: tuple[float, ...]  # pose (x, y, z, qx, qy, qz, qw)
+    engaged: tuple[float, ...]  # grasping or releasing pose
+    start: int  # first sample of the critical episode (b_k)
+    end: int  # the sample where the hand acts (h_k)
+    rotation_kept: bool  # False when the rotation inside the critical episode was unintended (< 5°)
+
+
+@dataclass(frozen=True)
+class FrameTrajectory:
+    """Γ_W expressed in one frame: ``frame`` is that frame's pose in the world."""
+
+    kind: str  # "object" (eq. 3-14) or "object-oriented" (eq. 3-15)
+    object_index: int | None
+    engagement: int  # k, 0-based
+    frame: tuple[float, ...]
+    positions: np.ndarray
+    quaternions: np.ndarray
+
+    def to_world(self, frame: tuple[float, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Γ back in the world, through ``frame`` (default: the demonstration's own frame)."""
+        f = np.asarray(self.frame if frame is None else frame, dtype=float)
+        rot = Rotation.from_quat(f[3:])
+        pos = rot.apply(self.positions) + f[:3]
+        quat = (rot * Rotation.from_quat(self.quaternions)).as_quat()
+        return pos, quat
+
+
+@dataclass(frozen=True)
+class BlendingIndices:
+    """Sample indices of §5.2.3 for the k-th engagement: h_{k-1} < p_k, q_k < b_k ≤ h_k."""
+
+    previous: int  # h_{k-1} (0 for the first object)
+    p: int
+    q: int
+    b: int
+    h: int
+
+
+@dataclass
+class Blending:
+    lambda1: np.ndarray  # eq. 3-17
+    lambda2: np.ndarray  # eq. 3-21
+
+
+@dataclass
+class GeneralizedTrajectory:
+    """Γ_W (eq. 3-13) with everything adaptation needs."""
+
+    t: np.ndarray
+    positions: np.ndarray
+    quaternions: np.ndarray
+    docking: list[DockingPose]
+    critical: list[tuple[int, int]]
+    object_frames: list[FrameTrajectory] = field(default_factory=list)
+    oriented_frames: list[FrameTrajectory] = field(default_factory=list)
+    indices: list[BlendingIndices] = field(default_factory=list)
+    blending: Blending | None = None
+    time_scale: float = 1.0
+
+
+def _pose(p: np.ndarray, r: Rotation) -> tuple[float, ...]:
+    return tuple(float(v) for v in np.concatenate([p, r.as_quat()]))
+
+
+def docking_pose_for_grasp(docking_guess: np.ndarray, docking_rot: Rotation, grasp: np.ndarray,
+                           grasp_rot: Rotation, unintended_rad: float) -> tuple[np.ndarray, Rotation, bool]:
+    """Fig 3-4: the pose X(T_{i-1}) expressed in the grasp frame keeps only its X_E and Z_E
+    translations; its rotation is dropped when under ``unintended_rad`` (§6.2.1).
+    Returns the docking position, orientation and whether the rotation was kept."""
+    rel_t = grasp_rot.inv().apply(docking_guess - grasp)
+    rel_r = grasp_rot.inv() * docking_rot
+    kept = rel_r.magnitude() >= unintended_rad
+    rel_t = np.array([rel_t[0], 0.0, rel_t[2]])
+    return grasp + grasp_rot.apply(rel_t), (grasp_rot * rel_r if kept else grasp_rot), bool(kept)
+
+
+def docking_pose_for_release(docking_guess: np.ndarray, docking_rot: Rotation, release: np.ndarray,
+                             release_rot: Rotation, unintended_rad: float,
+                             normal: np.ndarray = np.array([0.0, 0.0, 1.0])) -> tuple[np.ndarray, Rotation, bool]:
+    """Only a translation along the target surface's normal (world Z, §5.2.3) separates the
+    docking pose from the release pose."""
+    along = float(np.dot(docking_guess - release, normal))
+    rel_r = release_rot.inv() * docking_rot
+    kept = rel_r.magnitude() >= unintended_rad
+    return release + along * normal, (docking_rot if kept else release_rot), bool(kept)
+
+
+def _straight(start_p, start_r: Rotation, end_p, end_r: Rotation, progress: np.ndarray):
+    """Samples on the straight line start → end at the given progress fractions (0..1)."""
+    pos = start_p[None, :] + progress[:, None] * (end_p - start_p)[None, :]
+    slerp = Slerp([0.0, 1.0], Rotation.concatenate([start_r, end_r]))
+    return pos, slerp(np.clip(progress, 0.0, 1.0))
+
+
+def _min_jerk(s: np.ndarray) -> np.ndarray:
+    s = np.clip(s, 0.0, 1.0)
+    return s ** 3 * (10 - 15 * s + 6 * s * s)
+
+
+def blending_indices(d: np.ndarray, engagements: list[tuple[int, int]], p_fraction: float,
+                     q_fraction: float) -> list[BlendingIndices]:
+    """p_k and q_k: the first samples after h_{k-1} where (d_i − d_{h_{k-1}}) / (d_{b_k} − d_{h_{k-1}})
+    reaches ``p_fraction`` (0.4) and ``q_fraction`` (0.25) (§5.2.3). ``engagements`` = [(b_k, h_k)]."""
+    out = []
+    prev = 0
+    for b, h in engagements:
+        span = d[b] - d[prev]
+
+        def at(fraction: float) -> int:
+            if b - prev <= 2 or span <= 0:
+                return min(prev + 1, b)
+            rel = (d[prev + 1:b] - d[prev]) / span
+            k = int(np.searchsorted(rel, fraction, side="left"))
+            return int(np.clip(prev + 1 + k, prev + 1, b - 1))
+
+        out.append(BlendingIndices(previous=prev, p=at(p_fraction), q=at(q_fraction), b=b, h=h))
+        prev = h
+    return out
+
+
+def _quintic(f: np.ndarray) -> np.ndarray:
+    f = np.clip(f, 0.0, 1.0)
+    return 6 * f ** 5 - 15 * f ** 4 + 10 * f ** 3
+
+
+def blending_weights(d: np.ndarray, indices: list[BlendingIndices]) -> Blending:
+    """λ1 (eq. 3-17) and λ2 (eq. 3-21) for every sample of Γ_W."""
+    n = len(d)
+    l1 = np.zeros(n)
+    l2 = np.zeros(n)
+    for ix in indices:
+        prev, p, q, b, h = ix.previous, ix.p, ix.q, ix.b, ix.h
+        lo = prev + 1 if prev > 0 else 0
+        seg = np.arange(lo, h + 1)
+        # eq. 3-17
+        den = d[b - 1] - d[p] if b - 1 > p else 0.0
+        f1 = (d[seg] - d[p]) / den if den > 0 else np.ones(len(seg))
+        lam1 = np.where(seg <= p, 0.0, np.where(seg <= b - 1, _quintic(f1), 1.0))
+        l1[seg] = lam1
+        # eq. 3-21
+        den2 = d[q] - d[prev]
+        f2 = (d[seg] - d[prev]) / den2 if den2 > 0 else np.ones(len(seg))
+        l2[seg] = np.where(seg <= q, 1.0 - _quintic(f2), 0.0)
+        l2[prev] = 1.0
+    return Blending(l1, l2)
+
+
+def _object_oriented_frame(pivot: np.ndarray, toward: np.ndarray) -> tuple[float, ...]:
+    """Fig 3-5: Z_G vertical through ``pivot``, X_G horizontal toward ``toward``."""
+    dx, dy = toward[0] - pivot[0], toward[1] - pivot[1]
+    yaw = float(np.arctan2(dy, dx)) if abs(dx) + abs(dy) > 1e-9 else 0.0
+    return _pose(np.asarray(pivot, dtype=float), Rotation.from_euler("z", yaw))
+
+
+def express_in(frame: tuple[float, ...], positions: np.ndarray, quaternions: np.ndarray):
+    """Poses in the world expressed in ``frame`` (eqs. 3-14, 3-15): F⁻¹ X_i."""
+    f = np.asarray(frame, dtype=float)
+    inv = Rotation.from_quat(f[3:]).inv()
+    return inv.apply(positions - f[:3]), (inv * Rotation.from_quat(quaternions)).as_quat()
+
+
+def _time_scale(t: np.ndarray, pos: np.ndarray, params: LearningParameters) -> float:
+    """Smallest uniform slow-down k ≥ 1 keeping speed, acceleration and jerk within limits."""
+    if len(t) < 4:
+        return 1.0
+    w = max(3, int(round(0.1 / max(float(np.median(np.diff(t))), 1e-6))) | 1)
+    v = uniform_filter1d(np.gradient(pos, t, axis=0), size=w, axis=0, mode="nearest")
+    a = uniform_filter1d(np.gradient(v, t, axis=0), size=w, axis=0, mode="nearest")
+    j = uniform_filter1d(np.gradient(a, t, axis=0), size=w, axis=0, mode="nearest")
+    vm = float(np.max(np.linalg.norm(v, axis=1)))
+    am = float(np.max(np.linalg.norm(a, axis=1)))
+    jm = float(np.max(np.linalg.norm(j, axis=1)))
+    return max(1.0, vm / params.max_speed_m_s, np.sqrt(am / params.max_acceleration_m_s2),
+               np.cbrt(jm / params.max_jerk_m_s3))
+
+
+def generalize_trajectory(result, params: LearningParameters | None = None) -> GeneralizedTrajectory:
+    """Γ_W and its frames from a successful LearningResult (§3.3.3.1)."""
+    params = params or LearningParameters()
+    demo = result.demo
+    ctx = result.votes.context
+    pos = ctx.positions.copy()
+    rot = Rotation.from_quat(ctx.quaternions)
+    quat = rot.as_quat()
+    episodes = result.episodes
+    ends = {e.end: i for i, e in enumerate(episodes)}
+    docking: list[DockingPose] = []
+    critical: list[tuple[int, int]] = []
+    d_demo = cumulative_distance(pos)
+    for g in result.engagements:
+        if g.kind not in ("close", "open") or g.index not in ends:
+            continue
+        ep = episodes[ends[g.index]]
+        b, h = ep.start, ep.end
+        if h - b < 2:
+            continue
+        eng_p, eng_r = pos[h].copy(), Rotation.from_quat(quat[h])
+        guess_p, guess_r = pos[b].copy(), Rotation.from_quat(quat[b])
+        if g.kind == "close":
+            dock_p, dock_r, kept = docking_pose_for_grasp(guess_p, guess_r, eng_p, eng_r,
+                                                          params.unintended_rotation_rad)
+        else:
+            dock_p, dock_r, kept = docking_pose_for_release(guess_p, guess_r, eng_p, eng_r,
+                                                            params.unintended_rotation_rad)
+        # bend the adjacent episode before into the new docking pose
+        prev_start = next((e.start for e in episodes if e.end == b), 0)
+        if b > prev_start:
+            idx = np.arange(prev_start, b + 1)
+            w = _min_jerk((idx - prev_start) / (b - prev_start))
+            delta_p = dock_p - pos[b]
+            delta_r = (dock_r * Rotation.from_quat(quat[b]).inv()).as_rotvec()
+            pos[idx] += w[:, None] * delta_p[None, :]
+            quat[idx] = (Rotation.from_rotvec(w[:, None] * delta_r[None, :]) * Rotation.from_quat(quat[idx])).as_quat()
+        # rebuild the critical episode as a straight line, same sample count, demonstrated progress
+        span = d_demo[h] - d_demo[b]
+        progress = (d_demo[b:h + 1] - d_demo[b]) / span if span > 0 else np.linspace(0.0, 1.0, h - b + 1)
+        line_p, line_r = _straight(dock_p, dock_r, eng_p, eng_r, progress)
+        pos[b:h + 1] = line_p
+        quat[b:h + 1] = line_r.as_quat()
+        docking.append(DockingPose("grasp" if g.kind == "close" else "release", g.object_index,
+                                   _pose(dock_p, dock_r), _pose(eng_p, eng_r), b, h, kept))
+        critical.append((b, h))
+    # smooth outside the critical episodes
+    inside = np.zeros(len(pos), dtype=bool)
+    for b, h in critical:
+        inside[b:h + 1] = True
+    w = window_samples(2 * params.filter_window_s, demo.rate_hz)
+    smooth_p = uniform_filter1d(pos, size=w, axis=0, mode="nearest")
+    signed = consistent_signs(quat)
+    smooth_q = uniform_filter1d(signed, size=w, axis=0, mode="nearest")
+    smooth_q /= np.linalg.norm(smooth_q, axis=1, keepdims=True)
+    pos = np.where(inside[:, None], pos, smooth_p)
+    quat = np.where(inside[:, None], signed, smooth_q)
+    k = _time_scale(demo.t, pos, params)
+    t = demo.t[0] + (demo.t - demo.t[0]) * k
+    out = GeneralizedTrajectory(t=t, positions=pos, quaternions=quat, docking=docking, critical=critical,
+                                time_scale=float(k))
+    # frames (eqs. 3-14, 3-15) for every engagement, in order
+    start_p = pos[0]
+    prev_obj_p = None
+    eng_pairs = []
+    for k_idx, g in enumerate(result.engagements):
+        if g.object_index is None:
+            continue
+        obj = demo.objects[g.object_index]
+        frame = tuple(obj.pose)
+        op, oq = express_in(frame, pos, quat)
+        out.object_frames.append(FrameTrajectory("object", g.object_index, k_idx, frame, op, oq))
+        pivot = start_p if prev_obj_p is None else prev_obj_p
+        oframe = _object_oriented_frame(pivot, obj.position)
+        gp, gq = express_in(oframe, pos, quat)
+        out.oriented_frames.append(FrameTrajectory("object-oriented", g.object_index, k_idx, oframe, gp, gq))
+        prev_obj_p = obj.position
+        crit = next(((b, h) for b, h in critical if h == g.index), (g.index, g.index))
+        eng_pairs.append(crit)
+    d = cumulative_distance(pos)
+    eng_pairs = [(b, h) for b, h in eng_pairs if b > 0]
+    monotone = []
+    for b, h in eng_pairs:
+        if not monotone or b > monotone[-1][1]:
+            monotone.append((b, h))
+    out.indices = blending_indices(d, monotone, params.blend_p_fraction, params.blend_q_fraction)
+    out.blending = blending_weights(d, out.indices)
+    return out

@@ -1,0 +1,317 @@
+"""The one-shot learner: segmentation → elimination → assignment, with retry (§3.3.1–3.3.2)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from teachbot.learning.demonstration import Demonstration
+from teachbot.learning.engagement import (
+    EngagedObject,
+    Engagement,
+    engagement_episode,
+    find_engagements,
+    infer_object_names,
+)
+from teachbot.learning.episodes import Episode, build_episodes, eliminate_false_episodes, episode_validity, key_events
+from teachbot.learning.generalization import generalize_trajectory
+from teachbot.learning.matching import MOTION_TABLE, EpisodeScene, expectation_for, match_probability
+from teachbot.learning.objective import AssignmentProblem
+from teachbot.learning.optimizers import AssignmentResult, coarse_to_fine, dynamic_program
+from teachbot.learning.parameters import LearningParameters
+from teachbot.learning.segmentation import SegmentationPoints, Votes, compute_votes, segmentation_points
+from teachbot.learning.signals import SegmentationSignal
+from teachbot.learning.structure import generalize_structure
+from teachbot.learning.task import TaskStructure
+
+LEARNING_FORMAT = "teachbot-learning/1"
+SKILL_NAMES = {"close": "close hand", "open": "open hand", "pour": "pour"}
+
+
+@dataclass(frozen=True)
+class PrimitiveSpan:
+    """The time span of the demonstration assigned to one primitive subtask."""
+
+    primitive: str
+    start: float
+    end: float
+    first_episode: int | None
+    last_episode: int | None
+
+
+@dataclass(frozen=True)
+class PrimitiveSkill:
+    skill: str  # "close hand", "open hand", "pour"
+    t: float
+    index: int
+    primitive: str | None = None
+
+
+@dataclass
+class Attempt:
+    """One pass at a δ_T factor."""
+
+    threshold_factor: float
+    points: SegmentationPoints
+    kept: list[int]
+    removed: list[int]
+    episodes: list[Episode]
+    problem: AssignmentProblem
+    result: AssignmentResult
+
+
+@dataclass
+class LearningResult:
+    success: bool
+    score: float
+    task: TaskStructure
+    demo: Demonstration
+    votes: Votes
+    attempts: list[Attempt]
+    episodes: list[Episode]
+    assignment: tuple[int, ...]
+    spans: list[PrimitiveSpan]
+    engagements: list[Engagement]
+    objects: list[EngagedObject]
+    skills: list[PrimitiveSkill]
+    seconds: float
+    generalization: object | None = None
+    structure: object | None = None
+    chosen: int = -1  # index of the attempt whose result this is
+
+    @property
+    def final(self) -> Attempt:
+        return self.attempts[self.chosen]
+
+    @property
+    def segmentation_times(self) -> list[float]:
+        t = self.demo.t
+        return [float(t[i]) for i in self.final.kept]
+
+    @property
+    def removed_times(self) -> list[float]:
+        t = self.demo.t
+        return [float(t[i]) for i in self.final.removed]
+
+    def primitive_at(self, times: np.ndarray) -> np.ndarray:
+        """Index of the primitive each time belongs to (per-sample labelling)."""
+        ends = np.array([s.end for s in self.spans])
+        idx = np.searchsorted(ends, np.asarray(times, dtype=float), side="left")
+        return np.clip(idx, 0, len(self.spans) - 1)
+
+    def to_json(self) -> dict:
+        """The `teachbot-learning/1` object of the design brief."""
+        return {
+            "format": LEARNING_FORMAT,
+            "success": bool(self.success),
+            "score": float(self.score),
+            "segmentation_points": self.segmentation_times,
+            "removed_points": self.removed_times,
+            "episodes": [{"start": e.t_start, "end": e.t_end, "p_valid": float(e.p_valid)} for e in self.episodes],
+            "assignment": [{"primitive": s.primitive, "start": s.start, "end": s.end} for s in self.spans],
+            "objects": [{"name": o.name, "engaged_at": o.engaged_at, "name_inferred": o.name_inferred}
+                        for o in self.objects],
+            "primitive_skills": [{"skill": s.skill, "t": s.t} for s in self.skills],
+            "seconds": float(self.seconds),
+        }
+
+
+def cue_boundaries(votes: Votes, episodes: list[Episode], window_s: float) -> np.ndarray:
+    """cue_after[i] = 1 when the boundary after E_i is the segmentation point T_l^V of a vocal
+    cue (eq. 3-11): the last one before the cue (teachers respond late) within ``window_s``,
+    else the nearest within it; a hand action next to the cue takes precedence. A cue announcing the first
+    step marks the start of the demonstration, not a transition, and is not counted."""
+    out = np.zeros(len(episodes), dtype=int)
+    demo = votes.context.demo
+    cues = [e.t for e in demo.events_of("cue") if "first" not in e.text.lower()]
+    if not cues or len(episodes) < 2:
+        return out
+    ends = np.array([e.t_end for e in episodes[:-1]])
+    keyed = np.array([bool(set(e.events) & {"close", "open"}) for e in episodes[:-1]])
+    for c in cues:
+        gap = np.abs(ends - c)
+        near = int(np.argmin(gap))
+        before = np.flatnonzero((ends <= c + 0.25) & (gap <= window_s))
+        if len(before):
+            near = int(before[-1])  # a teacher speaks after the transition (response delay, §3.3.1.1)
+        if keyed.any():
+            # a cue beside a hand action refers to that transition
+            k = int(np.argmin(np.where(keyed, gap, np.inf)))
+            if gap[k] <= window_s / 2:
+                near = k
+        if gap[near] <= window_s:
+            out[near] = 1
+    return out
+
+
+def build_problem(votes: Votes, episodes: list[Episode], engagements: list[Engagement],
+                  task: TaskStructure, params: LearningParameters, table=MOTION_TABLE) -> AssignmentProblem:
+    """Tabulate P(E_i, S_j) (eq. 3-7), hand actions, cue boundaries and named engagements."""
+    demo = votes.context.demo
+    prims = task.primitives
+    n, m = len(episodes), len(prims)
+    positions = {}
+    for o in demo.objects:
+        if o.name and o.name not in positions:
+            positions[o.name] = o.position
+    lengths = np.array([e.path_length for e in episodes])
+    scene = EpisodeScene(positions, float(np.sum(lengths ** 2) / max(np.sum(lengths), 1e-12)),
+                         votes.context.positions, params.gripper_length_m, votes.mean_speed)
+    engaged_in: list[list[str | None]] = [[] for _ in range(n)]
+    for g in engagements:
+        name = demo.objects[g.object_index].name if g.object_index is not None else None
+        engaged_in[engagement_episode(g, episodes)].append(name)
+    likelihood = np.zeros((n, m))
+    named = np.zeros((n, m), dtype=int)
+    expectations = [expectation_for(p, table) for p in prims]
+    for i, e in enumerate(episodes):
+        for j, p in enumerate(prims):
+            likelihood[i, j] = match_probability(e, p, expectations[j], scene, tuple(engaged_in[i]))
+            names = set(p.slots.object_names())
+            named[i, j] = sum(1 for nm in engaged_in[i] if nm and nm in names)
+    joint = likelihood * np.array([e.p_valid for e in episodes])[:, None] if n else likelihood
+    return AssignmentProblem(joint=joint, hands=[tuple(h for h in e.events if h in ("close", "open"))
+                                                 for e in episodes],
+                             required=[tuple(p.hand_actions) for p in prims],
+                             cue_after=cue_boundaries(votes, episodes, params.cue_window_s), named=named,
+                             kappa=params.kappa, likelihood=likelihood)
+
+
+class Learner:
+    """Learns a demonstrated task; configuration through the constructor only.
+
+    optimizer: "dp" (exact dynamic program) or "coarse-to-fine" (Table 3-1).
+    """
+
+    def __init__(self, params: LearningParameters | None = None,
+                 signals: Sequence[SegmentationSignal] | None = None, optimizer: str = "dp",
+                 generalize: bool = True, motion_table=MOTION_TABLE) -> None:
+        self.params = params or LearningParameters()
+        self.signals = signals
+        if optimizer not in ("dp", "coarse-to-fine"):
+            raise ValueError("optimizer is 'dp' or 'coarse-to-fine'")
+        self.optimizer = optimizer
+        self.generalize = generalize
+        self.motion_table = motion_table
+
+    def _optimize(self, problem: AssignmentProblem, hints) -> AssignmentResult:
+        if self.optimizer == "dp":
+            return dynamic_program(problem)
+        return coarse_to_fine(problem, hints, self.params.brute_force_limit)
+
+    def learn(self, demo: Demonstration, task: TaskStructure,
+              stepwise_ends: Sequence[tuple[str, float]] = ()) -> LearningResult:
+        """Segment, eliminate, assign; on J(χ*) < −κ2/2 lower δ_T and retry (§3.3.2).
+
+        ``stepwise_ends`` are (primitive name, time in this demonstration) pairs from
+        step-by-step teaching; they become one more coarse hypothesis.
+        """
+        started = time.perf_counter()
+        p = self.params
+        votes = compute_votes(demo, p, self.signals)
+        events = key_events(votes)
+        engagements = find_engagements(demo, votes.context.positions, events, p.engagement_radius_m)
+        attempts: list[Attempt] = []
+        limit = -p.kappa[1] / 2.0
+        for factor in (p.vote_threshold_factor,) + tuple(p.retry_vote_threshold_factors):
+            points = segmentation_points(votes, factor)
+            elim = eliminate_false_episodes(votes, points.indices, events, p.episode_threshold_factor)
+            episodes = build_episodes(votes, elim.points, events)
+            for e, pv in zip(episodes, episode_validity(episodes, votes.mean_speed, p.eta)):
+                e.p_valid = float(pv)
+            problem = build_problem(votes, episodes, engagements, task, p, self.motion_table)
+            hints = self._hints(stepwise_ends, task, episodes)
+            result = self._optimize(problem, hints)
+            attempts.append(Attempt(factor, points, elim.points, elim.removed, episodes, problem, result))
+            if result.score >= limit and strained_subtasks(problem, result.assignment, p.strained_likelihood) == 0:
+                break
+        final = _chosen(attempts, limit, p.strained_likelihood)
+        success = final.result.score >= limit
+        spans = _spans(task, final.episodes, final.result.assignment, demo)
+        objects = infer_object_names(demo, engagements, final.episodes, list(final.result.assignment),
+                                     task.primitives)
+        skills = []
+        for ev in events:
+            ep = engagement_episode(Engagement(ev.index, 0.0, ev.kind, None), final.episodes)
+            prim = task.primitives[final.result.assignment[ep]].name if final.episodes else None
+            skills.append(PrimitiveSkill(SKILL_NAMES[ev.kind], float(demo.t[ev.index]), ev.index, prim))
+        out = LearningResult(success=success, score=final.result.score, task=task, demo=demo, votes=votes,
+                             attempts=attempts, episodes=final.episodes, assignment=final.result.assignment,
+                             spans=spans, engagements=engagements, objects=objects, skills=skills, seconds=0.0,
+                             chosen=attempts.index(final))
+        if success and self.generalize:
+            out.generalization = generalize_trajectory(out, p)
+            out.structure = generalize_structure(out)
+        out.seconds = time.perf_counter() - started
+        return out
+
+    @staticmethod
+    def _hints(stepwise_ends, task: TaskStructure, episodes: list[Episode]) -> list[list[tuple[int, int]]]:
+        if not stepwise_ends or not episodes:
+            return []
+        names = [pr.name for pr in task.primitives]
+        anchors = []
+        for name, t_end in stepwise_ends:
+            if name not in names:
+                continue
+            j = names.index(name)
+            i = next((k for k, e in enumerate(episodes) if e.t_start < t_end <= e.t_end), len(episodes) - 1)
+            if not anchors or (i > anchors[-1][0] and j > anchors[-1][1]):
+                anchors.append((i, j))
+        return [anchors] if anchors else []
+
+
+def strained_subtasks(problem: AssignmentProblem, assignment: Sequence[int], below: float = 0.65) -> int:
+    """Subtasks none of whose episodes matches them well (every P(S|E) < ``below``).
+
+    Such a subtask was given an episode only because it needed one: a segmentation
+    point is probably missing, so the learner also tries a lower δ_T (§3.3.2 lowers
+    δ_T when the assignment fails; this extends the same remedy to a strained one).
+    """
+    if problem.likelihood is None:
+        return 0
+    best = np.zeros(problem.n_primitives)
+    for i, j in enumerate(assignment):
+        best[j] = max(best[j], problem.likelihood[i, j])
+    return int(np.sum(best < below))
+
+
+def _chosen(attempts: list[Attempt], limit: float, below: float) -> Attempt:
+    """The successful attempt with the fewest strained subtasks (highest δ_T on ties),
+    else the last attempt."""
+    good = [a for a in attempts if a.result.score >= limit]
+    if not good:
+        return attempts[-1]
+    return min(good, key=lambda a: strained_subtasks(a.problem, a.result.assignment, below))
+
+
+def _spans(task: TaskStructure, episodes: list[Episode], assignment: Sequence[int],
+           demo: Demonstration) -> list[PrimitiveSpan]:
+    """Contiguous primitive spans covering the demonstration, in primitive order.
+
+    A primitive left without an episode (a failed assignment) gets an empty span at
+    the boundary where it would sit.
+    """
+    out = []
+    cursor = float(demo.t[0])
+    for j, prim in enumerate(task.primitives):
+        mine = [i for i, a in enumerate(assignment) if a == j]
+        if mine:
+            end = episodes[mine[-1]].t_end
+            out.append(PrimitiveSpan(prim.name, cursor, end, mine[0], mine[-1]))
+            cursor = end
+        else:
+            out.append(PrimitiveSpan(prim.name, cursor, cursor, None, None))
+    if out:
+        last = out[-1]
+        out[-1] = PrimitiveSpan(last.primitive, last.start, float(demo.t[-1]), last.first_episode, last.last_episode)
+    return out
+
+
+def learn(demo: Demonstration, task: TaskStructure, params: LearningParameters | None = None,
+          optimizer: str = "dp") -> LearningResult:
+    """Convenience wrapper around ``Learner``."""
+    return Learner(params, optimizer=optimizer).learn(demo, task)

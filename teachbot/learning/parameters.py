@@ -1,0 +1,91 @@
+"""Learning parameters of the reference (§5.2.3), gathered in one value object.
+
+Every threshold that depends on the demonstration is stored as a factor of a
+statistic of that demonstration (mean MSV, mean vote, mean episode probability,
+mean speed), so nothing is tied to one teacher's speed or one task's length.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SignalParameters:
+    """Weight w_k (eq. 3-4) and proximity factor of one segmentation signal.
+
+    The proximity factor ``spread`` gives c_k = 1 / (spread · V̄²) of eq. 3-3,
+    where V̄ is the mean linear speed of the demonstration (§5.2.3).
+    """
+
+    weight: float
+    spread: float
+
+
+@dataclass(frozen=True)
+class LearningParameters:
+    """All parameters of §5.2.3 (SI units: metres, seconds, radians)."""
+
+    gripper_length_m: float = 0.070
+    #: averaging filter applied to the recorded trajectory before eq. 3-1
+    filter_window_s: float = 0.3
+    #: δ_MSV = factor · mean MSV (eq. 3-2)
+    msv_threshold_factor: float = 1.0
+    #: beyond eq. 3-2: a local minimum above δ_MSV is still a candidate when it lies
+    #: below this fraction of the lower of its two neighbouring supra-mean peaks
+    #: (a clear valley between two movements that overlap); None keeps eq. 3-2 exact
+    msv_valley_ratio: float | None = 0.35
+    #: a local MSV minimum is a minimum of the motion, not a ripple of the tracking
+    #: noise, when the MSV around it rises at least this many times above it
+    msv_min_depth_ratio: float = 2.0
+    msv: SignalParameters = SignalParameters(weight=0.10, spread=50.0)
+    gripper: SignalParameters = SignalParameters(weight=0.56, spread=2.0)
+    cue: SignalParameters = SignalParameters(weight=0.15, spread=1800.0)
+    pour: SignalParameters = SignalParameters(weight=0.19, spread=200.0)
+    #: μ of MSV candidates (§5.2.3): beside MSV maxima, then by depth
+    mu_beside_maximum: float = 1.0
+    mu_deep: float = 0.7
+    mu_medium: float = 0.3
+    mu_shallow: float = 0.1
+    #: δ_T = factor · mean v(t) (eq. 3-5)
+    vote_threshold_factor: float = 0.6
+    #: successive factors tried when the assignment fails (§3.3.2: lower δ_T and retry)
+    retry_vote_threshold_factors: tuple[float, ...] = (0.3, 0.15)
+    #: beyond §3.3.2: a successful assignment that gives some subtask only episodes matching
+    #: it below this P(S|E) is "strained" (a segmentation point is probably missing); the
+    #: lower δ_T are then tried too and the least strained successful attempt is kept
+    strained_likelihood: float = 0.65
+    #: δ_E = factor · mean P(E) (eq. 3-6)
+    episode_threshold_factor: float = 0.3
+    #: a segmentation point is "very close" to a vocal cue within this time (eq. 3-11)
+    cue_window_s: float = 2.5
+    #: κ1..κ4 of eq. 3-8
+    kappa: tuple[float, float, float, float] = (10000.0, 100.0, 1.0, 5.0)
+    #: rotations smaller than this inside a critical episode are unintended (§6.2.1)
+    unintended_rotation_rad: float = 0.0872664626  # 5 degrees
+    #: blending indices p_k and q_k as fractions of the distance (§5.2.3)
+    blend_p_fraction: float = 0.4
+    blend_q_fraction: float = 0.25
+    #: limits for the generalized trajectory Γ_W (eq. 3-13)
+    max_speed_m_s: float = 0.5
+    max_acceleration_m_s2: float = 2.0
+    max_jerk_m_s3: float = 20.0
+    #: an object counts as engaged when the tool is within this distance of it
+    engagement_radius_m: float = 0.25
+    #: brute-force groups larger than this many assignments are refused
+    brute_force_limit: int = 200_000
+
+    @property
+    def eta(self) -> float:
+        """η of eq. 3-1: (gripper length)² converts squared angular speed to squared linear speed."""
+        return self.gripper_length_m ** 2
+
+    @property
+    def delta_a(self) -> float:
+        """δ_A of eq. 3-5: the gripper length."""
+        return self.gripper_length_m
+
+    @property
+    def delta_n(self) -> float:
+        """δ_N of eq. 3-5: a third of the gripper length."""
+        return self.gripper_length_m / 3.0

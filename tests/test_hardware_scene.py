@@ -1,0 +1,57 @@
+import json
+
+import pytest
+from scipy.spatial.transform import Rotation
+
+from teachbot.errors import FormatError, TeachbotError
+from teachbot.hardware.scene import PLATFORM_TOP_Z, list_scene_names, load_scene
+
+
+def test_every_named_scene_loads():
+    names = list_scene_names()
+    assert "lay_out_table_setup_10" in names and "pour_liquid_setup_1" in names
+    for name in names:
+        scene = load_scene(name)
+        assert scene.name == name
+        assert scene.find("table").model == "platform"
+
+
+def test_demonstration_setup_converts_mm_and_degrees():
+    scene = load_scene("lay_out_table_demo")
+    placemat = scene.find("placemat")
+    assert placemat.pose[:2] == pytest.approx((0.536, -0.316))
+    assert placemat.pose[2] == pytest.approx(PLATFORM_TOP_Z)
+    yaw = Rotation.from_quat(placemat.pose[3:]).as_euler("xyz", degrees=True)[2]
+    assert yaw == pytest.approx(44.0)
+    start = Rotation.from_quat(scene.robot_start[3:]).as_euler("xyz", degrees=True)
+    assert start == pytest.approx([0, 50, 0], abs=1e-9)
+    assert scene.robot_start[:3] == pytest.approx((0.489, 0.0, 0.446))
+
+
+def test_test_setup_adds_differences_and_raises_supports():
+    scene = load_scene("lay_out_table_setup_8")
+    knife = scene.find("knife")
+    assert knife.pose[:2] == pytest.approx((0.578, 0.251))
+    assert knife.pose[2] == pytest.approx(PLATFORM_TOP_Z + 0.049)
+    small_dz = load_scene("lay_out_table_setup_1").find("knife")
+    assert small_dz.pose[2] == pytest.approx(PLATFORM_TOP_Z)
+    yaw = Rotation.from_quat(scene.find("fork").pose[3:]).as_euler("xyz", degrees=True)[2]
+    assert yaw == pytest.approx(28.0)
+
+
+def test_scene_file_round_trip_and_errors(tmp_path):
+    scene = load_scene("pour_liquid_setup_3")
+    path = tmp_path / "s.json"
+    scene.save(path)
+    again = load_scene(path)
+    assert [(o.name, o.model) for o in again.objects] == [(o.name, o.model) for o in scene.objects]
+    for a, b in zip(again.objects, scene.objects):
+        assert a.pose == pytest.approx(b.pose)
+    assert again.robot_start == pytest.approx(scene.robot_start)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"format": "teachbot-scene/1", "objects": [{"model": "cup"}], "robot_start": [0] * 7}))
+    with pytest.raises(FormatError) as info:
+        load_scene(bad)
+    assert info.value.key == "objects[0].pose" and "bad.json" in str(info.value)
+    with pytest.raises(TeachbotError, match="no scene called"):
+        load_scene("kitchen")
