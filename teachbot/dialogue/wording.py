@@ -258,6 +258,35 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "step_kept": "Thank you. Tell me the next subtask, or go to the next teaching and learning stage.",
     "which_subtask_first": "Please tell me first which subtask you will show, for example 'the next subtask is pick up knife'.",
     "stepwise_what_next": "Tell me the next subtask to teach, or say 'go to the next teaching and learning stage'.",
+    # stage 5
+    "learning_entered": "We are now in the learning stage. I am learning the task from your demonstration.",
+    "no_demonstration": ("I have no demonstration of this task yet. Please go to the demonstrate task in whole "
+                         "stage and show it to me."),
+    "learning_failed_input": lambda problem: f"I could not use the demonstration: {problem}",
+    "learned_report": lambda segments, seconds, skills, objects: (
+        f"I have learned the task in {seconds:.1f} seconds. The demonstration has {plural(segments, 'segment')}."
+        + (" The hand skills are " + listing([f"{s} at {t:.1f} seconds" for s, t in skills]) + "." if skills else "")
+        + (" I engaged " + listing([f"{n} at {t:.1f} seconds" for n, t in objects]) + "." if objects else "")),
+    "learning_needs_help": lambda primitives: (
+        "I could not match the demonstration to the subtasks you introduced. Please help me: I will go through "
+        f"the {plural(primitives, 'subtask')} one by one. Say 'yes' if a segment is right, 'the next segment "
+        "should belong to' a subtask, or 'segmentation move forward' or 'backward'."),
+    "segment_belongs": lambda index, name, start, end: (
+        f"Segment {index}, from {start:.1f} to {end:.1f} seconds, belongs to {name}. Is this right?"),
+    "segment_paused": lambda name, start: f"Paused at the segment of {name}, which starts at {start:.1f} seconds.",
+    "how_to_correct": lambda name: (f"Tell me which subtask it belongs to, for example 'the last segment should "
+                                    f"belong to {name}', or say 'segmentation move forward'."),
+    "unknown_primitive": lambda name, names: (f"{name} is not one of the primitive subtasks; they are "
+                                              f"{listing(names)}."),
+    "segment_already": lambda name: f"That segment already belongs to {name}.",
+    "segment_reassigned": lambda name: f"All right, that segment belongs to {name} now.",
+    "first_segment_fixed": "The first segment starts with the demonstration; it cannot move.",
+    "boundary_moved": lambda name, start: f"{name} now starts at {start:.1f} seconds. Is this right?",
+    "partition_confirmed": "Thank you. I have saved the corrected segmentation.",
+    "propose_relationship": lambda name, relationship: (
+        f"I think the steps of {name} can be done " + ("in any order" if relationship == "any_order"
+                                                     else "optionally") + ". Is this right?"),
+    "learning_done": "I have saved what I learned. We are going to the next teaching and learning stage.",
     # dialogue manager
     "cant_now": lambda examples: f"I can't do that now; here you can say: {listing(examples, 'or')}.",
     "not_understood": "Sorry, I did not understand that. Say 'what can I say' to hear what works here.",

@@ -354,6 +354,23 @@ class KnowledgeBase:
             return [d.record for d in Demonstration.select().where(Demonstration.task == task_id)
                     .order_by(Demonstration.id)]
 
+    def demonstration_entries(self, task_id: int) -> list[tuple[int | None, dict]]:
+        """(node id or None for a whole demonstration, record), oldest first."""
+        with self.bound():
+            return [(d.node_id, d.record) for d in Demonstration.select().where(Demonstration.task == task_id)
+                    .order_by(Demonstration.id)]
+
+    def save_record(self, task_id: int, kind: str, record: dict, node_id: int | None = None) -> None:
+        """A learned JSON record (e.g. the learning result) for the task."""
+        with self._tx():
+            Artefact.create(task=task_id, node=node_id, kind=kind, data=None, meta=record, created=_now())
+
+    def load_record(self, task_id: int, kind: str) -> dict | None:
+        with self.bound():
+            row = (Artefact.select().where((Artefact.task == task_id) & (Artefact.kind == kind))
+                   .order_by(Artefact.id.desc()).first())
+        return None if row is None else row.meta
+
     def save_array(self, task_id: int, kind: str, array, node_id: int | None = None, meta: dict | None = None) -> None:
         import numpy as np
 

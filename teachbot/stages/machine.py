@@ -10,6 +10,7 @@ from teachbot.stages.background import BackgroundStage
 from teachbot.stages.base import Stage
 from teachbot.stages.greeting import ExplorationStage, GreetingStage
 from teachbot.stages.introduction import IntroductionStage
+from teachbot.stages.learning import LearningStage
 from teachbot.stages.unavailable import UnavailableStage
 
 FINISHED = "finished"
@@ -35,7 +36,7 @@ def build_stages() -> dict[str, Stage]:
         GreetingStage(), ExplorationStage(), BackgroundStage(), IntroductionStage(),
         UnavailableStage("stepwise", "teach task step by step", "the simulated arm and teleoperation"),
         UnavailableStage("demonstration", "demonstrate task in whole", "the simulated arm and teleoperation"),
-        UnavailableStage("learning", "robot learning", "a demonstration and the learner"),
+        LearningStage(),
         UnavailableStage("practice", "practice task", "the simulated arm and the learned task"),
     ]
     return {s.name: s for s in stages}

@@ -1,0 +1,193 @@
+"""Stage 5: the robot learns the demonstrated task (§3.3.1–3.3.3) and asks for help when it fails (§7.1.1.4).
+
+The learner segments the kept demonstration, assigns the episodes to the
+introduced primitive subtasks and generalizes the result. The robot reports in
+plain words what it found, proposes how sibling subtasks relate (for the teacher
+to confirm) and saves everything in the knowledge base. When the assignment
+fails, or the teacher disagrees, the teacher corrects it by voice: "the next
+segment should belong to X", "segmentation move forward/backward".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from typing import TYPE_CHECKING, Any
+
+from teachbot import intents as I
+from teachbot.knowledge.base import NodeRecord
+from teachbot.stages.base import Stage, StageContext
+
+if TYPE_CHECKING:
+    from teachbot.learning.task import TaskStructure
+
+SEGMENT_SHIFT_S = 0.5  # "segmentation move forward/backward" moves the boundary by this much
+
+
+def task_structure(root: NodeRecord) -> "TaskStructure":
+    """The learner's view of a task tree from the knowledge base (slots as stored at introduction)."""
+    from teachbot.learning.task import Slots, TaskNode, task_from_tree
+
+    def convert(node: NodeRecord) -> TaskNode:
+        raw = node.slots or {}
+        slots = Slots(**{k: raw.get(k) for k in ("action", "dir_prep", "modifier", "object", "source", "target")})
+        if node.is_primitive:
+            return TaskNode(name=node.name, slots=slots, hand_actions=tuple(node.hand_actions or ()), primitive=True)
+        return TaskNode(name=node.name, slots=slots, children=[convert(c) for c in node.children])
+
+    return task_from_tree(convert(root))
+
+
+@dataclass
+class _Review:
+    """The partition the teacher is going through: primitive names and their (start, end) times."""
+
+    spans: list[list] = field(default_factory=list)  # [name, start, end]
+    position: int = 0  # the segment the robot announced last
+    proposals: list[tuple[str, str]] = field(default_factory=list)  # (node name, relationship) to confirm
+
+
+class LearningStage(Stage):
+    name = "learning"
+    title = "robot learning"
+    accepts = frozenset({"yes", "no", "assign_segment", "segmentation_move", "pause"})
+    examples = ("yes", "the next segment should belong to grasp knife", "segmentation move forward",
+                "go to the demonstrate task in whole stage")
+
+    def __init__(self, learner: Any = None) -> None:
+        self._learner = learner  # made on first use: the learner's numpy/scipy imports slow start-up
+
+    @property
+    def learner(self):
+        if self._learner is None:
+            from teachbot.learning.learner import Learner
+
+            self._learner = Learner()
+        return self._learner
+
+    def enter(self, ctx: StageContext) -> None:
+        ctx.memory.pop("learning", None)
+        ctx.say("learning_entered")
+        entries = [rec for node, rec in ctx.kb.demonstration_entries(ctx.task_id) if node is None]
+        if not entries:
+            ctx.say("no_demonstration")
+            return
+        root = ctx.kb.task(ctx.task_id).root
+        if not root.primitives():
+            ctx.say("no_structure")
+            return
+        from teachbot.learning.demonstration import demonstration_from_dict
+
+        try:
+            demo = demonstration_from_dict(entries[-1])
+            result = self.learner.learn(demo, task_structure(root))
+        except Exception as exc:  # a broken record must not end the teaching
+            from teachbot.errors import describe
+
+            ctx.say("learning_failed_input", problem=describe(exc))
+            return
+        review = _Review(spans=[[s.primitive, s.start, s.end] for s in result.spans])
+        ctx.memory["learning"] = review
+        ctx.memory["learning_result"] = result
+        if result.success:
+            ctx.say("learned_report", segments=len(result.episodes), seconds=result.seconds,
+                    skills=[(s.skill, s.t) for s in result.skills],
+                    objects=[(o.name or "an object", o.engaged_at) for o in result.objects])
+            self._save(ctx, review, result)
+            if result.structure is not None:
+                review.proposals = [(n, r) for n, r in result.structure.relationships.items() if r != "sequential"]
+            self._next_proposal(ctx, review)
+        else:
+            ctx.say("learning_needs_help", primitives=len(review.spans))
+            review.position = 0
+            self._announce(ctx, review)
+
+    # ---------------------------------------------------------------- dialogue
+    def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
+        review: _Review | None = ctx.memory.get("learning")
+        if review is None:
+            ctx.say("no_demonstration")
+            return None
+        if review.proposals and isinstance(intent, (I.Yes, I.No)):
+            node_name, relationship = review.proposals.pop(0)
+            if isinstance(intent, I.Yes):
+                node = next(n for n in ctx.kb.task(ctx.task_id).root.walk() if n.name == node_name)
+                ctx.kb.set_relationship(node.id, relationship)
+            return self._next_proposal(ctx, review)
+        if isinstance(intent, I.AssignSegment):
+            return self._reassign(intent, ctx, review)
+        if isinstance(intent, I.SegmentationMove):
+            return self._shift(intent.direction, ctx, review)
+        if isinstance(intent, I.PauseHere):
+            ctx.say("segment_paused", name=review.spans[review.position][0], start=review.spans[review.position][1])
+            return None
+        if isinstance(intent, I.Yes):
+            if review.position < len(review.spans) - 1:
+                review.position += 1
+                self._announce(ctx, review)
+                return None
+            self._save(ctx, review, ctx.memory.get("learning_result"))
+            ctx.say("partition_confirmed")
+            return "next"
+        if isinstance(intent, I.No):
+            ctx.say("how_to_correct", name=review.spans[review.position][0])
+            return None
+        return None
+
+    def _next_proposal(self, ctx: StageContext, review: _Review) -> str | None:
+        if review.proposals:
+            node_name, relationship = review.proposals[0]
+            ctx.say("propose_relationship", name=node_name, relationship=relationship)
+            return None
+        ctx.say("learning_done")
+        return "next"
+
+    def _announce(self, ctx: StageContext, review: _Review) -> None:
+        name, start, end = review.spans[review.position]
+        ctx.say("segment_belongs", index=review.position + 1, name=name, start=start, end=end)
+
+    def _reassign(self, intent: I.AssignSegment, ctx: StageContext, review: _Review) -> str | None:
+        names = [s[0] for s in review.spans]
+        if intent.primitive not in names:
+            ctx.say("unknown_primitive", name=intent.primitive, names=names)
+            return None
+        target = names.index(intent.primitive)
+        here = review.position + (1 if intent.which == "next" else 0)
+        here = min(here, len(names) - 1)
+        if target == here:
+            ctx.say("segment_already", name=intent.primitive)
+            return None
+        # Primitive order is fixed (eq. 3-8a): assigning segment `here` to `target` moves the boundary
+        # between them, giving the neighbours' time to the named primitive.
+        if target < here:
+            review.spans[target][2] = review.spans[here][2]
+            for k in range(target + 1, here + 1):
+                review.spans[k][1] = review.spans[k][2] = review.spans[target][2]
+        else:
+            review.spans[target][1] = review.spans[here][1]
+            for k in range(here, target):
+                review.spans[k][1] = review.spans[k][2] = review.spans[target][1]
+        review.position = target
+        ctx.say("segment_reassigned", name=intent.primitive)
+        self._announce(ctx, review)
+        return None
+
+    def _shift(self, direction: str, ctx: StageContext, review: _Review) -> str | None:
+        """Move the start of the announced segment (its boundary with the one before) in time."""
+        j = review.position
+        if j == 0:
+            ctx.say("first_segment_fixed")
+            return None
+        delta = SEGMENT_SHIFT_S if direction == "forward" else -SEGMENT_SHIFT_S
+        prev, cur = review.spans[j - 1], review.spans[j]
+        boundary = min(max(cur[1] + delta, prev[1]), cur[2])
+        prev[2] = cur[1] = boundary
+        ctx.say("boundary_moved", name=cur[0], start=boundary)
+        return None
+
+    def _save(self, ctx: StageContext, review: _Review, result) -> None:
+        """Keep the learned partition (and the learner's full result) in the knowledge base."""
+        meta = result.to_json() if result is not None else {}
+        meta["assignment"] = [{"primitive": n, "start": s, "end": e} for n, s, e in review.spans]
+        ctx.kb.save_record(ctx.task_id, "learning_result", meta)
+        ctx.kb.set_learned(ctx.task_id, True)

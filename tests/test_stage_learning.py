@@ -1,0 +1,92 @@
+"""Stage 5 in the dialogue: learning a kept demonstration, confirming proposals, correcting segments."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from teachbot.app import build_manager, open_knowledge_base
+from teachbot.bench.synthetic_demo import generate
+from teachbot.commands.learn import load_task
+from teachbot.grammar import parse_name
+from teachbot.hardware.scene import load_scene
+
+TASKS = Path(__file__).resolve().parents[1] / "teachbot" / "data" / "tasks"
+
+
+def _kb_at_learning(tmp_path, task_file: str, scene: str, demo: dict | None):
+    kb = open_knowledge_base(tmp_path / "kb.sqlite")
+    structure = json.loads((TASKS / task_file).read_text())
+    task = kb.import_structure(structure, slots=lambda n: parse_name(n).as_dict())
+    kb.start_session(task.id, stage="learning")
+    if demo is not None:
+        kb.add_demonstration(task.id, demo)
+    return kb, task
+
+
+def _resume(manager):
+    manager.handle_text("hi robot")
+    manager.handle_text("i would like to teach you a task")
+    return manager.handle_text("yes")
+
+
+@pytest.fixture(scope="module")
+def lay_out_demo():
+    return generate(load_task(str(TASKS / "lay_out_table_training_video.json")), load_scene("lay_out_table_demo"),
+                    seed=3)
+
+
+def test_learning_stage_learns_and_saves(tmp_path, lay_out_demo):
+    kb, task = _kb_at_learning(tmp_path, "lay_out_table_training_video.json", "lay_out_table_demo", lay_out_demo)
+    manager = build_manager(kb)
+    said = " ".join(_resume(manager).utterances)
+    assert "I have learned the task" in said
+    assert "close hand" in said and "open hand" in said
+    while manager.current == "learning":  # confirm whatever relationship the robot proposes
+        said = " ".join(manager.handle_text("yes").utterances)
+    assert manager.current == "practice"
+    saved = kb.load_record(task.id, "learning_result")
+    names = [a["primitive"] for a in saved["assignment"]]
+    assert names == [p.name for p in kb.task(task.id).root.primitives()]
+    duration = lay_out_demo["samples"]["t"][-1]
+    assert saved["assignment"][0]["start"] == pytest.approx(0.0, abs=0.05)
+    assert saved["assignment"][-1]["end"] == pytest.approx(duration, abs=0.05)
+    assert kb.task(task.id).learned
+    # the learned grasp happens inside "pick up knife", as introduced
+    truth = {p["name"]: (p["start"], p["end"]) for p in lay_out_demo["ground_truth"]["primitives"]}
+    pick = next(a for a in saved["assignment"] if a["primitive"] == "pick up knife")
+    middle = (truth["pick up knife"][0] + truth["pick up knife"][1]) / 2
+    assert pick["start"] < middle < pick["end"]
+
+
+def test_learning_without_a_demonstration_says_so(tmp_path):
+    kb, task = _kb_at_learning(tmp_path, "pour_liquid.json", "pour_liquid_demo", None)
+    manager = build_manager(kb)
+    said = " ".join(_resume(manager).utterances)
+    assert "no demonstration of this task yet" in said
+    assert not kb.task(task.id).learned
+
+
+def test_teacher_corrects_the_segmentation(tmp_path, lay_out_demo):
+    kb, task = _kb_at_learning(tmp_path, "lay_out_table_training_video.json", "lay_out_table_demo", lay_out_demo)
+    manager = build_manager(kb)
+    _resume(manager)
+    stage = manager.stage
+    review = manager.ctx.memory["learning"]
+    review.proposals.clear()
+    review.position = 1
+    before = [list(s) for s in review.spans]
+    reply = manager.handle_text("segmentation move forward")
+    assert "now starts at" in reply.utterances[0]
+    assert review.spans[1][1] == pytest.approx(before[1][1] + 0.5)
+    assert review.spans[0][2] == review.spans[1][1]
+    third_start = review.spans[2][1]
+    reply = manager.handle_text("the next segment should belong to place this fork onto placemat")
+    assert "belongs to place this fork onto placemat now" in reply.utterances[0]
+    assert review.spans[3][1] == pytest.approx(third_start)  # the later primitive takes the segment over
+    assert review.spans[2][1] == review.spans[2][2] == pytest.approx(third_start)
+    assert "already belongs" in manager.handle_text(
+        "the last segment should belong to place this fork onto placemat").utterances[0]
+    assert stage.name == "learning"
+    reply = manager.handle_text("the last segment should belong to juggle")
+    assert "not one of the primitive subtasks" in reply.utterances[0]
