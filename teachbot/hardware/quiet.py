@@ -1,0 +1,48 @@
+"""Keep PyBullet's C-level printing off teachbot's stdout (brief: "Notes measured").
+
+``loadURDF`` warnings are written by C code to file descriptor 1 and the import
+banner to descriptor 2; Python's ``redirect_stdout`` cannot catch either, so the
+descriptors themselves are pointed at /dev/null for the duration of the call.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+from collections.abc import Iterator
+
+
+@contextlib.contextmanager
+def silenced_fds(fds: tuple[int, ...] = (1, 2)) -> Iterator[None]:
+    """Redirect the given OS file descriptors to /dev/null inside the block."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, ValueError):
+            pass
+    saved: list[tuple[int, int]] = []
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        for fd in fds:
+            try:
+                saved.append((fd, os.dup(fd)))
+                os.dup2(devnull, fd)
+            except OSError:
+                continue
+        yield
+    finally:
+        for fd, copy in saved:
+            os.dup2(copy, fd)
+            os.close(copy)
+        os.close(devnull)
+
+
+def import_pybullet():
+    """``import pybullet`` without its banner."""
+    if "pybullet" in sys.modules:
+        return sys.modules["pybullet"]
+    with silenced_fds():
+        import pybullet
+
+    return pybullet

@@ -1,0 +1,97 @@
+"""The pour skill (§5.2.2) during teleoperation: the bottle is grasped physically, turned
+95 degrees about the tool X axis, and beads land in the cup."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from teachbot.hardware.arm import SimulatedArm
+from teachbot.hardware.pour import PourSkill
+from teachbot.hardware.scene import PLATFORM_TOP_Z, Scene, SceneObject, platform_object
+from teachbot.hardware.teleoperation import RecordedHandStream, TeleoperationAgent
+from teachbot.hardware.trajectories import Waypoint, hold, waypoint_stream
+from teachbot.hardware.workcell import Workcell, WorkcellConfig
+
+BEADS = 40
+
+
+def test_pour_skill_turns_95_degrees_and_back():
+    skill = PourSkill(speed=math.radians(50))
+    base = Rotation.from_euler("z", 30, degrees=True)
+    skill.start("left", base)
+    for _ in range(100):
+        skill.update(0.02)
+    assert skill.holding
+    turned = base.inv() * skill.orientation(Rotation.identity())
+    assert np.allclose(turned.as_rotvec(), [-math.radians(95), 0, 0])
+    skill.stop()
+    for _ in range(100):
+        skill.update(0.02)
+    assert not skill.active and skill.orientation(base) == base
+    with pytest.raises(ValueError):
+        PourSkill.sign_of("up")
+
+
+@pytest.fixture(scope="module")
+def pour_run():
+    z = PLATFORM_TOP_Z
+    scene = Scene(
+        [platform_object(), SceneObject("bottle", "bottle", (0.70, 0.12, z, 0, 0, 0, 1)),
+         SceneObject("cup", "cup", (0.70, -0.12, z, 0, 0, 0, 1))],
+        (0.55, 0.0, 0.40, 0.0, 0.0, 0.0, 1.0),
+        "pour test",
+    )
+    with Workcell(WorkcellConfig(beads=BEADS), scene) as cell:
+        arm = SimulatedArm(cell)
+        teleop = TeleoperationAgent(arm, pour=PourSkill(speed=math.radians(40)))
+        level = (0.0, 0.0, 0.0, 1.0)  # approach horizontal, fingers across the bottle
+        grasp = (0.712, 0.12, z + 0.10, *level)
+        beside_cup = (0.70, -0.12 + 0.075, z + 0.23, *level)
+        plan = [
+            Waypoint((0.58, 0.12, z + 0.10, *level), 1.5),
+            Waypoint(grasp, 1.0),
+            hold(grasp, 0.6, 1),
+            Waypoint((0.712, 0.12, z + 0.23, *level), 1.0, 1),
+            Waypoint(beside_cup, 1.6, 1),
+            hold(beside_cup, 5.5, 1),
+        ]
+        stream = RecordedHandStream(waypoint_stream(scene.robot_start, plan), "pour")
+        in_bottle = cell.beads_in("bottle")
+        assert teleop.follow(stream)
+        while teleop.elapsed() < 5.8:
+            cell.step_period()
+        assert teleop.start_pour("right")
+        start_rot = Rotation.from_quat(arm.pose()[3:])
+        while teleop.elapsed() < 5.8 + 95 / 40 + 1.8:
+            cell.step_period()
+        held_rot = Rotation.from_quat(arm.pose()[3:])
+        teleop.stop_pour()
+        while not teleop.stream_finished():
+            cell.step_period()
+        teleop.stop_following()
+        yield {
+            "in_bottle": in_bottle,
+            "in_cup": cell.beads_in("cup"),
+            "turn": start_rot.inv() * held_rot,
+            "events": teleop.recording()["events"],
+            "arm": arm,
+            "refusals": teleop.refusals,
+            "bottle_z": cell.object_pose(cell.body("bottle"))[2],
+        }
+
+
+def test_beads_pour_into_the_cup(pour_run):
+    assert pour_run["in_bottle"] == BEADS
+    assert pour_run["in_cup"] >= BEADS // 2
+    assert pour_run["bottle_z"] > PLATFORM_TOP_Z + 0.05  # still held up in the fingers
+    assert pour_run["arm"].violations == [] and pour_run["refusals"] == []
+
+
+def test_the_pour_turns_95_degrees_about_tool_x_and_is_recorded(pour_run):
+    rotvec = pour_run["turn"].as_rotvec()
+    assert math.degrees(rotvec[0]) == pytest.approx(95.0, abs=1.0)
+    assert abs(math.degrees(rotvec[1])) < 1.0 and abs(math.degrees(rotvec[2])) < 1.0
+    texts = [(e["kind"], e["text"]) for e in pour_run["events"]]
+    assert texts == [("command", "start to pour to right"), ("command", "stop pouring")]
