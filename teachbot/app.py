@@ -12,6 +12,23 @@ from teachbot.knowledge.seed import seed_initial_knowledge
 DB_FILENAME = "teachbot.sqlite"
 
 
+SEED_FEATURES = Path(__file__).resolve().parent / "hardware" / "seed_features.json"
+
+
+def seed_visual_features(kb: KnowledgeBase, path: Path = SEED_FEATURES) -> None:
+    """What the vision agent sees of the initially identifiable objects, so it can name them (§6.2.1)."""
+    import json
+
+    from teachbot.errors import FormatError
+
+    data = json.loads(path.read_text(encoding="utf-8"))
+    if data.get("format") != "teachbot-visual-features/1" or not isinstance(data.get("objects"), dict):
+        raise FormatError(path, "objects")
+    for name, features in data["objects"].items():
+        if kb.get_object(name) is not None:
+            kb.set_object_attribute(name, "features", list(features))
+
+
 def default_db_path() -> Path:
     from platformdirs import user_data_dir
 
@@ -30,15 +47,28 @@ def open_knowledge_base(path: str | Path | None = None, vocab_dir: Path | None =
             return s.as_dict() if s else None
 
         seed_initial_knowledge(kb, vocab_dir, slots)
+        seed_visual_features(kb)
 
     return KnowledgeBase(path if path is not None else default_db_path(), seed=seed)
 
 
-def build_manager(kb: KnowledgeBase, options: dict[str, str] | None = None, *, vocab_dir: Path | None = None):
+def robot_factory(gui: bool = False):
+    """Makes the simulated robot for a scene (the simulator itself starts on first need)."""
+
+    def make(scene: str, options):
+        from teachbot.robot_side import RobotSide
+
+        return RobotSide(scene, gui=gui, vision_noise=options.vision_noise, seed=options.seed)
+
+    return make
+
+
+def build_manager(kb: KnowledgeBase, options: dict[str, str] | None = None, *, vocab_dir: Path | None = None,
+                  robot=None, gui: bool = False):
     """A dialogue manager on ``kb`` with run-time options given as strings (``--confirm``, ``@option``)."""
     from teachbot.dialogue.manager import DialogueManager
 
-    manager = DialogueManager(kb, vocab_dir=vocab_dir)
+    manager = DialogueManager(kb, vocab_dir=vocab_dir, robot=robot, robot_factory=robot_factory(gui))
     for key, value in (options or {}).items():
         manager.set_option(key, value)
     return manager

@@ -33,7 +33,8 @@ class Reply:
 
 class DialogueManager:
     def __init__(self, kb: KnowledgeBase, *, options: Options | None = None, vocab_dir: Path | None = None,
-                 perception: Any = None, robot: Any = None, wording: Wording | None = None) -> None:
+                 perception: Any = None, robot: Any = None, wording: Wording | None = None,
+                 robot_factory: Any = None) -> None:
         self.kb = kb
         self.options = options or Options()
         self.base_vocabulary = Vocabulary.load(vocab_dir)
@@ -42,10 +43,13 @@ class DialogueManager:
         self.wording = wording or Wording()
         self.current = "greeting"
         self._reply = Reply()
+        self.robot_factory = robot_factory  # makes the simulated robot (teachbot.robot_side.RobotSide) for a scene
+        self.robot = robot
         self.ctx = StageContext(
             kb=kb, options=self.options, say=self._say, show=self._reply_show,
             name_slots=self._name_slots, unknown_name_words=self.grammar_name_problems,
             learn_word=self._learn_word, perception=perception, robot=robot,
+            robot_side=(lambda: self.robot) if robot is not None else None,
             confirmation=ConfirmationPolicy(mode=self.options.confirm, streak=self.options.confirm_streak),
         )
 
@@ -84,10 +88,42 @@ class DialogueManager:
             self.ctx.confirmation = ConfirmationPolicy(mode=value, streak=self.options.confirm_streak)
         elif key == "vision_noise":
             self.options.vision_noise = value not in ("off", "false", "0", "no")
+            if self.robot is not None:
+                self.robot.set_vision_noise(self.options.vision_noise)
+        elif key == "scene":
+            if self.robot is None:
+                if self.robot_factory is None:
+                    raise ValueError("this session has no simulated workcell")
+                self.robot = self.robot_factory(value, self.options)
+                self.ctx.robot = self.robot
+                self.ctx.robot_side = lambda: self.robot
+            else:
+                self.robot.set_scene(value)
         elif key == "seed":
             self.options.seed = int(value)
         else:
             self.options.extra[key] = value
+
+    # ------------------------------------------------------------------ simulated time (transcripts)
+    def teleop(self, path) -> list[str]:
+        """``@teleop path``: stream a hand-pose file into the teleoperation agent."""
+        if self.robot is None:
+            return ["There is no workcell to teleoperate; lay one out with @scene first."]
+        return self.robot.attach_stream(path)
+
+    def wait(self, what: str) -> list[str]:
+        if self.robot is not None:
+            self.robot.wait(what)
+        return []
+
+    def advance_teleop_to(self, t: float) -> None:
+        if self.robot is not None:
+            self.robot.advance_stream_to(t)
+
+    def close(self) -> None:
+        if self.robot is not None:
+            self.robot.close()
+        self.kb.close()
 
     # ------------------------------------------------------------------ turns
     @property
@@ -115,9 +151,8 @@ class DialogueManager:
     def _route(self, intent: I.Intent) -> None:
         stage = self.stage
         if isinstance(intent, I.Stop):
-            stop = getattr(self.ctx.robot, "stop", None)
-            if stop is not None:
-                stop()
+            if self.robot is not None:
+                self.robot.stop()
             self._say("stopped")
             return
         if isinstance(intent, I.Quit):

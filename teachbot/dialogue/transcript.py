@@ -132,6 +132,8 @@ class Replayer:
         for item in items:
             if item.kind == "T":
                 check_forbidden()
+                if item.time is not None:
+                    ensure_manager().advance_teleop_to(item.time)
                 self.observer("T", item.text)
                 reply = ensure_manager().handle_text(item.text)
                 self.observer("reply", reply)
@@ -171,13 +173,18 @@ class Replayer:
             elif item.kind == "@restart":
                 check_forbidden()
                 if manager is not None:
-                    manager.kb.close()
+                    manager.close()
                 manager = None  # as if killed: all in-memory state is gone, the knowledge base stays
                 said, cursor = [], 0
             elif item.kind == "@scene":
                 options["scene"] = item.text
                 if manager is not None:
-                    manager.set_option("scene", item.text)
+                    try:
+                        manager.set_option("scene", item.text)
+                    except Exception as exc:
+                        from teachbot.errors import describe
+
+                        raise _Mismatch(item, "a scene that can be laid out", [describe(exc)]) from None
             elif item.kind == "@wait":
                 waited = getattr(ensure_manager(), "wait", None)
                 if waited is not None:
@@ -186,13 +193,18 @@ class Replayer:
                 feed = getattr(ensure_manager(), item.kind[1:], None)
                 if feed is None:
                     raise _Mismatch(item, f"{item.kind} support", ["not available yet in this build"])
-                said.extend(feed(path.parent / item.text))
+                try:
+                    said.extend(feed(path.parent / item.text))
+                except Exception as exc:
+                    from teachbot.errors import describe
+
+                    raise _Mismatch(item, f"a usable {item.kind} file", [describe(exc)]) from None
             else:
                 raise _Mismatch(item, "a known directive (@scene @teleop @wait @audio @db @restart @option)",
                                 [item.kind])
         check_forbidden()
         if manager is not None:
-            manager.kb.close()
+            manager.close()
 
 
 def _regex(item: Item) -> re.Pattern:

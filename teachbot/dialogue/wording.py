@@ -127,8 +127,11 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "resuming": lambda stage: f"Good, we continue where we stopped, in the {STAGE_TITLES.get(stage, stage)} stage.",
     "exploration_prompt": ("Please put the objects involved in the task in place, then say 'it is ready' to me, "
                            "and I will explore my workspace to find them."),
-    "no_vision_exploration": ("Thank you. My vision is not available yet, so I cannot explore the workspace; "
-                              "I will work with what I already know."),
+    "no_vision_exploration": ("Thank you. No workcell is laid out in this session, so there is nothing for me to "
+                              "explore; I will work with what I already know."),
+    "needs_workcell": lambda title: (f"The {title} stage needs the robot's workcell, and none is laid out in this "
+                                     "session."),
+    "stopped_following": "I have stopped following you.",
     "exploration_done": lambda count: f"Exploration is finished. {plural(count, 'object').capitalize()} "
                                       f"{'is' if count == 1 else 'are'} detected.",
     "say_ready": "When the objects are in place, please say 'it is ready'.",
@@ -145,7 +148,7 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "focus_now": lambda focus, other: (f"We are now focusing on {focus}. To ask about {other}, "
                                        f"say 'switch to {other}'."),
     "background_what_next": "Ask me about an object or a task, or say 'go to the next teaching stage'.",
-    "no_teleoperation_yet": "Teleoperation is not available yet, so I cannot follow your hand.",
+    "no_teleoperation_yet": "No workcell is laid out in this session, so there is no arm to teleoperate.",
     "already_explored": "I have already explored the workspace for this teaching.",
     "word_learned": lambda word, category: f"Thank you. I have learned that {word} is "
                                            f"{'a direction' if category == 'dir_prep' else 'an ' + category if category[0] in 'aeiou' else 'a ' + category}.",
@@ -159,7 +162,7 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         f"There {'is' if other_count == 1 else 'are'} also {plural(other_count, 'object')} I know only by name: "
         f"{listing(others)}."),
     "object_summary": _object_summary,
-    "cannot_see_yet": "I cannot see yet: my vision is not available, so I cannot tell which object this is.",
+    "cannot_see_yet": "No workcell is laid out in this session, so I cannot see which object this is.",
     "nothing_under_gripper": "I do not see any object under my gripper.",
     "object_name": lambda name: f"The name of the object is {name}.",
     "cannot_recognize": "I cannot recognise this object. Please tell me its name.",
@@ -264,7 +267,7 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
                          "stage and show it to me."),
     "learning_failed_input": lambda problem: f"I could not use the demonstration: {problem}",
     "learned_report": lambda segments, seconds, skills, objects: (
-        f"I have learned the task in {seconds:.1f} seconds. The demonstration has {plural(segments, 'segment')}."
+        f"I have learned the task in {seconds:.2f} seconds. The demonstration has {plural(segments, 'segment')}."
         + (" The hand skills are " + listing([f"{s} at {t:.1f} seconds" for s, t in skills]) + "." if skills else "")
         + (" I engaged " + listing([f"{n} at {t:.1f} seconds" for n, t in objects]) + "." if objects else "")),
     "learning_needs_help": lambda primitives: (

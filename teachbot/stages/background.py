@@ -81,7 +81,7 @@ class BackgroundStage(Stage):
         elif isinstance(intent, I.InvolvedObjectsAre):
             self._teach_objects(intent, ctx)
         elif isinstance(intent, (I.FollowMe, I.StopFollowing)):
-            ctx.say("no_teleoperation_yet")
+            self._point(intent, ctx)
         elif isinstance(intent, I.Ready):
             ctx.say("already_explored")
         elif isinstance(intent, I.TeachWord):
@@ -91,6 +91,19 @@ class BackgroundStage(Stage):
             else:
                 ctx.say("which_word")
         return None
+
+    def _point(self, intent: I.Intent, ctx: StageContext) -> None:
+        """Teleoperating the gripper over an object to ask or teach its name (§3.2.1)."""
+        if ctx.robot_side is None:
+            ctx.say("no_teleoperation_yet")
+            return
+        side = ctx.robot_side()
+        if isinstance(intent, I.FollowMe):
+            verdict = side.follow()
+            ctx.say("following" if verdict else "cannot_follow", reason=getattr(verdict, "reason", ""))
+        else:
+            side.stop_following()
+            ctx.say("stopped_following")
 
     # ---------------------------------------------------------------- subjects
     def _subject_kind(self, subject: I.Subject, ctx: StageContext) -> str:
@@ -153,11 +166,10 @@ class BackgroundStage(Stage):
 
     def _pointed_object(self, ctx: StageContext) -> None:
         """"tell me the name of this object": ask the vision agent what is under the gripper."""
-        perceive = getattr(ctx.perception, "object_under_gripper", None)
-        if perceive is None:
+        if ctx.robot_side is None:
             ctx.say("cannot_see_yet")
             return
-        seen = perceive()
+        seen = ctx.robot_side().object_under_gripper(ctx.known_features())
         if seen is None:
             ctx.say("nothing_under_gripper")
         elif getattr(seen, "name", None):
@@ -228,12 +240,10 @@ class BackgroundStage(Stage):
                 ctx.say("task_name_changed", old=node.name, new=intent.name)
             return
         if pointed is not None:
-            learn = getattr(ctx.perception, "learn_name", None)
-            if learn is None:
-                ctx.say("cannot_see_yet")
-                return
-            features = learn(pointed, intent.name)
+            features = [ctx.robot_side().features_of(pointed)]
             existed = ctx.kb.get_object(intent.name) is not None
+            if existed and (old := ctx.kb.get_object(intent.name).features):
+                features = (old if isinstance(old, list) else [old]) + features  # one more view of it
             ctx.kb.set_object_attribute(intent.name, "features", features)
             ctx.kb.set_object_attribute(intent.name, "identifiable", True)
             ctx.learn_word(intent.name, "object")

@@ -70,13 +70,14 @@ class ExplorationStage(Stage):
 
     def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
         if isinstance(intent, I.Ready):
-            explore = getattr(ctx.perception, "explore", None)
-            if explore is None:
+            if ctx.robot_side is None:
                 ctx.say("no_vision_exploration")
             else:
-                report = explore()
+                report = ctx.robot_side().explore(ctx.known_features())
                 ctx.memory["exploration"] = report
-                ctx.say("exploration_done", count=len(report.objects))
+                named = [o.name for o in report.objects if o.name]
+                ctx.say("exploration_report", count=len(report.objects), named=named,
+                        unnamed=len(report.objects) - len(named))
             return "background"
         ctx.say("say_ready")
         return None

@@ -7,6 +7,7 @@ A plain data table rather than a framework: navigation needs only "next",
 from __future__ import annotations
 
 from teachbot.stages.background import BackgroundStage
+from teachbot.stages.demonstration import DemonstrationStage, StepwiseStage
 from teachbot.stages.base import Stage
 from teachbot.stages.greeting import ExplorationStage, GreetingStage
 from teachbot.stages.introduction import IntroductionStage
@@ -34,8 +35,7 @@ def resolve(current: str, target: str) -> str | None:
 def build_stages() -> dict[str, Stage]:
     stages: list[Stage] = [
         GreetingStage(), ExplorationStage(), BackgroundStage(), IntroductionStage(),
-        UnavailableStage("stepwise", "teach task step by step", "the simulated arm and teleoperation"),
-        UnavailableStage("demonstration", "demonstrate task in whole", "the simulated arm and teleoperation"),
+        StepwiseStage(), DemonstrationStage(),
         LearningStage(),
         UnavailableStage("practice", "practice task", "the simulated arm and the learned task"),
     ]

@@ -1,0 +1,146 @@
+"""The simulated robot as the dialogue uses it: made on first need, driven in simulated time.
+
+Glue between the stages (which see only this small surface) and
+:class:`teachbot.hardware.simulation.Simulation`. It also settles one ordering
+detail of transcripts and of people: "teleoperation system follow me" may come
+before the hand-pose stream starts (``@teleop``); following then begins with it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+DEFAULT_SCENE = "lay_out_table_demo"
+
+
+@dataclass(frozen=True)
+class _Accepted:
+    """A verdict for a follow request that waits for its stream."""
+
+    allowed: bool = True
+    reason: str = ""
+
+    def __bool__(self) -> bool:
+        return self.allowed
+
+
+class RobotSide:
+    def __init__(self, scene: str | None = DEFAULT_SCENE, *, gui: bool = False, vision_noise: bool = True,
+                 seed: int = 0, beads: int = 100) -> None:
+        self.scene = scene
+        self.gui, self.vision_noise, self.seed, self.beads = gui, vision_noise, seed, beads
+        self._sim = None
+        self._follow_requested = False
+        self._resume = False
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def sim(self):
+        if self._sim is None:
+            from teachbot.hardware.simulation import Simulation
+
+            self._sim = Simulation.start(self.scene, gui=self.gui, beads=self.beads,
+                                         vision_noise=self.vision_noise, seed=self.seed)
+        return self._sim
+
+    @property
+    def started(self) -> bool:
+        return self._sim is not None
+
+    def set_scene(self, scene: str) -> None:
+        """``@scene``: lay out another workcell (validated now, loaded when the simulator runs)."""
+        from teachbot.hardware.scene import load_scene
+
+        load_scene(scene)  # a clear error for an unknown name or a broken file, before anything changes
+        self.scene = scene
+        if self._sim is not None:
+            self._sim.load(scene)
+
+    def set_vision_noise(self, on: bool) -> None:
+        self.vision_noise = on
+        if self._sim is not None:
+            self._sim.set_vision_noise(on)
+
+    def close(self) -> None:
+        if self._sim is not None:
+            self._sim.close()
+            self._sim = None
+
+    # ------------------------------------------------------------------ vision
+    def explore(self, known: dict[str, list[dict]]):
+        """"it is ready": the exploration route, then the objects found are handed to teleoperation."""
+        if self.sim.teleop.following:
+            self.sim.teleop.stop_following()
+        report = self.sim.vision.explore(known)
+        self.sim.teleop.set_objects(report.objects)
+        return report
+
+    def object_under_gripper(self, known: dict[str, list[dict]]):
+        return self.sim.vision.object_under_gripper(known)
+
+    @staticmethod
+    def features_of(detected: Any) -> dict:
+        return detected.features.to_dict()
+
+    # ------------------------------------------------------------------ teleoperation
+    @property
+    def teleoperation(self):
+        return self.sim.teleop
+
+    def follow(self, resume: bool = False):
+        teleop = self.sim.teleop
+        self.sim.arm.reset_stop()  # a new, explicit command after an emergency stop
+        if teleop.source is None or teleop.stream_time() > teleop.source.duration():
+            self._follow_requested, self._resume = True, resume
+            return _Accepted()
+        return teleop.follow(resume=resume)
+
+    def following(self) -> bool:
+        return self._follow_requested or (self._sim is not None and self._sim.teleop.following)
+
+    def stop_following(self) -> None:
+        self._follow_requested = False
+        if self._sim is not None:
+            self._sim.teleop.stop_following()
+
+    def attach_stream(self, path: Path) -> list[str]:
+        """``@teleop path``: start streaming a hand-pose file (CSV or demonstration record)."""
+        from teachbot.hardware.teleoperation import RecordedHandStream
+
+        stream = RecordedHandStream.from_file(path)
+        teleop = self.sim.teleop
+        teleop.attach(stream)
+        if self._follow_requested:
+            self._follow_requested = False
+            verdict = teleop.follow(resume=self._resume)
+            if not verdict:
+                return [f"I cannot follow you: {verdict.reason}."]
+        return []
+
+    # ------------------------------------------------------------------ simulated time
+    def advance_stream_to(self, t: float) -> None:
+        """``T@t``: run until the stream has played ``t`` seconds."""
+        if self._sim is None or self._sim.teleop.source is None:
+            return
+        teleop = self._sim.teleop
+        self._sim.run_until(lambda: teleop.stream_time() >= t, timeout=max(0.0, t - teleop.stream_time()) + 1.0)
+
+    def wait(self, what: str) -> None:
+        """``@wait SECONDS | teleop | idle``."""
+        sim = self.sim
+        if what == "teleop":
+            sim.run_until(lambda: sim.teleop.source is None or sim.teleop.stream_time() > sim.teleop.source.duration())
+        elif what == "idle":
+            sim.wait_idle()
+        else:
+            sim.advance(float(what))
+
+    def stop(self) -> None:
+        """Emergency stop: halts motion within one control period."""
+        self._follow_requested = False
+        if self._sim is not None:
+            if self._sim.teleop.following:
+                self._sim.teleop.stop_following()
+            self._sim.arm.stop()

@@ -1,0 +1,166 @@
+"""Stages 3 and 4: teaching step by step and demonstrating in whole by teleoperation (§3.2.3, §3.2.4).
+
+Both follow the same pattern: the objects are put in place and explored ("it is
+ready", §5.4), the teacher says "teleoperation system follow me", demonstrates
+while giving cues ("first step", "next step") and pour commands, and says
+"teleoperation system stop following me". The recording goes into the knowledge
+base; the robot then asks whether the teacher is satisfied.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from teachbot import intents as I
+from teachbot.stages.base import Stage, StageContext
+
+
+class _TeleoperatedStage(Stage):
+    """What stages 3 and 4 share: exploration, following, cues, pouring, satisfaction."""
+
+    def _robot(self, ctx: StageContext):
+        return ctx.robot_side() if ctx.robot_side is not None else None
+
+    def _explore(self, ctx: StageContext) -> bool:
+        side = self._robot(ctx)
+        if side is None:
+            ctx.say("needs_workcell", title=self.title)
+            return False
+        report = side.explore(ctx.known_features())
+        ctx.memory["exploration"] = report
+        named = [o.name for o in report.objects if o.name]
+        ctx.say("exploration_report", count=len(report.objects), named=named,
+                unnamed=len(report.objects) - len(named))
+        return True
+
+    def _handle_teleoperation(self, intent: I.Intent, ctx: StageContext) -> bool:
+        """Follow/stop/cue/pour handling; True if the intent was one of those."""
+        side = self._robot(ctx)
+        if isinstance(intent, I.Ready):
+            self._explore(ctx)
+            return True
+        if not isinstance(intent, (I.FollowMe, I.StopFollowing, I.SegmentationCue, I.StartPour, I.StopPour)):
+            return False
+        if side is None:
+            ctx.say("needs_workcell", title=self.title)
+            return True
+        teleop = side.teleoperation
+        if isinstance(intent, I.FollowMe):
+            if "exploration" not in ctx.memory:
+                self._explore(ctx)
+            resume = ctx.memory.pop("continue_demonstration", False)
+            verdict = side.follow(resume=resume)
+            ctx.say("following" if verdict else "cannot_follow", reason=getattr(verdict, "reason", ""))
+        elif isinstance(intent, I.SegmentationCue):
+            if not side.following():
+                ctx.say("not_following")
+            else:
+                teleop.add_event("cue", intent.text)
+                ctx.say("cue_heard")
+        elif isinstance(intent, I.StartPour):
+            if not side.following():
+                ctx.say("not_following")
+            else:
+                verdict = teleop.start_pour(intent.direction)
+                ctx.say("pouring" if verdict else "cannot_pour", direction=intent.direction,
+                        reason=getattr(verdict, "reason", ""))
+        elif isinstance(intent, I.StopPour):
+            teleop.stop_pour()
+            ctx.say("pour_stopped")
+        elif isinstance(intent, I.StopFollowing):
+            if not side.following():
+                ctx.say("not_following")
+                return True
+            side.stop_following()
+            record = teleop.recording()
+            if not record or not record["samples"]["t"]:
+                ctx.say("nothing_recorded")
+                return True
+            self._keep(record, ctx)
+            ctx.memory["satisfaction"] = True
+            ctx.say("ask_satisfied", seconds=record["samples"]["t"][-1], events=len(record["events"]))
+        return True
+
+    def _keep(self, record: dict[str, Any], ctx: StageContext) -> None:
+        ctx.memory["last_recording"] = record
+
+
+class DemonstrationStage(_TeleoperatedStage):
+    """Stage 4, demonstration in whole (§3.2.4, §7.1.1.3)."""
+
+    name = "demonstration"
+    title = "demonstrate task in whole"
+    accepts = frozenset({"ready", "follow", "stop_following", "cue", "pour", "stop_pouring", "yes", "no"})
+    examples = ("it is ready", "teleoperation system follow me", "first step", "next step",
+                "start to pour to right", "stop pouring", "teleoperation system stop following me")
+
+    def enter(self, ctx: StageContext) -> None:
+        ctx.memory.pop("exploration", None)
+        ctx.memory.pop("satisfaction", None)
+        ctx.say("demonstration_entered")
+        if ctx.robot_side is None:
+            ctx.say("needs_workcell", title=self.title)
+            return
+        ctx.say("exploration_prompt")
+
+    def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
+        if ctx.memory.get("satisfaction") and isinstance(intent, (I.Yes, I.No)):
+            ctx.memory.pop("satisfaction")
+            if isinstance(intent, I.Yes):
+                ctx.kb.add_demonstration(ctx.task_id, ctx.memory["last_recording"])
+                ctx.say("demonstration_kept")
+                return "next"
+            ctx.memory["continue_demonstration"] = False
+            ctx.say("demonstrate_again")
+            return None
+        if self._handle_teleoperation(intent, ctx):
+            return None
+        ctx.say("demonstration_what_next")
+        return None
+
+
+class StepwiseStage(_TeleoperatedStage):
+    """Stage 3, teaching step by step (§3.2.3, Fig 3-3): "the next subtask is X", then demonstrate X."""
+
+    name = "stepwise"
+    title = "teach task step by step"
+    accepts = frozenset({"next_subtask", "ready", "follow", "stop_following", "cue", "pour", "stop_pouring", "yes",
+                         "no"})
+    examples = ("the next subtask is pick up knife", "teleoperation system follow me", "next step",
+                "teleoperation system stop following me", "go to the next teaching and learning stage")
+
+    def enter(self, ctx: StageContext) -> None:
+        ctx.memory.pop("exploration", None)
+        ctx.memory.pop("step_subtask", None)
+        ctx.say("stepwise_entered")
+        if ctx.robot_side is None:
+            ctx.say("needs_workcell", title=self.title)
+
+    def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
+        if isinstance(intent, I.NextSubtaskIs):
+            root = ctx.kb.task(ctx.task_id).root
+            node = next((n for n in root.walk() if n.name == intent.name), None)
+            if node is None:
+                ctx.say("unknown_task", name=intent.name)
+                return None
+            ctx.memory["step_subtask"] = node.id
+            ctx.say("step_subtask_known", name=node.name, primitive=node.is_primitive,
+                    children=[c.name for c in node.children], hand_actions=node.hand_actions or [])
+            ctx.say("step_demonstrate", name=node.name)
+            return None
+        if ctx.memory.get("satisfaction") and isinstance(intent, (I.Yes, I.No)):
+            ctx.memory.pop("satisfaction")
+            if isinstance(intent, I.Yes):
+                ctx.kb.add_demonstration(ctx.task_id, ctx.memory["last_recording"],
+                                         node_id=ctx.memory.get("step_subtask"))
+                ctx.say("step_kept")
+            else:
+                ctx.say("demonstrate_again")
+            return None
+        if isinstance(intent, I.FollowMe) and "step_subtask" not in ctx.memory:
+            ctx.say("which_subtask_first")
+            return None
+        if self._handle_teleoperation(intent, ctx):
+            return None
+        ctx.say("stepwise_what_next")
+        return None

@@ -1,0 +1,71 @@
+"""Stages 3 and 4 against the real simulator, headless: exploration, teleoperation, cues, recording."""
+
+from pathlib import Path
+
+import pytest
+
+from teachbot.app import build_manager, open_knowledge_base
+from teachbot.dialogue.transcript import parse_transcript
+
+ROOT = Path(__file__).resolve().parents[1]
+TRANSCRIPT = ROOT / "transcripts" / "demonstration_lay_out_table.transcript"
+
+
+@pytest.fixture(scope="module")
+def taught(tmp_path_factory):
+    """Play the teacher's side of the Lay out Table transcript and keep the workcell for inspection."""
+    kb = open_knowledge_base(tmp_path_factory.mktemp("demo") / "kb.sqlite")
+    manager = build_manager(kb, {"scene": "lay_out_table_demo"})
+    said = []
+    for item in parse_transcript(TRANSCRIPT):
+        if item.kind == "T":
+            if item.time is not None:
+                manager.advance_teleop_to(item.time)
+            said.extend(manager.handle_text(item.text).utterances)
+        elif item.kind == "@teleop":
+            said.extend(manager.teleop(TRANSCRIPT.parent / item.text))
+        elif item.kind == "@wait":
+            manager.wait(item.text)
+    cell = manager.robot.sim.workcell
+    yield {"kb": kb, "task": manager.ctx.task_id, "said": said, "manager": manager,
+           "poses": {n: cell.object_pose(cell.body(n)) for n in ("knife", "fork", "placemat")},
+           "violations": list(manager.robot.sim.arm.violations)}
+    manager.close()
+
+
+def test_knife_and_fork_end_on_the_placemat(taught):
+    mat = taught["poses"]["placemat"]
+    for name in ("knife", "fork"):
+        pose = taught["poses"][name]
+        assert abs(pose[0] - mat[0]) < 0.20 and abs(pose[1] - mat[1]) < 0.20, (name, pose)
+        assert pose[2] > mat[2], name  # resting on top of it, not beside it
+    assert taught["violations"] == []
+
+
+def test_the_kept_demonstration_is_in_the_knowledge_base(taught):
+    entries = taught["kb"].demonstration_entries(taught["task"])
+    assert len(entries) == 1 and entries[0][0] is None
+    record = entries[0][1]
+    assert record["format"] == "teachbot-demonstration/1"
+    cues = [e for e in record["events"] if e["kind"] == "cue"]
+    assert [c["text"] for c in cues] == ["first step", "next step", "next step", "next step"]
+    assert [round(c["t"], 1) for c in cues] == [0.3, 6.4, 12.2, 18.3]
+    grips = record["samples"]["gripper"]
+    changes = sum(1 for a, b in zip(grips, grips[1:]) if a != b)
+    assert changes == 4  # two grasps and two releases
+    assert {o["name"] for o in record["objects"]} >= {"knife", "fork", "placemat"}
+
+
+def test_learning_followed_the_demonstration(taught):
+    said = " ".join(taught["said"])
+    assert "I have learned the task" in said
+    saved = taught["kb"].load_record(taught["task"], "learning_result")
+    assert saved["success"] is True
+    assert [a["primitive"] for a in saved["assignment"]] == [
+        "pick up knife", "place knife onto placemat", "pick up fork", "place fork onto placemat"]
+
+
+def test_stop_halts_the_arm(taught):
+    manager = taught["manager"]
+    assert manager.handle_text("stop").utterances == ["Stopped."]
+    assert manager.robot.sim.arm.status().stopped

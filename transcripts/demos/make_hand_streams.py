@@ -1,0 +1,62 @@
+"""Writes the hand-pose streams the transcripts teleoperate with (run from the project root).
+
+A scripted hand, not a person: minimum-jerk reaches between grasp and release poses
+computed from the scene file (never from a running simulator), at 50 Hz. The cue
+times printed at the end are what the transcripts say with ``T@…``.
+
+    python transcripts/demos/make_hand_streams.py
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from teachbot.hardware.models import PLACEMAT_SIZE
+from teachbot.hardware.scene import load_scene
+from teachbot.hardware.teleoperation import write_csv
+from teachbot.hardware.trajectories import Waypoint, block_grasp_pose, hold, offset, waypoint_stream
+
+HERE = Path(__file__).resolve().parent
+
+
+def _on_placemat(mat_pose, along: float) -> tuple[float, ...]:
+    """A block's pose on the placemat, ``along`` metres along the placemat's long side, same yaw."""
+    shift = Rotation.from_quat(mat_pose[3:]).apply([along, 0.0, 0.0])
+    return (mat_pose[0] + shift[0], mat_pose[1] + shift[1], mat_pose[2] + PLACEMAT_SIZE[2] + 0.003, *mat_pose[3:])
+
+
+def pick_and_place(grasp, place) -> list[Waypoint]:
+    return [
+        Waypoint(offset(grasp, dz=0.15), 2.2),  # turn the hand well above the block, then go down
+        Waypoint(offset(grasp, dz=0.05), 1.0),
+        Waypoint(grasp, 0.8),
+        hold(grasp, 0.8, 1),
+        Waypoint(offset(grasp, dz=0.12), 1.3, 1),
+        Waypoint(offset(place, dz=0.12), 2.6, 1),
+        Waypoint(place, 1.4, 1),
+        hold(place, 0.7, 0),
+        Waypoint(offset(place, dz=0.10), 1.1, 0),
+    ]
+
+
+def lay_out_table() -> None:
+    scene = load_scene("lay_out_table_demo")
+    poses = {o.model: o.pose for o in scene.objects}
+    knife_place = block_grasp_pose(_on_placemat(poses["placemat"], -0.07))
+    fork_place = block_grasp_pose(_on_placemat(poses["placemat"], 0.07))
+    # (offsets along the placemat's long side: both places stay within the arm's reach)
+    plan = pick_and_place(block_grasp_pose(poses["knife"]), knife_place)
+    plan += pick_and_place(block_grasp_pose(poses["fork"]), fork_place)
+    samples = waypoint_stream(scene.robot_start, plan)
+    write_csv(HERE / "lay_out_table_hand.csv", samples)
+    starts = np.cumsum([0.0] + [w.duration for w in plan])
+    # cues: each pick-and-place is "pick up" (first five waypoints) then "place" (last four)
+    print("lay_out_table cues at", [round(float(starts[i]) + 0.3, 1) for i in (0, 5, 9, 14)],
+          "end", round(float(starts[-1]), 1))
+
+
+if __name__ == "__main__":
+    lay_out_table()
