@@ -1,9 +1,33 @@
-"""`teachbot listen`."""
+"""`teachbot listen FILE.wav [--stage STAGE]`: recognize a clip through a stage's speech grammar.
+
+Line 1: the recognized words in lower case (empty when nothing was recognized);
+line 2: the intent they parse to (``none`` when nothing was recognized).
+"""
 
 from __future__ import annotations
 
-from teachbot.errors import NotAvailableYet
+from pathlib import Path
+
+from teachbot.errors import TeachbotError
 
 
 def run(args) -> int:
-    raise NotAvailableYet("`teachbot listen` is not available yet.")
+    from teachbot.grammar import load_grammar
+    from teachbot.hardware.audio import make_recognizer
+    from teachbot.hardware.audio.evaluation import default_names
+    from teachbot.hardware.audio.microphone import recognize_file
+    from teachbot.hardware.audio.speech import SpeechInput, describe_intent
+
+    path = Path(args.wav)
+    if not path.exists():
+        raise TeachbotError(f"cannot find the file {path}.")
+    grammar = load_grammar()
+    recognizer = make_recognizer(getattr(args, "vosk_model", None))
+    speech = SpeechInput(grammar, recognizer, names=default_names())
+    stage = getattr(args, "stage", None) or "greeting"
+    speech.set_stage(stage)
+    result = recognize_file(recognizer, path, grammar=speech.main_grammar)
+    understood = speech.understand(result)
+    print(result.text or "")
+    print(describe_intent(understood.intent))
+    return 0

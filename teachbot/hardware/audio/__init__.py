@@ -1,0 +1,54 @@
+"""Voice in and out: speaker, recognizers, microphone, speech grammars.
+
+Importing this package is cheap: the speech engines (pocketsphinx, pyttsx3,
+sounddevice, vosk) are imported when an object that needs one is built.
+
+What the dialogue uses:
+
+- ``make_speaker(text_only=...) -> (speaker, note)``: ``speaker.speak(text)``,
+  ``.stop()``, ``.is_speaking``, ``.wait()``; ``note`` is a one-line reason when
+  the speaker is silent (no espeak-ng, no audio device).
+- ``make_recognizer(vosk_model=None)``: PocketSphinx, or Vosk when a model folder
+  is given (``--vosk-model`` / TEACHBOT_VOSK_MODEL).
+- ``SpeechInput(grammar, recognizer, names=...)``: ``.set_stage(stage)``,
+  ``.learn(words, names)``, ``.understand(recognition) -> Understood``.
+- ``Listener(recognizer, speaker=..., main_grammar=speech.main_grammar,
+  stop_grammar=STOP_GRAMMAR).utterances(SoundDeviceSource())`` yields ``Heard``
+  utterances; ``WavFileSource`` feeds a file through the same path.
+- ``lark_to_jsgf(lark, families, options=JsgfOptions(...)) -> JsgfGrammar``.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Mapping
+
+from teachbot.hardware.audio.base import AudioError, AudioUnavailable, Recognition, Recognizer, Speaker, Timings
+
+__all__ = ["AudioError", "AudioUnavailable", "Recognition", "Recognizer", "Speaker", "Timings", "make_recognizer",
+           "make_speaker"]
+
+
+def make_recognizer(vosk_model: str | None = None, environ: Mapping[str, str] | None = None,
+                    min_score: float | None = None) -> Recognizer:
+    """Vosk when a model folder is named (option or TEACHBOT_VOSK_MODEL), else PocketSphinx.
+
+    A named but unusable Vosk model raises ``AudioUnavailable`` with one sentence, rather than silently
+    falling back, so the teacher learns the path is wrong.
+    """
+    from teachbot.hardware.audio.vosk_engine import VoskConfig, VoskRecognizer, vosk_model_path
+
+    path = vosk_model_path(vosk_model, os.environ if environ is None else environ)
+    if path is not None:
+        return VoskRecognizer(VoskConfig(model_path=path))
+    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE, PocketSphinxConfig, \
+        PocketSphinxRecognizer
+
+    return PocketSphinxRecognizer(PocketSphinxConfig(min_score=DEFAULT_MIN_SCORE if min_score is None else min_score))
+
+
+def make_speaker(*, text_only: bool = False):
+    """``(speaker, note)``: see ``teachbot.hardware.audio.tts.make_speaker``."""
+    from teachbot.hardware.audio.tts import make_speaker as _make
+
+    return _make(text_only=text_only)

@@ -1,0 +1,403 @@
+"""Audio in: the microphone (sounddevice, 16 kHz mono) or a WAV file, cut into utterances.
+
+Both sources give 16-bit blocks to the same ``Listener``: a voice-activity
+endpointer (PocketSphinx's ``Endpointer``) finds where speech starts and ends,
+the speech goes to the recognizer as it arrives, and the result is ready a few
+milliseconds after the endpointer has declared the end. While the robot is
+speaking, only an utterance the stop-only grammar accepts is taken: the robot
+does not take its own voice for the teacher's, but "stop" still interrupts it.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Iterator, Protocol
+
+from teachbot.hardware.audio.base import AudioError, AudioUnavailable, Recognition, Recognizer, Speaker, Timings
+from teachbot.hardware.audio.signal import SAMPLE_RATE, Clip, read_wav, resample
+
+
+class AudioSource(Protocol):
+    """16 kHz mono 16-bit audio in blocks; the iteration ends when the source does."""
+
+    sample_rate: int
+
+    def blocks(self) -> Iterator[bytes]: ...
+
+    def close(self) -> None: ...
+
+
+class WavFileSource:
+    """A WAV file (any rate, resampled to 16 kHz) played into the listener.
+
+    ``realtime`` paces the blocks as a microphone would; otherwise they come as
+    fast as they are consumed (tests, benchmarks). ``trailing_silence_s`` of
+    zeros is appended, as a microphone keeps delivering after the teacher stops.
+    """
+
+    sample_rate = SAMPLE_RATE
+
+    def __init__(self, wav: str | Path | Clip, *, block_s: float = 0.03, realtime: bool = False,
+                 trailing_silence_s: float = 0.0) -> None:
+        clip = wav if isinstance(wav, Clip) else read_wav(wav)
+        self.clip = resample(clip, SAMPLE_RATE)
+        self.block_bytes = 2 * max(1, int(round(block_s * SAMPLE_RATE)))
+        self.realtime = realtime
+        self.trailing_silence_s = trailing_silence_s
+        self._closed = threading.Event()
+
+    def blocks(self) -> Iterator[bytes]:
+        data = self.clip.to_bytes() + b"\0\0" * int(round(self.trailing_silence_s * SAMPLE_RATE))
+        start = time.monotonic()
+        for offset in range(0, len(data), self.block_bytes):
+            if self._closed.is_set():
+                return
+            if self.realtime:
+                due = start + offset / 2 / SAMPLE_RATE
+                delay = due - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+            yield data[offset:offset + self.block_bytes]
+
+    def close(self) -> None:
+        self._closed.set()
+
+
+class SoundDeviceSource:
+    """The default microphone through sounddevice (PortAudio), 16 kHz mono int16."""
+
+    sample_rate = SAMPLE_RATE
+
+    def __init__(self, *, device: int | str | None = None, block_s: float = 0.03) -> None:
+        self.device = device
+        self.block_frames = max(1, int(round(block_s * SAMPLE_RATE)))
+        self._queue: queue.Queue[bytes | None] = queue.Queue()
+        self._stream = None
+        self._closed = threading.Event()
+
+    @staticmethod
+    def check(device: int | str | None = None) -> None:
+        """Raise ``AudioUnavailable`` with one sentence if no microphone can be opened."""
+        sd = _sounddevice()
+        try:
+            sd.check_input_settings(device=device, samplerate=SAMPLE_RATE, channels=1, dtype="int16")
+        except Exception as exc:  # PortAudioError, ValueError
+            raise AudioUnavailable(f"no microphone is available ({_one_line(exc)}); type instead.") from None
+
+    def open(self) -> "SoundDeviceSource":
+        sd = _sounddevice()
+        self.check(self.device)
+
+        def callback(indata, frames, time_info, status) -> None:  # PortAudio thread
+            self._queue.put(bytes(indata))
+
+        try:
+            self._stream = sd.RawInputStream(samplerate=SAMPLE_RATE, blocksize=self.block_frames, device=self.device,
+                                             channels=1, dtype="int16", callback=callback)
+            self._stream.start()
+        except Exception as exc:
+            raise AudioUnavailable(f"the microphone could not be opened ({_one_line(exc)}); type instead.") from None
+        return self
+
+    def blocks(self) -> Iterator[bytes]:
+        if self._stream is None:
+            self.open()
+        while not self._closed.is_set():
+            try:
+                block = self._queue.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            if block is None:
+                return
+            yield block
+
+    def close(self) -> None:
+        self._closed.set()
+        self._queue.put(None)
+        if self._stream is not None:
+            try:
+                self._stream.stop()
+                self._stream.close()
+            finally:
+                self._stream = None
+
+
+def _sounddevice():
+    try:
+        import sounddevice
+    except ImportError:
+        raise AudioUnavailable("the microphone needs the Python package sounddevice (pip install sounddevice).") \
+            from None
+    except OSError:  # the PortAudio shared library is missing
+        raise AudioUnavailable("the microphone needs the PortAudio library (apt-get install libportaudio2).") \
+            from None
+    return sounddevice
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+@dataclass(frozen=True)
+class EndpointerConfig:
+    """Voice-activity endpointing: ``window_s`` of audio decides, ``ratio`` of it must agree.
+
+    ``vad_mode`` 0 (loose) … 3 (strict) is the aggressiveness of the detector.
+    """
+
+    window_s: float = 0.3
+    ratio: float = 0.9
+    vad_mode: int = 0
+
+
+@dataclass(frozen=True)
+class Heard:
+    """One utterance the listener cut from the stream: where it was (stream seconds) and its recognition."""
+
+    recognition: Recognition
+    start_s: float
+    end_s: float
+    detected_s: float
+    while_speaking: bool = False
+
+
+class Listener:
+    """Endpointing plus recognition over any ``AudioSource``.
+
+    Utterances are decoded with ``main_grammar``. One that starts while
+    ``speaker.is_speaking`` is delivered only if the ``stop_grammar`` (a grammar
+    name loaded in the recognizer) accepts it, and then it stops the speaker;
+    anything else heard while speaking is dropped (``dropped`` counts them).
+    """
+
+    def __init__(self, recognizer: Recognizer, *, speaker: Speaker | None = None, main_grammar: str = "main",
+                 stop_grammar: str | None = None, endpointer: EndpointerConfig | None = None,
+                 max_utterance_s: float = 15.0) -> None:
+        self.recognizer = recognizer
+        self.speaker = speaker
+        self.main_grammar = main_grammar
+        self.stop_grammar = stop_grammar
+        self.endpointer = endpointer or EndpointerConfig()
+        self.max_utterance_s = max_utterance_s
+        self.dropped = 0
+
+    def _make_endpointer(self):
+        try:
+            from pocketsphinx import Endpointer
+        except ImportError:
+            raise AudioUnavailable("voice-activity detection needs the Python package pocketsphinx "
+                                   "(pip install pocketsphinx).") from None
+        cfg = self.endpointer
+        return Endpointer(window=cfg.window_s, ratio=cfg.ratio, vad_mode=cfg.vad_mode, sample_rate=SAMPLE_RATE)
+
+    def utterances(self, source: AudioSource) -> Iterator[Heard]:
+        """Yield each utterance recognized in the source, as soon as its end is detected."""
+        ep = self._make_endpointer()
+        frame_bytes = ep.frame_bytes
+        pending = b""
+        consumed = 0  # bytes handed to the endpointer
+        in_utt = False
+        speaking_at_start = False
+        utt_start = 0.0
+        for block in source.blocks():
+            pending += block
+            while len(pending) >= frame_bytes:
+                frame, pending = pending[:frame_bytes], pending[frame_bytes:]
+                consumed += len(frame)
+                speech = ep.process(frame)
+                if speech is not None:
+                    if not in_utt:
+                        speaking_at_start = self._begin()
+                        in_utt = True
+                        utt_start = ep.speech_start
+                    self.recognizer.feed(speech)
+                if in_utt:
+                    now = consumed / 2 / SAMPLE_RATE
+                    too_long = now - utt_start > self.max_utterance_s
+                    if not ep.in_speech or too_long:
+                        heard = self._end(now if too_long else ep.speech_end, now, utt_start, speaking_at_start)
+                        in_utt = False
+                        if heard is not None:
+                            yield heard
+        # the stream ended
+        if ep.in_speech or in_utt:
+            speech = ep.end_stream(pending) if ep.in_speech else None
+            consumed += len(pending)
+            if speech is not None:
+                if not in_utt:
+                    speaking_at_start = self._begin()
+                    in_utt = True
+                    utt_start = ep.speech_start
+                self.recognizer.feed(speech)
+            if in_utt:
+                now = consumed / 2 / SAMPLE_RATE
+                heard = self._end(now, now, utt_start, speaking_at_start)
+                if heard is not None:
+                    yield heard
+
+    def _begin(self) -> bool:
+        speaking = bool(self.speaker is not None and self.speaker.is_speaking)
+        if self.recognizer.active_grammar != self.main_grammar:
+            self.recognizer.use(self.main_grammar)
+        self.recognizer.start()
+        return speaking
+
+    def _end(self, speech_end: float, now: float, start: float, speaking: bool) -> Heard | None:
+        result = self.recognizer.finish()
+        timings = replace(result.timings, end_of_speech_s=max(0.0, now - speech_end) + result.timings.finalize_s)
+        result = replace(result, timings=timings)
+        if speaking:
+            if self.stop_grammar is None:
+                self.dropped += 1
+                return None
+            # decoded with the full grammar, so "stop" has to beat every other sentence, then checked
+            # against the stop-only grammar: anything else heard while speaking is the robot's own voice
+            if not result.accepted or not self.recognizer.accepts(result.text or "", self.stop_grammar):
+                self.dropped += 1
+                return None
+            if self.speaker is not None:
+                self.speaker.stop()
+        return Heard(recognition=result, start_s=start, end_s=speech_end, detected_s=now, while_speaking=speaking)
+
+    def listen_once(self, source: AudioSource) -> Heard | None:
+        """The first utterance of the source (``None`` if it holds no speech)."""
+        for heard in self.utterances(source):
+            source.close()
+            return heard
+        return None
+
+    def run_in_thread(self, source: AudioSource, deliver) -> threading.Thread:
+        """Listen in a daemon thread, calling ``deliver(heard)`` for every utterance."""
+
+        def loop() -> None:
+            try:
+                for heard in self.utterances(source):
+                    deliver(heard)
+            except AudioError as exc:
+                deliver(exc)
+
+        thread = threading.Thread(target=loop, name="teachbot-listener", daemon=True)
+        thread.start()
+        return thread
+
+
+def has_digital_silence(clip: Clip) -> bool:
+    """Whether the clip holds stretches of exact zeros (raw text-to-speech output; no microphone gives them)."""
+    import numpy as np
+
+    zeros = np.count_nonzero(clip.samples == 0)
+    return zeros > 0.05 * max(1, len(clip.samples))
+
+
+def speech_region(clip: Clip, endpointer: EndpointerConfig | None = None) -> tuple[float, float] | None:
+    """(start, end) in seconds from the first detected speech to the last, or ``None`` if there is none."""
+    listener = Listener(_NullRecognizer(), endpointer=endpointer)
+    first = last = None
+    for heard in listener.utterances(WavFileSource(clip, trailing_silence_s=0.5)):
+        first = heard.start_s if first is None else first
+        last = heard.end_s
+    return None if first is None else (first, last)
+
+
+def recognize_file(recognizer: Recognizer, wav: str | Path | Clip, *, endpointer: EndpointerConfig | None = None,
+                   grammar: str = "main", margin_s: float = 0.3) -> Recognition:
+    """Recognize a whole clip as one utterance (``teachbot listen``, ``@audio``).
+
+    Raw TTS clips get a −60 dBFS noise floor (their digital silence throws the
+    recognizer off); the endpointer finds where the speech is, and everything
+    from its first start to its last end (with ``margin_s`` either side) is
+    decoded as one utterance, so a pause inside a sentence does not split it.
+    The recognizer is primed with the clip first (``prime``), so a fresh
+    recognizer's cepstral mean does not cost the clip.
+    """
+    from teachbot.hardware.audio.signal import add_noise_floor
+
+    import numpy as np
+
+    from teachbot.hardware.audio.signal import pad
+
+    clip = resample(wav if isinstance(wav, Clip) else read_wav(wav), SAMPLE_RATE)
+    # quiet room noise before and after, as a microphone hears around a sentence
+    silent = has_digital_silence(clip)
+    lead = Clip(np.zeros(int(0.5 * SAMPLE_RATE), dtype=np.int16), SAMPLE_RATE)
+    tail = Clip(np.zeros(int(0.8 * SAMPLE_RATE), dtype=np.int16), SAMPLE_RATE)
+    clip = Clip(np.concatenate([lead.samples, clip.samples, tail.samples]), SAMPLE_RATE)
+    level = -60.0 if silent else max(-60.0, _noise_level_dbfs(clip.samples[len(lead.samples):
+                                                                   len(clip.samples) - len(tail.samples)]))
+    quiet = add_noise_floor(Clip(np.zeros(len(clip.samples), dtype=np.int16), SAMPLE_RATE), level, seed=0)
+    if silent:
+        clip = add_noise_floor(clip, -60.0, seed=0)
+    else:
+        body = slice(len(lead.samples), len(clip.samples) - len(tail.samples))
+        samples = quiet.samples.copy()
+        samples[body] = clip.samples[body]
+        clip = Clip(samples, SAMPLE_RATE)
+    if recognizer.active_grammar != grammar:
+        recognizer.use(grammar)
+    if hasattr(recognizer, "prime"):
+        recognizer.prime(clip.to_bytes())
+    heard = list(Listener(recognizer, main_grammar=grammar, endpointer=endpointer).utterances(WavFileSource(clip)))
+    if not heard:
+        return Recognition(text=None, rejected="no_speech", grammar=grammar, timings=Timings())
+    if len(heard) == 1:
+        return heard[0].recognition
+    # several pieces: decode everything from the first start to the last end as one utterance
+    region = (heard[0].start_s, heard[-1].end_s)
+    start = max(0, int((region[0] - margin_s) * SAMPLE_RATE))
+    end = min(len(clip.samples), int((region[1] + margin_s) * SAMPLE_RATE))
+    # a clip that starts or ends with speech gets quiet room noise around it, as a microphone would hear
+    head = max(0.0, margin_s - region[0])
+    tail = max(0.0, region[1] + margin_s - clip.seconds)
+    segment = Clip(clip.samples[start:end], SAMPLE_RATE)
+    if head > 0 or tail > 0:
+        padded = pad(segment, head, tail)
+        noise = add_noise_floor(Clip(np.zeros(len(padded.samples), dtype=np.int16), SAMPLE_RATE), -60.0, seed=3)
+        mask = np.ones(len(padded.samples), dtype=bool)
+        mask[int(round(head * SAMPLE_RATE)):int(round(head * SAMPLE_RATE)) + len(segment.samples)] = False
+        samples = padded.samples.copy()
+        samples[mask] = noise.samples[mask]
+        segment = Clip(samples, SAMPLE_RATE)
+    if recognizer.active_grammar != grammar:
+        recognizer.use(grammar)
+    data = segment.to_bytes()
+    recognizer.start()
+    for block in range(0, len(data), 960):  # as the microphone delivers it, 30 ms at a time
+        recognizer.feed(data[block:block + 960])
+    return recognizer.finish()
+
+
+def _noise_level_dbfs(samples) -> float:
+    """The clip's own background level: RMS of its quietest 20 ms frames (10th percentile), in dBFS."""
+    import numpy as np
+
+    x = samples.astype(np.float64)
+    frame = SAMPLE_RATE // 50
+    n = len(x) // frame
+    if n == 0:
+        return -60.0
+    rms = np.sqrt((x[: n * frame].reshape(n, frame) ** 2).mean(axis=1))
+    quiet = float(np.percentile(rms, 10))
+    return 20.0 * np.log10(max(quiet, 1.0) / 32768.0)
+
+
+class _NullRecognizer:
+    """Accepts audio and recognizes nothing: lets the listener find speech regions only."""
+
+    sample_rate = SAMPLE_RATE
+    active_grammar = "main"
+
+    def use(self, name: str) -> None:
+        pass
+
+    def start(self) -> None:
+        pass
+
+    def feed(self, data: bytes) -> None:
+        pass
+
+    def finish(self) -> Recognition:
+        return Recognition(text=None, rejected="no_hypothesis")

@@ -1,0 +1,292 @@
+"""PocketSphinx recognizer driven by JSGF grammars (pip ``pocketsphinx``; the wheel ships US English).
+
+Rejection, in order: the engine proposes nothing; the proposal is a partial path
+the grammar does not accept; ln(path score) per 10 ms frame is under
+``min_score``. The default threshold comes from the measured sweep in
+``teachbot/hardware/audio/calibrate.py`` (see ``DEFAULT_MIN_SCORE``).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from dataclasses import dataclass, field
+from typing import Iterable, Mapping
+
+from teachbot.hardware.audio.base import AudioError, AudioUnavailable, Recognition, Timings
+from teachbot.hardware.audio.pronounce import Pronouncer, valid_word
+from teachbot.hardware.audio.signal import SAMPLE_RATE
+
+FRAME_S = 0.01
+"""PocketSphinx computes one feature frame per 10 ms."""
+
+DEFAULT_MIN_SCORE = -0.0038
+"""ln(acoustic score) per frame of the recognized words under which a hypothesis is rejected.
+
+Calibrated by ``python -m teachbot.hardware.audio.calibrate`` (espeak-ng voices
+and rates, noise floor and 20 dB SNR, in-grammar vs out-of-grammar sentences);
+the sweep's figures are in that module's docstring.
+"""
+
+_JSGF_TOKEN = re.compile(r"<[^>]*>|\"[^\"]*\"|[A-Za-z0-9'\-_.]+")
+_JSGF_KEYWORDS = {"grammar", "public", "import", "jsgf", "v1.0"}
+
+
+def jsgf_words(jsgf: str) -> list[str]:
+    """The words (terminals) a JSGF text uses, in order of first appearance."""
+    body = re.sub(r"//[^\n]*|/\*.*?\*/", " ", jsgf, flags=re.S)
+    body = re.sub(r"#JSGF[^;]*;", " ", body)
+    body = re.sub(r"\bgrammar\s+[^;]*;", " ", body)
+    body = re.sub(r"\bimport\s+[^;]*;", " ", body)
+    body = re.sub(r"\{[^}]*\}|/[0-9.eE+-]+/", " ", body)  # tags and weights
+    seen: dict[str, None] = {}
+    for tok in _JSGF_TOKEN.findall(body):
+        if tok.startswith("<") or tok.lower() in _JSGF_KEYWORDS:
+            continue
+        tok = tok.strip('"')
+        for w in tok.split():
+            seen.setdefault(w, None)
+    return list(seen)
+
+
+@dataclass(frozen=True)
+class PocketSphinxConfig:
+    """Construction options. ``extra_words``: word → ARPABET, added to the dictionary first."""
+
+    min_score: float | None = DEFAULT_MIN_SCORE
+    extra_words: Mapping[str, str] = field(default_factory=dict)
+    hmm: str | None = None
+    dictionary: str | None = None
+    beam: float | None = None
+    use_espeak_for_new_words: bool = True
+    bestpath: bool = False
+    """A lattice best-path pass after the Viterbi search: seconds on large grammars, no gain measured."""
+    phone_loop: bool = True
+    """Score against a free phone loop decoded alongside (the best any phone sequence fits the audio):
+    ``score`` becomes grammar words' ln score per frame minus the phone loop's, which separates in- from
+    out-of-grammar speech much better than the raw score (measured in ``calibrate.py``)."""
+
+
+class PocketSphinxRecognizer:
+    """The default recognizer. Not thread-safe: one listener owns it."""
+
+    sample_rate = SAMPLE_RATE
+
+    def __init__(self, config: PocketSphinxConfig | None = None) -> None:
+        self.config = config or PocketSphinxConfig()
+        try:
+            import pocketsphinx
+        except ImportError:
+            raise AudioUnavailable("speech recognition needs the Python package pocketsphinx "
+                                   "(pip install pocketsphinx).") from None
+        kwargs: dict = {"lm": None, "loglevel": "FATAL", "samprate": SAMPLE_RATE, "bestpath": self.config.bestpath}
+        if self.config.hmm:
+            kwargs["hmm"] = self.config.hmm
+        if self.config.dictionary:
+            kwargs["dict"] = self.config.dictionary
+        if self.config.beam is not None:
+            kwargs["beam"] = self.config.beam
+        try:
+            self._decoder = pocketsphinx.Decoder(**kwargs)
+        except (RuntimeError, ValueError) as exc:
+            raise AudioUnavailable(f"PocketSphinx could not start ({exc}).") from None
+        self._phones = None
+        if self.config.phone_loop:
+            phone_kwargs = {k: v for k, v in kwargs.items() if k != "dict"}
+            phone_kwargs["allphone"] = pocketsphinx.get_model_path("en-us/en-us-phone.lm.bin")
+            try:
+                self._phones = pocketsphinx.Decoder(**phone_kwargs)
+            except (RuntimeError, ValueError) as exc:
+                raise AudioUnavailable(f"PocketSphinx's phone loop could not start ({exc}).") from None
+        self._pronouncer = Pronouncer(lookup=self._decoder.lookup_word, use_espeak=self.config.use_espeak_for_new_words)
+        self._grammars: dict[str, str] = {}
+        self._fsgs: dict[str, object] = {}
+        self._active: str | None = None
+        self._in_utt = False
+        self._decode_s = 0.0
+        self._samples = 0
+        self.added_words: dict[str, tuple[str, str]] = {}
+        if self.config.extra_words:
+            for word, phones in self.config.extra_words.items():
+                self._add(word.lower(), phones, "given")
+
+    # dictionary ---------------------------------------------------------------------------------
+    def lookup(self, word: str) -> str | None:
+        return self._decoder.lookup_word(word.lower())
+
+    def add_words(self, words: Iterable[str]) -> list[str]:
+        """Give every word a pronunciation; returns the words that were missing and are now added."""
+        added = []
+        for word in words:
+            word = word.lower()
+            if not valid_word(word):
+                raise AudioError(f"'{word}' cannot be a word of a speech grammar (letters, digits and "
+                                 "apostrophes only).")
+            if self._decoder.lookup_word(word) is not None:
+                continue
+            phones, source = self._pronouncer.pronounce(word)
+            self._add(word, phones, source)
+            added.append(word)
+        return added
+
+    def add_word(self, word: str, phones: str) -> None:
+        """Add (or override) one pronunciation, e.g. a learned name spoken differently."""
+        self._add(word.lower(), phones, "given")
+
+    def _add(self, word: str, phones: str, source: str) -> None:
+        phones = " ".join(phones.upper().split())
+        try:
+            self._decoder.add_word(word, phones, True)
+        except RuntimeError:
+            raise AudioError(f"could not add the pronunciation '{phones}' for '{word}' "
+                             "(phones must be ARPABET, e.g. 'T EH L IY').") from None
+        self.added_words[word] = (phones, source)
+
+    # grammars ----------------------------------------------------------------------------------
+    def set_grammar(self, jsgf: str, name: str = "main") -> None:
+        """Load (or replace) a named JSGF grammar; words it lacks are added first. The first becomes active."""
+        self.add_words(jsgf_words(jsgf))
+        if self._in_utt:
+            raise AudioError("cannot change a grammar in the middle of an utterance.")
+        try:
+            if name in self._grammars:
+                self._decoder.remove_search(name)
+            self._decoder.add_jsgf_string(name, jsgf)
+        except (RuntimeError, ValueError) as exc:
+            raise AudioError(f"PocketSphinx rejected the speech grammar '{name}' ({exc}); "
+                             "is it valid JSGF?") from None
+        self._grammars[name] = jsgf
+        self._fsgs[name] = self._decoder.get_fsg(name)
+        if self._active is None or self._active == name:
+            self.use(name)
+
+    def use(self, name: str) -> None:
+        if name not in self._grammars:
+            raise AudioError(f"no speech grammar named '{name}' is loaded.")
+        if self._in_utt:
+            raise AudioError("cannot switch grammars in the middle of an utterance.")
+        self._decoder.activate_search(name)
+        self._active = name
+
+    @property
+    def active_grammar(self) -> str:
+        return self._active or ""
+
+    @property
+    def grammars(self) -> tuple[str, ...]:
+        return tuple(self._grammars)
+
+    def accepts(self, words: str, name: str | None = None) -> bool:
+        """Whether the grammar (the active one by default) accepts this word sequence."""
+        fsg = self._fsgs.get(name or self._active or "")
+        return bool(fsg is not None and words and fsg.accept(words))
+
+    # decoding ----------------------------------------------------------------------------------
+    def start(self) -> None:
+        if self._active is None:
+            raise AudioError("no speech grammar is loaded; call set_grammar first.")
+        if self._in_utt:
+            self._decoder.end_utt()
+            if self._phones is not None:
+                self._phones.end_utt()
+        self._decoder.start_utt()
+        if self._phones is not None:
+            self._phones.start_utt()
+        self._in_utt = True
+        self._decode_s = 0.0
+        self._samples = 0
+
+    def feed(self, data: bytes) -> None:
+        if not self._in_utt:
+            self.start()
+        t0 = time.perf_counter()
+        self._decoder.process_raw(data, False, False)
+        if self._phones is not None:
+            self._phones.process_raw(data, False, False)
+        self._decode_s += time.perf_counter() - t0
+        self._samples += len(data) // 2
+
+    def finish(self) -> Recognition:
+        t0 = time.perf_counter()
+        if self._in_utt:
+            self._decoder.end_utt()
+            if self._phones is not None:
+                self._phones.end_utt()
+            self._in_utt = False
+        hyp = self._decoder.hyp()
+        frames = max(1, self._decoder.n_frames())
+        result = self._judge(hyp, frames)
+        finalize = time.perf_counter() - t0
+        timings = Timings(audio_s=self._samples / SAMPLE_RATE, decode_s=self._decode_s, finalize_s=finalize)
+        return _with_timings(result, timings)
+
+    def recognize(self, data: bytes) -> Recognition:
+        self.start()
+        self.feed(data)
+        return self.finish()
+
+    def prime(self, data: bytes) -> None:
+        """Let the feature extraction hear ``data`` without searching, so its running cepstral mean suits
+        this audio (a fresh decoder's default mean costs the first utterance dearly)."""
+        if self._in_utt:
+            raise AudioError("cannot prime the recognizer in the middle of an utterance.")
+        for decoder in (self._decoder, self._phones):
+            if decoder is None:
+                continue
+            decoder.start_utt()
+            decoder.process_raw(data, True, False)
+            decoder.end_utt()
+
+    def _word_score(self, hyp, frames: int) -> float:
+        """ln(acoustic score) per frame over the words only (silence does not count), minus the phone loop's.
+
+        Falls back to the whole path's ln(score) per frame when the segmentation is unavailable.
+        """
+        own = self._segments_score(self._decoder)
+        if own is None:
+            return math.log(hyp.score) / frames if hyp.score > 0 else float("-inf")
+        if self._phones is not None:
+            loop = self._segments_score(self._phones)
+            if loop is not None:
+                return own - loop
+        return own
+
+    @staticmethod
+    def _segments_score(decoder) -> float | None:
+        total = 0.0
+        count = 0
+        try:
+            for seg in decoder.seg():
+                if _is_filler(seg.word):
+                    continue
+                n = seg.end_frame - seg.start_frame + 1
+                if n <= 0:
+                    continue
+                total += math.log(seg.ascore) if seg.ascore > 0 else -745.0
+                count += n
+        except (RuntimeError, TypeError):
+            return None
+        return total / count if count else None
+
+    def _judge(self, hyp, frames: int) -> Recognition:
+        grammar = self._active or ""
+        if hyp is None or not hyp.hypstr.strip():
+            return Recognition(text=None, rejected="no_hypothesis", grammar=grammar)
+        words = " ".join(hyp.hypstr.lower().split())
+        score = self._word_score(hyp, frames)
+        if not self.accepts(words, grammar):
+            return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar)
+        if self.config.min_score is not None and score < self.config.min_score:
+            return Recognition(text=None, score=score, hypothesis=words, rejected="low_score", grammar=grammar)
+        return Recognition(text=words, score=score, hypothesis=words, grammar=grammar)
+
+
+def _is_filler(word: str) -> bool:
+    return word.startswith(("<", "[", "+")) or word.upper() in ("SIL", "</S>", "<S>")
+
+
+def _with_timings(result: Recognition, timings: Timings) -> Recognition:
+    from dataclasses import replace
+
+    return replace(result, timings=timings)

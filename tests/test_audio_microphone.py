@@ -1,0 +1,79 @@
+"""The listener: WAV files through the microphone's code path, endpointing, not listening to itself."""
+
+from __future__ import annotations
+
+import pytest
+
+from teachbot.hardware.audio import AudioUnavailable
+from teachbot.hardware.audio.microphone import Listener, SoundDeviceSource, WavFileSource
+from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig, PocketSphinxRecognizer
+from teachbot.hardware.audio.signal import write_wav
+from teachbot.hardware.audio.tts import AudioSpeaker, EspeakSynthesizer, NullOutput
+from test_audio_support import SMALL_JSGF, joined, spoken
+
+STOP_JSGF = "#JSGF V1.0;\ngrammar stop;\npublic <u> = stop | stop the robot | emergency stop;\n"
+
+
+@pytest.fixture(scope="module")
+def recognizer() -> PocketSphinxRecognizer:
+    rec = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None))
+    rec.set_grammar(SMALL_JSGF, "main")
+    rec.set_grammar(STOP_JSGF, "stop")
+    return rec
+
+
+def test_a_file_with_three_utterances_gives_three_in_order(tmp_path, recognizer):
+    clip = joined(spoken("hello robot", lead_s=0.3), spoken("the task has two subtasks", "en-gb"),
+                  spoken("stop following me", rate=190))
+    path = write_wav(tmp_path / "three.wav", clip)
+    heard = list(Listener(recognizer).utterances(WavFileSource(path)))
+    assert [h.recognition.text for h in heard] == ["hello robot", "the task has two subtasks", "stop following me"]
+    starts = [h.start_s for h in heard]
+    assert starts == sorted(starts) and heard[0].start_s < 0.6
+    for h in heard:
+        assert h.start_s < h.end_s <= h.detected_s
+        t = h.recognition.timings
+        assert t.end_of_speech_s is not None and t.end_of_speech_s >= t.finalize_s
+
+
+def test_realtime_pacing_gives_the_same_result(recognizer):
+    source = WavFileSource(spoken("hi robot", lead_s=0.2, tail_s=0.5), realtime=True)
+    heard = Listener(recognizer).listen_once(source)
+    assert heard is not None and heard.recognition.text == "hi robot"
+
+
+def test_while_speaking_only_stop_is_heard_and_it_stops_the_speaker(recognizer):
+    speaker = AudioSpeaker(EspeakSynthesizer(), NullOutput())
+    try:
+        speaker.speak("I am going to say a rather long sentence now, so that the teacher has time to interrupt me "
+                      "while I am still talking about the task and its subtasks.")
+        assert speaker.wait(0.0) is False
+        listener = Listener(recognizer, speaker=speaker, main_grammar="main", stop_grammar="stop")
+        clip = joined(spoken("hello robot", lead_s=0.3), spoken("stop the robot"))
+        heard = list(listener.utterances(WavFileSource(clip)))
+        assert [h.recognition.text for h in heard] == ["stop the robot"]
+        assert heard[0].while_speaking and recognizer.accepts(heard[0].recognition.text, "stop")
+        assert listener.dropped == 1
+        assert speaker.wait(2.0) and not speaker.is_speaking
+        after = list(listener.utterances(WavFileSource(spoken("hello robot"))))
+        assert [h.recognition.text for h in after] == ["hello robot"]  # not speaking: the full grammar again
+        assert after[0].recognition.grammar == "main"
+    finally:
+        speaker.close()
+
+
+def test_silence_gives_no_utterance(recognizer):
+    from teachbot.hardware.audio.signal import Clip, add_noise_floor
+    import numpy as np
+
+    quiet = add_noise_floor(Clip(np.zeros(32000, dtype=np.int16), 16000), -60.0)
+    assert Listener(recognizer).listen_once(WavFileSource(quiet)) is None
+
+
+def test_no_microphone_is_one_clear_sentence():
+    with pytest.raises(AudioUnavailable) as info:
+        SoundDeviceSource.check()
+    message = str(info.value)
+    assert "microphone" in message and "\n" not in message
+    with pytest.raises(AudioUnavailable):
+        next(iter(SoundDeviceSource().blocks()))

@@ -1,0 +1,65 @@
+"""Pronunciations for words the bundled dictionary lacks; a missing word never reaches the decoder."""
+
+from __future__ import annotations
+
+import pytest
+
+from teachbot.hardware.audio.base import AudioError
+from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig, PocketSphinxRecognizer, jsgf_words
+from teachbot.hardware.audio.pronounce import ARPABET, Pronouncer, ipa_to_arpabet, spell_out
+from test_audio_support import spoken
+
+
+@pytest.fixture(scope="module")
+def recognizer() -> PocketSphinxRecognizer:
+    return PocketSphinxRecognizer(PocketSphinxConfig(min_score=None))
+
+
+def test_teachbot_words_are_missing_from_the_dictionary_and_get_added(recognizer):
+    for word in ("teleoperation", "subtask", "subtasks"):
+        assert recognizer.lookup(word) is None or word in recognizer.added_words
+    recognizer.add_words(["teleoperation", "subtask", "subtasks", "robot"])
+    assert recognizer.lookup("subtasks") == "S AH B T AE S K S"
+    assert recognizer.added_words["teleoperation"][1] == "teachbot"
+    assert "robot" not in recognizer.added_words  # already in the dictionary
+
+
+def test_sources_in_order(recognizer):
+    p = Pronouncer(lookup=recognizer.lookup)
+    assert p.pronounce("robot")[1] == "dictionary"
+    phones, source = p.pronounce("knifeblock")
+    assert source == "compound" and phones == f"{recognizer.lookup('knife')} {recognizer.lookup('block')}"
+    phones, source = p.pronounce("zorblax")
+    assert source == "espeak"
+    assert all(ph in ARPABET for ph in phones.split()) and phones.startswith("Z")
+    offline = Pronouncer(lookup=lambda w: None, use_espeak=False)
+    phones, source = offline.pronounce("zorblax")
+    assert source == "spelling" and phones.split()[0] == "Z"
+
+
+def test_ipa_and_spelling_give_arpabet():
+    assert ipa_to_arpabet("həlˈoʊ") == "HH AH L OW"
+    assert ipa_to_arpabet("tʃˈɜːtʃ") == "CH ER CH"
+    assert spell_out("shelf") == "SH EH L F"
+    assert all(ph in ARPABET for ph in spell_out("qwertyuiop").split())
+
+
+def test_grammar_with_unknown_words_loads_and_recognizes_them(recognizer):
+    jsgf = "#JSGF V1.0;\ngrammar g;\npublic <u> = hello (robot | zorblax) | grasp the (knife | zorblax) | stop;\n"
+    assert "zorblax" in jsgf_words(jsgf)
+    recognizer.set_grammar(jsgf, "new_words")
+    recognizer.use("new_words")
+    assert "zorblax" in recognizer.added_words
+    result = recognizer.recognize(spoken("grasp the zorblax").to_bytes())
+    assert result.text == "grasp the zorblax"
+    result = recognizer.recognize(spoken("hello robot", "en-gb").to_bytes())
+    assert result.text == "hello robot"
+
+
+def test_unusable_words_and_phones_are_clear_errors(recognizer):
+    with pytest.raises(AudioError, match="cannot be a word"):
+        recognizer.add_words(["two words"])
+    with pytest.raises(AudioError, match="ARPABET"):
+        recognizer.add_word("blorp", "Q Q Q")
+    with pytest.raises(AudioError, match="JSGF"):
+        recognizer.set_grammar("#JSGF V1.0;\ngrammar g;\npublic <u> = hello ( robot ;\n", "broken")

@@ -1,0 +1,91 @@
+"""Speech out: espeak-ng and pyttsx3 synthesis to WAV, the speaker's state, silent fallback."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+
+from teachbot.hardware.audio import Speaker, make_speaker
+from teachbot.hardware.audio.microphone import recognize_file
+from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig, PocketSphinxRecognizer
+from teachbot.hardware.audio.signal import read_wav
+from teachbot.hardware.audio.tts import (AudioSpeaker, EspeakSynthesizer, NullOutput, Pyttsx3Synthesizer,
+                                         SilentSpeaker, VoiceSpec, synthesize_to_wav)
+from test_audio_support import SMALL_JSGF
+
+
+@pytest.fixture(scope="module")
+def recognizer() -> PocketSphinxRecognizer:
+    rec = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None))
+    rec.set_grammar(SMALL_JSGF)
+    return rec
+
+
+def test_espeak_wav_rates_change_duration(tmp_path):
+    slow = read_wav(synthesize_to_wav("the task has three subtasks", tmp_path / "slow.wav", VoiceSpec("en-us", 120)))
+    fast = read_wav(synthesize_to_wav("the task has three subtasks", tmp_path / "fast.wav", VoiceSpec("en-us", 240)))
+    assert slow.rate == 22050 and slow.seconds > 1.4 * fast.seconds
+
+
+def test_pyttsx3_saves_without_printing_and_keeps_working(tmp_path, capsys, recognizer):
+    synth = Pyttsx3Synthesizer(VoiceSpec("en-us", 160))
+    first = synth.to_wav("hello robot", tmp_path / "one.wav")
+    second = synth.to_wav("stop the robot", tmp_path / "two.wav")
+    out = capsys.readouterr().out
+    assert "Audio saved" not in out and out.strip() == ""
+    assert recognize_file(recognizer, first).text == "hello robot"
+    assert recognize_file(recognizer, second).text == "stop the robot"  # the second save wrote its own file
+
+
+def test_pyttsx3_voice_and_rate_are_applied(tmp_path):
+    synth_a = Pyttsx3Synthesizer(VoiceSpec("en-us", 120))
+    a = synth_a.synthesize("good morning robot")
+    b = Pyttsx3Synthesizer(VoiceSpec("en-us", 240)).synthesize("good morning robot")
+    assert a.seconds > 1.4 * b.seconds
+
+
+def test_no_audio_device_gives_a_silent_speaker_and_one_line():
+    speaker, note = make_speaker()
+    assert isinstance(speaker, Speaker)
+    assert isinstance(speaker, SilentSpeaker)  # this machine has no sound card
+    assert note and "\n" not in note and "printed" in note
+    speaker.speak("hello")
+    assert not speaker.is_speaking and speaker.wait(0.1)
+    quiet, none = make_speaker(text_only=True)
+    assert isinstance(quiet, SilentSpeaker) and none is None
+
+
+def test_speaker_state_stop_and_queue():
+    played: list[float] = []
+
+    class Recording(NullOutput):
+        def play(self, clip, stop: threading.Event) -> None:
+            played.append(clip.seconds)
+            super().play(clip, stop)
+
+    speaker = AudioSpeaker(EspeakSynthesizer(VoiceSpec("en-us", 150)), Recording())
+    try:
+        assert not speaker.is_speaking
+        speaker.speak("This is the first line, and it is long enough to be interrupted by the teacher.")
+        speaker.speak("This second line is dropped by stop.")
+        assert speaker.is_speaking
+        assert not speaker.wait(0.3)
+        speaker.stop()
+        assert speaker.wait(2.0) and not speaker.is_speaking
+        assert len(played) <= 1
+        speaker.speak("Short.")
+        assert speaker.wait(5.0)
+        assert played[-1] < 1.5
+    finally:
+        speaker.close()
+
+
+def test_missing_espeak_is_a_clear_message(monkeypatch):
+    import shutil
+
+    from teachbot.hardware.audio import AudioUnavailable
+
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    with pytest.raises(AudioUnavailable, match="espeak-ng"):
+        EspeakSynthesizer()
