@@ -34,6 +34,9 @@ def _common_options(parser: argparse.ArgumentParser, *, suppress: bool) -> None:
                         help="speak replies aloud in replay, learn, bench and knowledge")
     parser.add_argument("--confirm", choices=("always", "adaptive"), default=default("adaptive"),
                         help="confirmation policy in the task introduction (default: adaptive)")
+    parser.add_argument("--vosk-model", metavar="DIR", default=default(None),
+                        help="recognize speech with this Vosk model folder instead of PocketSphinx "
+                             "(also TEACHBOT_VOSK_MODEL)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,6 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--voice", action="store_true", help="listen to the microphone as well as the keyboard")
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window of the simulated arm")
     parser.add_argument("--record", metavar="FILE", help="write this session as a replayable transcript")
+    parser.add_argument("--scene", metavar="SCENE", default="lay_out_table_demo",
+                        help="the workcell to lay out: a scene name (e.g. pour_liquid_demo, lay_out_table_setup_3) "
+                             "or a teachbot-scene/1 file (default: lay_out_table_demo)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     def add(name: str, help_text: str) -> argparse.ArgumentParser:

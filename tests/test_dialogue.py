@@ -119,34 +119,30 @@ def test_background_answers_and_changes_object_knowledge():
     assert manager.kb.get_object("knife").color == "blue"
 
 
-def test_perception_interface_names_the_pointed_object():
-    class Seen:
-        name = None
+def test_teaching_an_object_name_by_pointing_in_the_workcell(tmp_path):
+    """Stage 1 with the real simulator: point the gripper at the unnamed spatula, ask, teach, recognise it later."""
+    from teachbot.hardware.trajectories import block_grasp_pose, offset
 
-    class FakeVision:
-        """Stands in for the vision agent, which is not wired into stage 1 in this build."""
-
-        def __init__(self):
-            self.learned = []
-
-        def object_under_gripper(self):
-            return Seen()
-
-        def learn_name(self, seen, name):
-            self.learned.append(name)
-            return {"extent": 0.5}
-
-    from teachbot.dialogue.manager import DialogueManager
-
-    vision = FakeVision()
-    manager = DialogueManager(open_knowledge_base(":memory:"), perception=vision)
-    for line in ("hi robot", "i would like to teach you a task", "it is ready", "yes"):
+    manager = build_manager(open_knowledge_base(tmp_path / "kb.sqlite"), {"scene": "workcell", "vision_noise": "off"})
+    for line in ("hi robot", "i would like to teach you a task"):
         manager.handle_text(line)
-    assert "cannot recognise" in manager.handle_text("tell me the name of this object").utterances[0]
-    manager.handle_text("its name is spatula")
-    assert vision.learned == ["spatula"]
-    spatula = manager.kb.get_object("spatula")
-    assert spatula.identifiable and spatula.features == {"extent": 0.5}
+    said = " ".join(manager.handle_text("it is ready").utterances)
+    assert "I cannot name yet" in said
+    report = manager.ctx.memory["exploration"]
+    spatula = next(o for o in report.objects if o.model == "spatula")
+    manager.handle_text("yes")
+    arm = manager.robot.sim.arm  # the teacher's hand, here commanded directly instead of teleoperated
+    assert arm.acquire("teacher")
+    assert arm.move_to("teacher", offset(block_grasp_pose(spatula.pose, tilt_deg=80), dz=0.10))
+    arm.release("teacher")
+    assert "cannot recognise this object" in manager.handle_text("tell me the name of this object").utterances[0]
+    assert "recognise this object as spatula" in manager.handle_text("its name is spatula").utterances[0]
+    stored = manager.kb.get_object("spatula")
+    assert stored.identifiable and stored.features and "extent" in stored.features[0]
+    again = manager.robot.explore(manager.ctx.known_features())
+    names = {o.model: o.name for o in again.objects}
+    assert names["spatula"] == "spatula" and names["spoon"] is None
+    manager.close()
 
 
 def _teachbot(*args, **kw):

@@ -44,3 +44,29 @@ def test_learn_reports_a_broken_record_by_key(tmp_path, capsys):
     assert main(["learn", str(bad), "--task", "pour_liquid"]) == 2
     err = capsys.readouterr().err
     assert "robot_start" in err and "Traceback" not in err
+
+
+def test_learn_command_takes_step_recordings(tmp_path, capsys):
+    """`run` reads SUBTASK=FILE step recordings (the option itself lives in the CLI parser)."""
+    from argparse import Namespace
+
+    import pytest
+
+    from teachbot.commands.learn import run, step_recordings
+    from teachbot.errors import TeachbotError
+
+    whole, step = tmp_path / "whole.json", tmp_path / "step.json"
+    assert main(["demo-gen", "--task", "pour_liquid", "--scene", "pour_liquid_demo", "--seed", "3",
+                 "-o", str(whole)]) == 0
+    assert main(["demo-gen", "--task", "pour_liquid", "--scene", "pour_liquid_demo", "--seed", "8",
+                 "-o", str(step)]) == 0
+    capsys.readouterr()
+    steps = step_recordings([f"pour  liquid={step}"])
+    assert steps[0].subtask == "pour liquid" and steps[0].demo.n > 100
+    with pytest.raises(TeachbotError):
+        step_recordings([str(step)])
+    args = Namespace(demo=str(whole), task="pour_liquid", json=True, plot=None, step=[f"pour liquid={step}"])
+    assert run(args) == 0
+    assert json.loads(capsys.readouterr().out)["success"] is True
+    with pytest.raises(TeachbotError):
+        run(Namespace(demo=str(whole), task="pour_liquid", json=True, plot=None, step=[f"juggle={step}"]))

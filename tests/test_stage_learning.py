@@ -90,3 +90,23 @@ def test_teacher_corrects_the_segmentation(tmp_path, lay_out_demo):
     assert stage.name == "learning"
     reply = manager.handle_text("the last segment should belong to juggle")
     assert "not one of the primitive subtasks" in reply.utterances[0]
+
+
+def test_step_by_step_recordings_reach_the_learner(tmp_path, lay_out_demo):
+    kb, task = _kb_at_learning(tmp_path, "lay_out_table_training_video.json", "lay_out_table_demo", lay_out_demo)
+    pick = next(n for n in kb.task(task.id).root.walk() if n.name == "pick up knife")
+    start, end = next((p["start"], p["end"]) for p in lay_out_demo["ground_truth"]["primitives"]
+                      if p["name"] == "pick up knife")
+    t = lay_out_demo["samples"]["t"]
+    keep = [i for i, v in enumerate(t) if start <= v <= end]
+    step = {**lay_out_demo, "samples": {k: [v[i] for i in keep] for k, v in lay_out_demo["samples"].items()},
+            "events": [], "ground_truth": None}
+    step["samples"]["t"] = [v - t[keep[0]] for v in step["samples"]["t"]]
+    kb.add_demonstration(task.id, step, node_id=pick.id)
+    manager = build_manager(kb)
+    said = " ".join(_resume(manager).utterances)
+    assert "I have learned the task" in said
+    result = manager.ctx.memory["learning_result"]
+    assert [s.recording.subtask for s in result.steps] == ["pick up knife"]
+    names = [p.name for p in kb.task(task.id).root.primitives()]
+    assert names[result.steps[0].first] == "pick up knife"

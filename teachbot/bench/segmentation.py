@@ -5,7 +5,8 @@ and structures of 10 and 20 primitive subtasks, with vocal-cue rates from 0 to 1
 in the thesis' demonstration and test setups. Each method partitions every
 demonstration into the introduced primitive subtasks:
 
-* ``teachbot``: the learner (vote-based segmentation, eq. 3-8 assignment, exact DP);
+* ``teachbot``: the learner (vote-based segmentation, eq. 3-8 assignment, exact DP,
+  then the boundary refinement among sub-threshold candidates);
 * ``msv_baseline``: MSV thresholding (eqs. 2-3/2-4) with ζ = mean MSV; the motion
   episodes' rest gaps, longest first, become the m − 1 subtask boundaries in order;
 * ``ruptures_baseline``: a change-point detector (``ruptures`` binary segmentation,

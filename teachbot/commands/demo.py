@@ -11,7 +11,12 @@ def run(args) -> int:
 
     if not DEMO_TRANSCRIPT.is_file():
         raise TeachbotError(f"the demo transcript {DEMO_TRANSCRIPT} is missing; reinstall with 'pip install -e .'.")
+    from teachbot.hardware.audio import make_speaker
+
     console = Console()
+    speaker, note = make_speaker(text_only=args.text_only)
+    if note and not args.text_only:
+        console.print(f"[dim]{note}[/dim]")
 
     def narrate(kind, payload):
         if kind == "T":
@@ -19,11 +24,12 @@ def run(args) -> int:
         else:
             for line in payload.utterances:
                 console.print(f"[bold green]robot:[/bold green] {line}", highlight=False)
+                speaker.speak(line)
+                speaker.wait()
             for renderable in payload.displays:
                 console.print(renderable)
 
-    console.print("[dim]A narrated teaching of 'lay out table' (the reference's training video, as a program). "
-                  "Speech output is not available yet, so the robot's lines are printed.[/dim]")
+    console.print("[dim]A narrated teaching of 'lay out table' (the reference's training video, as a program).[/dim]")
     outcome = make_replayer(observer=narrate).run(DEMO_TRANSCRIPT)
     if not outcome.passed:
         console.print(f"[red]The demo went differently than expected: {outcome.summary()}[/red]")

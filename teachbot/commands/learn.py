@@ -101,13 +101,31 @@ def describe_result(result) -> str:
     return "\n".join(lines)
 
 
+def step_recordings(specs) -> list:
+    """Stage-3 recordings from ``SUBTASK=FILE`` texts (e.g. "grasp knife=grasp.json")."""
+    from teachbot.learning.demonstration import load_demonstration
+    from teachbot.learning.stepwise import StepRecording
+
+    out = []
+    for spec in specs:
+        name, sep, path = str(spec).rpartition("=")
+        if not sep or not name.strip() or not path.strip():
+            raise TeachbotError(f"a step recording is given as SUBTASK=FILE, not '{spec}'.")
+        out.append(StepRecording(" ".join(name.split()), load_demonstration(path.strip())))
+    return out
+
+
 def run(args) -> int:
     from teachbot.learning.demonstration import load_demonstration
     from teachbot.learning.learner import Learner
 
     demo = load_demonstration(args.demo)
     task = load_task(args.task, getattr(args, "db", None))
-    result = Learner().learn(demo, task)
+    steps = step_recordings(getattr(args, "step", None) or ())
+    try:
+        result = Learner().learn(demo, task, steps=steps)
+    except ValueError as exc:  # a step names a subtask the task does not have
+        raise TeachbotError(f"{exc}.") from None
     if getattr(args, "plot", None):
         for path in write_plots(result, args.plot):
             print(f"wrote {path}", file=sys.stderr)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import threading
 from pathlib import Path
 
 from teachbot.errors import TeachbotError
@@ -53,20 +54,44 @@ def _toolbar(manager):
     return "  |  ".join(parts) + "  |  'what can I say' for help, Ctrl-D to leave"
 
 
+def _start_listening(manager, speaker, output, lock, console) -> None:
+    """--voice: the microphone runs beside the keyboard; each caught utterance is one turn."""
+
+    def current():
+        return manager.grammar, manager.current, manager.speech_names()
+
+    def loop():
+        from teachbot.errors import describe
+
+        try:
+            for intent in manager.voice.listen(current, speaker=speaker):
+                with lock:
+                    reply = manager.handle_heard(intent)
+                output.reply(reply)
+        except Exception as exc:  # no microphone, no PortAudio: say so once, typing goes on
+            console.print(f"[yellow]Listening stopped: {describe(exc)}[/yellow]")
+
+    threading.Thread(target=loop, name="teachbot-microphone", daemon=True).start()
+
+
 def run(args) -> int:
     from rich.console import Console
 
     from teachbot.app import build_manager, default_db_path, open_knowledge_base
     from teachbot.dialogue.transcript import TranscriptRecorder
 
+    from teachbot.hardware.audio import make_speaker
+    from teachbot.robot_side import RobotSide
+
     console = Console()
-    if args.voice:
-        console.print("Voice input is not available yet; please type what you would say.")
-    if args.gui:
-        console.print("The simulator window is not available yet; continuing without it.")
     kb = open_knowledge_base(args.db)
-    manager = build_manager(kb, {"confirm": args.confirm})
-    output = _Output(console)
+    robot = RobotSide(args.scene, gui=args.gui)
+    robot.set_scene(args.scene)  # a clear message now for an unknown scene
+    manager = build_manager(kb, {"confirm": args.confirm}, robot=robot, vosk_model=args.vosk_model)
+    speaker, note = make_speaker(text_only=args.text_only)
+    if note and not args.text_only:
+        console.print(f"[dim]{note}[/dim]")
+    output = _Output(console, speaker)
     recorder = None
     record_file = None
     if args.record:
@@ -75,11 +100,15 @@ def run(args) -> int:
         except OSError as exc:
             raise TeachbotError(f"cannot write the transcript {args.record}: {exc.strerror}.") from None
         recorder = TranscriptRecorder(record_file)
+        recorder.directive("scene", args.scene)
         if args.confirm != "adaptive":
             recorder.directive("option", f"confirm={args.confirm}")
     console.print(f"[dim]teachbot — knowledge base {args.db or default_db_path()}. "
                   "Type what you would say to the robot, e.g. 'hi robot'.[/dim]")
     interactive = sys.stdin.isatty() and sys.stdout.isatty()
+    lock = threading.Lock()  # one turn at a time, typed or spoken
+    if args.voice:
+        _start_listening(manager, speaker, output, lock, console)
     if interactive:
         from prompt_toolkit import PromptSession
         from prompt_toolkit.history import FileHistory
@@ -104,7 +133,8 @@ def run(args) -> int:
                 text = "stop"  # Ctrl-C stops the robot, it does not kill the teaching
             if not text.strip():
                 continue
-            reply = manager.handle_text(text)
+            with lock:
+                reply = manager.handle_text(text)
             if recorder:
                 recorder.teacher(text)
                 recorder.robot(reply.utterances)
@@ -112,7 +142,8 @@ def run(args) -> int:
             if reply.quit:
                 break
     finally:
-        kb.close()
+        with lock:
+            manager.close()
         if record_file:
             record_file.close()
     return 0

@@ -2,13 +2,28 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 
 def run(args) -> int:
     from teachbot.app import make_replayer
 
-    replayer = make_replayer()
+    observer = None
+    if args.speak:
+        from teachbot.hardware.audio import make_speaker
+
+        speaker, note = make_speaker()
+        if note:
+            print(note, file=sys.stderr)
+
+        def observer(kind, payload):
+            if kind == "reply":
+                for line in payload.utterances:
+                    speaker.speak(line)
+                    speaker.wait()
+
+    replayer = make_replayer(observer=observer)
     passed = failed = 0
     for name in args.files:
         outcome = replayer.run(Path(name))

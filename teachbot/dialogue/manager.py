@@ -34,7 +34,7 @@ class Reply:
 class DialogueManager:
     def __init__(self, kb: KnowledgeBase, *, options: Options | None = None, vocab_dir: Path | None = None,
                  perception: Any = None, robot: Any = None, wording: Wording | None = None,
-                 robot_factory: Any = None) -> None:
+                 robot_factory: Any = None, voice: Any = None) -> None:
         self.kb = kb
         self.options = options or Options()
         self.base_vocabulary = Vocabulary.load(vocab_dir)
@@ -45,6 +45,7 @@ class DialogueManager:
         self._reply = Reply()
         self.robot_factory = robot_factory  # makes the simulated robot (teachbot.robot_side.RobotSide) for a scene
         self.robot = robot
+        self.voice = voice  # speech recognition (teachbot.voice_side.VoiceSide), for @audio and --voice
         self.ctx = StageContext(
             kb=kb, options=self.options, say=self._say, show=self._reply_show,
             name_slots=self._name_slots, unknown_name_words=self.grammar_name_problems,
@@ -110,6 +111,28 @@ class DialogueManager:
         if self.robot is None:
             return ["There is no workcell to teleoperate; lay one out with @scene first."]
         return self.robot.attach_stream(path)
+
+    def speech_names(self) -> list[str]:
+        """Object, task and subtask names the speech grammar should know."""
+        names = [o.name for o in self.kb.objects()]
+        for task in self.kb.tasks(named_only=False):
+            names.extend(n.name for n in task.root.walk() if n.name)
+        return sorted(set(names))
+
+    def audio(self, path) -> list[str]:
+        """``@audio clip.wav``: the next teacher turn, recognized through the active stage's grammar."""
+        if self.voice is None:
+            return ["Speech input is not available in this session."]
+        intent = self.voice.recognize_file(path, self.grammar, self.current, self.speech_names())
+        return self.handle_heard(intent).utterances
+
+    def handle_heard(self, intent: I.Intent | None) -> Reply:
+        """A recognized utterance: low-confidence or out-of-grammar speech is not acted upon."""
+        if intent is None or isinstance(intent, I.Unparsed):
+            self._reply = Reply(intent=intent)
+            self._say("not_caught")
+            return self._reply
+        return self.handle_intent(intent)
 
     def wait(self, what: str) -> list[str]:
         if self.robot is not None:

@@ -189,7 +189,16 @@ class Replayer:
                 waited = getattr(ensure_manager(), "wait", None)
                 if waited is not None:
                     said.extend(waited(item.text))
-            elif item.kind in ("@teleop", "@audio"):
+            elif item.kind == "@audio":
+                check_forbidden()
+                try:
+                    said, cursor = list(ensure_manager().audio(path.parent / item.text)), 0
+                except Exception as exc:
+                    from teachbot.errors import describe
+
+                    raise _Mismatch(item, "a recognizable WAV clip", [describe(exc)]) from None
+                self.observer("T", f"(clip {item.text})")
+            elif item.kind == "@teleop":
                 feed = getattr(ensure_manager(), item.kind[1:], None)
                 if feed is None:
                     raise _Mismatch(item, f"{item.kind} support", ["not available yet in this build"])

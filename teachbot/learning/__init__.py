@@ -11,6 +11,9 @@ Modules, in the order the learner uses them:
 * ``engagement`` — which object was engaged when; object-name inference;
 * ``matching`` — P(S|E) from a data table of verbs and prepositions;
 * ``objective`` — J (eqs. 3-8 … 3-12);
+* ``refinement`` — second pass: free subtask boundaries move to sub-threshold candidates
+  where the subtasks' expected motions put them;
+* ``stepwise`` — stage-3 step recordings as extra data and as a coarse hypothesis;
 * ``optimizers`` — brute force, coarse-to-fine (Table 3-1), exact dynamic program;
 * ``generalization`` — docking poses, Γ_W, frames (eqs. 3-13 … 3-15), blending (3-17, 3-21);
 * ``structure`` — conditions, primitive skills, sibling relationships (§3.3.3.2);

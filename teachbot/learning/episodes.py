@@ -25,6 +25,7 @@ class Episode:
     holding: float = 0.0  # fraction of the episode with the gripper closed
     engaged: tuple[int, ...] = ()  # indices of engagements (see engagement.py) in the episode
     p_valid: float = 1.0
+    peak_speed: float = 0.0  # largest η-weighted speed √MSV inside the episode, m/s
 
     @property
     def duration(self) -> float:
@@ -69,6 +70,7 @@ def build_episodes(votes: Votes, points: list[int], events: list[KeyEvent]) -> l
     quat = ctx.quaternions
     d = votes.cumulative_distance
     closed = np.concatenate([[0], np.cumsum(ctx.demo.gripper)])
+    speed = votes.speed
     last = len(t) - 1
     bounds = [0] + [p for p in points if 0 < p < last] + [last]
     out = []
@@ -80,7 +82,8 @@ def build_episodes(votes: Votes, points: list[int], events: list[KeyEvent]) -> l
         out.append(Episode(start=a, end=b, t_start=float(t[a]), t_end=float(t[b]),
                            displacement=pos[b] - pos[a], path_length=float(d[b] - d[a]),
                            rotation_angle=angle, events=ev,
-                           holding=float(closed[b + 1] - closed[a]) / (b - a + 1)))
+                           holding=float(closed[b + 1] - closed[a]) / (b - a + 1),
+                           peak_speed=float(np.max(speed[a:b + 1])) if speed is not None else 0.0))
     return out
 
 

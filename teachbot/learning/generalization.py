@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.ndimage import uniform_filter1d
+from scipy.ndimage import maximum_filter1d, uniform_filter1d
 from scipy.spatial.transform import Rotation, Slerp
 
 from teachbot.learning.motion import consistent_signs, cumulative_distance, window_samples
@@ -30,6 +30,7 @@ class DockingPose:
     start: int  # first sample of the critical episode (b_k)
     end: int  # the sample where the hand acts (h_k)
     rotation_kept: bool  # False when the rotation inside the critical episode was unintended (< 5°)
+    demonstrations: int = 1  # how many recordings the docking offset averages (step recordings add some)
 
 
 @dataclass(frozen=True)
@@ -82,7 +83,14 @@ class GeneralizedTrajectory:
     oriented_frames: list[FrameTrajectory] = field(default_factory=list)
     indices: list[BlendingIndices] = field(default_factory=list)
     blending: Blending | None = None
+    #: duration of Γ_W over the demonstration's (≥ 1: retiming only ever slows down)
     time_scale: float = 1.0
+    #: samples over which speed, acceleration and jerk are smoothed when the limits are checked
+    derivative_window: int = 3
+
+    def peaks(self) -> MotionPeaks:
+        """Peak speed, acceleration and jerk of Γ_W (within the limits of LearningParameters)."""
+        return motion_peaks(self.t, self.positions, self.derivative_window)
 
 
 def _pose(p: np.ndarray, r: Rotation) -> tuple[float, ...]:
@@ -110,6 +118,54 @@ def docking_pose_for_release(docking_guess: np.ndarray, docking_rot: Rotation, r
     rel_r = release_rot.inv() * docking_rot
     kept = rel_r.magnitude() >= unintended_rad
     return release + along * normal, (docking_rot if kept else release_rot), bool(kept)
+
+
+def docking_offset(kind: str, dock_p: np.ndarray, eng_p: np.ndarray, eng_r: Rotation) -> np.ndarray:
+    """The docking position relative to the engagement: in the grasp frame for a grasp
+    (X_E, 0, Z_E, Fig 3-4), in the world for a release (0, 0, along the normal)."""
+    if kind == "close":
+        return eng_r.inv().apply(dock_p - eng_p)
+    return dock_p - eng_p
+
+
+def _from_offset(kind: str, offset: np.ndarray, eng_p: np.ndarray, eng_r: Rotation) -> np.ndarray:
+    return eng_p + (eng_r.apply(offset) if kind == "close" else offset)
+
+
+def _critical_docking(result, g, params: LearningParameters, pos: np.ndarray, quat: np.ndarray):
+    """(episode index, docking position, rotation, kept) of the critical episode ending at
+    engagement ``g``, or None (§3.3.3.1, Fig 3-4)."""
+    ends = {e.end: i for i, e in enumerate(result.episodes)}
+    if g.kind not in ("close", "open") or g.index not in ends:
+        return None
+    k = ends[g.index]
+    b, h = result.episodes[k].start, result.episodes[k].end
+    if h - b < 2:
+        return None
+    eng_p, eng_r = pos[h], Rotation.from_quat(quat[h])
+    guess_p, guess_r = pos[b], Rotation.from_quat(quat[b])
+    make = docking_pose_for_grasp if g.kind == "close" else docking_pose_for_release
+    dock_p, dock_r, kept = make(guess_p, guess_r, eng_p, eng_r, params.unintended_rotation_rad)
+    return k, dock_p, dock_r, kept
+
+
+def critical_offsets(result, first: int = 0, params: LearningParameters | None = None) -> dict:
+    """Docking offsets of a learned recording, keyed by (primitive index + ``first``, hand action).
+
+    Used to bring step recordings into the generalized trajectory of the whole task.
+    """
+    params = params or LearningParameters()
+    pos, quat = result.votes.context.positions, result.votes.context.quaternions
+    out: dict[tuple[int, str], list[np.ndarray]] = {}
+    for g in result.engagements:
+        hit = _critical_docking(result, g, params, pos, quat)
+        if hit is None:
+            continue
+        k, dock_p, _, _ = hit
+        h = result.episodes[k].end
+        key = (first + int(result.assignment[k]), g.kind)
+        out.setdefault(key, []).append(docking_offset(g.kind, dock_p, pos[h], Rotation.from_quat(quat[h])))
+    return out
 
 
 def _straight(start_p, start_r: Rotation, end_p, end_r: Rotation, progress: np.ndarray):
@@ -186,23 +242,88 @@ def express_in(frame: tuple[float, ...], positions: np.ndarray, quaternions: np.
     return inv.apply(positions - f[:3]), (inv * Rotation.from_quat(quaternions)).as_quat()
 
 
-def _time_scale(t: np.ndarray, pos: np.ndarray, params: LearningParameters) -> float:
-    """Smallest uniform slow-down k ≥ 1 keeping speed, acceleration and jerk within limits."""
-    if len(t) < 4:
-        return 1.0
-    w = max(3, int(round(0.1 / max(float(np.median(np.diff(t))), 1e-6))) | 1)
+@dataclass(frozen=True)
+class MotionPeaks:
+    """Largest speed (m/s), acceleration (m/s²) and jerk (m/s³) of a timed path."""
+
+    speed: float
+    acceleration: float
+    jerk: float
+
+
+def derivative_window(t: np.ndarray, window_s: float = 0.1) -> int:
+    """Samples (odd, ≥ 3) of the smoothing window of the derivatives: about ``window_s`` at t's rate."""
+    return max(3, int(round(window_s / max(float(np.median(np.diff(t))), 1e-6))) | 1)
+
+
+def _derivatives(t: np.ndarray, pos: np.ndarray, w: int):
+    """Velocity, acceleration and jerk (each smoothed over ``w`` samples) of a timed path."""
     v = uniform_filter1d(np.gradient(pos, t, axis=0), size=w, axis=0, mode="nearest")
     a = uniform_filter1d(np.gradient(v, t, axis=0), size=w, axis=0, mode="nearest")
     j = uniform_filter1d(np.gradient(a, t, axis=0), size=w, axis=0, mode="nearest")
-    vm = float(np.max(np.linalg.norm(v, axis=1)))
-    am = float(np.max(np.linalg.norm(a, axis=1)))
-    jm = float(np.max(np.linalg.norm(j, axis=1)))
-    return max(1.0, vm / params.max_speed_m_s, np.sqrt(am / params.max_acceleration_m_s2),
-               np.cbrt(jm / params.max_jerk_m_s3))
+    return v, a, j
 
 
-def generalize_trajectory(result, params: LearningParameters | None = None) -> GeneralizedTrajectory:
-    """Γ_W and its frames from a successful LearningResult (§3.3.3.1)."""
+def motion_peaks(t: np.ndarray, pos: np.ndarray, window: int) -> MotionPeaks:
+    """Peaks of speed, acceleration and jerk as the limits of Γ_W are checked."""
+    if len(t) < 4:
+        return MotionPeaks(0.0, 0.0, 0.0)
+    v, a, j = _derivatives(np.asarray(t, dtype=float), np.asarray(pos, dtype=float), window)
+    return MotionPeaks(float(np.max(np.linalg.norm(v, axis=1))), float(np.max(np.linalg.norm(a, axis=1))),
+                       float(np.max(np.linalg.norm(j, axis=1))))
+
+
+def _local_factors(t: np.ndarray, pos: np.ndarray, params: LearningParameters, window: int) -> np.ndarray:
+    """Per sample: the slow-down k ≥ 1 bringing speed, acceleration and jerk within limits
+    (speed scales as 1/k, acceleration 1/k², jerk 1/k³)."""
+    v, a, j = _derivatives(t, pos, window)
+    return np.maximum.reduce([np.ones(len(t)), np.linalg.norm(v, axis=1) / params.max_speed_m_s,
+                              np.sqrt(np.linalg.norm(a, axis=1) / params.max_acceleration_m_s2),
+                              np.cbrt(np.linalg.norm(j, axis=1) / params.max_jerk_m_s3)])
+
+
+def retime(t: np.ndarray, pos: np.ndarray, params: LearningParameters, rounds: int = 12,
+           margin: float = 0.98) -> np.ndarray:
+    """Resample Γ_W in time under the speed, acceleration and jerk limits (§3.3.3.1).
+
+    The poses stay; their times change. The demonstration's own timing is the start
+    (its motion information); where a limit is exceeded, the time steps around are
+    stretched by the local slow-down factor, smoothed over a window of 1 s so that the
+    warp itself adds no abrupt change of speed, and the check repeats. Parts of the
+    demonstration within the limits keep their timing — unlike a uniform slow-down.
+    A final uniform stretch (usually 1) guarantees the limits.
+    """
+    t = np.asarray(t, dtype=float)
+    pos = np.asarray(pos, dtype=float)
+    if len(t) < 4:
+        return t.copy()
+    dt = np.diff(t)
+    w = window_samples(1.0, 1.0 / max(float(np.median(dt)), 1e-6))
+    wd = derivative_window(t)
+    new = t.copy()
+    for _ in range(rounds):
+        k = _local_factors(new, pos, params, wd)
+        if float(np.max(k)) <= 1.0:
+            break
+        k = maximum_filter1d(np.where(k > 1.0, k / margin, 1.0), size=w, mode="nearest")
+        step = 0.5 * (k[1:] + k[:-1])
+        step = uniform_filter1d(step, size=w, mode="nearest")
+        dt = dt * np.maximum(step, 1.0)
+        new = np.concatenate([[t[0]], t[0] + np.cumsum(dt)])
+    k = float(np.max(_local_factors(new, pos, params, wd)))
+    if k > 1.0:
+        new = t[0] + (new - t[0]) * k
+    return new
+
+
+def generalize_trajectory(result, params: LearningParameters | None = None,
+                          extra_offsets: dict | None = None) -> GeneralizedTrajectory:
+    """Γ_W and its frames from a successful LearningResult (§3.3.3.1).
+
+    ``extra_offsets`` (from ``critical_offsets`` of step recordings) are further
+    demonstrations of docking: a docking pose is placed at the mean offset of all
+    recordings of its subtask's hand action.
+    """
     params = params or LearningParameters()
     demo = result.demo
     ctx = result.votes.context
@@ -229,6 +350,10 @@ def generalize_trajectory(result, params: LearningParameters | None = None) -> G
         else:
             dock_p, dock_r, kept = docking_pose_for_release(guess_p, guess_r, eng_p, eng_r,
                                                             params.unintended_rotation_rad)
+        extra = (extra_offsets or {}).get((int(result.assignment[ends[g.index]]), g.kind), [])
+        if extra:
+            offsets = [docking_offset(g.kind, dock_p, eng_p, eng_r)] + list(extra)
+            dock_p = _from_offset(g.kind, np.mean(offsets, axis=0), eng_p, eng_r)
         # bend the adjacent episode before into the new docking pose
         prev_start = next((e.start for e in episodes if e.end == b), 0)
         if b > prev_start:
@@ -245,7 +370,7 @@ def generalize_trajectory(result, params: LearningParameters | None = None) -> G
         pos[b:h + 1] = line_p
         quat[b:h + 1] = line_r.as_quat()
         docking.append(DockingPose("grasp" if g.kind == "close" else "release", g.object_index,
-                                   _pose(dock_p, dock_r), _pose(eng_p, eng_r), b, h, kept))
+                                   _pose(dock_p, dock_r), _pose(eng_p, eng_r), b, h, kept, 1 + len(extra)))
         critical.append((b, h))
     # smooth outside the critical episodes
     inside = np.zeros(len(pos), dtype=bool)
@@ -258,10 +383,10 @@ def generalize_trajectory(result, params: LearningParameters | None = None) -> G
     smooth_q /= np.linalg.norm(smooth_q, axis=1, keepdims=True)
     pos = np.where(inside[:, None], pos, smooth_p)
     quat = np.where(inside[:, None], signed, smooth_q)
-    k = _time_scale(demo.t, pos, params)
-    t = demo.t[0] + (demo.t - demo.t[0]) * k
+    t = retime(demo.t, pos, params)
+    k = (t[-1] - t[0]) / max(float(demo.t[-1] - demo.t[0]), 1e-12)
     out = GeneralizedTrajectory(t=t, positions=pos, quaternions=quat, docking=docking, critical=critical,
-                                time_scale=float(k))
+                                time_scale=float(k), derivative_window=derivative_window(demo.t))
     # frames (eqs. 3-14, 3-15) for every engagement, in order
     start_p = pos[0]
     prev_obj_p = None

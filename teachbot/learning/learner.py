@@ -1,9 +1,15 @@
-"""The one-shot learner: segmentation → elimination → assignment, with retry (§3.3.1–3.3.2)."""
+"""The one-shot learner (§3.3.1–3.3.3).
+
+Segmentation → elimination → assignment, with retry at lower δ_T; then the boundary
+refinement (``refinement``) and, on success, generalization. Stage-3 step recordings
+(``stepwise``) are learned first and feed the expectations, the coarse hypotheses and
+the docking poses.
+"""
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -16,14 +22,19 @@ from teachbot.learning.engagement import (
     find_engagements,
     infer_object_names,
 )
-from teachbot.learning.episodes import Episode, build_episodes, eliminate_false_episodes, episode_validity, key_events
-from teachbot.learning.generalization import generalize_trajectory
-from teachbot.learning.matching import MOTION_TABLE, EpisodeScene, expectation_for, match_probability
-from teachbot.learning.objective import AssignmentProblem
+from teachbot.learning.episodes import Episode, KeyEvent, build_episodes, eliminate_false_episodes, episode_validity, key_events
+from teachbot.learning.generalization import critical_offsets, generalize_trajectory
+from teachbot.learning.matching import (MOTION_TABLE, EpisodeScene, MotionExpectation, match_probability,
+                                       task_expectations)
+from teachbot.learning.stepwise import (StepRecording, StepResult, expectations_with_steps, learn_steps,
+                                       step_hints)
+from teachbot.learning.objective import AssignmentProblem, evaluate
 from teachbot.learning.optimizers import AssignmentResult, coarse_to_fine, dynamic_program
 from teachbot.learning.parameters import LearningParameters
-from teachbot.learning.segmentation import SegmentationPoints, Votes, compute_votes, segmentation_points
-from teachbot.learning.signals import SegmentationSignal
+from teachbot.learning.refinement import refine_boundaries
+from teachbot.learning.segmentation import (SegmentationPoints, Votes, compute_votes, docking_exclusions,
+                                            segmentation_points, skill_exclusions)
+from teachbot.learning.signals import SegmentationSignal, significant_minima
 from teachbot.learning.structure import generalize_structure
 from teachbot.learning.task import TaskStructure
 
@@ -80,6 +91,8 @@ class LearningResult:
     seconds: float
     generalization: object | None = None
     structure: object | None = None
+    #: the step recordings, each learned on its own (``stepwise.StepResult``)
+    steps: list = field(default_factory=list)
     chosen: int = -1  # index of the attempt whose result this is
 
     @property
@@ -147,26 +160,33 @@ def cue_boundaries(votes: Votes, episodes: list[Episode], window_s: float) -> np
     return out
 
 
+def episode_scene(votes: Votes, episodes: list[Episode], params: LearningParameters) -> EpisodeScene:
+    """Named object positions, self-weighted mean episode length, hand positions, V̄ (for P(S|E))."""
+    positions = {}
+    for o in votes.context.demo.objects:
+        if o.name and o.name not in positions:
+            positions[o.name] = o.position
+    lengths = np.array([e.path_length for e in episodes])
+    return EpisodeScene(positions, float(np.sum(lengths ** 2) / max(np.sum(lengths), 1e-12)),
+                        votes.context.positions, params.gripper_length_m, votes.mean_speed)
+
+
 def build_problem(votes: Votes, episodes: list[Episode], engagements: list[Engagement],
-                  task: TaskStructure, params: LearningParameters, table=MOTION_TABLE) -> AssignmentProblem:
+                  task: TaskStructure, params: LearningParameters, table=MOTION_TABLE,
+                  expectations: Sequence[MotionExpectation] | None = None) -> AssignmentProblem:
     """Tabulate P(E_i, S_j) (eq. 3-7), hand actions, cue boundaries and named engagements."""
     demo = votes.context.demo
     prims = task.primitives
     n, m = len(episodes), len(prims)
-    positions = {}
-    for o in demo.objects:
-        if o.name and o.name not in positions:
-            positions[o.name] = o.position
-    lengths = np.array([e.path_length for e in episodes])
-    scene = EpisodeScene(positions, float(np.sum(lengths ** 2) / max(np.sum(lengths), 1e-12)),
-                         votes.context.positions, params.gripper_length_m, votes.mean_speed)
+    scene = episode_scene(votes, episodes, params)
     engaged_in: list[list[str | None]] = [[] for _ in range(n)]
     for g in engagements:
         name = demo.objects[g.object_index].name if g.object_index is not None else None
         engaged_in[engagement_episode(g, episodes)].append(name)
     likelihood = np.zeros((n, m))
     named = np.zeros((n, m), dtype=int)
-    expectations = [expectation_for(p, table) for p in prims]
+    if expectations is None:
+        expectations = task_expectations(prims, table)
     for i, e in enumerate(episodes):
         for j, p in enumerate(prims):
             likelihood[i, j] = match_probability(e, p, expectations[j], scene, tuple(engaged_in[i]))
@@ -203,13 +223,37 @@ class Learner:
         return coarse_to_fine(problem, hints, self.params.brute_force_limit)
 
     def learn(self, demo: Demonstration, task: TaskStructure,
-              stepwise_ends: Sequence[tuple[str, float]] = ()) -> LearningResult:
-        """Segment, eliminate, assign; on J(χ*) < −κ2/2 lower δ_T and retry (§3.3.2).
+              stepwise_ends: Sequence[tuple[str, float]] = (),
+              steps: Sequence[StepRecording] = ()) -> LearningResult:
+        """Learn ``task`` from the whole demonstration ``demo`` and any step recordings.
 
-        ``stepwise_ends`` are (primitive name, time in this demonstration) pairs from
-        step-by-step teaching; they become one more coarse hypothesis.
+        Segment, eliminate, assign; on J(χ*) < −κ2/2 lower δ_T and retry (§3.3.2);
+        then the boundary refinement and, on success, generalization (§3.3.3).
+        ``steps`` are stage-3 recordings of single subtasks (``StepRecording``): each is
+        learned on its own and serves as extra data for its primitives' expectations
+        and as a coarse hypothesis (see ``stepwise``); the results are in
+        ``LearningResult.steps``. ``stepwise_ends`` are (primitive name, time in this
+        demonstration) pairs known otherwise; they become one more coarse hypothesis.
         """
         started = time.perf_counter()
+        step_results = learn_steps(self, task, steps) if steps else []
+        expectations = expectations_with_steps(task_expectations(task.primitives, self.motion_table),
+                                               [s for s in step_results if s.success])
+        out = self._learn(demo, task, stepwise_ends, expectations, step_results, self.generalize)
+        out.steps = step_results
+        out.seconds = time.perf_counter() - started
+        return out
+
+    def learn_single(self, demo: Demonstration, task: TaskStructure) -> LearningResult:
+        """Learn one recording without generalization (used for step recordings)."""
+        started = time.perf_counter()
+        out = self._learn(demo, task, (), task_expectations(task.primitives, self.motion_table), [], False)
+        out.seconds = time.perf_counter() - started
+        return out
+
+    def _learn(self, demo: Demonstration, task: TaskStructure, stepwise_ends: Sequence[tuple[str, float]],
+               expectations: Sequence[MotionExpectation], step_results: Sequence[StepResult],
+               generalize: bool) -> LearningResult:
         p = self.params
         votes = compute_votes(demo, p, self.signals)
         events = key_events(votes)
@@ -222,14 +266,23 @@ class Learner:
             episodes = build_episodes(votes, elim.points, events)
             for e, pv in zip(episodes, episode_validity(episodes, votes.mean_speed, p.eta)):
                 e.p_valid = float(pv)
-            problem = build_problem(votes, episodes, engagements, task, p, self.motion_table)
-            hints = self._hints(stepwise_ends, task, episodes)
+            problem = build_problem(votes, episodes, engagements, task, p, self.motion_table, expectations)
+            ends = list(stepwise_ends)
+            if step_results and self.optimizer != "dp":
+                first = _spans(task, episodes, dynamic_program(problem).assignment, demo)
+                ends += step_hints(step_results, first, votes.cumulative_distance, demo.t)
+            hints = self._hints(ends, task, episodes)
             result = self._optimize(problem, hints)
             attempts.append(Attempt(factor, points, elim.points, elim.removed, episodes, problem, result))
             if result.score >= limit and strained_subtasks(problem, result.assignment, p.strained_likelihood) == 0:
                 break
         final = _chosen(attempts, limit, p.strained_likelihood)
         success = final.result.score >= limit
+        if success and p.refine_boundaries:
+            refined = self._refine(votes, events, engagements, task, final, expectations)
+            if refined is not None:
+                attempts.append(refined)
+                final = refined
         spans = _spans(task, final.episodes, final.result.assignment, demo)
         objects = infer_object_names(demo, engagements, final.episodes, list(final.result.assignment),
                                      task.primitives)
@@ -242,11 +295,47 @@ class Learner:
                              attempts=attempts, episodes=final.episodes, assignment=final.result.assignment,
                              spans=spans, engagements=engagements, objects=objects, skills=skills, seconds=0.0,
                              chosen=attempts.index(final))
-        if success and self.generalize:
-            out.generalization = generalize_trajectory(out, p)
+        if success and generalize:
+            extra: dict = {}
+            for step in step_results:
+                if step.success:
+                    for key, offsets in critical_offsets(step.result, step.first, p).items():
+                        extra.setdefault(key, []).extend(offsets)
+            out.generalization = generalize_trajectory(out, p, extra)
             out.structure = generalize_structure(out)
-        out.seconds = time.perf_counter() - started
         return out
+
+    def _refine(self, votes: Votes, events: list[KeyEvent], engagements: list[Engagement], task: TaskStructure,
+                attempt: Attempt, expectations: Sequence[MotionExpectation]) -> Attempt | None:
+        """The second pass (``refinement``): free subtask boundaries move to the candidate
+        instants that best explain their subtasks; J is evaluated on the result."""
+        p = self.params
+        demo = votes.context.demo
+        admissible = ~(docking_exclusions(demo, votes.context.positions, votes.context.quaternions, p)
+                       | skill_exclusions(votes))
+        candidates = refinement_candidates(votes, admissible, p) + list(attempt.kept)
+        prims = task.primitives
+        engaged = [(g.index, demo.objects[g.object_index].name if g.object_index is not None else None)
+                   for g in engagements]
+        ref = refine_boundaries(votes, events, attempt.episodes, attempt.result.assignment, prims,
+                                expectations,
+                                episode_scene(votes, attempt.episodes, p), engaged, candidates)
+        if ref is None or not ref.moved:
+            return None
+        old = {a for a, _ in ref.moved}
+        kept = sorted((set(attempt.kept) - old) | set(ref.after))
+        episodes = build_episodes(votes, kept, events)
+        for e, pv in zip(episodes, episode_validity(episodes, votes.mean_speed, p.eta)):
+            e.p_valid = float(pv)
+        problem = build_problem(votes, episodes, engagements, task, p, self.motion_table, expectations)
+        bounds = np.array(ref.after)
+        assignment = tuple(int(np.searchsorted(bounds, e.end, side="left")) for e in episodes)
+        result = AssignmentResult(assignment, evaluate(problem, assignment),
+                                  attempt.result.method + " + refined boundaries", attempt.result.hypotheses)
+        if result.score < -p.kappa[1] / 2.0:
+            return None
+        removed = sorted(set(attempt.removed) | old)
+        return Attempt(attempt.threshold_factor, attempt.points, kept, removed, episodes, problem, result)
 
     @staticmethod
     def _hints(stepwise_ends, task: TaskStructure, episodes: list[Episode]) -> list[list[tuple[int, int]]]:
@@ -262,6 +351,28 @@ class Learner:
             if not anchors or (i > anchors[-1][0] and j > anchors[-1][1]):
                 anchors.append((i, j))
         return [anchors] if anchors else []
+
+
+def refinement_candidates(votes: Votes, admissible: np.ndarray, params: LearningParameters) -> list[int]:
+    """Instants a subtask boundary may move to in the second pass (``refinement``).
+
+    The cues, the MSV candidates with μ beside the maxima (§5.2.3), and every MSV
+    candidate that is a clear slow-down: the MSV rises at least
+    ``refine_min_depth_ratio`` times above it on both sides before it falls lower
+    (a ratio, so it holds for any teacher's speed). Ripples inside one pause are not
+    clear slow-downs, so the pass chooses between slow-downs, not among ripples.
+    Only instants outside the docking and pour regions of eq. 3-5 are admissible.
+    """
+    clear = set(significant_minima(votes.context.msv, params.refine_min_depth_ratio).tolist())
+    out: list[int] = []
+    for sig in votes.signals:
+        if sig.key_event:
+            continue
+        for k in sig.candidates:
+            i = k.index
+            if admissible[i] and (sig.kind != "msv" or k.mu >= params.mu_beside_maximum or i in clear):
+                out.append(i)
+    return sorted(set(out))
 
 
 def strained_subtasks(problem: AssignmentProblem, assignment: Sequence[int], below: float = 0.65) -> int:

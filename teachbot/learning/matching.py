@@ -8,7 +8,7 @@ A new verb is a new row; the scoring code does not change.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -120,6 +120,33 @@ def expectation_for(primitive: PrimitiveSubtask,
     return base
 
 
+def _slot_named(primitive: PrimitiveSubtask, which: str | None) -> str | None:
+    s = primitive.slots
+    return s.target if which == "target" else s.object if which == "object" else None
+
+
+def task_expectations(primitives: Sequence[PrimitiveSubtask],
+                      table: Mapping[str, MotionExpectation] = MOTION_TABLE) -> list[MotionExpectation]:
+    """Each subtask's expectation, refined by its neighbour in the task (§3.3.3.1).
+
+    A subtask with a hand action that follows a subtask without one bringing the hand
+    closer to the same object ("approach knife" → "grasp knife", "move knife down to
+    placemat" → "place knife onto placemat") is left with the critical episode only:
+    the docking motion from the docking pose to the engagement, slow and short
+    (scale "fine"). When the predecessor heads elsewhere ("move bottle to cup" →
+    "place bottle onto table") the subtask keeps its own expectation.
+    """
+    out = [expectation_for(p, table) for p in primitives]
+    for j in range(1, len(primitives)):
+        prev, cur = primitives[j - 1], primitives[j]
+        if not cur.hand_actions or prev.hand_actions or out[j].scale is not None:
+            continue
+        engaged = cur.slots.object if "close" in cur.hand_actions else (cur.slots.target or cur.slots.object)
+        if engaged and _slot_named(prev, out[j - 1].closer_to) == engaged:
+            out[j] = replace(out[j], scale="fine")
+    return out
+
+
 @dataclass(frozen=True)
 class EpisodeScene:
     """Context for scoring: positions of named objects, mean episode length, hand positions."""
@@ -141,14 +168,22 @@ def _blend(score: float, weight: float) -> float:
 
 def match_probability(ep: Episode, primitive: PrimitiveSubtask, expectation: MotionExpectation,
                       scene: EpisodeScene, engaged_names: tuple[str | None, ...]) -> float:
-    """P(S_j | E_i) in (0, 1), combining the factor scores as independent evidence.
+    """P(S_j | E_i) = Πr / (1 + Πr) of the factor likelihood ratios (see ``match_log_odds``)."""
+    odds = float(np.exp(match_log_odds(ep, primitive, expectation, scene, engaged_names)))
+    return odds / (1.0 + odds)
+
+
+def match_log_odds(ep: Episode, primitive: PrimitiveSubtask, expectation: MotionExpectation,
+                   scene: EpisodeScene, engaged_names: tuple[str | None, ...]) -> float:
+    """ln of the odds of P(S_j | E_i), combining the factor scores as independent evidence.
 
     Each factor gives a score f ∈ [0, 1] where ½ says nothing; it contributes the
     likelihood ratio r = 2 max(f, FLOOR), and P = Πr / (1 + Πr) (prior odds 1).
     (1) motion vs verb and preposition: share of the path along ``direction``;
         share of the path spent closing in on the object/target (½ + share,
         so moving away is evidence against); not rising;
-        holding state; fine (slow) or gross (fast) relative to the mean speed V̄.
+        holding state; fine (slow) or gross (fast): the episode's peak speed √MSV
+        against 2V̄ (V̄ the demonstration's mean speed), r²/(1 + r²).
         Motion scores of an episode that hardly moved drift to ½;
     (2) salient events vs the verb: expected and present 1; a hand action that
         neither the verb nor the teacher expects 0;
@@ -177,8 +212,13 @@ def match_probability(ep: Episode, primitive: PrimitiveSubtask, expectation: Mot
     if expectation.holding is not None:
         scores.append(ep.holding if expectation.holding else 1.0 - ep.holding)
     if expectation.scale is not None and scene.mean_speed > 0 and ep.duration > 0:
-        extent = ep.path_length + scene.gripper_length * ep.rotation_angle  # turning counts as moving
-        ratio = (extent / ep.duration) / (0.5 * scene.mean_speed)
+        # a gross movement reaches well beyond the demonstration's mean speed somewhere; a
+        # docking adjustment never does (its pauses do not count against it)
+        if ep.peak_speed > 0:
+            ratio = ep.peak_speed / (2.0 * scene.mean_speed)
+        else:
+            extent = ep.path_length + scene.gripper_length * ep.rotation_angle  # turning counts as moving
+            ratio = (extent / ep.duration) / (0.5 * scene.mean_speed)
         gross = ratio * ratio / (1.0 + ratio * ratio)
         scores.append(gross if expectation.scale == "gross" else 1.0 - gross)
     happened = set(ep.events)
@@ -194,5 +234,4 @@ def match_probability(ep: Episode, primitive: PrimitiveSubtask, expectation: Mot
     hands_seen = [e for e in ep.events if e in HAND_EVENTS]
     if hands_seen:
         scores.append(0.0 if any(h not in primitive.hand_actions for h in hands_seen) else 1.0)
-    odds = float(np.prod([2.0 * max(f, FLOOR) for f in scores])) if scores else 1.0
-    return odds / (1.0 + odds)
+    return float(np.sum(np.log([2.0 * max(f, FLOOR) for f in scores]))) if scores else 0.0

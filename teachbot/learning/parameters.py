@@ -55,6 +55,12 @@ class LearningParameters:
     #: it below this P(S|E) is "strained" (a segmentation point is probably missing); the
     #: lower δ_T are then tried too and the least strained successful attempt is kept
     strained_likelihood: float = 0.65
+    #: beyond §3.3.1: once assigned, free subtask boundaries may move to sub-threshold candidate
+    #: instants where the subtasks' expected motions place them (``refinement``)
+    refine_boundaries: bool = True
+    #: a boundary may move to an MSV minimum when the MSV rises this many times above it on
+    #: both sides (a clear slow-down, not a ripple of the tracking noise or of a pause)
+    refine_min_depth_ratio: float = 10.0
     #: δ_E = factor · mean P(E) (eq. 3-6)
     episode_threshold_factor: float = 0.3
     #: a segmentation point is "very close" to a vocal cue within this time (eq. 3-11)

@@ -43,6 +43,8 @@ class Votes:
     total: np.ndarray
     mean_speed: float
     cumulative_distance: np.ndarray  # d_i, path length before sample i
+    #: η-weighted speed √MSV of the filtered motion (m/s), per sample
+    speed: np.ndarray | None = None
 
     def of(self, kind: str) -> SignalVote | None:
         return next((s for s in self.signals if s.kind == kind), None)
@@ -116,7 +118,7 @@ def compute_votes(demo: Demonstration, params: LearningParameters | None = None,
         out.append(SignalVote(sig.kind, sp.weight, sig.key_event, cands, vote))
         total += sp.weight * vote
     return Votes(context=ctx, signals=out, total=total, mean_speed=vbar,
-                 cumulative_distance=cumulative_distance(ctx.positions))
+                 cumulative_distance=cumulative_distance(ctx.positions), speed=np.sqrt(ctx.msv))
 
 
 def docking_exclusions(demo: Demonstration, positions: np.ndarray, quaternions: np.ndarray,

@@ -68,7 +68,8 @@ class LearningStage(Stage):
     def enter(self, ctx: StageContext) -> None:
         ctx.memory.pop("learning", None)
         ctx.say("learning_entered")
-        entries = [rec for node, rec in ctx.kb.demonstration_entries(ctx.task_id) if node is None]
+        all_entries = ctx.kb.demonstration_entries(ctx.task_id)
+        entries = [rec for node, rec in all_entries if node is None]
         if not entries:
             ctx.say("no_demonstration")
             return
@@ -77,10 +78,14 @@ class LearningStage(Stage):
             ctx.say("no_structure")
             return
         from teachbot.learning.demonstration import demonstration_from_dict
+        from teachbot.learning.stepwise import StepRecording
 
         try:
             demo = demonstration_from_dict(entries[-1])
-            result = self.learner.learn(demo, task_structure(root))
+            # step-by-step recordings (stage 3): a coarse hypothesis and more data for their subtasks
+            steps = [StepRecording(node.name, demonstration_from_dict(rec)) for node_id, rec in all_entries
+                     if node_id is not None and (node := root.find(node_id)) is not None]
+            result = self.learner.learn(demo, task_structure(root), steps=steps)
         except Exception as exc:  # a broken record must not end the teaching
             from teachbot.errors import describe
 

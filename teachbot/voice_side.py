@@ -1,0 +1,66 @@
+"""Voice as the dialogue uses it: the speaker, and speech recognized through the active stage's grammar.
+
+Glue between the dialogue manager and :mod:`teachbot.hardware.audio`; the speech
+engines are imported only when a clip is first recognized or the microphone opens.
+"""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+from typing import Callable, Iterator
+
+
+class VoiceSide:
+    """Recognizes clips and microphone speech into intents with the manager's current grammar and stage."""
+
+    def __init__(self, vosk_model: str | None = None) -> None:
+        self.vosk_model = vosk_model
+        self._recognizer = None
+        self._speech = None
+        self._grammar = None  # the Grammar object the speech input was built for
+        self.lock = threading.Lock()  # the recognizer is not thread-safe
+
+    def _speech_for(self, grammar, names: list[str]):
+        from teachbot.hardware.audio import make_recognizer
+        from teachbot.hardware.audio.speech import SpeechInput
+
+        if self._recognizer is None:
+            self._recognizer = make_recognizer(self.vosk_model)
+        if self._speech is None or self._grammar is not grammar:
+            self._speech = SpeechInput(grammar, self._recognizer, names=names)
+            self._grammar = grammar
+        return self._speech
+
+    def recognize_file(self, path: Path, grammar, stage: str, names: list[str]):
+        """The intent of a WAV clip through ``stage``'s speech grammar, or None when nothing was caught."""
+        from teachbot.hardware.audio.microphone import recognize_file
+
+        with self.lock:
+            speech = self._speech_for(grammar, names)
+            speech.set_stage(stage)
+            understood = speech.understand(recognize_file(self._recognizer, path, grammar=speech.main_grammar))
+        return understood.intent
+
+    def listen(self, current: Callable[[], tuple[object, str, list[str]]], speaker=None) -> Iterator[object]:
+        """Intents heard on the microphone, forever (``None`` for speech that was not caught).
+
+        ``current()`` gives the grammar, stage and names to listen with before each utterance.
+        Raises ``AudioUnavailable`` with one sentence when there is no microphone.
+        """
+        from teachbot.hardware.audio.microphone import Listener, SoundDeviceSource
+        from teachbot.hardware.audio.speech import STOP_GRAMMAR
+
+        grammar, stage, names = current()
+        speech = self._speech_for(grammar, names)
+        speech.set_stage(stage)
+        listener = Listener(self._recognizer, speaker=speaker, main_grammar=speech.main_grammar,
+                            stop_grammar=STOP_GRAMMAR)
+        for heard in listener.utterances(SoundDeviceSource()):
+            with self.lock:
+                intent = speech.understand(heard.recognition).intent
+                grammar, stage, names = current()
+                speech = self._speech_for(grammar, names)
+                speech.set_stage(stage)
+                listener.main_grammar = speech.main_grammar
+            yield intent
