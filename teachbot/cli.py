@@ -68,6 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("demo", metavar="DEMO", help="teachbot-demonstration/1 JSON file")
     p.add_argument("--task", required=True, metavar="TASK", help="task structure file (teachbot-task/1) or a task name in the knowledge base")
     p.add_argument("--plot", metavar="DIR", help="write plots of the learning result into DIR")
+    p.add_argument("--step", action="append", default=[], metavar="SUBTASK=FILE",
+                   help="a step-by-step recording of one subtask (repeatable)")
 
     p = add("demo-gen", "generate a synthetic human-like demonstration with ground truth")
     p.add_argument("--task", required=True, metavar="TASK")

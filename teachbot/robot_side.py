@@ -8,6 +8,8 @@ before the hand-pose stream starts (``@teleop``); following then begins with it.
 
 from __future__ import annotations
 
+import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,6 +36,9 @@ class RobotSide:
         self._sim = None
         self._follow_requested = False
         self._resume = False
+        self._jog = None  # keyboard jogging source (REPL), see enable_jogging
+        self._clock: threading.Thread | None = None
+        self._clock_stop = threading.Event()
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -63,7 +68,47 @@ class RobotSide:
         if self._sim is not None:
             self._sim.set_vision_noise(on)
 
+    # ------------------------------------------------------------------ interactive use (REPL)
+    def enable_jogging(self) -> None:
+        """"follow me" without a hand-pose stream follows the keyboard (``jog``) instead."""
+        from teachbot.hardware.sources import JogSource
+
+        self._jog = JogSource()
+
+    @property
+    def jogging(self) -> bool:
+        return (self._jog is not None and self._sim is not None and self._sim.teleop.following
+                and self._sim.teleop.source is self._jog)
+
+    def jog(self, key: str) -> bool:
+        return self._jog.press(key) if self.jogging else False
+
+    def run_in_real_time(self, lock: threading.Lock) -> None:
+        """Advance the simulation with the wall clock in a background thread (the REPL; replays don't)."""
+
+        def tick() -> None:
+            next_tick = time.monotonic()
+            while not self._clock_stop.is_set():
+                if self._sim is not None:
+                    with lock:
+                        period = self._sim.workcell.control_period
+                        self._sim.workcell.step_period()
+                else:
+                    period = 0.05
+                next_tick += period
+                delay = next_tick - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+                else:
+                    next_tick = time.monotonic()  # fell behind (e.g. an exploration): do not race to catch up
+
+        self._clock = threading.Thread(target=tick, name="teachbot-sim-clock", daemon=True)
+        self._clock.start()
+
     def close(self) -> None:
+        self._clock_stop.set()
+        if self._clock is not None:
+            self._clock.join(timeout=2.0)
         if self._sim is not None:
             self._sim.close()
             self._sim = None
@@ -92,6 +137,11 @@ class RobotSide:
     def follow(self, resume: bool = False):
         teleop = self.sim.teleop
         self.sim.arm.reset_stop()  # a new, explicit command after an emergency stop
+        if self._jog is not None:
+            from teachbot.hardware.sources import JogSource
+
+            self._jog = JogSource()  # the virtual hand starts where the arm is
+            return teleop.follow(self._jog, resume=resume)
         if teleop.source is None or teleop.stream_time() > teleop.source.duration():
             self._follow_requested, self._resume = True, resume
             return _Accepted()

@@ -44,8 +44,37 @@ def _completer(manager):
     return StageCompleter()
 
 
+def _jog_keys(robot, lock):
+    """Alt+key jogs the arm while following the keyboard, so cues can still be typed."""
+    from prompt_toolkit.filters import Condition
+    from prompt_toolkit.key_binding import KeyBindings
+
+    from teachbot.hardware.sources import KEY_BINDINGS
+
+    bindings = KeyBindings()
+    jogging = Condition(lambda: robot.jogging)
+    for key in KEY_BINDINGS:
+        def press(event, key=key):
+            with lock:
+                robot.jog(key)
+
+        bindings.add("escape", key, filter=jogging)(press)
+    return bindings
+
+
+def _jog_help() -> str:
+    from teachbot.hardware.sources import KEY_BINDINGS
+
+    return "jog with Alt+: " + ", ".join(f"{k} {what}" for k, (what, _, _) in KEY_BINDINGS.items())
+
+
 def _toolbar(manager):
     status = manager.status()
+    robot = manager.robot
+    if robot is not None and robot.jogging:
+        pose = robot.sim.arm.pose()
+        return (f"following the keyboard | gripper at x {pose[0]:.3f} y {pose[1]:.3f} z {pose[2]:.3f} m | "
+                + _jog_help())
     parts = [f"stage: {status['stage']}"]
     if status["focus"]:
         parts.append(f"focus: {status['focus']}")
@@ -87,6 +116,7 @@ def run(args) -> int:
     kb = open_knowledge_base(args.db)
     robot = RobotSide(args.scene, gui=args.gui)
     robot.set_scene(args.scene)  # a clear message now for an unknown scene
+    robot.enable_jogging()
     manager = build_manager(kb, {"confirm": args.confirm}, robot=robot, vosk_model=args.vosk_model)
     speaker, note = make_speaker(text_only=args.text_only)
     if note and not args.text_only:
@@ -106,7 +136,8 @@ def run(args) -> int:
     console.print(f"[dim]teachbot — knowledge base {args.db or default_db_path()}. "
                   "Type what you would say to the robot, e.g. 'hi robot'.[/dim]")
     interactive = sys.stdin.isatty() and sys.stdout.isatty()
-    lock = threading.Lock()  # one turn at a time, typed or spoken
+    lock = threading.Lock()  # one turn at a time, typed or spoken, and one simulation step
+    robot.run_in_real_time(lock)
     if args.voice:
         _start_listening(manager, speaker, output, lock, console)
     if interactive:
@@ -116,7 +147,8 @@ def run(args) -> int:
         history = Path(default_db_path()).parent / "history.txt"
         history.parent.mkdir(parents=True, exist_ok=True)
         prompt = PromptSession(history=FileHistory(str(history)), completer=_completer(manager),
-                               bottom_toolbar=lambda: _toolbar(manager), complete_while_typing=False)
+                               bottom_toolbar=lambda: _toolbar(manager), complete_while_typing=False,
+                               key_bindings=_jog_keys(robot, lock), refresh_interval=0.5)
     try:
         while True:
             try:
