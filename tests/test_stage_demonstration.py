@@ -11,21 +11,40 @@ ROOT = Path(__file__).resolve().parents[1]
 TRANSCRIPT = ROOT / "transcripts" / "demonstration_lay_out_table.transcript"
 
 
-@pytest.fixture(scope="module")
-def taught(tmp_path_factory):
-    """Play the teacher's side of the Lay out Table transcript and keep the workcell for inspection."""
-    kb = open_knowledge_base(tmp_path_factory.mktemp("demo") / "kb.sqlite")
+def play(transcript: Path, db: Path):
+    """Play the teacher's side of a transcript; the manager is kept for inspection."""
+    kb = open_knowledge_base(db)
     manager = build_manager(kb, {"scene": "lay_out_table_demo"})
     said = []
-    for item in parse_transcript(TRANSCRIPT):
+    for item in parse_transcript(transcript):
         if item.kind == "T":
             if item.time is not None:
                 manager.advance_teleop_to(item.time)
             said.extend(manager.handle_text(item.text).utterances)
         elif item.kind == "@teleop":
-            said.extend(manager.teleop(TRANSCRIPT.parent / item.text))
+            said.extend(manager.teleop(transcript.parent / item.text))
         elif item.kind == "@wait":
             manager.wait(item.text)
+    return kb, manager, said
+
+
+def test_a_step_by_step_recording_is_kept_for_its_subtask(tmp_path):
+    kb, manager, said = play(TRANSCRIPT.parent / "stepwise.transcript", tmp_path / "kb.sqlite")
+    entries = kb.demonstration_entries(manager.ctx.task_id)
+    assert len(entries) == 1
+    node_id, record = entries[0]
+    assert kb.task(manager.ctx.task_id).root.find(node_id).name == "pick up knife"
+    duration = record["samples"]["t"][-1]
+    assert 6.5 < duration < 7.5  # 6 s, then continued for 1 s more in the same recording
+    grips = record["samples"]["gripper"]
+    assert grips[0] == 0 and 1 in grips  # the knife was grasped in this step
+    manager.close()
+
+
+@pytest.fixture(scope="module")
+def taught(tmp_path_factory):
+    """The Lay out Table transcript played on a workcell kept for inspection."""
+    kb, manager, said = play(TRANSCRIPT, tmp_path_factory.mktemp("demo") / "kb.sqlite")
     cell = manager.robot.sim.workcell
     yield {"kb": kb, "task": manager.ctx.task_id, "said": said, "manager": manager,
            "poses": {n: cell.object_pose(cell.body(n)) for n in ("knife", "fork", "placemat")},

@@ -17,7 +17,8 @@ TRANSCRIPTS = sorted((ROOT / "transcripts").glob("*.transcript"))
 def test_there_are_transcripts_for_every_required_session():
     names = {p.stem for p in TRANSCRIPTS}
     assert {"demo_lay_out_table", "fig6_1_lay_out_table", "pour_liquid_introduction", "corrections",
-            "stage_navigation", "unknown_word", "resume_after_restart", "bad_input"} <= names
+            "stage_navigation", "unknown_word", "resume_after_restart", "bad_input", "demonstration_lay_out_table",
+            "stepwise", "voice"} <= names
 
 
 @pytest.mark.parametrize("path", TRANSCRIPTS, ids=[p.stem for p in TRANSCRIPTS])

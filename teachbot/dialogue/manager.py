@@ -245,6 +245,8 @@ class DialogueManager:
             self._say("teaching_finished")
             self._leave_to("greeting")
             return
+        if destination != self.current and not self.stage.may_leave(self.ctx):
+            return
         if destination != "greeting":
             self.ctx.save_progress(stage=destination)
         self._leave_to(destination)

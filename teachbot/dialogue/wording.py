@@ -247,6 +247,14 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "demonstration_entered": ("We are now in the demonstrate task in whole stage. Say 'teleoperation system follow "
                               "me', show me the whole task, say 'next step' at each new step, and say "
                               "'teleoperation system stop following me' at the end."),
+    "offer_continue": "Do you want to continue the demonstration from where you stopped?",
+    "continue_from_stop": ("All right: say 'teleoperation system follow me' and carry on from where you stopped; "
+                           "I will add it to the same recording."),
+    "teach_in_order": lambda name, first: (f"The steps there are taught in order: please teach {first} before "
+                                           f"{name}."),
+    "siblings_missing": lambda parent, missing: (
+        f"You have taught part of {parent}, but not {listing(missing)}; its steps must all be taught, in order. "
+        "Teach them, or say 'go to the next teaching and learning stage' again to leave anyway."),
     "demonstration_kept": "Thank you. I have kept this demonstration.",
     "demonstrate_again": "All right. Please demonstrate again: say 'teleoperation system follow me' when you start.",
     "demonstration_what_next": "Say 'teleoperation system follow me' to start the demonstration.",

@@ -85,6 +85,10 @@ class Stage:
     def leave(self, ctx: StageContext) -> None:
         return None
 
+    def may_leave(self, ctx: StageContext) -> bool:
+        """False (after saying why) when leaving now would leave the stage's work inconsistent."""
+        return True
+
     def status(self, ctx: StageContext) -> str:
         """A short line for the REPL's toolbar."""
         return ""

@@ -84,6 +84,22 @@ class _TeleoperatedStage(Stage):
     def _keep(self, record: dict[str, Any], ctx: StageContext) -> None:
         ctx.memory["last_recording"] = record
 
+    def _satisfaction(self, intent: I.Intent, ctx: StageContext) -> bool | None:
+        """The answers after a demonstration: True = keep it, False = not (yet), None = not such an answer."""
+        if not isinstance(intent, (I.Yes, I.No)):
+            return None
+        if ctx.memory.pop("satisfaction", False):
+            if isinstance(intent, I.Yes):
+                return True
+            ctx.memory["continue_offer"] = True
+            ctx.say("offer_continue")
+            return False
+        if ctx.memory.pop("continue_offer", False):
+            ctx.memory["continue_demonstration"] = isinstance(intent, I.Yes)
+            ctx.say("continue_from_stop" if isinstance(intent, I.Yes) else "demonstrate_again")
+            return False
+        return None
+
 
 class DemonstrationStage(_TeleoperatedStage):
     """Stage 4, demonstration in whole (§3.2.4, §7.1.1.3)."""
@@ -104,14 +120,12 @@ class DemonstrationStage(_TeleoperatedStage):
         ctx.say("exploration_prompt")
 
     def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
-        if ctx.memory.get("satisfaction") and isinstance(intent, (I.Yes, I.No)):
-            ctx.memory.pop("satisfaction")
-            if isinstance(intent, I.Yes):
-                ctx.kb.add_demonstration(ctx.task_id, ctx.memory["last_recording"])
-                ctx.say("demonstration_kept")
-                return "next"
-            ctx.memory["continue_demonstration"] = False
-            ctx.say("demonstrate_again")
+        answer = self._satisfaction(intent, ctx)
+        if answer is True:
+            ctx.kb.add_demonstration(ctx.task_id, ctx.memory["last_recording"])
+            ctx.say("demonstration_kept")
+            return "next"
+        if answer is False:
             return None
         if self._handle_teleoperation(intent, ctx):
             return None
@@ -143,19 +157,24 @@ class StepwiseStage(_TeleoperatedStage):
             if node is None:
                 ctx.say("unknown_task", name=intent.name)
                 return None
+            earlier = self._untaught_earlier_sibling(root, node, ctx)
+            if earlier is not None:
+                ctx.say("teach_in_order", name=node.name, first=earlier.name)
+                return None
             ctx.memory["step_subtask"] = node.id
             ctx.say("step_subtask_known", name=node.name, primitive=node.is_primitive,
                     children=[c.name for c in node.children], hand_actions=node.hand_actions or [])
             ctx.say("step_demonstrate", name=node.name)
             return None
-        if ctx.memory.get("satisfaction") and isinstance(intent, (I.Yes, I.No)):
-            ctx.memory.pop("satisfaction")
-            if isinstance(intent, I.Yes):
-                ctx.kb.add_demonstration(ctx.task_id, ctx.memory["last_recording"],
-                                         node_id=ctx.memory.get("step_subtask"))
-                ctx.say("step_kept")
-            else:
-                ctx.say("demonstrate_again")
+        answer = self._satisfaction(intent, ctx)
+        if answer is True:
+            ctx.kb.add_demonstration(ctx.task_id, ctx.memory["last_recording"], node_id=ctx.memory.get("step_subtask"))
+            ctx.say("step_kept")
+            return None
+        if answer is False:
+            return None
+        if isinstance(intent, (I.Yes, I.No)):
+            ctx.say("stepwise_what_next")
             return None
         if isinstance(intent, I.FollowMe) and "step_subtask" not in ctx.memory:
             ctx.say("which_subtask_first")
@@ -164,3 +183,36 @@ class StepwiseStage(_TeleoperatedStage):
             return None
         ctx.say("stepwise_what_next")
         return None
+
+    # "If one child of a sequential subtask is taught, all its siblings must be, in order."
+    @staticmethod
+    def _taught(ctx: StageContext) -> set[int]:
+        return {node for node, _ in ctx.kb.demonstration_entries(ctx.task_id) if node is not None}
+
+    def _untaught_earlier_sibling(self, root, node, ctx: StageContext):
+        parent = root.parent_of(node.id)
+        if parent is None or parent.relationship != "sequential":
+            return None
+        taught = self._taught(ctx)
+        for sibling in parent.children:
+            if sibling.id == node.id:
+                return None
+            if sibling.id not in taught:
+                return sibling
+        return None
+
+    def may_leave(self, ctx: StageContext) -> bool:
+        if ctx.task_id is None or ctx.memory.pop("stepwise_warned", False):
+            return True
+        root = ctx.kb.task(ctx.task_id).root
+        taught = self._taught(ctx)
+        for parent in root.walk():
+            if parent.relationship != "sequential" or not parent.children:
+                continue
+            done = [c for c in parent.children if c.id in taught]
+            missing = [c.name for c in parent.children if c.id not in taught]
+            if done and missing:
+                ctx.memory["stepwise_warned"] = True
+                ctx.say("siblings_missing", parent=parent.name, missing=missing)
+                return False
+        return True
