@@ -169,6 +169,35 @@ class RobotSide:
                 return [f"I cannot follow you: {verdict.reason}."]
         return []
 
+    def replay(self, record: dict, start: float, end: float) -> bool:
+        """Move the arm along the demonstration from ``start`` to ``end`` s (the learning stage's help, §7.1.1.4).
+
+        Every pose goes through the safety unit like any other command; a refused one is skipped.
+        """
+        from teachbot.hardware.interfaces import GripperState
+
+        sim = self.sim
+        arm = sim.arm
+        if sim.teleop.following:
+            sim.teleop.stop_following()
+        if not arm.acquire("learning"):
+            return False
+        try:
+            samples = record["samples"]
+            grip = None
+            for t, pose, closed in zip(samples["t"], samples["pose"], samples["gripper"]):
+                if t < start or t > end:
+                    continue
+                arm.move_towards("learning", pose)
+                if closed != grip:
+                    arm.set_gripper("learning", GripperState.CLOSED if closed else GripperState.OPEN)
+                    grip = closed
+                sim.workcell.step_period()
+            sim.wait_idle(timeout=5.0)
+        finally:
+            arm.release("learning")
+        return True
+
     # ------------------------------------------------------------------ simulated time
     def advance_stream_to(self, t: float) -> None:
         """``T@t``: run until the stream has played ``t`` seconds."""

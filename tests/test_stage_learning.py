@@ -110,3 +110,44 @@ def test_step_by_step_recordings_reach_the_learner(tmp_path, lay_out_demo):
     assert [s.recording.subtask for s in result.steps] == ["pick up knife"]
     names = [p.name for p in kb.task(task.id).root.primitives()]
     assert names[result.steps[0].first] == "pick up knife"
+
+
+def _hand_stream_record() -> dict:
+    """The transcripts' scripted hand stream as a demonstration record (poses the arm can reach)."""
+    import csv
+
+    path = Path(__file__).resolve().parents[1] / "transcripts" / "demos" / "lay_out_table_hand.csv"
+    rows = list(csv.DictReader(path.open()))
+    return {"format": "teachbot-demonstration/1", "rate_hz": 50.0,
+            "robot_start": [float(rows[0][k]) for k in ("x", "y", "z", "qx", "qy", "qz", "qw")], "objects": [],
+            "samples": {"t": [float(r["t"]) for r in rows],
+                        "pose": [[float(r[k]) for k in ("x", "y", "z", "qx", "qy", "qz", "qw")] for r in rows],
+                        "gripper": [int(r["grip"]) for r in rows]},
+            "events": []}
+
+
+def test_failed_learning_replays_each_segment_in_the_simulator_and_asks(tmp_path):
+    """A structure that does not fit the demonstration: the robot asks for help, replaying segment by segment."""
+    lay_out_demo = _hand_stream_record()
+    kb = open_knowledge_base(tmp_path / "kb.sqlite")
+    wrong = {"format": "teachbot-task/1", "name": "lay out knife", "children": [
+        {"name": "pick up knife", "hand_actions": ["close"]},
+        {"name": "move knife to placemat", "hand_actions": ["close"]},
+        {"name": "place knife onto placemat", "hand_actions": ["close"]}]}
+    task = kb.import_structure(wrong, slots=lambda n: parse_name(n).as_dict())
+    kb.start_session(task.id, stage="learning")
+    kb.add_demonstration(task.id, lay_out_demo)
+    manager = build_manager(kb, {"scene": "lay_out_table_demo", "vision_noise": "off"})
+    said = " ".join(_resume(manager).utterances)
+    assert "Please help me" in said and "Segment 1" in said
+    review = manager.ctx.memory["learning"]
+    first_end = review.spans[0][2]
+    t = lay_out_demo["samples"]["t"]
+    last = max(i for i, v in enumerate(t) if v <= first_end)
+    expected = lay_out_demo["samples"]["pose"][last][:3]
+    arm_at = manager.robot.sim.arm.pose()[:3]
+    assert sum((a - b) ** 2 for a, b in zip(arm_at, expected)) ** 0.5 < 0.03  # the arm replayed segment 1
+    said = " ".join(manager.handle_text("yes").utterances)
+    assert "Segment 2" in said
+    assert not manager.robot.sim.arm.violations
+    manager.close()

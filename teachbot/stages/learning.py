@@ -38,6 +38,20 @@ def task_structure(root: NodeRecord) -> "TaskStructure":
     return task_from_tree(convert(root))
 
 
+def _segments_table(result):
+    """What the learner found, for the screen: segments, subtasks, skills."""
+    from rich.table import Table
+
+    table = Table(title=f"{'learned' if result.success else 'not learned'}: {result.task.name} "
+                        f"({len(result.episodes)} segments, {result.seconds:.2f} s)")
+    for column in ("primitive subtask", "from (s)", "to (s)", "skills"):
+        table.add_column(column)
+    for span in result.spans:
+        skills = ", ".join(f"{s.skill} at {s.t:.1f}" for s in result.skills if s.primitive == span.primitive)
+        table.add_row(span.primitive, f"{span.start:.1f}", f"{span.end:.1f}", skills)
+    return table
+
+
 @dataclass
 class _Review:
     """The partition the teacher is going through: primitive names and their (start, end) times."""
@@ -93,6 +107,8 @@ class LearningStage(Stage):
             return
         review = _Review(spans=[[s.primitive, s.start, s.end] for s in result.spans])
         ctx.memory["learning"] = review
+        ctx.memory["learning_record"] = entries[-1]
+        ctx.show(_segments_table(result))
         ctx.memory["learning_result"] = result
         if result.success:
             ctx.say("learned_report", segments=len(result.episodes), seconds=result.seconds,
@@ -148,7 +164,10 @@ class LearningStage(Stage):
         return "next"
 
     def _announce(self, ctx: StageContext, review: _Review) -> None:
+        """Replay the segment in the simulator (when there is one), then say whose it is."""
         name, start, end = review.spans[review.position]
+        if ctx.robot_side is not None and ctx.memory.get("learning_record"):
+            ctx.robot_side().replay(ctx.memory["learning_record"], start, end)
         ctx.say("segment_belongs", index=review.position + 1, name=name, start=start, end=end)
 
     def _reassign(self, intent: I.AssignSegment, ctx: StageContext, review: _Review) -> str | None:
