@@ -52,6 +52,11 @@ def test_learning_stage_learns_and_saves(tmp_path, lay_out_demo):
     assert saved["assignment"][0]["start"] == pytest.approx(0.0, abs=0.05)
     assert saved["assignment"][-1]["end"] == pytest.approx(duration, abs=0.05)
     assert kb.task(task.id).learned
+    gamma = kb.load_array(task.id, "trajectory_world")
+    assert gamma.shape[1] == 8 and gamma[0, 0] == pytest.approx(0.0, abs=1e-6)
+    assert abs(float((gamma[:, 4:] ** 2).sum(axis=1).mean()) - 1.0) < 1e-6  # unit quaternions
+    knowledge = kb.load_record(task.id, "task_knowledge")
+    assert [k["name"] for k in knowledge["primitives"]] == names
     # the learned grasp happens inside "pick up knife", as introduced
     truth = {p["name"]: (p["start"], p["end"]) for p in lay_out_demo["ground_truth"]["primitives"]}
     pick = next(a for a in saved["assignment"] if a["primitive"] == "pick up knife")

@@ -214,4 +214,19 @@ class LearningStage(Stage):
         meta = result.to_json() if result is not None else {}
         meta["assignment"] = [{"primitive": n, "start": s, "end": e} for n, s, e in review.spans]
         ctx.kb.save_record(ctx.task_id, "learning_result", meta)
+        gamma = getattr(result, "generalization", None)
+        if gamma is not None:  # Γ_W (eq. 3-13) as one array: t, x, y, z, qx, qy, qz, qw per row
+            import numpy as np
+
+            ctx.kb.save_array(ctx.task_id, "trajectory_world",
+                              np.column_stack([gamma.t, gamma.positions, gamma.quaternions]),
+                              meta={"critical": [list(map(int, c)) for c in gamma.critical],
+                                    "time_scale": float(gamma.time_scale)})
+        structure = getattr(result, "structure", None)
+        if structure is not None:
+            ctx.kb.save_record(ctx.task_id, "task_knowledge", {
+                "primitives": [{"name": k.name, "pre": vars(k.pre), "until": vars(k.until),
+                                "skills": [vars(s) for s in k.skills], "objects": list(k.objects)}
+                               for k in structure.primitives],
+                "relationships": dict(structure.relationships)})
         ctx.kb.set_learned(ctx.task_id, True)
