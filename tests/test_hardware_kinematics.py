@@ -112,3 +112,32 @@ def test_pybullet_prints_nothing_on_stdout():
                          env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"})
     assert out.returncode == 0, out.stderr
     assert out.stdout == ""
+
+
+def test_numerical_ik_is_only_a_fallback_and_is_checked(monkeypatch):
+    """PyBullet's numerical IK runs only when the closed form offers no safe solution, and its
+    answer is kept only when it reaches the pose (0.1 mm, 0.05 deg) within the joint limits."""
+    from teachbot.hardware.arm import SimulatedArm
+    from teachbot.hardware.scene import load_scene
+
+    with Workcell(WorkcellConfig(beads=0), load_scene("lay_out_table_demo")) as cell:
+        arm = SimulatedArm(cell)
+        home = np.asarray(arm.commanded_joints())
+        rng = np.random.default_rng(11)
+        targets = [home + rng.uniform(-0.3, 0.3, 6) for _ in range(6)]
+        targets = [q for q in targets if arm.safety.check(tuple(q))]
+        assert len(targets) >= 3
+        for q in targets:
+            assert arm.inverse_kinematics(kin.forward_kinematics(q)) is not None
+        assert arm.numerical_ik_calls == 0  # the closed form answered every time
+
+        monkeypatch.setattr(kin, "inverse_kinematics_all", lambda *args, **kwargs: [])
+        for q in targets:
+            pose = kin.forward_kinematics(q)
+            joints = arm.inverse_kinematics(pose, near=home)
+            assert joints is not None and kin.within_limits(joints) and arm.safety.check(joints)
+            dp, dr = kin.pose_error(kin.forward_kinematics(joints), pose)
+            assert dp < 1e-4 and math.degrees(dr) < 0.05
+        assert arm.numerical_ik_calls == len(targets)
+        assert arm.inverse_kinematics((2.0, 0.0, 0.3, 0.0, 0.0, 0.0, 1.0)) is None  # out of reach
+        assert not arm.is_reachable((2.0, 0.0, 0.3, 0.0, 0.0, 0.0, 1.0))

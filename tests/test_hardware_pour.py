@@ -34,6 +34,11 @@ def test_pour_skill_turns_95_degrees_and_back():
         PourSkill.sign_of("up")
 
 
+def _asleep_after(cell, seconds):
+    cell.advance(seconds)
+    return sum(cell.asleep(uid) for uid in cell.beads)
+
+
 @pytest.fixture(scope="module")
 def pour_run():
     z = PLATFORM_TOP_Z
@@ -48,7 +53,7 @@ def pour_run():
         teleop = TeleoperationAgent(arm, pour=PourSkill(speed=math.radians(40)))
         level = (0.0, 0.0, 0.0, 1.0)  # approach horizontal, fingers across the bottle
         grasp = (0.712, 0.12, z + 0.10, *level)
-        beside_cup = (0.70, -0.12 + 0.075, z + 0.23, *level)
+        beside_cup = (0.70, -0.12 + 0.09, z + 0.23, *level)  # the beads' jet lands mid-cup
         plan = [
             Waypoint((0.58, 0.12, z + 0.10, *level), 1.5),
             Waypoint(grasp, 1.0),
@@ -59,6 +64,8 @@ def pour_run():
         ]
         stream = RecordedHandStream(waypoint_stream(scene.robot_start, plan), "pour")
         in_bottle = cell.beads_in("bottle")
+        cell.advance(0.4)  # nothing touches the bottle yet: it and its beads go to sleep
+        resting = [cell.asleep(uid) for uid in cell.beads + [cell.body("bottle").uid]]
         assert teleop.follow(stream)
         while teleop.elapsed() < 5.8:
             cell.step_period()
@@ -73,6 +80,8 @@ def pour_run():
         teleop.stop_following()
         yield {
             "in_bottle": in_bottle,
+            "resting": resting,
+            "cup_beads_asleep_later": _asleep_after(cell, 1.0),
             "in_cup": cell.beads_in("cup"),
             "turn": start_rot.inv() * held_rot,
             "events": teleop.recording()["events"],
@@ -87,6 +96,14 @@ def test_beads_pour_into_the_cup(pour_run):
     assert pour_run["in_cup"] >= BEADS // 2
     assert pour_run["bottle_z"] > PLATFORM_TOP_Z + 0.05  # still held up in the fingers
     assert pour_run["arm"].violations == [] and pour_run["refusals"] == []
+
+
+def test_resting_beads_sleep_until_the_fingers_touch_the_bottle(pour_run):
+    # asleep while the bottle stood untouched; woken by the grasp, since they poured
+    assert all(pour_run["resting"])
+    assert pour_run["in_cup"] >= BEADS // 2
+    # once still in the cup, they sleep again
+    assert pour_run["cup_beads_asleep_later"] >= pour_run["in_cup"]
 
 
 def test_the_pour_turns_95_degrees_about_tool_x_and_is_recorded(pour_run):

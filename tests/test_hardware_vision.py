@@ -9,7 +9,13 @@ from scipy.spatial.transform import Rotation
 
 from teachbot.hardware.arm import SimulatedArm
 from teachbot.hardware.features import compute_features, feature_distance
-from teachbot.hardware.scene import load_scene
+from teachbot.hardware.scene import (
+    PLATFORM_TOP_Z,
+    Scene,
+    SceneObject,
+    load_scene,
+    platform_object,
+)
 from teachbot.hardware.trajectories import block_grasp_pose, offset
 from teachbot.hardware.vision import VisionAgent, VisionConfig, seed_features
 from teachbot.hardware.workcell import Workcell, WorkcellConfig
@@ -86,3 +92,33 @@ def test_learning_a_new_object_name_then_recognising_it():
         after = vision.explore(known)
         names = {o.model: o.name for o in after.objects}
         assert names["spatula"] == "spatula" and names["spoon"] is None and names["knife"] == "knife"
+
+
+def test_elongated_objects_are_not_read_end_for_end_and_containers_are_named():
+    """Utensils turned well past 90 degrees (heads towards the robot) and containers at odd
+    yaws: each is named and its yaw found the right way round, with the noise on."""
+    layout = [("knife", 0.62, 0.20, -147.0), ("fork", 0.48, 0.30, 160.0), ("spoon", 0.78, -0.02, -120.0),
+              ("spatula", 0.50, -0.20, 135.0), ("cup", 0.72, 0.30, -35.0), ("bottle", 0.72, -0.30, 31.0)]
+    objects = [platform_object()] + [
+        SceneObject(model, model, (x, y, PLATFORM_TOP_Z, *Rotation.from_euler("z", yaw, degrees=True).as_quat()))
+        for model, x, y, yaw in layout]
+    scene = Scene(objects, load_scene("lay_out_table_demo").robot_start, "turned")
+    known = {**seed_features()}
+    with Workcell(WorkcellConfig(beads=0), load_scene("workcell")) as cell:  # spoon and spatula taught once
+        taught = VisionAgent(SimulatedArm(cell), QUIET).explore({})
+        for obj in taught.objects:
+            if obj.model in ("spoon", "spatula"):
+                known[obj.model] = [obj.features.to_dict()]
+    with Workcell(WorkcellConfig(beads=0), scene) as cell:
+        report = VisionAgent(SimulatedArm(cell), VisionConfig(seed=3)).explore(known)
+        for body in cell.bodies:
+            if body.scene_object.model == "platform":
+                continue
+            truth = cell.object_pose(body)
+            obj = min((o for o in report.objects if o.model == body.scene_object.model),
+                      key=lambda o: math.dist(o.pose[:2], truth[:2]))
+            assert obj.name == body.scene_object.model
+            assert math.dist(obj.pose[:2], truth[:2]) < 0.006
+            if body.scene_object.model not in ROUND:
+                gap = (yaw_of(obj.pose) - yaw_of(truth) + math.pi) % (2 * math.pi) - math.pi
+                assert abs(math.degrees(gap)) < 5.0, f"{obj.model}: yaw off by {math.degrees(gap):.0f} deg"

@@ -6,6 +6,13 @@
 * ``real_time_factor_pouring`` and ``beads_in_cup_fraction``: a scripted teleoperated
   pour (grasp, lift, 95° pour, hold), where the beads flow.
 Targets on this 2-core machine: ≥ 10× real time without beads, ≥ 1× with them.
+
+What makes the beads affordable (:class:`~teachbot.hardware.workcell.WorkcellConfig`): free
+bodies are plain rigid bodies (maximal coordinates), contact points are kept only up to 5 mm,
+and a container standing untouched with slow beads inside sleeps with them until something
+touches it — so the beads cost nearly nothing until the bottle is grasped, and while they
+flow they are solved by the cheap rigid-body solver. The figures depend on the machine's
+load (2 shared cores): report them with ``uptime``.
 """
 
 from __future__ import annotations
@@ -62,7 +69,9 @@ def pour_trial(beads: int = BEADS) -> dict:
         teleop = TeleoperationAgent(SimulatedArm(cell), pour=PourSkill(speed=math.radians(30)))
         level = (0.0, 0.0, 0.0, 1.0)
         grasp = (0.712, 0.12, z + 0.10, *level)
-        beside = (0.70, -0.045, z + 0.23, *level)
+        # the tool 90 mm beside the cup's axis: the beads leave the mouth (60 mm further) at
+        # ~0.4 m/s and land ~60 mm beyond it, in the middle of the cup
+        beside = (0.70, -0.12 + 0.09, z + 0.23, *level)
         plan = [Waypoint((0.58, 0.12, z + 0.10, *level), 1.5), Waypoint(grasp, 1.0), hold(grasp, 0.6, 1),
                 Waypoint((0.712, 0.12, z + 0.23, *level), 1.0, 1), Waypoint(beside, 1.6, 1), hold(beside, 6.0, 1)]
         teleop.follow(RecordedHandStream(waypoint_stream(scene.robot_start, plan)))

@@ -53,6 +53,7 @@ class SimulatedArm:
         self.last_refusal = ""
         self.violations: list[str] = []  # safety rules broken by the simulated arm (must stay empty)
         self.max_joint_speed = 0.0  # fastest joint speed commanded so far, rad/s
+        self.numerical_ik_calls = 0  # times the closed form had no safe solution and the fallback ran
         self.resync()
         workcell.add_controller(self._control)
         workcell.add_substep_hook(self._interpolate)
@@ -100,22 +101,50 @@ class SimulatedArm:
         return kin.forward_kinematics(joints)
 
     def inverse_kinematics(self, pose: Sequence[float], near: Sequence[float] | None = None) -> tuple[float, ...] | None:
-        """Closed-form IK nearest to ``near`` (default: the present command) that the safety unit accepts."""
+        """Closed-form IK nearest to ``near`` (default: the present command) that the safety unit
+        accepts; PyBullet's numerical solver only when the closed form has no such solution."""
         reference = self._q_cmd if near is None else near
         for solution in kin.inverse_kinematics_all(pose, reference):
             if self.safety.check(solution.joints):
                 return solution.joints
-        return None
+        return self.numerical_inverse_kinematics(pose, reference)
+
+    def numerical_inverse_kinematics(self, pose: Sequence[float], near: Sequence[float] | None = None) -> tuple[float, ...] | None:
+        """The fallback: PyBullet's damped least-squares IK (joint damping 1e-3: with its default
+        damping it misses by centimetres), accepted only when the result is within the joint
+        limits, passes the safety unit and reaches ``pose`` within 0.1 mm and 0.05°. The solver
+        starts from the arm's present joints (its ``currentPositions`` option shifts the answer
+        in PyBullet 3.2.7), so ``near`` only picks between equivalent wrist angles."""
+        self.numerical_ik_calls += 1
+        wc, p = self.workcell, self.workcell.p
+        target = np.asarray(pose, float)
+        orientation = target[3:] / np.linalg.norm(target[3:])
+        result = p.calculateInverseKinematics(
+            wc.robot, wc.links["tcp"], list(target[:3]), list(orientation), jointDamping=[1e-3] * 8,
+            maxNumIterations=500, residualThreshold=1e-10, physicsClientId=wc.client)
+        reference = np.asarray(self._q_cmd if near is None else near, float)
+        q = np.array([v + 2 * math.pi * round((r - v) / (2 * math.pi)) for v, r in zip(result[:6], reference)])
+        dp, dr = kin.pose_error(kin.forward_kinematics(q), (*target[:3], *orientation))
+        if dp >= 1e-4 or dr >= math.radians(0.05):
+            return None
+        joints = tuple(float(v) for v in q)
+        if not kin.within_limits(joints) or not self.safety.check(joints):
+            return None
+        return joints
 
     def is_reachable(self, pose: Sequence[float]) -> Verdict:
         solutions = kin.inverse_kinematics_all(pose, self._q_cmd)
         if not solutions:
+            if self.numerical_inverse_kinematics(pose) is not None:
+                return Verdict(True)
             return Verdict(False, "the arm cannot reach that pose")
         verdict = Verdict(False, "")
         for solution in solutions:
             verdict = self.safety.check(solution.joints)
             if verdict:
                 return verdict
+        if self.numerical_inverse_kinematics(pose) is not None:
+            return Verdict(True)
         return verdict
 
     # ------------------------------------------------------------------ control right

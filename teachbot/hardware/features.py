@@ -88,6 +88,11 @@ def _is_round(mask: np.ndarray) -> bool:
     return bool(evals[1] < 1.3 * evals[0])
 
 
+def is_round(mask: np.ndarray) -> bool:
+    """Whether a footprint's convex outline is round (a bottle or a cup seen from above)."""
+    return _is_round(_hull_mask(mask))
+
+
 def contour_mask(mask: np.ndarray, rgb: np.ndarray) -> np.ndarray:
     """The mask whose contour identifies the object: the bright part of elongated
     objects (a utensil on its block), the whole footprint of round ones (bottle, cup —
@@ -101,9 +106,11 @@ def contour_mask(mask: np.ndarray, rgb: np.ndarray) -> np.ndarray:
     out = np.zeros(mask.shape, np.uint8)
     rows, cols = np.nonzero(mask)
     out[rows[bright], cols[bright]] = 1
-    # single noisy cells: open then close with a 3x3 kernel
+    # The top-view raster leaves one-cell gaps in a bright part seen only obliquely (rows of
+    # cells that got no point of it): close them first, then open to drop single noisy cells.
+    # (Opening first erased such a striped blade, and with it the head's side.)
     kernel = np.ones((3, 3), np.uint8)
-    out = cv2.morphologyEx(cv2.morphologyEx(out, cv2.MORPH_OPEN, kernel), cv2.MORPH_CLOSE, kernel)
+    out = cv2.morphologyEx(cv2.morphologyEx(out, cv2.MORPH_CLOSE, kernel), cv2.MORPH_OPEN, kernel)
     return out.astype(bool) if out.any() else mask
 
 
@@ -128,7 +135,8 @@ def compute_features(mask: np.ndarray, rgb: np.ndarray, cell: float,
     if mask.sum() < 12:
         return None
     hull = _hull_mask(mask)
-    if _is_round(hull):  # a round object's footprint is its convex outline (walls leave gaps)
+    round_footprint = _is_round(hull)
+    if round_footprint:  # a round object's footprint is its convex outline (walls leave gaps)
         mask = hull
     shape = contour_mask(mask, rgb)
     contour, hole_areas = _largest_contour(shape)
@@ -147,7 +155,14 @@ def compute_features(mask: np.ndarray, rgb: np.ndarray, cell: float,
     hu = cv2.HuMoments(cv2.moments(contour)).ravel()
     hu_log = tuple(float(-math.copysign(1.0, h) * math.log10(abs(h))) if abs(h) > 1e-30 else 0.0 for h in hu)
     colour_cells = mask & top if top is not None and (mask & top).sum() >= 10 else mask
-    mean_rgb = tuple(float(v) for v in rgb[colour_cells].mean(axis=0))
+    seen = rgb[colour_cells]
+    if round_footprint and len(seen) >= 8:
+        # a container's rim is a ring about one cell wide with printed marks on it: how many
+        # rim cells and how many mark cells the raster holds varies, so its main colour is
+        # taken from the brightest quarter of the rim
+        brightness = seen.max(axis=1)
+        seen = seen[brightness >= np.percentile(brightness, 75)]
+    mean_rgb = tuple(float(v) for v in seen.mean(axis=0))
 
     # items 7-8 on the whole footprint: centre of area and principal axes
     rows, cols = np.nonzero(mask)

@@ -129,11 +129,15 @@ def _fit_on_block(parts: list[Part], half_length: float) -> list[Part]:
 
 def _ring(radius: float, height: float, wall: float, rgba, n: int = 12, bottom: float = 0.004) -> list[Part]:
     """Open-topped container: a square bottom plate (the only part touching the support: a
-    single box-box contact keeps the simulation fast) and ``n`` wall boxes above it."""
+    single box-box contact keeps the simulation fast), a round floor on it and ``n`` wall
+    boxes above it."""
     plate = radius * 0.97
     parts = [_box(plate / math.sqrt(2), plate / math.sqrt(2), bottom / 2, 0.0, 0.0, bottom / 2, rgba)]
-    # a round visual bottom
-    parts.append(Part("cylinder", (radius, bottom), (0.0, 0.0, bottom / 2 + 0.0002), 0.0, rgba, False))
+    # A round floor over the plate, clear of the support by half a millimetre: without it the
+    # corners between the square plate and the walls are grooves in which a bead rolls to and
+    # fro for ever, which keeps the whole pile awake (and the simulation slow).
+    lift = 0.0005
+    parts.append(Part("cylinder", (radius, bottom - lift), (0.0, 0.0, (bottom + lift) / 2), 0.0, rgba, True))
     half_side = radius * math.tan(math.pi / n) + wall / 2
     wall_half_height = (height - bottom) / 2 - 0.0005
     for k in range(n):

@@ -258,8 +258,15 @@ class VisionAgent:
             if filled.any():  # give filled holes the mean colour of the object
                 sub_rgb[filled] = colour[r0:r1, c0:c1][mask[r0:r1, c0:c1]].mean(axis=0)
             sub_height = height[r0:r1, c0:c1]
-            top_z = float(np.percentile(sub_height[mask[r0:r1, c0:c1]], 90))
-            upper = mask[r0:r1, c0:c1] & (sub_height >= top_z - 0.008)
+            # the upward faces whose colour identifies the object: a utensil and its block's
+            # top; of an open container (round footprint) only the rim, since how much of its
+            # shaded inside the views see varies with where it stands
+            if feat.is_round(closed):
+                top_z = float(np.percentile(sub_height[mask[r0:r1, c0:c1]], 99))
+                upper = mask[r0:r1, c0:c1] & (sub_height >= top_z - 0.004)
+            else:
+                top_z = float(np.percentile(sub_height[mask[r0:r1, c0:c1]], 90))
+                upper = mask[r0:r1, c0:c1] & (sub_height >= top_z - 0.008)
             result = feat.compute_features(closed, sub_rgb, cfg.cell, top=upper)
             if result is None:
                 continue

@@ -2,9 +2,10 @@
 
 Holds the robot table (z = 0), the A465, the platform and the objects of a
 :class:`~teachbot.hardware.scene.Scene`, support blocks under raised objects and
-the bottle's beads. It owns simulated time: :meth:`advance` runs control periods
-(default 50 Hz) of ``substeps`` physics steps each and calls the registered
-controllers once per period. Headless (``p.DIRECT``) unless ``gui=True``; every
+the bottle's beads (rigid bodies; a still container and the beads in it are put to
+sleep until something touches them, :meth:`Workcell.rest_still_containers`). It owns
+simulated time: :meth:`advance` runs control periods (default 50 Hz) of ``substeps``
+physics steps each and calls the registered controllers once per period. Headless (``p.DIRECT``) unless ``gui=True``; every
 PyBullet call carries this instance's client id, so several workcells coexist.
 """
 
@@ -42,6 +43,18 @@ class WorkcellConfig:
     substeps: int = 5  # physics steps per control period (50 Hz)
     beads: int = 100
     solver_iterations: int = 15
+    # Free objects and beads as plain rigid bodies (maximal coordinates): their contacts are
+    # solved by the fast rigid-body solver instead of the articulated one.
+    maximal_coordinates: bool = True
+    # Contact points are kept up to this separation (PyBullet's default, 20 mm, makes every
+    # bead's box overlap most of the others in the bottle).
+    contact_breaking_threshold: float = 0.005
+    # A container standing still, out of the gripper's reach, with slow beads inside it is put
+    # to sleep with its beads (Bullet's own sleeping never triggers: a bead pile keeps creeping);
+    # anything that touches it wakes it again. Checked every ``rest_check_periods`` control periods.
+    rest_beads: bool = True
+    rest_check_periods: int = 5
+    rest_bead_speed: float = 0.03  # m/s
     gravity: float = -9.81
     gui: bool = False
 
@@ -60,7 +73,8 @@ class Workcell:
         c = self.client
         p.setTimeStep(self.config.timestep, physicsClientId=c)
         p.setGravity(0, 0, self.config.gravity, physicsClientId=c)
-        p.setPhysicsEngineParameter(numSolverIterations=self.config.solver_iterations, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=self.config.solver_iterations,
+                                    contactBreakingThreshold=self.config.contact_breaking_threshold, physicsClientId=c)
         self._tmp = tempfile.TemporaryDirectory(prefix="teachbot-urdf-")
         plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
         self.floor = p.createMultiBody(0, plane, physicsClientId=c)
@@ -81,6 +95,8 @@ class Workcell:
         self.controllers: list[Controller] = []
         self._substep_hooks: list[Callable[[], None]] = []
         self._load_hooks: list[Callable[[], None]] = []
+        self._periods = 0
+        self._still_checks: dict[int, int] = {}  # container uid -> consecutive still checks
         self.scene: Scene | None = None
         if scene is not None:
             self.load(scene)
@@ -94,6 +110,7 @@ class Workcell:
             for uid in sorted({b.uid for b in self.bodies} | set(self.scenery) | set(self.beads)):
                 p.removeBody(uid, physicsClientId=c)
         self.bodies, self.scenery, self.beads = [], [], []
+        self._still_checks = {}
         self.scene = scene
         has_platform = any(o.model == "platform" for o in scene.objects)
         objects = list(scene.objects)
@@ -161,7 +178,8 @@ class Workcell:
         rot = Rotation.from_quat(pose[3:7])
         centre = np.asarray(pose[:3]) + rot.apply(com)
         uid = p.createMultiBody(0.0 if spec.fixed else spec.mass, col, vis, basePosition=list(centre),
-                                baseOrientation=list(rot.as_quat()), physicsClientId=c)
+                                baseOrientation=list(rot.as_quat()),
+                                useMaximalCoordinates=self.config.maximal_coordinates, physicsClientId=c)
         p.changeDynamics(uid, -1, lateralFriction=spec.friction, frictionAnchor=True, spinningFriction=0.002,
                          rollingFriction=0.0, physicsClientId=c)
         if not spec.fixed:  # resting objects sleep until touched: ~3x faster stepping
@@ -187,8 +205,10 @@ class Workcell:
                     positions.append([base[0] + x + (level % 2) * 0.0004, base[1] + y, base[2] + z])
             level += 1
         for pos in positions:
-            uid = p.createMultiBody(0.002, shape, visual, basePosition=pos, physicsClientId=c)
-            p.changeDynamics(uid, -1, lateralFriction=0.3, rollingFriction=0.0, spinningFriction=0.0,
+            uid = p.createMultiBody(0.002, shape, visual, basePosition=pos,
+                                    useMaximalCoordinates=self.config.maximal_coordinates, physicsClientId=c)
+            # a little rolling resistance: else a bead rolls round a container's wall for ever
+            p.changeDynamics(uid, -1, lateralFriction=0.3, rollingFriction=0.0001, spinningFriction=0.0001,
                              activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING, physicsClientId=c)
             self.beads.append(uid)
 
@@ -282,6 +302,65 @@ class Workcell:
                 hook()
             self.p.stepSimulation(physicsClientId=self.client)
             self.time += self.config.timestep
+        self._periods += 1
+        if self.beads and self.config.rest_beads and self._periods % self.config.rest_check_periods == 0:
+            self.rest_still_containers()
+
+    # ------------------------------------------------------------------ sleeping beads
+
+    def _bead_states(self) -> tuple[np.ndarray, np.ndarray]:
+        p, c = self.p, self.client
+        pos = np.array([p.getBasePositionAndOrientation(u, physicsClientId=c)[0] for u in self.beads])
+        vel = np.array([p.getBaseVelocity(u, physicsClientId=c)[0] for u in self.beads])
+        return pos, vel
+
+    def _inside(self, body: Body, positions: np.ndarray) -> np.ndarray:
+        pose = self.object_pose(body)
+        local = Rotation.from_quat(pose[3:7]).inv().apply(positions - np.asarray(pose[:3]))
+        radius = body.spec.footprint[0] / 2
+        return (np.hypot(local[:, 0], local[:, 1]) < radius) & (local[:, 2] > -0.005) & (local[:, 2] < body.spec.height + 0.01)
+
+    def _untouched_and_still(self, body: Body) -> bool:
+        p, c = self.p, self.client
+        linear, angular = p.getBaseVelocity(body.uid, physicsClientId=c)
+        if np.linalg.norm(linear) > 0.005 or np.linalg.norm(angular) > 0.05:
+            return False
+        return not p.getClosestPoints(self.robot, body.uid, 0.03, physicsClientId=c)
+
+    def rest_still_containers(self) -> list[str]:
+        """Put each bead container (bottle, cup) to sleep with the beads inside it when it has
+        stood still, out of the robot's reach, with only slow beads in it for three checks in a
+        row. Returns the models put to sleep now. Sleeping bodies keep their poses; Bullet wakes
+        the group as soon as an awake body (a finger, a falling bead) touches one of them."""
+        p, c = self.p, self.client
+        rested: list[str] = []
+        positions = velocities = None
+        for body in self.bodies:
+            if body.spec.model not in ("bottle", "cup"):
+                continue
+            linear, angular = p.getBaseVelocity(body.uid, physicsClientId=c)
+            if linear == (0.0, 0.0, 0.0) and angular == (0.0, 0.0, 0.0):
+                self._still_checks[body.uid] = 0  # asleep already
+                continue
+            if positions is None:
+                positions, velocities = self._bead_states()
+            inside = self._inside(body, positions)
+            still = self._untouched_and_still(body) and bool(
+                np.all(np.linalg.norm(velocities[inside], axis=1) < self.config.rest_bead_speed))
+            count = self._still_checks.get(body.uid, 0) + 1 if still else 0
+            self._still_checks[body.uid] = count
+            if count >= 3:
+                for index in np.flatnonzero(inside):
+                    p.changeDynamics(self.beads[index], -1, activationState=p.ACTIVATION_STATE_SLEEP, physicsClientId=c)
+                p.changeDynamics(body.uid, -1, activationState=p.ACTIVATION_STATE_SLEEP, physicsClientId=c)
+                self._still_checks[body.uid] = 0
+                rested.append(body.spec.model)
+        return rested
+
+    def asleep(self, uid: int) -> bool:
+        """Whether a free body sleeps (Bullet zeroes a sleeping body's velocities)."""
+        linear, angular = self.p.getBaseVelocity(uid, physicsClientId=self.client)
+        return linear == (0.0, 0.0, 0.0) and angular == (0.0, 0.0, 0.0)
 
     def add_substep_hook(self, hook: Callable[[], None]) -> None:
         """``hook()`` runs before every physics step (the arm's joint interpolation)."""
