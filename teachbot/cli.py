@@ -49,6 +49,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--voice", action="store_true", help="listen to the microphone as well as the keyboard")
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window of the simulated arm")
     parser.add_argument("--record", metavar="FILE", help="write this session as a replayable transcript")
+    parser.add_argument("--udp", type=int, metavar="PORT",
+                        help="follow hand poses from an external tracker: JSON datagrams "
+                             '{"pose": [x,y,z,qx,qy,qz,qw], "grip": 0|1} on 127.0.0.1:PORT '
+                             "(default: the keyboard)")
     parser.add_argument("--scene", metavar="SCENE", default="lay_out_table_demo",
                         help="the workcell to lay out: a scene name (e.g. pour_liquid_demo, lay_out_table_setup_3) "
                              "or a teachbot-scene/1 file (default: lay_out_table_demo)")
@@ -78,8 +82,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, metavar="DEMO")
 
     p = add("knowledge", "inspect the knowledge base")
-    p.add_argument("what", choices=("objects", "tasks", "task"))
-    p.add_argument("name", nargs="*", metavar="NAME", help="task name (for 'task')")
+    p.add_argument("what", choices=("objects", "tasks", "task", "demonstration"))
+    p.add_argument("name", nargs="*", metavar="NAME", help="task name (for 'task' and 'demonstration')")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="for 'demonstration': write the task's latest demonstration record to FILE")
 
     p = add("listen", "recognize a WAV clip through a stage's grammar: words on line 1, intent on line 2")
     p.add_argument("wav", metavar="FILE.wav")

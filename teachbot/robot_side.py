@@ -37,6 +37,7 @@ class RobotSide:
         self._follow_requested = False
         self._resume = False
         self._jog = None  # keyboard jogging source (REPL), see enable_jogging
+        self._udp = None  # an external tracker's UDP stream, see enable_udp
         self._clock: threading.Thread | None = None
         self._clock_stop = threading.Event()
 
@@ -75,6 +76,13 @@ class RobotSide:
 
         self._jog = JogSource()
 
+    def enable_udp(self, port: int, host: str = "127.0.0.1"):
+        """"follow me" follows JSON hand poses arriving on ``host:port`` (loopback unless told otherwise)."""
+        from teachbot.hardware.sources import UdpSource
+
+        self._udp = UdpSource(port, host)
+        return self._udp.address
+
     @property
     def jogging(self) -> bool:
         return (self._jog is not None and self._sim is not None and self._sim.teleop.following
@@ -106,6 +114,8 @@ class RobotSide:
         self._clock.start()
 
     def close(self) -> None:
+        if self._udp is not None:
+            self._udp.close()
         self._clock_stop.set()
         if self._clock is not None:
             self._clock.join(timeout=2.0)
@@ -137,6 +147,11 @@ class RobotSide:
     def follow(self, resume: bool = False):
         teleop = self.sim.teleop
         self.sim.arm.reset_stop()  # a new, explicit command after an emergency stop
+        if self._udp is not None:
+            verdict = teleop.follow(self._udp, resume=resume)
+            if not verdict and self._udp.received == 0:
+                return _Accepted(False, f"no hand pose has arrived on UDP port {self._udp.address[1]} yet")
+            return verdict
         if self._jog is not None:
             from teachbot.hardware.sources import JogSource
 

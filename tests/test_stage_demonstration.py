@@ -88,3 +88,45 @@ def test_stop_halts_the_arm(taught):
     manager = taught["manager"]
     assert manager.handle_text("stop").utterances == ["Stopped."]
     assert manager.robot.sim.arm.status().stopped
+
+
+def test_following_an_external_tracker_over_udp():
+    import json
+    import socket
+
+    from teachbot.robot_side import RobotSide
+
+    robot = RobotSide("lay_out_table_demo", beads=0)
+    host, port = robot.enable_udp(0)
+    assert host == "127.0.0.1"
+    verdict = robot.follow()
+    assert not verdict and "no hand pose has arrived" in verdict.reason
+    start = robot.sim.arm.pose()
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sender.sendto(b"not json", (host, port))
+        sender.sendto(json.dumps({"pose": list(start), "grip": 0}).encode(), (host, port))
+        assert robot.follow()
+        moved = (start[0], start[1], start[2] - 0.05, *start[3:])
+        for _ in range(100):  # 2 s of simulated time, the tracker sending at the control rate
+            sender.sendto(json.dumps({"pose": list(moved), "grip": 0}).encode(), (host, port))
+            robot.sim.workcell.step_period()
+    finally:
+        sender.close()
+    assert abs(robot.sim.arm.pose()[2] - moved[2]) < 0.005
+    assert robot._udp.malformed == 1
+    robot.close()
+
+
+def test_knowledge_exports_the_kept_demonstration(taught, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    db = taught["kb"].path
+    out = tmp_path / "demo.json"
+    run = subprocess.run([sys.executable, "-m", "teachbot.cli", "knowledge", "demonstration", "lay", "out", "table",
+                          "-o", str(out), "--db", str(db)], capture_output=True, text=True, cwd=ROOT)
+    assert run.returncode == 0, run.stderr
+    record = json.loads(out.read_text())
+    assert record["format"] == "teachbot-demonstration/1" and len(record["samples"]["t"]) > 500

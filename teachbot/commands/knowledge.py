@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 from teachbot.errors import TeachbotError
 
@@ -38,6 +39,22 @@ def run(args) -> int:
                 for t in tasks:
                     table.add_row(t.name, "yes" if t.learned else "not yet", str(len(t.root.children)))
                 Console().print(table)
+        elif args.what == "demonstration":
+            name = " ".join(args.name).strip()
+            task = kb.find_task(name) if name else None
+            if task is None:
+                raise TeachbotError(f"there is no task called '{name}'. `teachbot knowledge tasks` lists them.")
+            whole = [rec for node, rec in kb.demonstration_entries(task.id) if node is None]
+            if not whole:
+                raise TeachbotError(f"'{name}' has no kept demonstration yet.")
+            text = json.dumps(whole[-1])
+            if args.output:
+                from pathlib import Path
+
+                Path(args.output).write_text(text + "\n", encoding="utf-8")
+                print(f"wrote {args.output}", file=sys.stderr)
+            else:
+                print(text)
         else:
             name = " ".join(args.name).strip()
             if not name:

@@ -117,6 +117,9 @@ def run(args) -> int:
     robot = RobotSide(args.scene, gui=args.gui)
     robot.set_scene(args.scene)  # a clear message now for an unknown scene
     robot.enable_jogging()
+    if args.udp is not None:
+        host, port = robot.enable_udp(args.udp)
+        console.print(f"[dim]Following hand poses from UDP {host}:{port} when you say 'follow me'.[/dim]")
     manager = build_manager(kb, {"confirm": args.confirm}, robot=robot, vosk_model=args.vosk_model)
     speaker, note = make_speaker(text_only=args.text_only)
     if note and not args.text_only:
