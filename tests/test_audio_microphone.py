@@ -77,3 +77,46 @@ def test_no_microphone_is_one_clear_sentence():
     assert "microphone" in message and "\n" not in message
     with pytest.raises(AudioUnavailable):
         next(iter(SoundDeviceSource().blocks()))
+
+
+class _Recording:
+    """A recognizer stand-in that keeps the audio it is fed."""
+
+    sample_rate = 16000
+    active_grammar = "main"
+
+    def __init__(self):
+        self.fed = b""
+
+    def use(self, name):
+        pass
+
+    def start(self):
+        self.fed = b""
+
+    def feed(self, data):
+        self.fed += data
+
+    def finish(self):
+        from teachbot.hardware.audio.base import Recognition
+
+        return Recognition(text="x")
+
+    def accepts(self, words, name=None):
+        return True
+
+
+def test_the_recognizer_also_hears_the_audio_before_the_detected_start():
+    from teachbot.hardware.audio.microphone import EndpointerConfig
+
+    clip = spoken("stop the robot", lead_s=1.0, tail_s=0.8)
+    fed = {}
+    for preroll in (0.0, 0.6):
+        rec = _Recording()
+        heard = Listener(rec, endpointer=EndpointerConfig(preroll_s=preroll)).listen_once(WavFileSource(clip))
+        assert heard is not None
+        fed[preroll] = rec.fed
+        start = int(round((heard.start_s - preroll) * 16000))
+        assert rec.fed[:3200] == clip.to_bytes()[2 * start:2 * start + 3200]  # it is the audio that was there
+    assert (len(fed[0.6]) - len(fed[0.0])) / 2 / 16000 == pytest.approx(0.6, abs=0.001)
+    assert fed[0.6].endswith(fed[0.0])

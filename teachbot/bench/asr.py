@@ -3,9 +3,10 @@
 In-grammar sentences of every stage (``teachbot.hardware.audio.evaluation.CORPUS``)
 and out-of-grammar sentences are spoken by espeak-ng voices at several rates,
 given a microphone-like noise floor or 20 dB SNR noise, and recognized through
-the same listener path as the microphone (endpointing, the stage's grammar, the
-calibrated rejection threshold). The voices here include ones the threshold
-was not calibrated on. Intent accuracy compares the intent parsed from the
+the same listener path as the microphone (endpointing with its pre-roll, the
+stage's strict grammar from ``phrases.py``, the calibrated rejection threshold).
+The threshold's sweep (``calibrate.py``) covers these four voices and two more, so
+the figures here are not on unseen voices; ``teachbot listen`` on other voices is. Intent accuracy compares the intent parsed from the
 recognized words with the intent of the sentence that was spoken (the same
 ``teachbot.grammar`` parse as typed input).
 """
@@ -75,6 +76,7 @@ def measure(args) -> dict:
         "latency_end_of_speech_ms": statistics.median(eos) if eos else None,
         "latency_end_of_speech_p90_ms": _p90(eos),
         "min_score": DEFAULT_MIN_SCORE,
+        "load_average": _load(),
         "clips": len(trials),
         "in_grammar_clips": len(ins),
         "oog_clips": len(oogs),
@@ -83,6 +85,14 @@ def measure(args) -> dict:
         "false_accepts": false_accepts[:40],
         "seconds": time.perf_counter() - t0,
     }
+
+
+def _load():
+    """The 1-minute load average while measuring (2 shared cores here): speed figures depend on it."""
+    try:
+        return round(os.getloadavg()[0], 2)
+    except OSError:  # pragma: no cover
+        return None
 
 
 def _p90(values):
@@ -97,12 +107,12 @@ def report(result: dict) -> str:
         return f"{100 * x:.1f} %"
 
     lines = [
-        "ASR benchmark (PocketSphinx, stage grammars from the Lark grammar, espeak-ng voices)",
+        "ASR benchmark (PocketSphinx, strict stage grammars of phrases.py, espeak-ng voices)",
         f"  clips: {result['in_grammar_clips']} in-grammar, {result['oog_clips']} out-of-grammar",
         f"  intent accuracy      {pct(result['intent_accuracy']):>8}   target >= 95 %",
         f"  sentence accuracy    {pct(result['sentence_accuracy']):>8}",
         f"  out-of-grammar rej.  {pct(result['oog_rejection']):>8}   target >= 90 %",
-        f"  real-time factor     {result['rtf']:>8.3f}   target <= 0.3",
+        f"  real-time factor     {result['rtf']:>8.3f}   target <= 0.3 (load average {result.get('load_average')})",
         f"  last sample -> text  {result['latency_last_sample_ms']:>6.1f} ms   target <= 50 ms "
         f"(p90 {result['latency_last_sample_p90_ms']:.1f} ms)",
         f"  end of speech -> text{result['latency_end_of_speech_ms']:>6.0f} ms   target <= 500 ms "

@@ -15,7 +15,9 @@ What the dialogue uses:
 - ``Listener(recognizer, speaker=..., main_grammar=speech.main_grammar,
   stop_grammar=STOP_GRAMMAR).utterances(SoundDeviceSource())`` yields ``Heard``
   utterances; ``WavFileSource`` feeds a file through the same path.
-- ``lark_to_jsgf(lark, families, options=JsgfOptions(...)) -> JsgfGrammar``.
+- ``phrases.build_jsgf(families, vocabulary, names=..., open_names=...)``: the strict stage grammars
+  (canonical wordings, the default of ``SpeechInput``); ``lark_to_jsgf(lark, families,
+  options=JsgfOptions(...)) -> JsgfGrammar`` generates one from the whole Lark grammar instead.
 """
 
 from __future__ import annotations

@@ -5,12 +5,12 @@ evaluation corpus (in-grammar sentences of every stage and out-of-grammar
 sentences) with several espeak-ng voices and rates, with a noise floor and at
 20 dB SNR, recognizes them through each stage's grammar without a threshold,
 and prints intent accuracy, sentence accuracy and rejection for a range of
-thresholds. The chosen threshold is the one with the best rejection that costs
-the best balanced rate (see ``choose``); it goes into
+thresholds. The chosen threshold is the most accurate one that still rejects
+90 % of out-of-grammar speech (see ``choose``); it goes into
 ``pocketsphinx_engine.DEFAULT_MIN_SCORE``.
 
-The score is ln(acoustic score) per 10 ms frame of the recognized words minus
-the same for a free phone loop decoded alongside (``PocketSphinxConfig.phone_loop``).
+The score is ln(acoustic score) per 10 ms frame of the recognized words
+(silence and fillers left out).
 ``CALIBRATION`` below is the run behind the default.
 """
 
@@ -24,35 +24,53 @@ from teachbot.hardware.audio.evaluation import CALIBRATION_VOICES, VOICES, Condi
     sweep
 
 CALIBRATION = """
-python -m teachbot.hardware.audio.calibrate --quick   (2026-12-14, 344 clips: voices en-us@150 and en-gb@165,
-each with a -60 dBFS noise floor and with 20 dB SNR noise; 56 in-grammar sentences through their stage's
-grammar, 30 out-of-grammar sentences spread over the stages)
+python -m teachbot.hardware.audio.calibrate   (2026-12-14, load ~2.5 on 2 cores; 1032 clips: the six voices of
+``evaluation.VOICES`` (en-us@150, en-us@185, en-gb@165, en-us+f3@170, en-gb-x-rp@200, en-us-nyc@160), each with
+a -50 dBFS noise floor (``signal.MIC_FLOOR_DBFS``) and with 20 dB SNR noise; 56 in-grammar sentences
+through their stage's strict grammar (``phrases.py``), 30 out-of-grammar sentences spread over the stages;
+plain score, no phone loop)
 
- threshold  intent  sentence  oog rej
-      none   0.835     0.772    0.508
-   -0.0030   0.638     0.585    0.975
-   -0.0034   0.701     0.643    0.950
-   -0.0036   0.719     0.661    0.925
-   -0.0038   0.759     0.696    0.892   <- chosen (best intent + rejection, ties to intent)
-   -0.0040   0.777     0.714    0.817
-   -0.0044   0.804     0.741    0.775
-   -0.0050   0.812     0.750    0.650
-   -0.0060   0.826     0.763    0.533
+ threshold  intent sentence oog rej
+      -inf   0.921    0.915   0.536
+   -0.0030   0.783    0.783   0.975
+   -0.0034   0.848    0.848   0.942
+   -0.0036   0.872    0.872   0.933
+   -0.0038   0.890    0.888   0.925   <- chosen
+   -0.0040   0.905    0.899   0.889
+   -0.0042   0.906    0.900   0.869
+   -0.0046   0.915    0.909   0.783
+   -0.0050   0.920    0.914   0.708
+   -0.0060   0.921    0.915   0.569
 
-The same sweep on the raw score (ln score per frame, no phone loop; three voices) gave at best
-0.765 / 0.872 (-0.0044) and 0.839 / 0.489 (-0.0060): the phone loop separates the two a little better.
+Chosen by ``choose``: the best intent accuracy with at least 90 % rejection (the issue's target).
+With a -60 dBFS floor the same sweep gave 0.856 / 0.911 at -0.0038 (0.912 intent without threshold).
+The same sweep (-60 dBFS floor) on two voices only (``--quick``: en-us@150, en-gb@165) gave 0.911 / 0.892
+at -0.0038 and 0.871 / 0.942 at -0.0036; on en-us@185 and en-gb-x-rp@200 0.817 / 0.958 at -0.0038 and 0.862 / 0.933 at
+-0.0042: the voices' scores differ, so the threshold is taken over all six.
+
+Measured and left out: a free phone loop decoded alongside (score minus the loop's) gave the same
+intent / rejection as the plain score (0.866 / 0.908 at its best, en-us@185 and en-gb-x-rp@200) at four times
+the decoding time; a phone-loop garbage model inside the grammar (``PocketSphinxConfig.garbage_weight``)
+rejected more but cost more intent accuracy (1e-20: 0.808 / 0.925 at best) or changed nothing (1e-45);
+``-fsgusefiller no`` broke recognition (0.30 intent); a duration-per-phone test did not separate the two.
 """
 
 THRESHOLDS = tuple(round(-0.0010 - 0.0002 * k, 4) for k in range(0, 31))  # -0.0010 … -0.0070
 
 
-def choose(rows: list[dict[str, float]]) -> dict[str, float]:
-    """The threshold with the best balanced rate (intent accuracy + out-of-grammar rejection).
+MIN_REJECTION = 0.90
+"""Out-of-grammar rejection the threshold must reach (issue 6's target)."""
 
-    Balanced because both errors cost: a false reject makes the robot ask again, a false accept makes it act
-    on words nobody said. Rates equal to the point (differences below that are noise at a few hundred clips) go
-    to the higher intent accuracy.
+
+def choose(rows: list[dict[str, float]], min_rejection: float = MIN_REJECTION) -> dict[str, float]:
+    """The threshold with the best intent accuracy among those rejecting at least ``min_rejection``.
+
+    A false accept makes the robot act on words nobody said, a false reject only makes it ask again, so the
+    rejection target comes first. If no threshold reaches it, the best balanced rate (intent + rejection).
     """
+    good = [r for r in rows[1:] if r["oog_rejection"] >= min_rejection]
+    if good:
+        return max(good, key=lambda r: (r["intent_accuracy"], r["oog_rejection"]))
     return max(rows[1:], key=lambda r: (round(r["intent_accuracy"] + r["oog_rejection"], 2), r["intent_accuracy"]))
 
 

@@ -2,7 +2,7 @@
 
 Shared by the threshold sweep (``calibrate.py``) and ``teachbot bench asr``.
 Each clip is an espeak-ng sentence at 16 kHz with half a second of lead-in and
-tail, a microphone-like noise floor (−60 dBFS white noise) or noise at a given
+tail, a microphone-like noise floor (``signal.MIC_FLOOR_DBFS``, −50 dBFS white noise) or noise at a given
 SNR, recognized through the same ``Listener`` path as the microphone.
 """
 
@@ -19,7 +19,7 @@ import numpy as np
 
 from teachbot.hardware.audio.base import Recognition
 from teachbot.hardware.audio.microphone import EndpointerConfig, Listener, WavFileSource
-from teachbot.hardware.audio.signal import Clip, add_noise_floor, add_noise_snr, pad, resample
+from teachbot.hardware.audio.signal import MIC_FLOOR_DBFS, Clip, add_noise_floor, add_noise_snr, pad, resample
 from teachbot.hardware.audio.tts import EspeakSynthesizer, VoiceSpec
 
 CORPUS: dict[str, tuple[str, ...]] = {
@@ -140,7 +140,7 @@ def make_clip(text: str, voice: VoiceSpec, noise: str, *, seed: int, lead_s: flo
     clip = pad(raw, lead_s, tail_s)
     if noise == "snr20":
         clip = add_noise_snr(clip, 20.0, seed=seed)
-    clip = add_noise_floor(clip, -60.0, seed=seed + 1)
+    clip = add_noise_floor(clip, MIC_FLOOR_DBFS, seed=seed + 1)
     return clip, end
 
 
@@ -221,14 +221,20 @@ class Experiment:
 
     @classmethod
     def build(cls, *, min_score: float | None = None, per_stage: int | None = None,
-              oog: int | None = None) -> "Experiment":
+              oog: int | None = None, config: Any = None, canonical: bool = True) -> "Experiment":
+        """``config``: a ``PocketSphinxConfig`` (its ``min_score`` wins over ``min_score``); ``canonical``:
+        the strict stage grammars of ``phrases.CANONICAL`` rather than ones generated from the Lark grammar."""
         from teachbot.grammar import load_grammar
         from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig, PocketSphinxRecognizer
         from teachbot.hardware.audio.speech import SpeechInput
 
         grammar = load_grammar()
-        recognizer = PocketSphinxRecognizer(PocketSphinxConfig(min_score=min_score))
+        recognizer = PocketSphinxRecognizer(config or PocketSphinxConfig(min_score=min_score))
         speech = SpeechInput(grammar, recognizer, names=default_names())
+        if not canonical:
+            from dataclasses import replace as _replace
+
+            speech.grammars = _replace(speech.grammars, canonical=False)
         sentences: list[tuple[str, bool]] = []
         stage_of: dict[tuple[str, bool], str] = {}
         for stage, group in CORPUS.items():

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Iterator, Protocol
 
 from teachbot.hardware.audio.base import AudioError, AudioUnavailable, Recognition, Recognizer, Speaker, Timings
-from teachbot.hardware.audio.signal import SAMPLE_RATE, Clip, read_wav, resample
+from teachbot.hardware.audio.signal import MIC_FLOOR_DBFS, SAMPLE_RATE, Clip, read_wav, resample
 
 
 class AudioSource(Protocol):
@@ -152,6 +152,9 @@ class EndpointerConfig:
     window_s: float = 0.3
     ratio: float = 0.9
     vad_mode: int = 0
+    preroll_s: float = 0.6
+    """Audio from before the detected start that the recognizer hears too: in noise the detector fires late,
+    after the unvoiced onset ("st…", "wh…"), and a clipped onset turns "stop" into "no" (``teachbot bench asr``)."""
 
 
 @dataclass(frozen=True)
@@ -200,6 +203,8 @@ class Listener:
         frame_bytes = ep.frame_bytes
         pending = b""
         consumed = 0  # bytes handed to the endpointer
+        history = bytearray()  # the last few frames before ``consumed``, for the pre-roll
+        keep = 2 * int(round((self.endpointer.preroll_s + self.endpointer.window_s + 0.1) * SAMPLE_RATE))
         in_utt = False
         speaking_at_start = False
         utt_start = 0.0
@@ -208,12 +213,16 @@ class Listener:
             while len(pending) >= frame_bytes:
                 frame, pending = pending[:frame_bytes], pending[frame_bytes:]
                 consumed += len(frame)
+                history += frame
+                if len(history) > keep:
+                    del history[: len(history) - keep]
                 speech = ep.process(frame)
                 if speech is not None:
                     if not in_utt:
                         speaking_at_start = self._begin()
                         in_utt = True
                         utt_start = ep.speech_start
+                        self._feed_preroll(history, consumed, utt_start)
                     self.recognizer.feed(speech)
                 if in_utt:
                     now = consumed / 2 / SAMPLE_RATE
@@ -232,12 +241,24 @@ class Listener:
                     speaking_at_start = self._begin()
                     in_utt = True
                     utt_start = ep.speech_start
+                    self._feed_preroll(history, consumed - len(pending), utt_start)
                 self.recognizer.feed(speech)
             if in_utt:
                 now = consumed / 2 / SAMPLE_RATE
                 heard = self._end(now, now, utt_start, speaking_at_start)
                 if heard is not None:
                     yield heard
+
+    def _feed_preroll(self, history: bytearray, consumed: int, speech_start: float) -> None:
+        """Feed up to ``preroll_s`` of the audio just before ``speech_start`` (stream seconds)."""
+        want = int(round(self.endpointer.preroll_s * SAMPLE_RATE))
+        if want <= 0:
+            return
+        start_byte = 2 * int(round(speech_start * SAMPLE_RATE))
+        hist_start = consumed - len(history)
+        lo = max(hist_start, start_byte - 2 * want)
+        if start_byte > lo:
+            self.recognizer.feed(bytes(history[lo - hist_start:start_byte - hist_start]))
 
     def _begin(self) -> bool:
         speaking = bool(self.speaker is not None and self.speaker.is_speaking)
@@ -307,7 +328,7 @@ def recognize_file(recognizer: Recognizer, wav: str | Path | Clip, *, endpointer
                    grammar: str = "main", margin_s: float = 0.3) -> Recognition:
     """Recognize a whole clip as one utterance (``teachbot listen``, ``@audio``).
 
-    Raw TTS clips get a −60 dBFS noise floor (their digital silence throws the
+    Raw TTS clips get a microphone-like noise floor (``MIC_FLOOR_DBFS``; their digital silence throws the
     recognizer off); the endpointer finds where the speech is, and everything
     from its first start to its last end (with ``margin_s`` either side) is
     decoded as one utterance, so a pause inside a sentence does not split it.
@@ -326,11 +347,11 @@ def recognize_file(recognizer: Recognizer, wav: str | Path | Clip, *, endpointer
     lead = Clip(np.zeros(int(0.5 * SAMPLE_RATE), dtype=np.int16), SAMPLE_RATE)
     tail = Clip(np.zeros(int(0.8 * SAMPLE_RATE), dtype=np.int16), SAMPLE_RATE)
     clip = Clip(np.concatenate([lead.samples, clip.samples, tail.samples]), SAMPLE_RATE)
-    level = -60.0 if silent else max(-60.0, _noise_level_dbfs(clip.samples[len(lead.samples):
+    level = MIC_FLOOR_DBFS if silent else max(MIC_FLOOR_DBFS, _noise_level_dbfs(clip.samples[len(lead.samples):
                                                                    len(clip.samples) - len(tail.samples)]))
     quiet = add_noise_floor(Clip(np.zeros(len(clip.samples), dtype=np.int16), SAMPLE_RATE), level, seed=0)
     if silent:
-        clip = add_noise_floor(clip, -60.0, seed=0)
+        clip = add_noise_floor(clip, MIC_FLOOR_DBFS, seed=0)
     else:
         body = slice(len(lead.samples), len(clip.samples) - len(tail.samples))
         samples = quiet.samples.copy()
@@ -355,7 +376,8 @@ def recognize_file(recognizer: Recognizer, wav: str | Path | Clip, *, endpointer
     segment = Clip(clip.samples[start:end], SAMPLE_RATE)
     if head > 0 or tail > 0:
         padded = pad(segment, head, tail)
-        noise = add_noise_floor(Clip(np.zeros(len(padded.samples), dtype=np.int16), SAMPLE_RATE), -60.0, seed=3)
+        noise = add_noise_floor(Clip(np.zeros(len(padded.samples), dtype=np.int16), SAMPLE_RATE), MIC_FLOOR_DBFS,
+                                seed=3)
         mask = np.ones(len(padded.samples), dtype=bool)
         mask[int(round(head * SAMPLE_RATE)):int(round(head * SAMPLE_RATE)) + len(segment.samples)] = False
         samples = padded.samples.copy()

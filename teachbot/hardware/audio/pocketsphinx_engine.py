@@ -24,9 +24,9 @@ FRAME_S = 0.01
 DEFAULT_MIN_SCORE = -0.0038
 """ln(acoustic score) per frame of the recognized words under which a hypothesis is rejected.
 
-Calibrated by ``python -m teachbot.hardware.audio.calibrate`` (espeak-ng voices
-and rates, noise floor and 20 dB SNR, in-grammar vs out-of-grammar sentences);
-the sweep's figures are in that module's docstring.
+Calibrated by ``python -m teachbot.hardware.audio.calibrate`` (six espeak-ng voices
+and rates, noise floor and 20 dB SNR, in-grammar vs out-of-grammar sentences, the
+strict grammars of ``phrases.py``); the sweep's figures are in ``calibrate.CALIBRATION``.
 """
 
 _JSGF_TOKEN = re.compile(r"<[^>]*>|\"[^\"]*\"|[A-Za-z0-9'\-_.]+")
@@ -60,12 +60,19 @@ class PocketSphinxConfig:
     dictionary: str | None = None
     beam: float | None = None
     use_espeak_for_new_words: bool = True
+    garbage_weight: float | None = None
+    """When set, every grammar gets a competing loop of single phones (a garbage model) entered with this JSGF
+    weight against 1 for the grammar; a hypothesis through the loop is out of grammar (``rejected="grammar"``)."""
+    decoder_options: Mapping[str, object] = field(default_factory=dict)
+    """More PocketSphinx options by name (``{"fsgusefiller": False}``), for experiments and calibration."""
     bestpath: bool = False
     """A lattice best-path pass after the Viterbi search: seconds on large grammars, no gain measured."""
-    phone_loop: bool = True
+    phone_loop: bool = False
     """Score against a free phone loop decoded alongside (the best any phone sequence fits the audio):
-    ``score`` becomes grammar words' ln score per frame minus the phone loop's, which separates in- from
-    out-of-grammar speech much better than the raw score (measured in ``calibrate.py``)."""
+    ``score`` becomes grammar words' ln score per frame minus the phone loop's. Off by default: with the strict
+    grammars of ``phrases.py`` it separates in- from out-of-grammar speech no better than the plain score
+    (intent / rejection 0.866 / 0.908 at the best threshold either way, en-us@185 and en-gb-x-rp@200) and it
+    quadruples the decoding time (RTF 0.24 against 0.055, load ~3 on 2 cores)."""
 
 
 class PocketSphinxRecognizer:
@@ -87,6 +94,7 @@ class PocketSphinxRecognizer:
             kwargs["dict"] = self.config.dictionary
         if self.config.beam is not None:
             kwargs["beam"] = self.config.beam
+        kwargs.update(self.config.decoder_options)
         try:
             self._decoder = pocketsphinx.Decoder(**kwargs)
         except (RuntimeError, ValueError) as exc:
@@ -147,6 +155,8 @@ class PocketSphinxRecognizer:
     def set_grammar(self, jsgf: str, name: str = "main") -> None:
         """Load (or replace) a named JSGF grammar; words it lacks are added first. The first becomes active."""
         self.add_words(jsgf_words(jsgf))
+        if self.config.garbage_weight is not None:
+            jsgf = self._with_garbage(jsgf)
         if self._in_utt:
             raise AudioError("cannot change a grammar in the middle of an utterance.")
         try:
@@ -160,6 +170,20 @@ class PocketSphinxRecognizer:
         self._fsgs[name] = self._decoder.get_fsg(name)
         if self._active is None or self._active == name:
             self.use(name)
+
+    def _with_garbage(self, jsgf: str) -> str:
+        for phone in GARBAGE_PHONES:
+            word = GARBAGE_PREFIX + phone.lower()
+            if word not in self.added_words:
+                self._add(word, phone, "garbage")
+        m = re.search(r"public\s+<([^>]+)>", jsgf)
+        if m is None:
+            return jsgf
+        top = m.group(1)
+        body = jsgf[:m.start()] + jsgf[m.start() + len("public"):].lstrip()
+        loop = " | ".join(GARBAGE_PREFIX + p.lower() for p in GARBAGE_PHONES)
+        return (body.rstrip() + f"\npublic <zz_top> = /1/ <{top}> | /{self.config.garbage_weight:g}/ <zz_garbage>;\n"
+                f"<zz_garbage> = (<zz_phone>)+;\n<zz_phone> = {loop};\n")
 
     def use(self, name: str) -> None:
         if name not in self._grammars:
@@ -275,11 +299,18 @@ class PocketSphinxRecognizer:
             return Recognition(text=None, rejected="no_hypothesis", grammar=grammar)
         words = " ".join(hyp.hypstr.lower().split())
         score = self._word_score(hyp, frames)
+        if GARBAGE_PREFIX in words:
+            return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar)
         if not self.accepts(words, grammar):
             return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar)
         if self.config.min_score is not None and score < self.config.min_score:
             return Recognition(text=None, score=score, hypothesis=words, rejected="low_score", grammar=grammar)
         return Recognition(text=words, score=score, hypothesis=words, grammar=grammar)
+
+
+GARBAGE_PREFIX = "garbagephone"
+GARBAGE_PHONES = ("AA AE AH AO AW AY B CH D DH EH ER EY F G HH IH IY JH K L M N NG OW OY P R S SH T TH UH UW V W Y Z "
+                  "ZH").split()
 
 
 def _is_filler(word: str) -> bool:

@@ -97,7 +97,14 @@ def rms(samples: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x * x))) if len(x) else 0.0
 
 
-def add_noise_floor(clip: Clip, level_dbfs: float = -60.0, *, seed: int = 0) -> Clip:
+MIC_FLOOR_DBFS = -50.0
+"""The noise floor given to clean clips, as a quiet room through a microphone gives. Measured
+(``teachbot bench asr`` clips, no threshold change): at -60 dBFS the white noise between espeak-ng's words is far
+quieter than anything the acoustic model was trained on, and correct sentences score low (en-gb-x-rp@200: 0.59
+intent at -0.0038, en-us@150: 0.95 / 0.87 rejection); at -50 dBFS 0.77 and 0.98 / 0.93; -45 dBFS no better."""
+
+
+def add_noise_floor(clip: Clip, level_dbfs: float = MIC_FLOOR_DBFS, *, seed: int = 0) -> Clip:
     """Add white noise at ``level_dbfs`` (RMS relative to full scale), like a quiet microphone."""
     rng = np.random.default_rng(seed)
     sigma = 32768.0 * 10.0 ** (level_dbfs / 20.0)

@@ -1,7 +1,8 @@
 """Speech input for the dialogue: the stage's speech grammar, the recognizer, the parse.
 
-``SpeechGrammars`` turns teachbot's Lark grammar (``teachbot.grammar``) into a
-strict JSGF grammar per stage, with the free-text slots (names, colours)
+``SpeechGrammars`` writes a strict JSGF grammar per stage from the canonical
+wordings of ``phrases.CANONICAL`` (or, with ``canonical=False``, generates one
+from teachbot's Lark grammar, ``teachbot.grammar``), with the free-text slots (names, colours)
 restricted to what can be said there: a task or subtask name in §3.2.2's
 syntax, an object word, a colour word, or a name the knowledge base knows.
 ``SpeechInput`` keeps a recognizer loaded with the grammar of the current stage
@@ -127,6 +128,9 @@ class SpeechGrammars:
     grammar: Any
     names: tuple[str, ...] = ()
     options: JsgfOptions = field(default_factory=lambda: speech_options())
+    canonical: bool = True
+    """Stage grammars from ``phrases.CANONICAL`` (strict: one wording per family and a few variants), else
+    generated from the whole Lark grammar (every typed variant; measured worse in ``teachbot bench asr``)."""
 
     def _options(self, open_names: bool = True) -> JsgfOptions:
         rules = {r.origin.name for r in self.grammar.lark.rules}
@@ -146,6 +150,11 @@ class SpeechGrammars:
 
     def for_stage(self, stage: str | None) -> JsgfGrammar:
         families = [f for f in families_for(self.grammar, stage) if f not in SPEECH_EXCLUDED]
+        if self.canonical:
+            from teachbot.hardware.audio.phrases import build_jsgf
+
+            return build_jsgf(families, self.grammar.vocabulary, names=self.names,
+                              open_names=stage in OPEN_NAME_STAGES, name=f"teachbot_{stage or 'all'}")
         return lark_to_jsgf(self.grammar.lark, families, options=self._options(stage in OPEN_NAME_STAGES),
                             name=f"teachbot_{stage or 'all'}")
 
@@ -153,6 +162,10 @@ class SpeechGrammars:
         return lark_to_jsgf(self.grammar.lark, families, options=self._options(), name="teachbot_custom")
 
     def stop_only(self) -> JsgfGrammar:
+        if self.canonical:
+            from teachbot.hardware.audio.phrases import build_jsgf
+
+            return build_jsgf(list(SAFETY_FAMILIES), self.grammar.vocabulary, always=(), name="teachbot_stop")
         return lark_to_jsgf(self.grammar.lark, list(SAFETY_FAMILIES), options=replace(self._options(False), always=()),
                             name="teachbot_stop")
 

@@ -1,0 +1,98 @@
+"""The strict speech grammar (``phrases.CANONICAL``): every sentence parses to its family, stages stay small."""
+
+from __future__ import annotations
+
+import pytest
+
+from teachbot.hardware.audio.jsgf import sentences
+from teachbot.hardware.audio.phrases import CANONICAL, build_jsgf
+
+
+@pytest.fixture(scope="module")
+def real():
+    from teachbot.grammar import load_grammar
+
+    return load_grammar()
+
+
+NAMES = ("lay out table", "pick up knife", "place knife onto placemat")
+
+
+@pytest.mark.parametrize("family", sorted(CANONICAL))
+def test_every_spoken_sentence_parses_to_its_family(real, family):
+    g = build_jsgf([family], real.vocabulary, names=NAMES, open_names=False, always=())
+    said = sentences(g, 3000)
+    assert said, family
+    for s in said[:: max(1, len(said) // 60)]:
+        intent = real.parse(s)
+        assert intent is not None and intent.family == family[2:], (family, s, intent)
+
+
+def test_names_slot_open_only_where_names_are_taught(real):
+    from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxRecognizer
+
+    rec = PocketSphinxRecognizer()
+    for name, open_names in (("closed", False), ("open", True)):
+        g = build_jsgf(["i_name_is", "i_ask_about"], real.vocabulary, names=NAMES, open_names=open_names)
+        rec.set_grammar(g.text, name)
+    for grammar in ("closed", "open"):
+        assert rec.accepts("the task name is lay out table", grammar)
+        assert rec.accepts("what do you know about pick up knife", grammar)
+        assert rec.accepts("stop the robot", grammar)  # i_stop joins every grammar
+        assert not rec.accepts("what do you know about grasp bottle", grammar)  # asked about: known names only
+    assert not rec.accepts("the task name is grasp bottle onto tray", "closed")
+    assert rec.accepts("the task name is grasp bottle onto tray", "open")
+    assert not rec.accepts("the task name is grasp the bottle onto tray", "open")  # no modifiers in speech
+    assert real.parse("the task name is grasp bottle onto tray").family == "name_is"
+
+
+def test_no_look_alike_optional_words(real):
+    g = build_jsgf(["i_steps", "i_cue", "i_follow"], real.vocabulary, always=())
+    said = set(sentences(g, 5000))
+    assert "the task has three steps" in said and "the task has three step" not in said
+    assert "it has one step" in said and "it has one steps" not in said
+    assert "task has three steps" not in said  # "the" is not optional
+    assert "first step" in said and "first steps" not in said
+    assert "tele operation follow me" not in said
+    assert all(len(s.split()) >= 2 for s in said if s != "then")  # two words or more (§7.1.4)
+
+
+def test_stage_grammars_are_small_and_hold_the_corpus(real):
+    from teachbot.hardware.audio.evaluation import CORPUS, default_names
+    from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxRecognizer
+    from teachbot.hardware.audio.speech import SpeechGrammars, SpeechInput
+
+    grammars = SpeechGrammars(real, tuple(default_names()))
+    generated = SpeechGrammars(real, tuple(default_names()), canonical=False)
+    speech = SpeechInput(real, PocketSphinxRecognizer(), names=default_names())
+    for stage, said in CORPUS.items():
+        assert len(grammars.for_stage(stage).text) < len(generated.for_stage(stage).text) / 2, stage
+        speech.set_stage(stage)
+        for text in said:
+            assert speech.recognizer.accepts(text), (stage, text)
+    speech.set_stage("practice")
+    assert not speech.recognizer.accepts("right")  # single look-alike words are typed, not spoken
+    assert not speech.recognizer.accepts("halt")
+    assert speech.recognizer.accepts("stop")
+
+
+def test_threshold_choice_puts_the_rejection_target_first():
+    from teachbot.hardware.audio.calibrate import choose
+
+    rows = [{"threshold": float("-inf"), "intent_accuracy": 0.95, "oog_rejection": 0.5},
+            {"threshold": -0.003, "intent_accuracy": 0.70, "oog_rejection": 0.99},
+            {"threshold": -0.004, "intent_accuracy": 0.85, "oog_rejection": 0.91},
+            {"threshold": -0.005, "intent_accuracy": 0.97, "oog_rejection": 0.80}]
+    assert choose(rows)["threshold"] == -0.004  # the best intent accuracy that still rejects 90 %
+    assert choose(rows, min_rejection=0.995)["threshold"] == -0.005  # none reaches it: the best balance
+
+
+def test_garbage_loop_is_a_grammar_alternative_that_never_passes_as_text():
+    from teachbot.hardware.audio.pocketsphinx_engine import GARBAGE_PREFIX, PocketSphinxConfig, \
+        PocketSphinxRecognizer
+
+    rec = PocketSphinxRecognizer(PocketSphinxConfig(garbage_weight=1e-20, min_score=None))
+    rec.set_grammar("#JSGF V1.0;\ngrammar t;\npublic <u> = hello robot | stop;\n", "g")
+    assert rec.accepts("hello robot") and not rec.accepts("hello")
+    assert rec.accepts(f"{GARBAGE_PREFIX}aa {GARBAGE_PREFIX}b")  # the loop is in the search graph
+    assert rec.added_words[f"{GARBAGE_PREFIX}aa"] == ("AA", "garbage")
