@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 STAGE_NAMES = ("greeting", "background", "introduction", "stepwise", "demonstration", "learning", "practice")
 BENCH_NAMES = ("dialogue", "segmentation", "adaptation", "asr", "sim", "vision", "latency")

@@ -21,6 +21,12 @@ def test_unknown_benchmark_name_is_refused_by_argparse(capsys):
         build_parser().parse_args(["bench", "nonsense"])
 
 
+def test_errors_are_one_friendly_line_and_exit_code_2(tmp_path, capsys):
+    assert main(["knowledge", "task", "no", "such", "task", "--db", str(tmp_path / "kb.sqlite")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("teachbot: ") and "no task called 'no such task'" in err and "Traceback" not in err
+
+
 def test_help_runs_as_a_program():
     out = subprocess.run([sys.executable, "-m", "teachbot.cli", "--help"], capture_output=True, text=True)
     assert out.returncode == 0

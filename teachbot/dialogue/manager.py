@@ -33,7 +33,7 @@ class Reply:
 
 class DialogueManager:
     def __init__(self, kb: KnowledgeBase, *, options: Options | None = None, vocab_dir: Path | None = None,
-                 perception: Any = None, robot: Any = None, wording: Wording | None = None,
+                 robot: Any = None, wording: Wording | None = None,
                  robot_factory: Any = None, voice: Any = None) -> None:
         self.kb = kb
         self.options = options or Options()
@@ -49,7 +49,7 @@ class DialogueManager:
         self.ctx = StageContext(
             kb=kb, options=self.options, say=self._say, show=self._reply_show,
             name_slots=self._name_slots, unknown_name_words=self.grammar_name_problems,
-            learn_word=self._learn_word, perception=perception, robot=robot,
+            learn_word=self._learn_word,
             robot_side=(lambda: self.robot) if robot is not None else None,
             confirmation=ConfirmationPolicy(mode=self.options.confirm, streak=self.options.confirm_streak),
         )
@@ -96,7 +96,6 @@ class DialogueManager:
                 if self.robot_factory is None:
                     raise ValueError("this session has no simulated workcell")
                 self.robot = self.robot_factory(value, self.options)
-                self.ctx.robot = self.robot
                 self.ctx.robot_side = lambda: self.robot
             else:
                 self.robot.set_scene(value)

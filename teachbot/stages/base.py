@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol
+from typing import Any, Callable
 
 from teachbot.intents import Intent
 from teachbot.knowledge.base import KnowledgeBase, SessionRecord
@@ -20,12 +20,6 @@ class Options:
     extra: dict[str, str] = field(default_factory=dict)
 
 
-class Perception(Protocol):
-    """What stage 1 needs from the vision agent (implemented by the simulated workcell)."""
-
-    def object_under_gripper(self) -> Any: ...
-
-
 @dataclass
 class StageContext:
     """Everything a stage may use; built by the dialogue manager and handed to each call."""
@@ -39,8 +33,6 @@ class StageContext:
     learn_word: Callable[[str, str], None]  # learn_word(word, category): stored and added to the grammar
     confirmation: Any = None  # the confirmation policy of the introduction (dialogue.confirmation)
     session: SessionRecord | None = None
-    perception: Perception | None = None
-    robot: Any = None
     robot_side: Callable[[], Any] | None = None  # the simulated workcell (arm, vision, teleoperation), made on demand
     memory: dict[str, Any] = field(default_factory=dict)  # in-memory state shared by stages (focus, last object)
 
