@@ -87,6 +87,27 @@ def test_threshold_choice_puts_the_rejection_target_first():
     assert choose(rows, min_rejection=0.995)["threshold"] == -0.005  # none reaches it: the best balance
 
 
+def test_sweep_applies_the_stricter_threshold_to_contested_hypotheses_only():
+    from teachbot.hardware.audio.base import Recognition
+    from teachbot.hardware.audio.evaluation import Trial, sweep
+
+    def trial(said, heard, score, contested, in_grammar=True):
+        rec = Recognition(text=heard, score=score, hypothesis=heard, contested=contested)
+        return Trial(said, "g", in_grammar, "c", rec, 1.0, None, None)
+
+    trials = [trial("hello robot", "hello robot", -0.0040, False),  # low but uncontested: kept at (-0.0042, x)
+              trial("stop the robot", "stop the robot", -0.0030, True),  # contested but high: kept
+              trial("hi robot", "hi robot", -0.0039, True),  # contested and low: rejected at (-0.0042, -0.0036)
+              trial("call my mother", "hello robot", -0.0041, True, in_grammar=False)]
+    rows = sweep(trials, lambda text: text or "none", [-0.0042], [-0.0042, -0.0036])
+    assert [(r["threshold"], r["contested_threshold"]) for r in rows] == [
+        (float("-inf"), float("-inf")), (-0.0042, -0.0042), (-0.0042, -0.0036)]
+    assert [round(r["intent_accuracy"], 3) for r in rows] == [1.0, 1.0, 0.667]
+    assert [r["oog_rejection"] for r in rows] == [0.0, 0.0, 1.0]
+    plain = sweep(trials, lambda text: text or "none", [-0.0035])  # one threshold: contested or not alike
+    assert [round(r["intent_accuracy"], 3) for r in plain] == [1.0, 0.333] and plain[1]["contested_threshold"] == -0.0035
+
+
 def test_garbage_loop_is_a_grammar_alternative_that_never_passes_as_text():
     from teachbot.hardware.audio.pocketsphinx_engine import GARBAGE_PREFIX, PocketSphinxConfig, \
         PocketSphinxRecognizer

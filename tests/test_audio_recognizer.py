@@ -48,6 +48,26 @@ def test_score_threshold_rejects_and_keeps_the_hypothesis():
     assert result.text is None and result.rejected == "low_score" and result.hypothesis == "hello robot"
 
 
+def test_a_contested_hypothesis_needs_the_stricter_threshold(monkeypatch):
+    rec = PocketSphinxRecognizer(PocketSphinxConfig(min_score=-1.0, min_score_contested=-1e-6))
+    rec.set_grammar(SMALL_JSGF)
+    audio = spoken("hello robot").to_bytes()
+    calls = []
+    real = rec._contested
+    monkeypatch.setattr(rec, "_contested", lambda words: calls.append(real(words)) or False)
+    kept = rec.recognize(audio)
+    assert kept.text == "hello robot" and not kept.contested
+    assert calls and isinstance(calls[0], bool)  # the N-best list was really consulted
+    monkeypatch.setattr(rec, "_contested", lambda words: True)
+    doubted = rec.recognize(audio)
+    assert doubted.text is None and doubted.rejected == "low_score" and doubted.contested
+    assert doubted.hypothesis == "hello robot" and doubted.score > -1.0  # min_score alone would have kept it
+    loose = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None, min_score_contested=-1e-6))
+    loose.set_grammar(SMALL_JSGF)
+    monkeypatch.setattr(loose, "_contested", lambda words: True)
+    assert loose.recognize(audio).text == "hello robot"  # no threshold at all: nothing is rejected on score
+
+
 def test_grammar_acceptance_and_switching(small):
     assert small.accepts("stop the robot") and not small.accepts("stop the")
     small.set_grammar("#JSGF V1.0;\ngrammar s;\npublic <u> = stop | emergency stop;\n", "stop_only")

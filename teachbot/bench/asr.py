@@ -4,7 +4,7 @@ In-grammar sentences of every stage (``teachbot.hardware.audio.evaluation.CORPUS
 and out-of-grammar sentences are spoken by espeak-ng voices at several rates,
 given a microphone-like noise floor or 20 dB SNR noise, and recognized through
 the same listener path as the microphone (endpointing with its pre-roll, the
-stage's strict grammar from ``phrases.py``, the calibrated rejection threshold).
+stage's strict grammar from ``phrases.py``, the calibrated rejection thresholds).
 The threshold's sweep (``calibrate.py``) covers these four voices and two more, so
 the figures here are not on unseen voices; ``teachbot listen`` on other voices is. Intent accuracy compares the intent parsed from the
 recognized words with the intent of the sentence that was spoken (the same
@@ -30,7 +30,7 @@ def _voices():
 
 def measure(args) -> dict:
     from teachbot.hardware.audio.evaluation import Condition, Experiment, stderr_progress
-    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE
+    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE, DEFAULT_MIN_SCORE_CONTESTED
 
     t0 = time.perf_counter()
     exp = Experiment.build(min_score=DEFAULT_MIN_SCORE)
@@ -76,6 +76,7 @@ def measure(args) -> dict:
         "latency_end_of_speech_ms": statistics.median(eos) if eos else None,
         "latency_end_of_speech_p90_ms": _p90(eos),
         "min_score": DEFAULT_MIN_SCORE,
+        "min_score_contested": DEFAULT_MIN_SCORE_CONTESTED,
         "load_average": _load(),
         "clips": len(trials),
         "in_grammar_clips": len(ins),

@@ -53,7 +53,10 @@ class Recognition:
     accept), ``"low_score"`` (under the calibrated threshold) or ``None``.
     ``score`` is the engine's confidence: for PocketSphinx ln(path score) per
     10 ms frame (0 is perfect, more negative is worse), for Vosk the mean word
-    confidence.
+    confidence. ``contested``: the engine's N-best list holds another word
+    sequence than the hypothesis (PocketSphinx; such a hypothesis must score
+    higher to be accepted; looked up only where it can decide, see
+    ``PocketSphinxConfig.min_score_contested``).
     """
 
     text: str | None
@@ -61,6 +64,7 @@ class Recognition:
     hypothesis: str | None = None
     rejected: str | None = None
     grammar: str = ""
+    contested: bool = False
     timings: Timings = field(default_factory=Timings)
 
     @property

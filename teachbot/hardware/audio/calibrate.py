@@ -1,13 +1,15 @@
-"""Calibrate the PocketSphinx rejection threshold (ln score per frame) with a measured sweep.
+"""Calibrate the PocketSphinx rejection thresholds (ln score per frame) with a measured sweep.
 
 Run ``python -m teachbot.hardware.audio.calibrate [--quick]``: it synthesizes the
 evaluation corpus (in-grammar sentences of every stage and out-of-grammar
 sentences) with several espeak-ng voices and rates, with a noise floor and at
 20 dB SNR, recognizes them through each stage's grammar without a threshold,
 and prints intent accuracy, sentence accuracy and rejection for a range of
-thresholds. The chosen threshold is the most accurate one that still rejects
-90 % of out-of-grammar speech (see ``choose``); it goes into
-``pocketsphinx_engine.DEFAULT_MIN_SCORE``.
+thresholds, and for pairs of thresholds: one for every hypothesis, a stricter
+one for a contested hypothesis (the N-best list holds another word sequence,
+``Recognition.contested``). The chosen pair is the most accurate one that still
+rejects 90 % of out-of-grammar speech (see ``choose``); it goes into
+``pocketsphinx_engine.DEFAULT_MIN_SCORE`` and ``DEFAULT_MIN_SCORE_CONTESTED``.
 
 The score is ln(acoustic score) per 10 ms frame of the recognized words
 (silence and fillers left out).
@@ -24,23 +26,40 @@ from teachbot.hardware.audio.evaluation import CALIBRATION_VOICES, VOICES, Condi
     sweep
 
 CALIBRATION = """
-python -m teachbot.hardware.audio.calibrate   (2026-12-14, load ~2.5 on 2 cores; 1032 clips: the six voices of
+python -m teachbot.hardware.audio.calibrate   (2026-12-14, load ~3 on 2 cores; 1032 clips: the six voices of
 ``evaluation.VOICES`` (en-us@150, en-us@185, en-gb@165, en-us+f3@170, en-gb-x-rp@200, en-us-nyc@160), each with
 a -50 dBFS noise floor (``signal.MIC_FLOOR_DBFS``) and with 20 dB SNR noise; 56 in-grammar sentences
 through their stage's strict grammar (``phrases.py``), 30 out-of-grammar sentences spread over the stages;
 plain score, no phone loop)
 
+One threshold for every hypothesis:
  threshold  intent sentence oog rej
       -inf   0.921    0.915   0.536
    -0.0030   0.783    0.783   0.975
    -0.0034   0.848    0.848   0.942
    -0.0036   0.872    0.872   0.933
-   -0.0038   0.890    0.888   0.925   <- chosen
+   -0.0038   0.890    0.888   0.925   <- the previous default
    -0.0040   0.905    0.899   0.889
    -0.0042   0.906    0.900   0.869
    -0.0046   0.915    0.909   0.783
    -0.0050   0.920    0.914   0.708
    -0.0060   0.921    0.915   0.569
+
+Two thresholds, the second for a contested hypothesis (best pairs rejecting at least 90 %):
+ threshold  contested  intent sentence oog rej
+   -0.0040    -0.0038   0.902    0.896   0.906   <- chosen
+   -0.0040    -0.0036   0.897    0.891   0.911
+   -0.0042    -0.0036   0.897    0.891   0.900
+   -0.0040    -0.0034   0.891    0.885   0.917
+   -0.0038    -0.0038   0.890    0.888   0.925
+
+A correct hypothesis rarely has another word sequence among its first ten N-best entries (~10 % on the bench
+voices), a misrecognition or a false accept often does (~60 % / ~45 %), so a contested hypothesis may need a
+higher score while an uncontested one passes a lower one: +1.2 points of intent accuracy at 90.6 % rejection.
+The rejection margin is thin (0.906): rerun this sweep when grammars or the corpus change.
+``teachbot bench asr`` (four voices, 688 clips, load ~1.5): intent 0.875 -> 0.886, rejection 0.925 -> 0.917;
+on voices neither sweep uses (en-us@140, en-gb-scotland@175, 344 clips): intent 0.875 -> 0.880, rejection
+0.892 -> 0.917.
 
 Chosen by ``choose``: the best intent accuracy with at least 90 % rejection (the issue's target).
 With a -60 dBFS floor the same sweep gave 0.856 / 0.911 at -0.0038 (0.912 intent without threshold).
@@ -53,9 +72,18 @@ intent / rejection as the plain score (0.866 / 0.908 at its best, en-us@185 and 
 the decoding time; a phone-loop garbage model inside the grammar (``PocketSphinxConfig.garbage_weight``)
 rejected more but cost more intent accuracy (1e-20: 0.808 / 0.925 at best) or changed nothing (1e-45);
 ``-fsgusefiller no`` broke recognition (0.30 intent); a duration-per-phone test did not separate the two.
+On the four bench voices (688 clips, offline over the same recognitions): the lowest per-word score as a third
+threshold added nothing beyond the pair (0.884 / 0.900 either way); ``Decoder.get_prob()`` is 1.0 for every FSG
+hypothesis (no lattice posterior); extra pronunciations "first" F ER S and "pour" P OW R (t-dropping as in the
+dictionary's "next(2)", "last(2)"), added before the grammars were loaded, changed no recognition ("first
+subtask" is still heard as "third/fourth/fifth subtask", "pour" as "pull", on every voice but en-us@185); whether
+the FSG search used the variants was not checked.
 """
 
 THRESHOLDS = tuple(round(-0.0010 - 0.0002 * k, 4) for k in range(0, 31))  # -0.0010 … -0.0070
+CONTESTED = tuple(round(-0.0026 - 0.0002 * k, 4) for k in range(11))  # -0.0026 … -0.0046
+"""Thresholds for a contested hypothesis (another word sequence in the N-best list), swept against each of
+``THRESHOLDS``; the higher of the pair applies to a contested hypothesis."""
 
 
 MIN_REJECTION = 0.90
@@ -83,17 +111,27 @@ def main(argv: list[str] | None = None) -> int:
     conditions = [Condition(v, n) for v in voices for n in ("floor", "snr20")]
     exp = Experiment.build(min_score=None)
     trials = exp.run(conditions, progress=stderr_progress)
-    rows = sweep(trials, exp.intent, THRESHOLDS)
+    plain = sweep(trials, exp.intent, THRESHOLDS)
+    rows = sweep(trials, exp.intent, THRESHOLDS, CONTESTED)
     best = choose(rows)
     if args.json:
-        print(json.dumps({"rows": rows, "chosen": best}))
+        print(json.dumps({"plain": plain, "rows": rows, "chosen": best}))
     else:
-        print(f"{'threshold':>10} {'intent':>7} {'sentence':>8} {'oog rej':>7}")
-        for r in rows:
-            print(f"{r['threshold']:>10.4f} {r['intent_accuracy']:>7.3f} {r['sentence_accuracy']:>8.3f} "
-                  f"{r['oog_rejection']:>7.3f}")
-        print(f"chosen: {best['threshold']:.4f}")
+        print("one threshold for every hypothesis:")
+        _print(plain)
+        print("best pairs (threshold, threshold when contested) rejecting at least 90 %:")
+        good = sorted((r for r in rows[1:] if r["oog_rejection"] >= MIN_REJECTION),
+                      key=lambda r: (r["intent_accuracy"], r["oog_rejection"]), reverse=True)
+        _print(good[:12])
+        print(f"chosen: {best['threshold']:.4f} / contested {best['contested_threshold']:.4f}")
     return 0
+
+
+def _print(rows: list[dict[str, float]]) -> None:
+    print(f"{'threshold':>10} {'contested':>10} {'intent':>7} {'sentence':>8} {'oog rej':>7}")
+    for r in rows:
+        print(f"{r['threshold']:>10.4f} {r['contested_threshold']:>10.4f} {r['intent_accuracy']:>7.3f} "
+              f"{r['sentence_accuracy']:>8.3f} {r['oog_rejection']:>7.3f}")
 
 
 if __name__ == "__main__":  # pragma: no cover

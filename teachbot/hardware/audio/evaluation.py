@@ -264,17 +264,24 @@ class Experiment:
 
 
 def sweep(trials: Sequence[Trial], intent_of: Callable[[str | None], str],
-          thresholds: Sequence[float]) -> list[dict[str, float]]:
-    """Intent accuracy, sentence accuracy and out-of-grammar rejection for each score threshold."""
-    expected = {t.sentence: intent_of(t.sentence) for t in trials if t.in_grammar}
-    got = {}
-    rows = []
-    for thr in [float("-inf"), *thresholds]:
-        ins = [t for t in trials if t.in_grammar]
-        oogs = [t for t in trials if not t.in_grammar]
+          thresholds: Sequence[float], contested: Sequence[float] | None = None) -> list[dict[str, float]]:
+    """Intent accuracy, sentence accuracy and out-of-grammar rejection for each score threshold.
 
-        def accepted(t: Trial) -> bool:
-            return t.recognition.text is not None and t.recognition.score >= thr
+    ``contested``: thresholds for contested hypotheses (``Recognition.contested``), swept against every one of
+    ``thresholds`` (the higher of the pair applies to a contested hypothesis); without it both are the same.
+    """
+    expected = {t.sentence: intent_of(t.sentence) for t in trials if t.in_grammar}
+    got: dict[str | None, str] = {}
+    ins = [t for t in trials if t.in_grammar]
+    oogs = [t for t in trials if not t.in_grammar]
+    pairs = [(float("-inf"), float("-inf"))]
+    pairs += [(thr, thr) for thr in thresholds] if contested is None else \
+        [(thr, c) for thr in thresholds for c in contested]
+    rows = []
+    for thr, cthr in pairs:
+        def accepted(t: Trial, thr: float = thr, cthr: float = cthr) -> bool:
+            r = t.recognition
+            return r.text is not None and r.score >= (max(thr, cthr) if r.contested else thr)
 
         intent_ok = 0
         for t in ins:
@@ -285,6 +292,7 @@ def sweep(trials: Sequence[Trial], intent_of: Callable[[str | None], str],
                 intent_ok += got[key] == expected[t.sentence]
         rows.append({
             "threshold": thr,
+            "contested_threshold": cthr,
             "intent_accuracy": intent_ok / len(ins) if ins else 0.0,
             "sentence_accuracy": sum(accepted(t) and t.correct for t in ins) / len(ins) if ins else 0.0,
             "oog_rejection": sum(not accepted(t) for t in oogs) / len(oogs) if oogs else 0.0,

@@ -2,8 +2,11 @@
 
 Rejection, in order: the engine proposes nothing; the proposal is a partial path
 the grammar does not accept; ln(path score) per 10 ms frame is under
-``min_score``. The default threshold comes from the measured sweep in
-``teachbot/hardware/audio/calibrate.py`` (see ``DEFAULT_MIN_SCORE``).
+``min_score``, or under the stricter ``min_score_contested`` when the N-best
+list holds another word sequence (a close competitor: misrecognitions and
+out-of-grammar speech have one far more often than correct hypotheses). Both
+thresholds come from the measured sweep in ``teachbot/hardware/audio/calibrate.py``
+(see ``DEFAULT_MIN_SCORE``).
 """
 
 from __future__ import annotations
@@ -21,13 +24,21 @@ from teachbot.hardware.audio.signal import SAMPLE_RATE
 FRAME_S = 0.01
 """PocketSphinx computes one feature frame per 10 ms."""
 
-DEFAULT_MIN_SCORE = -0.0038
+DEFAULT_MIN_SCORE = -0.0040
 """ln(acoustic score) per frame of the recognized words under which a hypothesis is rejected.
 
 Calibrated by ``python -m teachbot.hardware.audio.calibrate`` (six espeak-ng voices
 and rates, noise floor and 20 dB SNR, in-grammar vs out-of-grammar sentences, the
 strict grammars of ``phrases.py``); the sweep's figures are in ``calibrate.CALIBRATION``.
 """
+
+DEFAULT_MIN_SCORE_CONTESTED = -0.0038
+"""The threshold for a contested hypothesis (another word sequence among the first ``NBEST`` of the lattice).
+
+Calibrated with ``DEFAULT_MIN_SCORE`` by the same two-dimensional sweep (``calibrate.CALIBRATION``)."""
+
+NBEST = 10
+"""How many N-best entries are looked at for a competing word sequence."""
 
 _JSGF_TOKEN = re.compile(r"<[^>]*>|\"[^\"]*\"|[A-Za-z0-9'\-_.]+")
 _JSGF_KEYWORDS = {"grammar", "public", "import", "jsgf", "v1.0"}
@@ -55,6 +66,11 @@ class PocketSphinxConfig:
     """Construction options. ``extra_words``: word → ARPABET, added to the dictionary first."""
 
     min_score: float | None = DEFAULT_MIN_SCORE
+    min_score_contested: float | None = DEFAULT_MIN_SCORE_CONTESTED
+    """Applies (with ``min_score``, the higher wins) when the N-best list holds another word sequence; ``None``
+    or ``min_score=None`` turns it off. ``Recognition.contested`` is looked up only for a score between the two
+    thresholds (elsewhere it cannot change the outcome and is left False), and always when ``min_score`` is
+    ``None`` (calibration)."""
     extra_words: Mapping[str, str] = field(default_factory=dict)
     hmm: str | None = None
     dictionary: str | None = None
@@ -303,9 +319,32 @@ class PocketSphinxRecognizer:
             return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar)
         if not self.accepts(words, grammar):
             return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar)
-        if self.config.min_score is not None and score < self.config.min_score:
-            return Recognition(text=None, score=score, hypothesis=words, rejected="low_score", grammar=grammar)
-        return Recognition(text=words, score=score, hypothesis=words, grammar=grammar)
+        low, high = self.config.min_score, self.config.min_score_contested
+        # The N-best list costs up to ~0.1 s on a long utterance: it is read only where it decides (a score
+        # between the two thresholds) or where nothing is decided on the score (calibration, min_score=None).
+        contested = False
+        if low is None or (high is not None and low <= score < high):
+            contested = self._contested(words)
+        threshold = low
+        if threshold is not None and contested and high is not None:
+            threshold = max(threshold, high)
+        if threshold is not None and score < threshold:
+            return Recognition(text=None, score=score, hypothesis=words, rejected="low_score", grammar=grammar,
+                               contested=contested)
+        return Recognition(text=words, score=score, hypothesis=words, grammar=grammar, contested=contested)
+
+    def _contested(self, words: str) -> bool:
+        """Whether the first ``NBEST`` entries of the lattice's N-best list hold another word sequence."""
+        try:
+            for k, alt in enumerate(self._decoder.nbest()):
+                if k >= NBEST:
+                    break
+                text = " ".join(w for w in (alt.hypstr or "").lower().split() if not _is_filler(w))
+                if text and text != words:
+                    return True
+        except (RuntimeError, TypeError, AttributeError):
+            return False
+        return False
 
 
 GARBAGE_PREFIX = "garbagephone"
