@@ -198,7 +198,7 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "introduction_entered": ("We are now in the overall task introduction stage. You will describe the task's "
                              "structure to me; please answer in complete sentences, such as 'the task name is "
                              "lay out table', 'it has two steps' or 'it is a primitive subtask'."),
-    "building_step": lambda ordinal, parent_kind, parent: (f"Now, we are to build the {_ordinal(ordinal)} step of "
+    "building_step": lambda position, parent_kind, parent: (f"Now, we are to build the {ordinal(position)} step of "
                                                            f"the {parent_kind}: {parent}."),
     "at_node": lambda kind, name: f"We are at the {kind} {name}.",
     "ask_name": lambda kind: f"Please tell me the name of this {kind}.",
@@ -314,10 +314,6 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "structure_caption": lambda name: f"Here is the structure of {name}.",
     "no_structure": "There is no task structure yet.",
 }
-
-
-def _ordinal(n: int) -> str:
-    return ordinal(n)
 
 
 class Wording:

@@ -206,11 +206,6 @@ class Grammar:
                 return None  # one answer after all: the family itself will parse it
         return None
 
-    def candidate_families(self, text: str) -> list[str]:
-        """Families whose first word fits ``text`` (for diagnostics and tests)."""
-        first = normalize(text).split()[:1]
-        return [r for r in FAMILY_ORDER if not first or first[0] in self._first_words[r] or "*" in self._first_words[r]]
-
 
 def _first_words(parser: Lark) -> dict[str, frozenset[str]]:
     """FIRST sets of every rule as words; "*" stands for any word (free text), "#" for digits."""
@@ -371,15 +366,8 @@ def _merge_hand_actions(parts: list[I.Intent]) -> list[I.Intent]:
 
 
 def _build_compound(t: Tree, norm: str, vocab: Vocabulary) -> I.Intent:
-    parts = []
-    for part in _direct(t, "answer_part"):
-        inner = part.children[0]
-        intent = _build(inner, _words(inner), vocab)
-        if parts and isinstance(intent, I.HandActionsAre) and isinstance(parts[-1], I.HandActionsAre):
-            # "the hand actions are close hand and open hand": one answer, not two
-            intent = I.HandActionsAre(text=parts[-1].text + " and " + intent.text,
-                                      actions=parts.pop().actions + intent.actions)
-        parts.append(intent)
+    parts = _merge_hand_actions([_build(p.children[0], _words(p.children[0]), vocab)
+                                 for p in _direct(t, "answer_part")])
     if len(parts) == 1:
         return parts[0]
     return I.Compound(text=norm, parts=tuple(parts))

@@ -205,18 +205,14 @@ class SimulatedArm:
 
     def move_joints_to(self, agent: str, joints: Sequence[float], speed_scale: float = 1.0, timeout: float = 30.0) -> Verdict:
         """``move_joints`` and advance simulated time until the motion ends."""
-        verdict = self.move_joints(agent, joints, speed_scale)
-        if not verdict:
-            return verdict
-        self.last_refusal = ""
-        self.wait_idle(timeout)
-        if self.last_refusal:
-            return Verdict(False, self.last_refusal)
-        return Verdict(True) if not self.moving else Verdict(False, "the motion did not finish in time")
+        return self._finish_motion(self.move_joints(agent, joints, speed_scale), timeout)
 
     def move_to(self, agent: str, pose: Sequence[float], speed_scale: float = 1.0, timeout: float = 30.0) -> Verdict:
         """``move_towards`` and advance simulated time until the motion ends."""
-        verdict = self.move_towards(agent, pose, speed_scale)
+        return self._finish_motion(self.move_towards(agent, pose, speed_scale), timeout)
+
+    def _finish_motion(self, verdict: Verdict, timeout: float) -> Verdict:
+        """Advance simulated time until an accepted motion ends (or is refused on the way)."""
         if not verdict:
             return verdict
         self.last_refusal = ""

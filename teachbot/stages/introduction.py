@@ -158,7 +158,7 @@ class IntroductionStage(Stage):
         parent = root.parent_of(node.id)
         kind = "task" if parent is None else "subtask"
         if f == "name" and parent is not None and not again and state.asking != (node.id, f):
-            ctx.say("building_step", ordinal=node.position + 1,
+            ctx.say("building_step", position=node.position + 1,
                     parent_kind="task" if root.parent_of(parent.id) is None else "subtask", parent=parent.name)
         if state.asking is None and node.name and f != "name":
             ctx.say("at_node", kind=kind, name=node.name)  # first question after entering, e.g. on resume
