@@ -40,6 +40,7 @@ class RobotSide:
         self._udp = None  # an external tracker's UDP stream, see enable_udp
         self._clock: threading.Thread | None = None
         self._clock_stop = threading.Event()
+        self._performer = None  # the Task-Performing Agent, made when a learned task first runs
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -130,6 +131,7 @@ class RobotSide:
             self.sim.teleop.stop_following()
         report = self.sim.vision.explore(known)
         self.sim.teleop.set_objects(report.objects)
+        self.performer.set_objects(report.objects)
         return report
 
     def object_under_gripper(self, known: dict[str, list[dict]]):
@@ -213,6 +215,58 @@ class RobotSide:
             arm.release("learning")
         return True
 
+    # ------------------------------------------------------------------ performing a learned task (§4.2.6)
+    @property
+    def performer(self):
+        if self._performer is None:
+            from teachbot.hardware.performer import TaskPerformer
+
+            self._performer = TaskPerformer(self.sim.arm)
+        return self._performer
+
+    def robot_pose(self) -> tuple[float, ...]:
+        return self.sim.arm.pose()
+
+    def sim_time(self) -> float:
+        return self.sim.time if self._sim is not None else 0.0
+
+    def check_task_path(self, path, skills=()):
+        """Reachability of every path point with continuous IK branches (no forearm flips)."""
+        if self.sim.teleop.following:
+            self.sim.teleop.stop_following()
+        return self.performer.check(path, self.sim.arm.commanded_joints(), skills)
+
+    def start_task(self, path, skills, primitives, speed_scale: float, reachability=None):
+        from teachbot.learning.adaptation import FollowerSettings
+
+        if self.sim.teleop.following:
+            self.sim.teleop.stop_following()
+        self.sim.arm.reset_stop()  # a new, explicit command after an emergency stop
+        return self.performer.start(path, skills, primitives, FollowerSettings(speed_scale=speed_scale),
+                                    reachability=reachability)
+
+    def task_events(self) -> list:
+        return self._performer.drain_events() if self._performer is not None else []
+
+    def task_follower(self):
+        return self._performer.follower if self._performer is not None and self._performer.running else None
+
+    def task_path_changed(self) -> None:
+        if self._performer is not None:
+            self._performer.path_changed()
+
+    def pause_task(self) -> None:
+        if self._performer is not None:
+            self._performer.pause()
+
+    def resume_task(self) -> None:
+        if self._performer is not None:
+            self._performer.resume()
+
+    def abort_task(self) -> None:
+        if self._performer is not None and self._performer.running:
+            self._performer.abort()
+
     # ------------------------------------------------------------------ simulated time
     def advance_stream_to(self, t: float) -> None:
         """``T@t``: run until the stream has played ``t`` seconds."""
@@ -222,9 +276,11 @@ class RobotSide:
         self._sim.run_until(lambda: teleop.stream_time() >= t, timeout=max(0.0, t - teleop.stream_time()) + 1.0)
 
     def wait(self, what: str) -> None:
-        """``@wait SECONDS | teleop | idle``."""
+        """``@wait SECONDS | teleop | idle | task`` (task: until the learned task's run has ended)."""
         sim = self.sim
-        if what == "teleop":
+        if what in ("task", "practice"):
+            sim.run_until(lambda: self._performer is None or not self._performer.running)
+        elif what == "teleop":
             sim.run_until(lambda: sim.teleop.source is None or sim.teleop.stream_time() > sim.teleop.source.duration())
         elif what == "idle":
             sim.wait_idle()
@@ -234,6 +290,7 @@ class RobotSide:
     def stop(self) -> None:
         """Emergency stop: halts motion within one control period."""
         self._follow_requested = False
+        self.abort_task()
         if self._sim is not None:
             if self._sim.teleop.following:
                 self._sim.teleop.stop_following()

@@ -143,3 +143,10 @@ def test_segmentation_points_threshold_and_key_events():
             assert votes.total[i] > sp.threshold
     lower = segmentation_points(votes, 0.0)
     assert set(sp.indices) <= set(lower.indices)
+
+
+def test_stop_pouring_is_not_a_pour_command():
+    events = [DemoEvent(0.1, "command", "start to pour to left"), DemoEvent(0.24, "command", "stop pouring")]
+    demo = _demo(np.zeros((15, 3)), None, events)
+    ctx = SignalContext(demo, demo.positions, demo.quaternions, np.zeros(15), LearningParameters())
+    assert [c.index for c in PourCommand().candidates(ctx)] == [5]

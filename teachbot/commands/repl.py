@@ -103,6 +103,24 @@ def _start_listening(manager, speaker, output, lock, console) -> None:
     threading.Thread(target=loop, name="teachbot-microphone", daemon=True).start()
 
 
+def _start_polling(manager, output, lock, recorder) -> threading.Event:
+    """What the robot says by itself (naming subtasks as it practises, the end of a run) is printed and spoken
+    as it happens; a recorded transcript keeps it as comments, since its timing cannot be replayed exactly."""
+    stop = threading.Event()
+
+    def loop():
+        while not stop.wait(0.1):
+            with lock:
+                reply = manager.poll()
+            if reply.utterances or reply.displays:
+                output.reply(reply)
+                if recorder:
+                    recorder.comment(reply.utterances)
+
+    threading.Thread(target=loop, name="teachbot-robot-events", daemon=True).start()
+    return stop
+
+
 def run(args) -> int:
     from rich.console import Console
 
@@ -141,6 +159,7 @@ def run(args) -> int:
     interactive = sys.stdin.isatty() and sys.stdout.isatty()
     lock = threading.Lock()  # one turn at a time, typed or spoken, and one simulation step
     robot.run_in_real_time(lock)
+    polling = _start_polling(manager, output, lock, recorder)
     if args.voice:
         _start_listening(manager, speaker, output, lock, console)
     if interactive:
@@ -156,7 +175,10 @@ def run(args) -> int:
         while True:
             try:
                 if interactive:
-                    text = prompt.prompt("you> ")
+                    from prompt_toolkit.patch_stdout import patch_stdout
+
+                    with patch_stdout():  # the robot may speak while the teacher types
+                        text = prompt.prompt("you> ")
                 else:
                     line = sys.stdin.readline()
                     if not line:
@@ -177,6 +199,7 @@ def run(args) -> int:
             if reply.quit:
                 break
     finally:
+        polling.set()
         with lock:
             manager.close()
         if record_file:

@@ -134,9 +134,11 @@ class DialogueManager:
         return self.handle_intent(intent)
 
     def wait(self, what: str) -> list[str]:
-        if self.robot is not None:
-            self.robot.wait(what)
-        return []
+        """``@wait``: simulated time passes; what the robot says meanwhile is returned in order."""
+        if self.robot is None:
+            return []
+        self.robot.wait(what)
+        return self.poll().utterances
 
     def advance_teleop_to(self, t: float) -> None:
         if self.robot is not None:
@@ -164,11 +166,18 @@ class DialogueManager:
         self.ctx.show = self._reply_show
         try:
             self._route(intent)
+            self._stage_events()
         except Exception as exc:  # a teacher never sees a traceback; the turn is refused, nothing is lost
             from teachbot.errors import describe
 
             self._reply.utterances.append(f"Sorry, something went wrong on my side: {describe(exc)}")
         return self._reply
+
+    def _stage_events(self) -> None:
+        """What the stage says by itself right now (e.g. the subtask a run has just started) joins the reply."""
+        target = self.stage.poll(self.ctx)
+        if target is not None:
+            self._transition(target)
 
     def _route(self, intent: I.Intent) -> None:
         stage = self.stage
@@ -205,8 +214,7 @@ class DialogueManager:
                 self._transition(target)
             return
         if isinstance(intent, I.PerformTask):
-            task = self.kb.find_task(intent.name)
-            self._say("perform_unavailable" if task else "unknown_task", name=intent.name)
+            self._perform(intent.name)
             return
         if isinstance(intent, I.Unparsed):
             if intent.unknown_words:
@@ -215,6 +223,36 @@ class DialogueManager:
                 self._say("not_understood")
             return
         self._say("cant_now", examples=list(stage.examples))
+
+    def _perform(self, name: str) -> None:
+        """"please perform the task X for me" (§4.2.6): a learned task on the current setup, outside teaching."""
+        task = self.kb.find_task(name)
+        if task is None:
+            self._say("unknown_task", name=name)
+            return
+        if self.kb.load_array_with_meta(task.id, "learned_task") is None:
+            self._say("perform_not_learned", name=name)
+            return
+        if self.robot is None:
+            self._say("no_workcell")
+            return
+        if self.current != "perform" and not self.stage.may_leave(self.ctx):
+            return
+        self.ctx.memory["perform_task_id"], self.ctx.memory["perform_task_name"] = task.id, name
+        self._say("perform_set_up", name=name)
+        self._leave_to("perform", announce=False)
+        self.stage.enter(self.ctx)
+
+    def poll(self) -> Reply:
+        """What the robot says by itself since the last turn (announcements, the end of a run)."""
+        self._reply = Reply()
+        try:
+            self._stage_events()
+        except Exception as exc:  # never a traceback for the teacher
+            from teachbot.errors import describe
+
+            self._reply.utterances.append(f"Sorry, something went wrong on my side: {describe(exc)}")
+        return self._reply
 
     # ------------------------------------------------------------------ stages
     def _navigate(self, target: str) -> None:

@@ -237,6 +237,12 @@ class TranscriptRecorder:
         stamp = f"@{at:g}" if at is not None else ""
         self.stream.write(f"T{stamp}: {text}\n")
 
+    def comment(self, utterances: list[str]) -> None:
+        """Robot lines said by itself between turns: kept for the reader, not checked on replay."""
+        for u in utterances:
+            self.stream.write(f"# robot: {u}\n")
+        self.stream.flush()
+
     def robot(self, utterances: list[str]) -> None:
         for u in utterances:
             self.stream.write(f"R: {u}\n")

@@ -16,7 +16,7 @@ STAGE_TITLES = {
     "greeting": "greeting", "exploration": "workspace exploration",
     "background": "check background knowledge", "introduction": "introduce overall task",
     "stepwise": "teach task step by step", "demonstration": "demonstrate task in whole",
-    "learning": "robot learning", "practice": "practice task",
+    "learning": "robot learning", "practice": "practice task", "perform": "perform task",
 }
 
 
@@ -136,9 +136,6 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
                                       f"{'is' if count == 1 else 'are'} detected.",
     "say_ready": "When the objects are in place, please say 'it is ready'.",
     "stage_entered": lambda title: f"We are now in the {title} stage.",
-    "stage_unavailable": lambda title, needs: (f"The {title} stage is not available yet: it needs {needs}, which "
-                                               "has not been built. You can go back to the previous stage, or to "
-                                               "the introduce overall task stage."),
     # stage 1
     "background_offer": ("We are now in the stage of checking my background knowledge. "
                          "Do you want to test my background knowledge needed for the new task?"),
@@ -298,6 +295,60 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         f"I think the steps of {name} can be done " + ("in any order" if relationship == "any_order"
                                                      else "optionally") + ". Is this right?"),
     "learning_done": "I have saved what I learned. We are going to the next teaching and learning stage.",
+    # stage 6: practice, and performing a learned task
+    "practice_entered": "Now I will practise the task, and you can correct me while I do it.",
+    "not_learned_yet": ("I have not learned this task's motion yet. Let us go back to the robot learning stage "
+                        "or demonstrate the task in whole first."),
+    "set_up_objects": lambda again: (("Please set up the objects again, in new places if you like, "
+                                      if again else "Please put the objects for the task in my workspace ")
+                                     + "and say 'it is ready'."),
+    "no_workcell": "There is no robot workcell in this session, so I cannot move.",
+    "objects_missing": lambda names: (f"I cannot find the {listing(list(names))} in my workspace. Please put "
+                                      f"{'it' if len(names) == 1 else 'them'} where I can reach and say 'it is "
+                                      "ready'."),
+    "objects_unreachable": lambda names: (f"I cannot reach the {listing(list(names))} where "
+                                          f"{'it is' if len(names) == 1 else 'they are'} now. Please move "
+                                          f"{'it' if len(names) == 1 else 'them'} a little closer to me and "
+                                          "say 'it is ready'."),
+    "cannot_adapt": lambda problem: f"I cannot plan the task for this setup: {problem}",
+    "cannot_start_run": lambda reason: f"I cannot start: {reason}.",
+    "practice_started": lambda half: (
+        ("I am practising at half the speed you showed me and will name each subtask as I start it. Correct me "
+         "at any time, for example 'move more left', 'turn more up', 'move faster' or 'stop'.")
+        if half else "I am practising at the full speed you showed me."),
+    "now_doing": lambda name: f"Now: {name}.",
+    "correction_ack": lambda motion, direction, step, unit: (
+        f"{'Moving' if motion == 'move' else 'Turning' if motion == 'turn' else 'Rolling'} more {direction}, "
+        f"{step:.3g} {unit}."),
+    "speed_ack": lambda faster: "A bit faster." if faster else "A bit slower.",
+    "feedback_needs_run": "I am not moving a task right now. Say 'it is ready' and I will start.",
+    "already_running": "I am already doing the task. Say 'stop' to stop me.",
+    "not_running": "I am not following a task path right now.",
+    "paused": "I have paused here. Say 'continue' when I may go on.",
+    "resumed": "Going on.",
+    "run_refused": lambda reason: f"I had to stop: {reason}.",
+    "run_interrupted": lambda corrections: (
+        "The run was interrupted." + (f" I kept your {plural(corrections, 'correction')}." if corrections else "")
+        + " Say 'it is ready' to try again."),
+    "run_finished": lambda corrections: (
+        "I have finished the task." + (f" I refined what I learned with your {plural(corrections, 'correction')} "
+                                       "and saved it." if corrections else "")),
+    "ask_acceptable": "Was my performance acceptable?",
+    "full_speed_next": ("Good. Next I will practise at the full speed you showed me. Please set up the objects "
+                        "again, in new places if you like, and say 'it is ready'."),
+    "practise_again": lambda half: (
+        f"Then I will practise again at {'half' if half else 'full'} speed; correct me as I go. Set up the "
+        "objects and say 'it is ready'. If something bigger is wrong, we can go back to an earlier stage."),
+    "ask_teaching_finished": "Is the teaching of this task finished?",
+    "which_stage_or_again": ("Then say 'it is ready' for another practice, or tell me which stage to go back "
+                             "to, for example 'go to the demonstrate task in whole stage'."),
+    "performing": lambda name: f"I am performing {name}.",
+    "performed": lambda corrections: (
+        "I have finished the task." + (f" I kept your {plural(corrections, 'correction')}." if corrections else "")),
+    "perform_not_learned": lambda name: (f"I know {name}, but I have not learned how to do it yet. Would you "
+                                         "like to teach it to me? Say 'I would like to teach you a task'."),
+    "perform_set_up": lambda name: (f"I will perform {name}. Please put its objects in my workspace and say "
+                                    "'it is ready'."),
     # dialogue manager
     "cant_now": lambda examples: f"I can't do that now; here you can say: {listing(examples, 'or')}.",
     "not_understood": "Sorry, I did not understand that. Say 'what can I say' to hear what works here.",
@@ -308,8 +359,6 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "help": lambda title, examples: f"In the {title} stage you can say: {listing(examples, 'or')}.",
     "goodbye": "Goodbye. Everything you taught me is saved.",
     "no_teaching_yet": "We have not started a teaching yet. Say 'I would like to teach you a task' first.",
-    "perform_unavailable": lambda name: (f"I know {name}, but I cannot perform tasks yet: the robot arm is not "
-                                         "available."),
     "no_stage_there": lambda direction: f"There is no {direction} stage.",
     "structure_caption": lambda name: f"Here is the structure of {name}.",
     "no_structure": "There is no task structure yet.",

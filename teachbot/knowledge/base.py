@@ -387,6 +387,15 @@ class KnowledgeBase:
                    .order_by(Artefact.id.desc()).first())
         return None if row is None else np.load(io.BytesIO(row.data), allow_pickle=False)
 
+    def load_array_with_meta(self, task_id: int, kind: str):
+        """(array, meta) of the newest artefact of ``kind``, or None."""
+        import numpy as np
+
+        with self.bound():
+            row = (Artefact.select().where((Artefact.task == task_id) & (Artefact.kind == kind))
+                   .order_by(Artefact.id.desc()).first())
+        return None if row is None else (np.load(io.BytesIO(row.data), allow_pickle=False), row.meta)
+
     # ------------------------------------------------------------------ teaching progress
     @staticmethod
     def _session(row: TeachingSession) -> SessionRecord:

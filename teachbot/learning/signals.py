@@ -194,7 +194,7 @@ class VocalCues:
 
 
 class PourCommand:
-    """Instants of the vocal command to pour ("start to pour to right"); μ = 1."""
+    """Instants of the vocal command to pour ("start to pour to right"; not "stop pouring"); μ = 1."""
 
     kind = "pour"
     key_event = True
@@ -208,7 +208,8 @@ class PourCommand:
 
     def candidates(self, context: SignalContext) -> list[Candidate]:
         d = context.demo
-        idx = sorted({d.index_at(e.t) for e in d.events_of("command", "pour") if d.t[0] <= e.t <= d.t[-1]})
+        starts = [e for e in d.events_of("command", "pour") if not e.text.lower().startswith("stop")]
+        idx = sorted({d.index_at(e.t) for e in starts if d.t[0] <= e.t <= d.t[-1]})
         return [Candidate(i) for i in idx]
 
 

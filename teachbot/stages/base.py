@@ -81,6 +81,12 @@ class Stage:
         """False (after saying why) when leaving now would leave the stage's work inconsistent."""
         return True
 
+    def poll(self, ctx: StageContext) -> str | None:
+        """What the robot says or does by itself between teacher turns (e.g. while it practises).
+
+        Returns the stage to go to, or None to stay."""
+        return None
+
     def status(self, ctx: StageContext) -> str:
         """A short line for the REPL's toolbar."""
         return ""

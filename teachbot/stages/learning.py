@@ -117,11 +117,16 @@ class LearningStage(Stage):
             self._save(ctx, review, result)
             if result.structure is not None:
                 review.proposals = [(n, r) for n, r in result.structure.relationships.items() if r != "sequential"]
-            self._next_proposal(ctx, review)
+            if self._next_proposal(ctx, review) == "next":
+                ctx.memory["learning_done"] = True  # nothing to confirm: go on right away (see poll)
         else:
             ctx.say("learning_needs_help", primitives=len(review.spans))
             review.position = 0
             self._announce(ctx, review)
+
+    def poll(self, ctx: StageContext) -> str | None:
+        """Entering can finish the stage (learned, nothing to confirm): then the teaching moves on."""
+        return "next" if ctx.memory.pop("learning_done", False) else None
 
     # ---------------------------------------------------------------- dialogue
     def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
@@ -229,4 +234,9 @@ class LearningStage(Stage):
                                 "skills": [vars(s) for s in k.skills], "objects": list(k.objects)}
                                for k in structure.primitives],
                 "relationships": dict(structure.relationships)})
+        if gamma is not None and getattr(result, "success", False):
+            from teachbot.learning.storage import learned_task_from_result
+            from teachbot.stages.execution import save_learned
+
+            save_learned(ctx, ctx.task_id, learned_task_from_result(result, spans=review.spans))
         ctx.kb.set_learned(ctx.task_id, True)

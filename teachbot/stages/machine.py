@@ -12,7 +12,7 @@ from teachbot.stages.base import Stage
 from teachbot.stages.greeting import ExplorationStage, GreetingStage
 from teachbot.stages.introduction import IntroductionStage
 from teachbot.stages.learning import LearningStage
-from teachbot.stages.unavailable import UnavailableStage
+from teachbot.stages.practice import PerformStage, PracticeStage
 
 FINISHED = "finished"
 TEACHING_ORDER: tuple[str, ...] = ("exploration", "background", "introduction", "stepwise", "demonstration",
@@ -29,7 +29,7 @@ def resolve(current: str, target: str) -> str | None:
         return NEXT.get(current)
     if target == "previous":
         return PREVIOUS.get(current)
-    return target if target in TEACHING_ORDER or target == "greeting" else None
+    return target if target in TEACHING_ORDER or target in ("greeting", "perform") else None
 
 
 def build_stages() -> dict[str, Stage]:
@@ -37,6 +37,6 @@ def build_stages() -> dict[str, Stage]:
         GreetingStage(), ExplorationStage(), BackgroundStage(), IntroductionStage(),
         StepwiseStage(), DemonstrationStage(),
         LearningStage(),
-        UnavailableStage("practice", "practice task", "the simulated arm and the learned task"),
+        PracticeStage(), PerformStage(),
     ]
     return {s.name: s for s in stages}

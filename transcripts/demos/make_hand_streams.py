@@ -15,7 +15,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from teachbot.hardware.models import PLACEMAT_SIZE
-from teachbot.hardware.scene import load_scene
+from teachbot.hardware.scene import PLATFORM_TOP_Z, load_scene
 from teachbot.hardware.teleoperation import write_csv
 from teachbot.hardware.trajectories import Waypoint, block_grasp_pose, hold, offset, waypoint_stream
 
@@ -58,5 +58,35 @@ def lay_out_table() -> None:
           "end", round(float(starts[-1]), 1))
 
 
+def pour_liquid() -> None:
+    """Fig 6-9: pick up the bottle from the side, hold it beside the cup for the pour, put it back."""
+    scene = load_scene("pour_liquid_demo")
+    poses = {o.model: o.pose for o in scene.objects}
+    bottle, cup = poses["bottle"], poses["cup"]
+    top = PLATFORM_TOP_Z
+    level = (0.0, 0.0, 0.0, 1.0)  # approach horizontal along +x, fingers across the bottle
+    grasp = (bottle[0] + 0.012, bottle[1], top + 0.10, *level)
+    beside_cup = (cup[0], cup[1] + 0.09, top + 0.23, *level)  # rolling right pours toward the cup
+    plan = [
+        Waypoint(offset(grasp, dx=-0.13), 2.6),
+        Waypoint(grasp, 1.3),
+        hold(grasp, 0.8, 1),
+        Waypoint(offset(grasp, dz=0.13), 1.3, 1),
+        Waypoint(beside_cup, 2.6, 1),
+        hold(beside_cup, 12.0, 1),  # "start to pour to right" … "stop pouring" … turned back
+        Waypoint(offset(grasp, dz=0.13), 2.6, 1),
+        Waypoint(offset(grasp, dz=0.003), 1.3, 1),
+        hold(offset(grasp, dz=0.003), 0.7, 0),
+        Waypoint(offset(grasp, dx=-0.12, dz=0.003), 1.3, 0),
+    ]
+    samples = waypoint_stream(scene.robot_start, plan)
+    write_csv(HERE / "pour_liquid_hand.csv", samples)
+    starts = np.cumsum([0.0] + [w.duration for w in plan])
+    print("pour_liquid cues at", [round(float(starts[i]) + 0.3, 1) for i in (0, 3, 6)],
+          "pour from", round(float(starts[5]) + 0.5, 1), "to", round(float(starts[5]) + 0.5 + 95 / 20 + 1.5, 1),
+          "end", round(float(starts[-1]), 1))
+
+
 if __name__ == "__main__":
     lay_out_table()
+    pour_liquid()
