@@ -342,6 +342,17 @@ def generalize_trajectory(result, params: LearningParameters | None = None,
         b, h = ep.start, ep.end
         if h - b < 2:
             continue
+        prev_start = next((e.start for e in episodes if e.end == b), 0)
+        acted_before = [e.index for e in result.engagements if e.index < h]
+        if acted_before and b <= max(acted_before):
+            # the episode starts where the hand last acted (no segmentation point between): only
+            # its final approach is critical, the rest is free motion bent into the docking pose
+            prev_start = b
+            left = d_demo[h] - d_demo[b:h + 1]
+            near = np.nonzero(left >= params.shared_episode_critical_m)[0]
+            b = min(h - 2, b + (int(near[-1]) if len(near) else 1))
+            if b <= prev_start:
+                continue
         eng_p, eng_r = pos[h].copy(), Rotation.from_quat(quat[h])
         guess_p, guess_r = pos[b].copy(), Rotation.from_quat(quat[b])
         if g.kind == "close":
@@ -355,7 +366,6 @@ def generalize_trajectory(result, params: LearningParameters | None = None,
             offsets = [docking_offset(g.kind, dock_p, eng_p, eng_r)] + list(extra)
             dock_p = _from_offset(g.kind, np.mean(offsets, axis=0), eng_p, eng_r)
         # bend the adjacent episode before into the new docking pose
-        prev_start = next((e.start for e in episodes if e.end == b), 0)
         if b > prev_start:
             idx = np.arange(prev_start, b + 1)
             w = _min_jerk((idx - prev_start) / (b - prev_start))

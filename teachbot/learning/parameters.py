@@ -69,6 +69,9 @@ class LearningParameters:
     kappa: tuple[float, float, float, float] = (10000.0, 100.0, 1.0, 5.0)
     #: rotations smaller than this inside a critical episode are unintended (§6.2.1)
     unintended_rotation_rad: float = 0.0872664626  # 5 degrees
+    #: an episode that runs from one engagement straight into the next (no segmentation point
+    #: between) keeps only its last this-many metres of path as the critical episode
+    shared_episode_critical_m: float = 0.10
     #: blending indices p_k and q_k as fractions of the distance (§5.2.3)
     blend_p_fraction: float = 0.4
     blend_q_fraction: float = 0.25

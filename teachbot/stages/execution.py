@@ -89,7 +89,7 @@ class TaskExecution:
             ctx.say("objects_missing", names=missing)
             return None
         try:
-            path = self._path(task, found, robot.robot_pose())
+            path = self._path(task, found, robot.robot_pose(), self._any_order_groups(ctx, task_id, task))
         except MissingObjectError as exc:
             ctx.say("objects_missing", names=[exc.name])
             return None
@@ -112,12 +112,36 @@ class TaskExecution:
         self._policy = FeedbackPolicy()
         return run
 
-    def _path(self, task, objects: dict, robot_pose):
+    @staticmethod
+    def _any_order_groups(ctx: StageContext, task_id: int, task) -> list[list[tuple[int, int]]]:
+        """Sample ranges of the children of each any-order subtask, as the teacher confirmed the relationships."""
+        from types import SimpleNamespace
+
+        from teachbot.learning.ordering import any_order_blocks
+        from teachbot.stages.learning import task_structure
+
+        root = ctx.kb.task(task_id).root
+        relationships = {n.name: n.relationship for n in root.walk() if not n.is_primitive}
+        if "any_order" not in relationships.values() or len(task.primitives) != len(root.primitives()):
+            return []
+        spans = [SimpleNamespace(start=float(p.start), end=float(p.end)) for p in task.primitives]
+        return any_order_blocks(relationships, spans, np.arange(task.n, dtype=float), task_structure(root))
+
+    def _path(self, task, objects: dict, robot_pose, groups: list | None = None):
+        """The task path for this setup (§3.3.4); the children of an any-order subtask go in the order that
+        needs the least travel between them here (beyond the reference, which kept the taught order, §4.2.6)."""
         from teachbot.learning.adaptation import adapt
+        from teachbot.learning.ordering import adapt_in_order, travel_order
 
         g = task.generalization
-        path = adapt(g, objects, robot_pose, names=task.object_names, scheme=self.scheme,
-                     engagement_samples=task.engagement_samples)
+        kw = dict(names=task.object_names, scheme=self.scheme, engagement_samples=task.engagement_samples)
+        blocks = groups[0] if groups else None  # one any-order group is reordered (the outermost)
+        order = (travel_order(g, objects, robot_pose, blocks, names=task.object_names,
+                              engagement_samples=task.engagement_samples) if blocks else None)
+        if order is not None and tuple(order) != tuple(range(len(blocks))):
+            path = adapt_in_order(g, objects, robot_pose, blocks, order, **kw)
+        else:
+            path = adapt(g, objects, robot_pose, **kw)
         source = getattr(path, "source", None)
         if source is None:
             source = np.arange(path.n)

@@ -1,0 +1,179 @@
+"""Stage 6 against the real simulator, headless: practice runs, timely feedback, refinement, perform on request."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from teachbot.app import build_manager, open_knowledge_base
+from teachbot.dialogue.transcript import parse_transcript
+from teachbot.learning.storage import from_arrays
+from teachbot.stages.execution import LEARNED_KIND, TaskExecution, load_learned
+
+ROOT = Path(__file__).resolve().parents[1]
+TRANSCRIPT = ROOT / "transcripts" / "demonstration_lay_out_table.transcript"
+
+
+def say(manager, text):
+    return " | ".join(manager.handle_text(text).utterances)
+
+
+@pytest.fixture(scope="module")
+def learned_db(tmp_path_factory):
+    """A knowledge base in which Lay out Table was demonstrated by teleoperation and learned."""
+    db = tmp_path_factory.mktemp("practice") / "kb.sqlite"
+    manager = build_manager(open_knowledge_base(db), {"scene": "lay_out_table_demo"})
+    for item in parse_transcript(TRANSCRIPT):
+        if item.kind == "T":
+            if item.time is not None:
+                manager.advance_teleop_to(item.time)
+            manager.handle_text(item.text)
+        elif item.kind == "@teleop":
+            manager.teleop(TRANSCRIPT.parent / item.text)
+        elif item.kind == "@wait":
+            manager.wait(item.text)
+    while manager.current == "learning":  # confirm the proposed relationship
+        manager.handle_text("yes")
+    assert manager.current == "practice"
+    manager.close()
+    return db
+
+
+def resumed(learned_db, tmp_path, scene="lay_out_table_demo"):
+    """A new session on a copy of the knowledge base, resumed into the practice stage."""
+    db = tmp_path / "kb.sqlite"
+    if not db.exists():
+        shutil.copy(learned_db, db)
+    manager = build_manager(open_knowledge_base(db), {"scene": scene})
+    say(manager, "hi robot")
+    say(manager, "i would like to teach you a task")
+    said = say(manager, "yes")
+    assert manager.current == "practice", said
+    return manager
+
+
+def test_feedback_refines_the_running_path_and_survives_a_restart(learned_db, tmp_path):
+    manager = resumed(learned_db, tmp_path)
+    said = say(manager, "it is ready")
+    assert "half the speed" in said and "Now: pick up knife." in said
+    manager.wait("4")
+    robot = manager.robot
+    perf = robot.performer
+    path, follower = perf.path, perf.follower
+    ahead = int(follower.progress) + 5
+    before = path.positions[ahead].copy()
+    tool = Rotation.from_quat(path.quaternions[ahead])
+    version = perf.path_version
+    said = say(manager, "move more right")
+    assert said == "Moving more right, 5 millimetres."
+    # the path ahead moved 5 mm along the tool's −Y at once ...
+    assert np.allclose(path.positions[ahead] - before, tool.apply([0.0, -0.005, 0.0]), atol=1e-6)
+    assert perf.path_version == version + 1
+    # ... and the very next control period commands from the refined path
+    robot.sim.workcell.step_period()
+    assert perf.applied_version == perf.path_version
+    assert say(manager, "move more right") == "Moving more right, 7.5 millimetres."  # repeated: a bigger step
+    assert say(manager, "move more left") == "Moving more left, 5 millimetres."  # against it: honoured, small
+    said = say(manager, "stop")
+    assert said.startswith("Stopped.") and "kept your three corrections" in said
+    q = np.array(robot.sim.arm.commanded_joints())
+    robot.sim.workcell.step_period()
+    assert np.allclose(robot.sim.arm.commanded_joints(), q)  # standing still from the next period on
+    assert robot.sim.arm.violations == []
+    task_id = manager.ctx.task_id
+    manager.close()
+
+    # a new process: the three corrections were saved with the knowledge when the run stopped
+    original_kb = open_knowledge_base(learned_db)
+    base = from_arrays(*original_kb.load_array_with_meta(task_id, LEARNED_KIND))
+    original_kb.close()
+    manager = resumed(learned_db, tmp_path)
+    stored = from_arrays(*manager.kb.load_array_with_meta(task_id, LEARNED_KIND))
+    assert stored.refinements == base.refinements + 3
+    h0 = base.engagement_samples[0]
+    grasp_tool = Rotation.from_quat(base.generalization.quaternions[h0])
+    shift = stored.generalization.positions[h0] - base.generalization.positions[h0]
+    assert np.allclose(shift, grasp_tool.apply([0.0, -0.0075, 0.0]), atol=1e-4)  # 5 + 7.5 − 5 mm to the right
+    far = base.engagement_samples[-1]
+    assert np.allclose(stored.generalization.positions[far], base.generalization.positions[far])
+    # the next run follows the refined knowledge
+    assert "Now: pick up knife." in say(manager, "it is ready")
+    run_path = manager.robot.performer.path
+    k0 = run_path.engagements[0]
+    found = {o["name"]: o["pose"] for o in manager.robot.performer.objects if o["name"]}
+    plain = TaskExecution()._path(base, found, run_path.positions[0].tolist() + run_path.quaternions[0].tolist())
+    moved = run_path.positions[k0] - plain.positions[plain.engagements[0]]
+    assert np.linalg.norm(moved) == pytest.approx(0.0075, abs=0.0015)
+    manager.wait("3")
+    assert say(manager, "move more up") == "Moving more up, 5 millimetres."
+    manager.close()  # killed in the middle of the run: no stop, no end of the run
+
+    manager = resumed(learned_db, tmp_path)
+    assert from_arrays(*manager.kb.load_array_with_meta(task_id, LEARNED_KIND)).refinements == stored.refinements
+    assert load_learned(manager.ctx, task_id).refinements == stored.refinements + 1  # the confirmed correction
+    manager.close()
+
+
+def test_a_missing_object_is_named_and_the_robot_waits_for_the_setup(learned_db, tmp_path):
+    scene = json.loads(json.dumps({"format": "teachbot-scene/1", "objects": [
+        {"name": "table", "model": "platform", "pose": [0.58, 0.0, 0.0, 0, 0, 0, 1]},
+        {"name": "knife", "model": "knife", "pose": [0.6, 0.186, 0.109, 0, 0, 0, 1]},
+        {"name": "placemat", "model": "placemat", "pose": [0.536, -0.316, 0.109, 0, 0, 0.3746, 0.9272]}],
+        "robot_start": [0.489, 0.0, 0.446, 0.0, 0.4226, 0.0, 0.9063]}))
+    (tmp_path / "no_fork.json").write_text(json.dumps(scene))
+    manager = resumed(learned_db, tmp_path, scene=str(tmp_path / "no_fork.json"))
+    said = say(manager, "it is ready")
+    assert "I cannot find the fork" in said and "it is ready" in said
+    assert not manager.robot.performer.running
+    assert say(manager, "move more left").startswith("I am not moving a task")
+    manager.set_option("scene", "lay_out_table_demo")  # the teacher puts the fork back
+    assert "half the speed" in say(manager, "it is ready")
+    say(manager, "stop")
+    manager.close()
+
+
+def test_any_order_children_go_in_the_order_the_setup_favours(learned_db, tmp_path):
+    manager = resumed(learned_db, tmp_path)
+    task = load_learned(manager.ctx, manager.ctx.task_id)
+    ex = TaskExecution()
+    groups = ex._any_order_groups(manager.ctx, manager.ctx.task_id, task)
+    assert len(groups) == 1 and len(groups[0]) == 2  # lay out knife, lay out fork
+    record = manager.kb.demonstrations(manager.ctx.task_id)[-1]
+    demo = {o["name"]: o["pose"] for o in record["objects"] if o["name"]}
+    start = record["robot_start"]
+    taught = ex._path(task, demo, start, groups)
+    assert list(taught.source) == list(range(task.n))  # the demonstration setup keeps the taught order
+    swapped = dict(demo)
+    swapped["fork"] = [0.45, 0.05, 0.109, 0, 0, 0, 1]  # the fork right by the robot
+    swapped["knife"] = [0.45, -0.60, 0.109, 0, 0, 0, 1]  # the knife beyond the placemat
+    path = ex._path(task, swapped, start, groups)
+    engaged = [task.object_names[task.generalization.object_frames[task.engagement_samples.index(int(path.source[h]))]
+                                 .object_index] for h in path.engagements]
+    assert engaged[:2] == ["fork", "placemat"] and engaged[2] == "knife"  # the fork is laid out first
+    manager.close()
+
+
+def test_perform_a_learned_task_on_request(learned_db, tmp_path):
+    db = tmp_path / "kb.sqlite"
+    shutil.copy(learned_db, db)
+    manager = build_manager(open_knowledge_base(db), {"scene": "lay_out_table_demo"})
+    say(manager, "hi robot")
+    said = say(manager, "please perform the task lay out table for me")
+    assert "I will perform lay out table" in said and manager.current == "perform"
+    said = say(manager, "it is ready")
+    assert "I am performing lay out table" in said and "Now:" not in said
+    said = " | ".join(manager.wait("task"))
+    assert "I have finished the task" in said and "Now:" not in said
+    assert manager.current == "greeting"
+    cell = manager.robot.sim.workcell
+    mat = cell.object_pose(cell.body("placemat"))
+    for name in ("knife", "fork"):
+        pose = cell.object_pose(cell.body(name))
+        assert np.hypot(pose[0] - mat[0], pose[1] - mat[1]) < 0.15, (name, pose)
+        assert pose[2] > mat[2] + 0.002, name  # on top of the (3 mm) placemat, not beside it
+    assert manager.robot.sim.arm.violations == []
+    assert manager.robot.performer.executed_flips == 0
+    manager.close()
