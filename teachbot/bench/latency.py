@@ -19,6 +19,61 @@ INTRODUCTION = ["the task name is pour liquid", "yes", "it has three steps", "ye
                 "the subtask name is place this bottle onto table", "it is a primitive subtask", "yes"]
 
 
+FEEDBACK = ["move more right", "move more right", "turn more up", "move faster", "move more forward", "roll more left",
+            "move slower", "move more down", "tilt more down", "move more left"]
+
+
+def _feedback_latency() -> dict:
+    """Practice feedback → offset applied: Lay out Table is taught by teleoperation in the simulator
+    (the demonstration transcript), practised at half speed, and corrected ten times; after each
+    correction the simulation steps one control period at a time until the performer commands
+    from the refined path."""
+    import tempfile
+    from pathlib import Path
+
+    from teachbot.app import build_manager, open_knowledge_base
+    from teachbot.dialogue.transcript import parse_transcript
+
+    transcript = Path(__file__).resolve().parents[2] / "transcripts" / "demonstration_lay_out_table.transcript"
+    with tempfile.TemporaryDirectory(prefix="teachbot-latency-") as tmp:
+        manager = build_manager(open_knowledge_base(Path(tmp) / "kb.sqlite"), {"scene": "lay_out_table_demo"})
+        try:
+            print("latency: teaching Lay out Table in the simulator ...", file=sys.stderr)
+            for item in parse_transcript(transcript):
+                if item.kind == "T":
+                    if item.time is not None:
+                        manager.advance_teleop_to(item.time)
+                    manager.handle_text(item.text)
+                elif item.kind == "@teleop":
+                    manager.teleop(transcript.parent / item.text)
+                elif item.kind == "@wait":
+                    manager.wait(item.text)
+            while manager.current == "learning":
+                manager.handle_text("yes")
+            manager.handle_text("it is ready")
+            perf = manager.robot.performer
+            if not perf.running:
+                return {"periods": None, "reply_ms": None}
+            cell = manager.robot.sim.workcell
+            periods, replies = [], []
+            for text in FEEDBACK:
+                manager.wait("1.5")
+                if not perf.running:
+                    break
+                start = time.perf_counter()
+                manager.handle_text(text)
+                replies.append((time.perf_counter() - start) * 1000.0)
+                wanted, n = perf.path_version, 0
+                while perf.applied_version < wanted and n < 100:
+                    cell.step_period()
+                    n += 1
+                periods.append(n)
+            manager.handle_text("stop")
+            return {"periods": periods, "reply_ms": replies, "period_s": cell.control_period}
+        finally:
+            manager.close()
+
+
 def measure(args) -> dict:
     from teachbot.app import build_manager, open_knowledge_base
 
@@ -34,13 +89,18 @@ def measure(args) -> dict:
             assert reply.utterances
         kb.close()
     times.sort()
+    fb = _feedback_latency()
+    periods = fb.get("periods") or []
     return {
         "reply_ms": round(statistics.median(times), 2),
         "reply_ms_p90": round(times[int(0.9 * (len(times) - 1))], 2),
         "reply_ms_max": round(times[-1], 2),
         "utterances": len(times),
-        # Practice feedback needs the practice stage (not built yet): nothing is measured, so nothing is claimed.
-        "feedback_control_periods": None,
+        # the worst case over the corrections: 1 = applied in the very next control period
+        "feedback_control_periods": max(periods) if periods else None,
+        "feedback_corrections": len(periods),
+        "feedback_reply_ms": round(statistics.median(fb["reply_ms"]), 2) if fb.get("reply_ms") else None,
+        "control_period_s": fb.get("period_s"),
     }
 
 
@@ -49,6 +109,9 @@ def report(result: dict) -> str:
     return "\n".join([
         f"typed utterance -> reply: median {result['reply_ms']} ms, p90 {result['reply_ms_p90']} ms, "
         f"max {result['reply_ms_max']} ms over {result['utterances']} utterances (target <= 50 ms)",
-        "practice feedback -> offset applied: " + ("not measured yet (the practice stage is not built)" if fb is None
-                                                   else f"{fb} control periods (target <= 1)"),
+        "practice feedback -> offset applied: " + (
+            "not measured (the practice run did not start)" if fb is None else
+            f"at most {fb} control period(s) of {result['control_period_s'] * 1000:.0f} ms over "
+            f"{result['feedback_corrections']} corrections, reply median {result['feedback_reply_ms']} ms "
+            "(target <= 1 period; reference: 'in the next sampling period')"),
     ])

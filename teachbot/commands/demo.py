@@ -21,6 +21,11 @@ def run(args) -> int:
     def narrate(kind, payload):
         if kind == "T":
             console.print(f"[bold cyan]teacher:[/bold cyan] {payload}", highlight=False)
+        elif kind == "said":
+            for line in payload:
+                console.print(f"[bold green]robot:[/bold green] {line}", highlight=False)
+                speaker.speak(line)
+                speaker.wait()
         else:
             for line in payload.utterances:
                 console.print(f"[bold green]robot:[/bold green] {line}", highlight=False)

@@ -18,8 +18,8 @@ def run(args) -> int:
             print(note, file=sys.stderr)
 
         def observer(kind, payload):
-            if kind == "reply":
-                for line in payload.utterances:
+            if kind in ("reply", "said"):
+                for line in payload.utterances if kind == "reply" else payload:
                     speaker.speak(line)
                     speaker.wait()
 

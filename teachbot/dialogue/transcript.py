@@ -87,7 +87,8 @@ class Replayer:
                  observer: Callable[[str, object], None] | None = None) -> None:
         self.make_manager = make_manager
         self.make_db = make_db  # creates a fresh seeded knowledge base at the given path
-        self.observer = observer or (lambda kind, payload: None)  # sees "T" lines and replies, for narration
+        #: sees "T" lines, replies, and ("said", lines) the robot says by itself during an @wait, for narration
+        self.observer = observer or (lambda kind, payload: None)
 
     def run(self, path: Path) -> Outcome:
         path = Path(path)
@@ -188,7 +189,10 @@ class Replayer:
             elif item.kind == "@wait":
                 waited = getattr(ensure_manager(), "wait", None)
                 if waited is not None:
-                    said.extend(waited(item.text))
+                    lines = waited(item.text)
+                    said.extend(lines)
+                    if lines:
+                        self.observer("said", lines)  # what the robot said by itself meanwhile
             elif item.kind == "@audio":
                 check_forbidden()
                 try:
