@@ -77,8 +77,10 @@ def test_feedback_refines_the_running_path_and_survives_a_restart(learned_db, tm
     assert perf.applied_version == perf.path_version
     assert say(manager, "move more right") == "Moving more right, 7.5 millimetres."  # repeated: a bigger step
     assert say(manager, "move more left") == "Moving more left, 5 millimetres."  # against it: honoured, small
+    said = say(manager, "the next segment should belong to pick up knife")
+    assert said == "All right, that segment belongs to pick up knife now."
     said = say(manager, "stop")
-    assert said.startswith("Stopped.") and "kept your three corrections" in said
+    assert said.startswith("Stopped.") and "kept your four corrections" in said
     q = np.array(robot.sim.arm.commanded_joints())
     robot.sim.workcell.step_period()
     assert np.allclose(robot.sim.arm.commanded_joints(), q)  # standing still from the next period on
@@ -93,6 +95,7 @@ def test_feedback_refines_the_running_path_and_survives_a_restart(learned_db, tm
     manager = resumed(learned_db, tmp_path)
     stored = from_arrays(*manager.kb.load_array_with_meta(task_id, LEARNED_KIND))
     assert stored.refinements == base.refinements + 3
+    assert [p.name for p in stored.primitives][:2] == ["pick up knife", "pick up knife"]  # the re-assigned segment
     h0 = base.engagement_samples[0]
     grasp_tool = Rotation.from_quat(base.generalization.quaternions[h0])
     shift = stored.generalization.positions[h0] - base.generalization.positions[h0]
@@ -176,4 +179,21 @@ def test_perform_a_learned_task_on_request(learned_db, tmp_path):
         assert pose[2] > mat[2] + 0.002, name  # on top of the (3 mm) placemat, not beside it
     assert manager.robot.sim.arm.violations == []
     assert manager.robot.performer.executed_flips == 0
+    manager.close()
+
+
+def test_an_unreachable_object_is_named(learned_db, tmp_path):
+    scene = {"format": "teachbot-scene/1", "objects": [
+        {"name": "table", "model": "platform", "pose": [0.58, 0.0, 0.0, 0, 0, 0, 1]},
+        {"name": "knife", "model": "knife", "pose": [0.6, 0.186, 0.109, 0, 0, 0, 1]},
+        {"name": "fork", "model": "fork", "pose": [0.601, 0.282, 0.109, 0, 0, 0, 1]},
+        {"name": "placemat", "model": "placemat", "pose": [0.85, -0.45, 0.109, 0, 0, 0.3746, 0.9272]}],
+        "robot_start": [0.489, 0.0, 0.446, 0.0, 0.4226, 0.0, 0.9063]}
+    (tmp_path / "far_placemat.json").write_text(json.dumps(scene))
+    manager = resumed(learned_db, tmp_path, scene=str(tmp_path / "far_placemat.json"))
+    said = say(manager, "it is ready")
+    assert "I cannot reach the placemat" in said and "closer" in said
+    assert "knife" not in said.split("reach the")[1].split("where")[0]  # only the object that is out of reach
+    assert not manager.robot.performer.running
+    assert manager.robot.sim.arm.violations == []
     manager.close()
