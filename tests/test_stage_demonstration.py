@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from teachbot.app import build_manager, open_knowledge_base
-from teachbot.dialogue.transcript import parse_transcript
+from teachbot.dialogue.transcript import play_teacher_side
 
 ROOT = Path(__file__).resolve().parents[1]
 TRANSCRIPT = ROOT / "transcripts" / "demonstration_lay_out_table.transcript"
@@ -15,16 +15,7 @@ def play(transcript: Path, db: Path):
     """Play the teacher's side of a transcript; the manager is kept for inspection."""
     kb = open_knowledge_base(db)
     manager = build_manager(kb, {"scene": "lay_out_table_demo"})
-    said = []
-    for item in parse_transcript(transcript):
-        if item.kind == "T":
-            if item.time is not None:
-                manager.advance_teleop_to(item.time)
-            said.extend(manager.handle_text(item.text).utterances)
-        elif item.kind == "@teleop":
-            said.extend(manager.teleop(transcript.parent / item.text))
-        elif item.kind == "@wait":
-            manager.wait(item.text)
+    said = play_teacher_side(manager, transcript)
     return kb, manager, said
 
 

@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from teachbot.app import build_manager, open_knowledge_base
-from teachbot.dialogue.transcript import parse_transcript
+from teachbot.dialogue.transcript import play_teacher_side
 from teachbot.learning.storage import from_arrays
 from teachbot.stages.execution import LEARNED_KIND, TaskExecution, load_learned
 
@@ -26,15 +26,7 @@ def learned_db(tmp_path_factory):
     """A knowledge base in which Lay out Table was demonstrated by teleoperation and learned."""
     db = tmp_path_factory.mktemp("practice") / "kb.sqlite"
     manager = build_manager(open_knowledge_base(db), {"scene": "lay_out_table_demo"})
-    for item in parse_transcript(TRANSCRIPT):
-        if item.kind == "T":
-            if item.time is not None:
-                manager.advance_teleop_to(item.time)
-            manager.handle_text(item.text)
-        elif item.kind == "@teleop":
-            manager.teleop(TRANSCRIPT.parent / item.text)
-        elif item.kind == "@wait":
-            manager.wait(item.text)
+    play_teacher_side(manager, TRANSCRIPT)
     while manager.current == "learning":  # confirm the proposed relationship
         manager.handle_text("yes")
     assert manager.current == "practice"

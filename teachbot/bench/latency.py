@@ -32,22 +32,14 @@ def _feedback_latency() -> dict:
     from pathlib import Path
 
     from teachbot.app import build_manager, open_knowledge_base
-    from teachbot.dialogue.transcript import parse_transcript
+    from teachbot.dialogue.transcript import play_teacher_side
 
     transcript = Path(__file__).resolve().parents[2] / "transcripts" / "demonstration_lay_out_table.transcript"
     with tempfile.TemporaryDirectory(prefix="teachbot-latency-") as tmp:
         manager = build_manager(open_knowledge_base(Path(tmp) / "kb.sqlite"), {"scene": "lay_out_table_demo"})
         try:
             print("latency: teaching Lay out Table in the simulator ...", file=sys.stderr)
-            for item in parse_transcript(transcript):
-                if item.kind == "T":
-                    if item.time is not None:
-                        manager.advance_teleop_to(item.time)
-                    manager.handle_text(item.text)
-                elif item.kind == "@teleop":
-                    manager.teleop(transcript.parent / item.text)
-                elif item.kind == "@wait":
-                    manager.wait(item.text)
+            play_teacher_side(manager, transcript)
             while manager.current == "learning":
                 manager.handle_text("yes")
             manager.handle_text("it is ready")

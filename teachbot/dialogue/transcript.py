@@ -52,6 +52,24 @@ def parse_transcript(path: Path) -> list[Item]:
     return items
 
 
+def play_teacher_side(manager, path: Path) -> list[str]:
+    """The teacher's turns of a transcript (T, T@, @teleop, @wait) on ``manager``, checking nothing.
+
+    For benchmarks and tests that need a session taught up to some point; returns what the robot said."""
+    path = Path(path)
+    said: list[str] = []
+    for item in parse_transcript(path):
+        if item.kind == "T":
+            if item.time is not None:
+                manager.advance_teleop_to(item.time)
+            said.extend(manager.handle_text(item.text).utterances)
+        elif item.kind == "@teleop":
+            said.extend(manager.teleop(path.parent / item.text))
+        elif item.kind == "@wait":
+            said.extend(manager.wait(item.text))
+    return said
+
+
 def fold(text: str) -> str:
     """Case, spacing and final punctuation folded, as R: lines are compared."""
     return re.sub(r"\s+", " ", text).strip().rstrip(".!?").strip().lower()
