@@ -242,6 +242,7 @@ class RobotSide:
         if self.sim.teleop.following:
             self.sim.teleop.stop_following()
         self.sim.arm.reset_stop()  # a new, explicit command after an emergency stop
+        self.performer.drain_events()  # what an earlier, abandoned run left unread is not this run's
         return self.performer.start(path, skills, primitives, FollowerSettings(speed_scale=speed_scale),
                                     reachability=reachability)
 
