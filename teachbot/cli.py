@@ -48,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--voice", action="store_true", help="listen to the microphone as well as the keyboard")
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window of the simulated arm")
     parser.add_argument("--record", metavar="FILE", help="write this session as a replayable transcript")
+    parser.add_argument("--scheme", choices=("I", "II"), default="II",
+                        help="blending scheme for practice and execution (reference §3.3.4; default II)")
     parser.add_argument("--udp", type=int, metavar="PORT",
                         help="follow hand poses from an external tracker: JSON datagrams "
                              '{"pose": [x,y,z,qx,qy,qz,qw], "grip": 0|1} on 127.0.0.1:PORT '

@@ -138,7 +138,8 @@ def run(args) -> int:
     if args.udp is not None:
         host, port = robot.enable_udp(args.udp)
         console.print(f"[dim]Following hand poses from UDP {host}:{port} when you say 'follow me'.[/dim]")
-    manager = build_manager(kb, {"confirm": args.confirm}, robot=robot, vosk_model=args.vosk_model)
+    manager = build_manager(kb, {"confirm": args.confirm, "scheme": args.scheme}, robot=robot,
+                            vosk_model=args.vosk_model)
     speaker, note = make_speaker(text_only=args.text_only)
     if note and not args.text_only:
         console.print(f"[dim]{note}[/dim]")
@@ -154,6 +155,8 @@ def run(args) -> int:
         recorder.directive("scene", args.scene)
         if args.confirm != "adaptive":
             recorder.directive("option", f"confirm={args.confirm}")
+        if args.scheme != "II":
+            recorder.directive("option", f"scheme={args.scheme}")
     console.print(f"[dim]teachbot — knowledge base {args.db or default_db_path()}. "
                   "Type what you would say to the robot, e.g. 'hi robot'.[/dim]")
     interactive = sys.stdin.isatty() and sys.stdout.isatty()

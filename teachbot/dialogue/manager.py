@@ -99,6 +99,10 @@ class DialogueManager:
                 self.ctx.robot_side = lambda: self.robot
             else:
                 self.robot.set_scene(value)
+        elif key == "scheme":
+            if value not in ("I", "II"):
+                raise ValueError("scheme must be I or II")
+            self.options.scheme = value
         elif key == "seed":
             self.options.seed = int(value)
         else:

@@ -17,6 +17,7 @@ class Options:
     confirm_streak: int = 2  # adaptive: positive confirmations in a row before reading answers back
     vision_noise: bool = True
     seed: int = 0
+    scheme: str = "II"  # blending scheme of practice and execution (§3.3.4): "I" or "II"
     extra: dict[str, str] = field(default_factory=dict)
 
 

@@ -65,8 +65,7 @@ class Run:
 
 
 class TaskExecution:
-    def __init__(self, scheme: str = "II") -> None:
-        self.scheme = scheme
+    def __init__(self) -> None:
         self._policy = None
 
     # ------------------------------------------------------------------ before a run
@@ -89,7 +88,8 @@ class TaskExecution:
             ctx.say("objects_missing", names=missing)
             return None
         try:
-            path = self._path(task, found, robot.robot_pose(), self._any_order_groups(ctx, task_id, task))
+            path = self._path(task, found, robot.robot_pose(), self._any_order_groups(ctx, task_id, task),
+                              scheme=ctx.options.scheme)
         except MissingObjectError as exc:
             ctx.say("objects_missing", names=[exc.name])
             return None
@@ -127,14 +127,15 @@ class TaskExecution:
         spans = [SimpleNamespace(start=float(p.start), end=float(p.end)) for p in task.primitives]
         return any_order_blocks(relationships, spans, np.arange(task.n, dtype=float), task_structure(root))
 
-    def _path(self, task, objects: dict, robot_pose, groups: list | None = None):
+    @staticmethod
+    def _path(task, objects: dict, robot_pose, groups: list | None = None, scheme: str = "II"):
         """The task path for this setup (§3.3.4); the children of an any-order subtask go in the order that
         needs the least travel between them here (beyond the reference, which kept the taught order, §4.2.6)."""
         from teachbot.learning.adaptation import adapt
         from teachbot.learning.ordering import adapt_in_order, travel_order
 
         g = task.generalization
-        kw = dict(names=task.object_names, scheme=self.scheme, engagement_samples=task.engagement_samples)
+        kw = dict(names=task.object_names, scheme=scheme, engagement_samples=task.engagement_samples)
         blocks = groups[0] if groups else None  # one any-order group is reordered (the outermost)
         order = (travel_order(g, objects, robot_pose, blocks, names=task.object_names,
                               engagement_samples=task.engagement_samples) if blocks else None)
