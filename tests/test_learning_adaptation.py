@@ -11,10 +11,13 @@ from teachbot.learning.adaptation import (
     AdaptationError,
     FollowerSettings,
     MissingObjectError,
+    PathFollower,
     TaskPath,
     adapt,
     adapt_learned,
     follow,
+    nearest_symmetric,
+    round_frame,
 )
 from teachbot.learning.demonstration import demonstration_from_dict
 from teachbot.learning.learner import Learner
@@ -240,3 +243,103 @@ def test_pour_liquid_keeps_grasp_and_pour_poses_relative_to_bottle_and_cup():
     assert path.positions[release] == pytest.approx(g.positions[release], abs=1e-9)  # the table did not move
     run = follow(path)
     assert [h for h, _ in run.reached] == [grasp, pour, release]
+
+
+# ---------------------------------------------------------------- the online follower
+
+
+def test_path_follower_reproduces_follow_period_by_period(followed):
+    path, runs = followed
+    run = runs[1.0]
+    f = PathFollower(path)
+    assert path.source.tolist() == list(range(path.n))
+    poses, reached = [f.pose], []
+    while not f.finished:
+        if f.waiting_at is not None:
+            reached.append(f.waiting_at)
+            assert np.allclose(f.step(), poses[-1])  # it holds there until the hand has acted
+            f.proceed()
+            continue
+        poses.append(f.step())
+        assert len(poses) < 100000
+    poses = np.array(poses)
+    assert reached == path.engagements
+    assert poses.shape[0] == run.positions.shape[0]
+    assert np.allclose(poses[:, :3], run.positions) and np.allclose(np.abs(np.sum(poses[:, 3:] * run.quaternions, axis=1)), 1)
+
+
+def test_path_follower_waits_at_an_engagement_until_proceed(followed):
+    path, _ = followed
+    f = PathFollower(path)
+    while f.waiting_at is None:
+        f.step()
+    h = f.waiting_at
+    assert h == path.engagements[0] and f.progress == h
+    assert np.allclose(f.pose[:3], path.positions[h], atol=1e-6)
+    held = f.pose
+    for _ in range(20):
+        assert np.allclose(f.step(), held)
+    assert f.progress == h
+    f.proceed()
+    f.step()
+    assert f.progress > h and f.waiting_at is None
+
+
+def test_skip_to_jumps_the_progress_and_passes_the_stops_before(followed):
+    path, _ = followed
+    f = PathFollower(path)
+    while f.waiting_at is None:
+        f.step()
+    target = path.engagements[2] - 5  # past the second engagement
+    f.skip_to(target)
+    f.proceed()
+    assert f.progress == target
+    seen = []
+    while not f.finished:
+        if f.waiting_at is not None:
+            seen.append(f.waiting_at)
+            f.proceed()
+        f.step()
+    assert seen == path.engagements[2:]
+
+
+def test_speed_scale_change_takes_effect_at_the_next_step():
+    path = _line_path(True)
+    f = PathFollower(path, settings=FollowerSettings(period_s=0.02))
+    a = f.pose.copy()
+    b = f.step()
+    assert np.linalg.norm(b[:3] - a[:3]) == pytest.approx(0.1 * 0.02)
+    f.speed_scale = 0.5
+    c = f.step()
+    assert np.linalg.norm(c[:3] - b[:3]) == pytest.approx(0.05 * 0.02)
+    f.speed_scale = 1.0
+    d = f.step()
+    assert np.linalg.norm(d[:3] - c[:3]) == pytest.approx(0.1 * 0.02)
+
+
+def test_refresh_after_an_in_place_change_of_the_path():
+    path = _line_path(True)
+    f = PathFollower(path, settings=FollowerSettings(period_s=0.02))
+    for _ in range(5):
+        f.step()
+    path.positions[:, 2] += 0.01  # feedback: "move more up" by 1 cm and "roll more right", in place
+    turned = Rotation.from_euler("x", 10, degrees=True).as_quat()
+    path.quaternions[:] = turned
+    f.refresh()
+    while not f.finished:
+        f.step()
+    assert f.pose[2] == pytest.approx(0.01)
+    assert f.pose[:3] == pytest.approx(path.positions[-1])
+    assert abs(f.pose[3:] @ turned) == pytest.approx(1.0)
+
+
+def test_frames_of_symmetric_and_round_objects():
+    mat = (0.6, 0.0, 0.1, *Rotation.from_euler("z", -68, degrees=True).as_quat())
+    turned = nearest_symmetric(mat, np.radians(44), np.pi)  # the same mat, seen the other way round
+    assert Rotation.from_quat(turned[3:]).as_euler("xyz", degrees=True)[2] == pytest.approx(112)
+    assert turned[:3] == pytest.approx(mat[:3])
+    demo_cup = (0.768, -0.245, 0.109, *Rotation.from_euler("z", -2, degrees=True).as_quat())
+    cup = (0.722, 0.194, 0.109, 0, 0, 0, 1)  # on the other side of the robot
+    frame = round_frame(cup, demo_cup)
+    turn = np.degrees(np.arctan2(0.194, 0.722) - np.arctan2(-0.245, 0.768))
+    assert Rotation.from_quat(frame[3:]).as_euler("xyz", degrees=True)[2] == pytest.approx(-2 + turn)

@@ -23,6 +23,10 @@ import math
 from dataclasses import dataclass, field
 
 UTENSILS = ("knife", "fork", "spoon", "spatula")
+#: objects that look the same turned by this yaw (the vision may report either frame)
+YAW_PERIOD = {"placemat": math.pi}
+#: round objects: any yaw describes them, the vision reports none
+ROUND_MODELS = ("bottle", "cup")
 BLOCK_SIZE = (0.160, 0.050, 0.110)
 PLATFORM_SIZE = (0.70, 1.50)
 PLATFORM_CENTRE_X_OFFSET = 0.0

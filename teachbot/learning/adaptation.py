@@ -5,7 +5,8 @@
   frames, eqs. 3-16 and 3-19), weighted by λ1 (eq. 3-17) and λ2 (eq. 3-21). The path
   merges from the robot's current pose before the first engagement and follows the
   demonstrated departure, relative to the object just engaged, after every later one.
-* ``follow`` — progress-driven path following (§3.3.4.4): each control period the
+* ``PathFollower`` / ``follow`` — progress-driven path following (§3.3.4.4), online one
+  control period at a time or offline over the whole path: each control period the
   progress factor s(t) moves to the first path point that the taught linear or angular
   speed cannot reach in one period, and the robot steps toward it no faster than the
   (scaled) taught speeds; outside critical episodes the limits are relaxed gradually
@@ -69,6 +70,14 @@ class TaskPath:
     scheme: str = "II"
     #: the world pose of every frame used, per engagement: (object frame, object-oriented frame)
     frames: list[tuple[tuple[float, ...], tuple[float, ...]]] = field(default_factory=list)
+    #: the Γ_W sample each path point came from (``adapt``: 0..n-1; concatenated paths keep theirs)
+    source: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.source is None:
+            self.source = np.arange(len(self.t))
+        else:
+            self.source = np.asarray(self.source, dtype=int)
 
     @property
     def n(self) -> int:
@@ -269,7 +278,8 @@ def adapt(gen: GeneralizedTrajectory, objects: Mapping, robot_pose, *, names: Se
     v, w = taught_speeds(np.asarray(gen.t, dtype=float), world_p, np.asarray(gen.quaternions, dtype=float))
     return TaskPath(t=np.asarray(gen.t, dtype=float).copy(), positions=pos, quaternions=quat, lambda1=l1,
                     lambda2=l2, critical=critical, segment=segment, engagements=[ix.h for ix, _, _ in pairs],
-                    linear_speed=v, angular_speed=w, scheme=scheme, frames=frames)
+                    linear_speed=v, angular_speed=w, scheme=scheme, frames=frames,
+                    source=np.arange(n))
 
 
 def adapt_learned(result, objects: Mapping, robot_pose, scheme: str = "II") -> TaskPath:
@@ -278,6 +288,35 @@ def adapt_learned(result, objects: Mapping, robot_pose, scheme: str = "II") -> T
     names = [o.name for o in result.demo.objects]
     samples = [g.index for g in result.engagements if g.object_index is not None]
     return adapt(gen, objects, robot_pose, names=names, scheme=scheme, engagement_samples=samples)
+
+
+# ---------------------------------------------------------------- frames of symmetric objects
+
+def _yaw_of(pose) -> float:
+    return float(Rotation.from_quat(np.asarray(pose, float)[3:7]).as_euler("xyz")[2])
+
+
+def _with_yaw(pose, yaw: float) -> tuple[float, ...]:
+    p = np.asarray(pose, float)
+    return (*map(float, p[:3]), *map(float, Rotation.from_euler("z", yaw).as_quat()))
+
+
+def nearest_symmetric(pose, reference_yaw: float, period: float = np.pi) -> tuple[float, ...]:
+    """``pose`` of an object that looks the same turned by ``period`` (a placemat: π), with its
+    yaw turned by a multiple of ``period`` to lie nearest ``reference_yaw`` (the demonstration's):
+    the frame the vision happens to report is replaced by the equivalent one nearest the taught."""
+    yaw = _yaw_of(pose)
+    k = round((reference_yaw - yaw) / period)
+    return _with_yaw(pose, yaw + k * period)
+
+
+def round_frame(pose, demo_pose) -> tuple[float, ...]:
+    """The frame of a round object (bottle, cup: any yaw describes it), turned from the
+    demonstration's frame by the change of the object's direction from the robot's base, so a
+    grasp or a pour relative to it keeps the taught geometry relative to the robot."""
+    p, d = np.asarray(pose, float), np.asarray(demo_pose, float)
+    turn = float(np.arctan2(p[1], p[0]) - np.arctan2(d[1], d[0]))
+    return _with_yaw(p, _yaw_of(d) + turn)
 
 
 # ---------------------------------------------------------------- progress-driven following
@@ -298,75 +337,163 @@ def _slerp(qa: np.ndarray, qb: np.ndarray, a: float) -> np.ndarray:
     return out / np.linalg.norm(out)
 
 
-def follow(path: TaskPath, start_pose=None, settings: FollowerSettings | None = None,
-           max_periods: int | None = None) -> FollowedPath:
-    """Progress-driven path following of ``path`` (§3.3.4.4).
+class PathFollower:
+    """Progress-driven path following (§3.3.4.4), one control period per :meth:`step`.
 
-    Each control period, with i = s(t) and the taught speeds v_i, ω_i scaled by the speed
-    scale (and floored, so that the demonstration's pauses are passed over): X̃_j is the
-    first path point from i on that the robot, from its pose Y(t), could not reach within
-    one period at v_i or ω_i; the robot moves toward X̃_j by the largest fraction keeping
-    both speeds within the limits, and s(t+1) = j. The search never passes an engagement
-    h_k (the hand acts there) or the end before the robot has reached it. In critical
-    episodes the limits are the scaled taught speeds; elsewhere, while the robot lags (the
-    progress has gained more than one period less of taught time than the scaled clock,
-    e.g. where the new setup's path is longer than the taught one), they grow by
+    Each period, with i = s(t) and the taught speeds v_i, ω_i scaled by ``speed_scale`` (and
+    floored, so that the demonstration's pauses are passed over): X̃_j is the first path
+    point from i on that the robot, from its commanded pose Y(t), could not reach within one
+    period at v_i or ω_i; the robot moves toward X̃_j by the largest fraction keeping both
+    speeds within the limits, and s(t+1) = j. The search never passes an engagement h_k or
+    the end before the robot stands there: at an engagement the follower waits
+    (``waiting_at``) until :meth:`proceed` says the hand has acted. In critical episodes the
+    limits are the scaled taught speeds; elsewhere, while the robot lags (the progress has
+    gained more than one period less of taught time than the scaled clock), they grow by
     ``relax_growth`` per period up to ``relax_max`` times the taught speeds, and shrink back
     the same way once it has caught up.
+
+    ``speed_scale`` may be changed between periods ("move faster/slower"); after the path's
+    arrays were changed in place (feedback), :meth:`refresh` re-reads them.
     """
-    st = settings or FollowerSettings()
-    if st.speed_scale <= 0:
-        raise AdaptationError("the speed scale must be positive.")
-    P, Q = path.positions, consistent_signs(path.quaternions)
-    n = path.n
-    dt = st.period_s or float(np.median(np.diff(path.t)))
-    y = _as_pose(start_pose) if start_pose is not None else np.concatenate([P[0], Q[0]])
-    yp, yq = y[:3].copy(), y[3:].copy()
-    stops = sorted({h for h in path.engagements if 0 <= h < n} | {n - 1})
-    limit = max_periods or 40 * n + 2000
-    s = 0
-    relax = 1.0
-    owed = 0.0
-    out_p, out_q, out_s, out_v, out_w, out_t = [yp.copy()], [yq.copy()], [0], [0.0], [0.0], [0.0]
-    reached: list[tuple[int, float]] = []
-    cap_v, cap_w = st.max_linear_m_s * st.speed_scale, st.max_angular_rad_s * st.speed_scale
-    for step in range(1, limit + 1):
-        stop = next(h for h in stops if h >= s)
-        at_stop = (np.linalg.norm(P[stop] - yp) <= st.reach_m and _angles(Q[stop:stop + 1], yq)[0] <= st.reach_rad)
-        if at_stop and s == stop:
-            if stop in path.engagements and not any(h == stop for h, _ in reached):
-                reached.append((stop, out_t[-1]))
-            if stop == n - 1:
-                break
-            stop = next(h for h in stops if h > s)
+
+    def __init__(self, path: TaskPath, start_pose=None, settings: FollowerSettings | None = None) -> None:
+        self.settings = st = settings or FollowerSettings()
+        if st.speed_scale <= 0:
+            raise AdaptationError("the speed scale must be positive.")
+        self.path = path
+        self.speed_scale = float(st.speed_scale)
+        self.period_s = float(st.period_s or float(np.median(np.diff(path.t))) if path.n > 1 else (st.period_s or 0.02))
+        y = _as_pose(start_pose) if start_pose is not None else np.concatenate(
+            [np.asarray(path.positions[0], float), consistent_signs(path.quaternions)[0]])
+        self._yp, self._yq = y[:3].copy(), y[3:].copy()
+        self.progress = 0
+        self.waiting_at: int | None = None
+        self.finished = False
+        self.periods = 0
+        self.linear_limit = 0.0  # the limits used by the last step, m/s and rad/s
+        self.angular_limit = 0.0
+        self._relax = 1.0
+        self._owed = 0.0
+        self._passed: set[int] = set()
+        self.refresh()
+        self._check_arrival()
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def pose(self) -> np.ndarray:
+        """The commanded pose Y(t), (x, y, z, qx, qy, qz, qw)."""
+        return np.concatenate([self._yp, self._yq])
+
+    def refresh(self) -> None:
+        """Re-read the path's arrays (after they were changed in place or replaced)."""
+        path = self.path
+        self._P = np.asarray(path.positions, dtype=float)
+        self._Q = consistent_signs(np.asarray(path.quaternions, dtype=float))
+        self._n = path.n
+        self._engagements = {int(h) for h in path.engagements if 0 <= h < self._n}
+        self._stops = sorted(self._engagements | {self._n - 1})
+        self.progress = min(self.progress, self._n - 1)
+
+    def _next_stop(self) -> int:
+        return next(h for h in self._stops if h >= self.progress and h not in self._passed)
+
+    def _at(self, index: int) -> bool:
+        st = self.settings
+        return (float(np.linalg.norm(self._P[index] - self._yp)) <= st.reach_m
+                and float(_angles(self._Q[index:index + 1], self._yq)[0]) <= st.reach_rad)
+
+    def _check_arrival(self) -> None:
+        stop = self._next_stop()
+        if self.progress == stop and self._at(stop):
+            if stop == self._n - 1:
+                self.finished = True
+                self.waiting_at = None
+            elif stop in self._engagements:
+                self.waiting_at = stop
+
+    # ------------------------------------------------------------------ commands
+
+    def proceed(self) -> None:
+        """The hand has acted at ``waiting_at``: go on toward the next stop."""
+        if self.waiting_at is not None:
+            self._passed.add(self.waiting_at)
+            self.waiting_at = None
+
+    def skip_to(self, index: int) -> None:
+        """The progress jumps ahead to ``index`` (a skill covered the samples in between)."""
+        index = int(min(max(index, 0), self._n - 1))
+        if index > self.progress:
+            self._passed.update(h for h in self._stops if h < index)
+            self.progress = index
+            self._owed = 0.0
+
+    def step(self) -> np.ndarray:
+        """One control period: advance s(t) and return the next commanded pose."""
+        if self.finished or self.waiting_at is not None:
+            return self.pose
+        st = self.settings
+        path, P, Q = self.path, self._P, self._Q
+        s = self.progress
+        stop = self._next_stop()
+        dt = self.period_s
+        scale = self.speed_scale
         crit = bool(path.critical[s])
-        grow = 1.0 if crit else min(relax, st.relax_max)
-        v_lim = min(st.speed_scale * max(path.linear_speed[s], st.min_linear_m_s) * grow, cap_v)
-        w_lim = min(st.speed_scale * max(path.angular_speed[s], st.min_angular_rad_s) * grow, cap_w)
+        grow = 1.0 if crit else min(self._relax, st.relax_max)
+        cap_v, cap_w = st.max_linear_m_s * scale, st.max_angular_rad_s * scale
+        v_lim = min(scale * max(path.linear_speed[s], st.min_linear_m_s) * grow, cap_v)
+        w_lim = min(scale * max(path.angular_speed[s], st.min_angular_rad_s) * grow, cap_w)
         hi = min(stop, s + st.lookahead)
         cand = np.arange(s, hi + 1)
-        need_v = np.linalg.norm(P[cand] - yp, axis=1) / dt
-        need_w = _angles(Q[cand], yq) / dt
+        need_v = np.linalg.norm(P[cand] - self._yp, axis=1) / dt
+        need_w = _angles(Q[cand], self._yq) / dt
         beyond = np.nonzero((need_v >= v_lim * (1 - 1e-9)) | (need_w >= w_lim * (1 - 1e-9)))[0]
         j = int(cand[beyond[0]]) if len(beyond) else hi
-        dist = float(np.linalg.norm(P[j] - yp))
-        ang = float(_angles(Q[j:j + 1], yq)[0])
+        dist = float(np.linalg.norm(P[j] - self._yp))
+        ang = float(_angles(Q[j:j + 1], self._yq)[0])
         frac = min(1.0, v_lim * dt / dist if dist > 0 else 1.0, w_lim * dt / ang if ang > 0 else 1.0)
-        yp = yp + frac * (P[j] - yp) if frac < 1.0 else P[j].copy()
-        yq = _slerp(yq, Q[j], frac) if frac < 1.0 else Q[j].copy()
+        if frac < 1.0:
+            self._yp = self._yp + frac * (P[j] - self._yp)
+            self._yq = _slerp(self._yq, Q[j], frac)
+        else:
+            self._yp, self._yq = P[j].copy(), Q[j].copy()
         # taught time owed: the progress should gain speed_scale · period of taught time per period
-        owed = 0.0 if crit else max(0.0, owed + st.speed_scale * dt - float(path.t[j] - path.t[s]))
-        lagging = owed > dt
-        s = j
-        relax = min(relax * st.relax_growth, st.relax_max) if lagging else max(1.0, relax / st.relax_growth)
-        out_p.append(yp.copy())
-        out_q.append(yq.copy())
-        out_s.append(s)
-        out_v.append(v_lim)
-        out_w.append(w_lim)
+        self._owed = 0.0 if crit else max(0.0, self._owed + scale * dt - float(path.t[j] - path.t[s]))
+        lagging = self._owed > dt
+        self.progress = j
+        self._relax = (min(self._relax * st.relax_growth, st.relax_max) if lagging
+                       else max(1.0, self._relax / st.relax_growth))
+        self.linear_limit, self.angular_limit = v_lim, w_lim
+        self.periods += 1
+        self._check_arrival()
+        return self.pose
+
+
+def follow(path: TaskPath, start_pose=None, settings: FollowerSettings | None = None,
+           max_periods: int | None = None) -> FollowedPath:
+    """Offline progress-driven following of ``path`` (§3.3.4.4): :class:`PathFollower`
+    run period by period, the hand acting at once at every engagement."""
+    follower = PathFollower(path, start_pose, settings)
+    dt = follower.period_s
+    limit = max_periods or 40 * path.n + 2000
+    y = follower.pose
+    out_p, out_q, out_s, out_v, out_w, out_t = [y[:3]], [y[3:]], [0], [0.0], [0.0], [0.0]
+    reached: list[tuple[int, float]] = []
+    for step in range(1, limit + 2):
+        if follower.waiting_at is not None:
+            reached.append((follower.waiting_at, out_t[-1]))
+            follower.proceed()
+        if follower.finished:
+            break
+        if step > limit:
+            raise AdaptationError("the robot did not reach the end of the task path in the time allowed.")
+        y = follower.step()
+        out_p.append(y[:3])
+        out_q.append(y[3:])
+        out_s.append(follower.progress)
+        out_v.append(follower.linear_limit)
+        out_w.append(follower.angular_limit)
         out_t.append(step * dt)
-    else:
-        raise AdaptationError("the robot did not reach the end of the task path in the time allowed.")
     return FollowedPath(t=np.array(out_t), positions=np.array(out_p), quaternions=np.array(out_q),
                         progress=np.array(out_s), linear_limit=np.array(out_v), angular_limit=np.array(out_w),
-                        reached=reached, speed_scale=st.speed_scale, period_s=dt)
+                        reached=reached, speed_scale=follower.speed_scale, period_s=dt)

@@ -73,6 +73,16 @@ class LearnedTask:
                 out.append(name)
         return out
 
+    def demonstration_poses(self) -> dict[str, tuple[float, ...]]:
+        """Where each engaged object stood in the demonstration (its object frame), by name."""
+        out: dict[str, tuple[float, ...]] = {}
+        for frame in self.generalization.object_frames:
+            idx = frame.object_index
+            name = self.object_names[idx] if idx is not None and idx < len(self.object_names) else None
+            if name and name not in out:
+                out[name] = tuple(frame.frame)
+        return out
+
     def primitive_at(self, sample: int) -> str | None:
         for p in self.primitives:
             if p.start <= sample <= p.end:

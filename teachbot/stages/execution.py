@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from teachbot.intents import Feedback, SpeedChange
 from teachbot.stages.base import StageContext
@@ -82,7 +83,7 @@ class TaskExecution:
             ctx.say("not_learned_yet")
             return None
         report = robot.explore(ctx.known_features())
-        found = {d.name: d.pose for d in report.objects if d.name}
+        found = self._object_frames(task, report.objects)
         missing = [name for name in task.engaged_objects() if name not in found]
         if missing:
             ctx.say("objects_missing", names=missing)
@@ -111,6 +112,28 @@ class TaskExecution:
 
         self._policy = FeedbackPolicy()
         return run
+
+    @staticmethod
+    def _object_frames(task, detected) -> dict:
+        """The frames of the objects found, made comparable with the demonstration's: a placemat's
+        yaw turned by half a turn to the one nearest the taught, a round object's frame turned with
+        its direction from the robot (its yaw is arbitrary)."""
+        from teachbot.hardware.models import ROUND_MODELS, YAW_PERIOD
+        from teachbot.learning.adaptation import nearest_symmetric, round_frame
+
+        taught = task.demonstration_poses()
+        found = {}
+        for d in detected:
+            if not d.name:
+                continue
+            pose = tuple(d.pose)
+            if d.name in taught and d.model in YAW_PERIOD:
+                yaw = Rotation.from_quat(taught[d.name][3:]).as_euler("xyz")[2]
+                pose = nearest_symmetric(pose, yaw, YAW_PERIOD[d.model])
+            elif d.name in taught and d.model in ROUND_MODELS:
+                pose = round_frame(pose, taught[d.name])
+            found[d.name] = pose
+        return found
 
     @staticmethod
     def _any_order_groups(ctx: StageContext, task_id: int, task) -> list[list[tuple[int, int]]]:

@@ -1,0 +1,600 @@
+"""`teachbot bench adaptation`: a learned task performed in the reference's test setups (§5.2.4, §6.2).
+
+For each task, ONE demonstration is recorded in the simulator: a scripted hand stream
+teleoperates the arm in the demonstration scene (after the vision agent explored it), so
+the record holds what the robot physically did, with vocal cues and, for Pour Liquid, the
+pour commands. The record is learned, then in every setup of Table 5-1 (Lay out Table) or
+Table 5-2 (Pour Liquid): the scene is laid out, explored by the vision agent with its pose
+noise on, the learned task adapted (Scheme II; Scheme I too on the setups the reference
+tested it on), checked for reachability and performed at full speed by the Task-Performing
+Agent. Measured against the simulator's ground truth:
+
+* Lay out Table: success (knife and fork rest on the placemat), their alignment
+  (Fig 5-4: (x, y) of the fork block's left bottom corner in a frame on the placemat's left
+  bottom corner, of the knife block's right bottom corner in one on its right bottom
+  corner; θ from the placemat's short edge to the block's long side) minus what the
+  demonstration achieved; execution time; agreement of executed and taught speeds in the
+  critical episodes; flips of the forearm/wrist.
+* Pour Liquid: success (beads in the cup, bottle released standing on the table), the tool
+  pose at the grasp relative to the bottle and at the pour relative to the cup vs the
+  demonstration's, beads in the cup.
+
+The placemat is symmetric: its frame is taken in the orientation (of the two the vision
+may report) nearest the demonstrated one, and its "left" and "right" corners follow that
+frame. ``args.quick`` runs one setup per task (for tests); ``args.setups`` or the environment
+variable ``TEACHBOT_ADAPTATION_SETUPS`` ("1,3,7") choose setups; the two tasks run in two
+processes unless ``args.serial``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from teachbot.hardware.models import ROUND_MODELS, YAW_PERIOD
+from teachbot.learning.adaptation import nearest_symmetric, round_frame
+
+REFERENCE = {"lay_out_table": {"successes": "10/10", "mean_abs_mm": 4.4, "mean_abs_deg": 1.25},
+             "pour_liquid": {"successes": "10/10", "pose_mm": 0.26, "pose_deg": 0.05}}
+TARGETS = {"mean_abs_mm": 2.0, "mean_abs_deg": 0.5, "beads": 0.8}
+SYMMETRIC = YAW_PERIOD  # yaw period of symmetric objects
+ROUND = ROUND_MODELS  # round objects: the vision reports no yaw for them
+#: Fig 5-4 alignment the scripted teacher aims for (mm, mm, deg): the fork's is the reference's;
+#: the knife goes 110 mm nearer the mat's middle than the reference's (-40, 11.5), so that its
+#: place stays within the simulated arm's reach in every setup (setups 2 and 5 put the mat's
+#: right end beyond it)
+AIM = {"knife": (-150.0, 60.0, 1.0), "fork": (19.5, 26.5, -1.0)}
+GRASP_TILT_DEG = 50.0  # approach tilted down this much (as block_grasp_pose: the gripper clears the block top)
+GRASP_BACK = 0.0  # the finger tips this far from the block's middle toward its near end
+RELEASE_SPOT = (0.62, 0.02)  # where the teacher puts the bottle back on the table
+POUR_HOLD_S = 2.5
+QUICK_SETUP = 2  # the setup ``--quick`` runs (for tests)
+BOTTLE_GRASP_Z = 0.12  # finger tips this high on the 160 mm bottle
+BOTTLE_BEYOND = 0.010  # finger tips this far beyond the bottle's axis
+BOTTLE_TILT_DEG = 0.0  # level: a tilted roll axis leaves the mouth above the bottom at full roll
+POUR_SIDE = 0.08  # tool this far beside the cup's axis (the mouth is 40 mm above the tool point)
+POUR_HEIGHT = 0.23  # tool height above the cup's bottom
+
+
+# --------------------------------------------------------------------------- geometry
+
+
+def _yaw(pose) -> float:
+    return float(Rotation.from_quat(pose[3:7]).as_euler("xyz")[2])
+
+
+def _with_yaw(pose, yaw: float) -> tuple[float, ...]:
+    return (*map(float, pose[:3]), *map(float, Rotation.from_euler("z", yaw).as_quat()))
+
+
+def _wrap(a: float, period: float = 2 * math.pi) -> float:
+    return (a + period / 2) % period - period / 2
+
+
+def _compose(a, b) -> tuple[float, ...]:
+    ra = Rotation.from_quat(a[3:7])
+    return (*(np.asarray(a[:3]) + ra.apply(b[:3])), *(ra * Rotation.from_quat(b[3:7])).as_quat())
+
+
+def _inverse(a) -> tuple[float, ...]:
+    r = Rotation.from_quat(a[3:7]).inv()
+    return (*(-r.apply(a[:3])), *r.as_quat())
+
+
+def relative(frame, pose) -> tuple[float, ...]:
+    """``pose`` expressed in ``frame``."""
+    return _compose(_inverse(frame), pose)
+
+
+def pose_difference(a, b) -> tuple[float, float]:
+    """(mm, deg) between two poses."""
+    dp = float(np.linalg.norm(np.subtract(a[:3], b[:3]))) * 1000.0
+    dr = math.degrees((Rotation.from_quat(a[3:7]).inv() * Rotation.from_quat(b[3:7])).magnitude())
+    return dp, dr
+
+
+def alignment(block_pose, mat_pose, side: str) -> tuple[float, float, float]:
+    """Fig 5-4 alignment (mm, mm, deg) of a block on the placemat; ``side`` "left" (fork: its left
+    bottom corner in the frame on the mat's left bottom corner) or "right" (knife)."""
+    from teachbot.hardware.models import BLOCK_SIZE, PLACEMAT_SIZE
+
+    mx, my = PLACEMAT_SIZE[0] / 2, PLACEMAT_SIZE[1] / 2
+    local = relative(mat_pose, block_pose)
+    c = np.asarray(local[:2])
+    yaw = _yaw(local)
+    u = np.array([math.cos(yaw), math.sin(yaw)])
+    v = np.array([-u[1], u[0]])
+    hx, hy = BLOCK_SIZE[0] / 2, BLOCK_SIZE[1] / 2
+    corners = [c + sx * hx * u + sy * hy * v for sx in (-1, 1) for sy in (-1, 1)]
+    if side == "left":
+        corner = min(corners, key=lambda p: p[0] + p[1])
+        origin = np.array([-mx, -my])
+    else:
+        corner = min(corners, key=lambda p: -p[0] + p[1])
+        origin = np.array([mx, -my])
+    x, y = (corner - origin) * 1000.0
+    theta = math.degrees(_wrap(yaw - math.pi / 2, math.pi))  # from the short edge (local y) to the long side
+    return float(x), float(y), float(theta)
+
+
+def _place_from_alignment(mat_pose, aim, side: str) -> tuple[float, ...]:
+    """The block pose (bottom centre) on the mat whose Fig 5-4 alignment is ``aim``; the block's
+    +x axis (the grasp's approach) turned to the mat's −y side."""
+    from teachbot.hardware.models import BLOCK_SIZE, PLACEMAT_SIZE
+
+    mx, my = PLACEMAT_SIZE[0] / 2, PLACEMAT_SIZE[1] / 2
+    x, y, theta = aim[0] / 1000.0, aim[1] / 1000.0, math.radians(aim[2])
+    yaw = -math.pi / 2 + theta  # long side along the mat's short edge
+    u = np.array([math.cos(yaw), math.sin(yaw)])
+    v = np.array([-u[1], u[0]])
+    hx, hy = BLOCK_SIZE[0] / 2, BLOCK_SIZE[1] / 2
+    origin = np.array([-mx, -my]) if side == "left" else np.array([mx, -my])
+    corner = origin + np.array([x, y])
+    # the corner is c ± hx·u ± hy·v; pick the centre whose matching corner is ``corner``
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            c = corner - sx * hx * u - sy * hy * v
+            corners = [c + a * hx * u + b * hy * v for a in (-1, 1) for b in (-1, 1)]
+            key = (lambda p: p[0] + p[1]) if side == "left" else (lambda p: -p[0] + p[1])
+            if np.allclose(min(corners, key=key), corner):
+                local = (float(c[0]), float(c[1]), PLACEMAT_SIZE[2] + 0.003, *Rotation.from_euler("z", yaw).as_quat())
+                return _compose(mat_pose, local)
+    raise AssertionError("no block centre matches the alignment")
+
+
+# --------------------------------------------------------------------------- the demonstrations
+
+
+def _lay_out_table_plan(scene, items=("knife", "fork")):
+    from teachbot.hardware.trajectories import Waypoint, block_grasp_pose, hold, offset
+
+    poses = {o.name: o.pose for o in scene.objects}
+    plan, cues = [], []
+    t = 0.0
+    for name, side in (("knife", "right"), ("fork", "left")):
+        if name not in items:
+            continue
+        grasp = block_grasp_pose(poses[name], tilt_deg=GRASP_TILT_DEG)
+        approach = Rotation.from_quat(grasp[3:]).apply([1.0, 0.0, 0.0])
+        back = -GRASP_BACK * approach[:2] / np.linalg.norm(approach[:2])
+        grasp = (grasp[0] + back[0], grasp[1] + back[1], *grasp[2:])
+        hand_in_block = relative(poses[name], grasp)
+        place_block = _place_from_alignment(poses["placemat"], AIM[name], side)
+        place = _compose(place_block, hand_in_block)
+        approach = Rotation.from_quat(grasp[3:]).apply([1.0, 0.0, 0.0])
+        dock = (*(np.asarray(grasp[:3]) - 0.09 * approach), *grasp[3:])  # the last 90 mm along the approach
+        steps = [
+            Waypoint(offset(dock, dz=0.08), 2.4),
+            Waypoint(dock, 1.2),
+            Waypoint(grasp, 1.4),
+            hold(grasp, 0.8, 1),
+            Waypoint(offset(grasp, dz=0.19), 1.6, 1),  # well above the blocks standing around
+            Waypoint(offset(place, dz=0.19), 2.8, 1),
+            Waypoint(offset(place, dz=0.04), 1.6, 1),
+            Waypoint(place, 1.0, 1),
+            hold(place, 0.7, 0),
+            Waypoint(offset(place, dz=0.10), 1.2, 0),
+        ]
+        cues.append(t + 0.3)
+        cues.append(t + sum(w.duration for w in steps[:5]) + 0.3)
+        t += sum(w.duration for w in steps)
+        plan += steps
+    texts = ["first step"] + ["next step"] * (len(cues) - 1)
+    return plan, list(zip(cues, texts)), []
+
+
+def _pour_liquid_plan(scene):
+    from teachbot.hardware.pour import PourSkill
+    from teachbot.hardware.scene import PLATFORM_TOP_Z
+    from teachbot.hardware.trajectories import Waypoint, hold, offset
+
+    poses = {o.name: o.pose for o in scene.objects}
+    bottle, cup = np.asarray(poses["bottle"][:3]), np.asarray(poses["cup"][:3])
+    yaw = math.atan2(bottle[1], bottle[0])
+    # approach along the bottle's direction from the base, level, high on the
+    # bottle: the wrist stays within reach when the bottle stands at the platform's far edge
+    rot = Rotation.from_euler("zy", [yaw, math.radians(BOTTLE_TILT_DEG)])
+    quat = tuple(rot.as_quat())
+    x_axis, y_axis = rot.apply([1.0, 0, 0]), rot.apply([0, 1.0, 0])
+    grasp = (*(bottle + x_axis * BOTTLE_BEYOND + [0, 0, BOTTLE_GRASP_Z]), *quat)
+    dock = (*(np.asarray(grasp[:3]) - x_axis * 0.09), *quat)
+    # the tool beside the cup on the side the bottle's mouth rolls away from (tool −Y for "right")
+    flat = np.array([y_axis[0], y_axis[1], 0.0]) / np.linalg.norm(y_axis[:2])
+    pour = (*(cup + flat * POUR_SIDE + [0, 0, POUR_HEIGHT]), *quat)
+    release = (RELEASE_SPOT[0], RELEASE_SPOT[1], PLATFORM_TOP_Z + BOTTLE_GRASP_Z + 0.002, *quat)
+    skill = PourSkill()
+    pour_time = skill.angle_target / skill.speed
+    lift = offset(grasp, dz=0.12)
+    steps = [
+        Waypoint(offset(dock, dz=0.08), 2.6),
+        Waypoint(dock, 1.2),
+        Waypoint(grasp, 1.6),
+        hold(grasp, 0.8, 1),
+        Waypoint(lift, 1.4, 1),
+        Waypoint(offset(pour, dz=0.05), 3.0, 1),
+        Waypoint(pour, 1.2, 1),
+        hold(pour, 0.5, 1),
+    ]
+    t_pour = sum(w.duration for w in steps)
+    steps.append(hold(pour, pour_time + POUR_HOLD_S + pour_time + 0.8, 1))  # the skill rolls, holds, rolls back
+    t_lift = sum(w.duration for w in steps)
+    steps += [
+        Waypoint(offset(pour, dz=0.03), 0.8, 1),
+        Waypoint(offset(release, dz=0.10), 3.0, 1),
+        Waypoint(offset(release, dz=0.03), 1.2, 1),
+        Waypoint(release, 1.0, 1),
+        hold(release, 0.7, 0),
+        Waypoint(offset(release, dz=0.10), 1.2, 0),
+    ]
+    cues = [(0.3, "first step"), (2.6 + 1.2 + 1.6 + 0.8 + 0.3, "next step"), (t_lift + 0.3, "next step")]
+    commands = [(t_pour, "start"), (t_pour + pour_time + POUR_HOLD_S, "stop")]
+    return steps, cues, commands
+
+
+def record_demonstration(sim, task: str, known, items=("knife", "fork")) -> dict:
+    """Explore the demonstration scene, then teleoperate the task with the scripted hand."""
+    from teachbot.hardware.scene import load_scene
+    from teachbot.hardware.teleoperation import RecordedHandStream
+    from teachbot.hardware.trajectories import waypoint_stream
+
+    scene = load_scene(f"{task}_demo")
+    sim.load(scene)
+    report = sim.vision.explore(known)
+    teleop = sim.teleop
+    teleop.set_objects(report.objects)
+    if task == "lay_out_table":
+        plan, cues, commands = _lay_out_table_plan(scene, items)
+    else:
+        plan, cues, commands = _pour_liquid_plan(scene)
+    stream = RecordedHandStream(waypoint_stream(scene.robot_start, plan), f"{task}-hand")
+    if not teleop.follow(stream):
+        raise RuntimeError("the teleoperation did not start")
+    pending = sorted([(t, "cue", text) for t, text in cues] + [(t, "pour", what) for t, what in commands])
+    engaged: dict = {}
+    from teachbot.hardware.interfaces import GripperState
+
+    closed = False
+    while not teleop.stream_finished():
+        while pending and teleop.elapsed() >= pending[0][0]:
+            _, kind, text = pending.pop(0)
+            if kind == "cue":
+                teleop.add_event("cue", text)
+            elif text == "start":
+                teleop.start_pour("right")
+                if task == "pour_liquid":
+                    engaged.setdefault("pour", (sim.arm.pose(), _body_pose(sim, "cup")))
+            else:
+                teleop.stop_pour()
+        sim.workcell.step_period()
+        now_closed = sim.arm.gripper == GripperState.CLOSED
+        if now_closed and not closed and task == "pour_liquid":
+            engaged.setdefault("grasp", (sim.arm.pose(), _body_pose(sim, "bottle")))
+        closed = now_closed
+    sim.workcell.advance(0.4)
+    teleop.stop_following()
+    record = teleop.recording()
+    record["_engaged"] = engaged
+    return record
+
+
+# --------------------------------------------------------------------------- one setup
+
+
+@dataclass
+class Learned:
+    task: str
+    structure: object
+    result: object
+    record: dict
+    demo_truth: dict  # ground truth measured after the demonstration
+    demo_objects: dict  # name -> pose the demonstration's exploration estimated
+
+
+def learn_demonstration(sim, task: str, known, structure=None, items=("knife", "fork")) -> Learned:
+    from teachbot.commands.learn import load_task
+    from teachbot.learning.demonstration import demonstration_from_dict
+    from teachbot.learning.learner import Learner
+
+    structure = structure or load_task(task)
+    record = record_demonstration(sim, task, known, items)
+    engaged = record.pop("_engaged", {})
+    truth = _truth_after_demo(sim, task, record)
+    result = Learner().learn(demonstration_from_dict(record), structure)
+    if not result.success:
+        raise RuntimeError(f"learning the {task} demonstration failed")
+    est = {o["name"]: o["pose"] for o in record["objects"] if o.get("name")}
+    # the learned engagement poses: the generalized trajectory Γ_W at the sample the learner
+    # engaged the object at (the close and the pour command), relative to the object's true and
+    # estimated pose in the demonstration
+    at: dict = {}
+    for sk in result.skills:
+        at.setdefault(sk.skill, sk.index)
+    gen = result.generalization
+    for key, obj, skill in (("grasp", "bottle", "close hand"), ("pour", "cup", "pour")):
+        if key in engaged and skill in at:
+            _, gt = engaged[key]
+            h = min(at[skill], len(gen.t) - 1)
+            tool = (*map(float, gen.positions[h]), *map(float, gen.quaternions[h]))
+            truth[f"{obj}_pose"] = gt
+            truth[f"{key}_rel"] = relative(gt, tool)
+            truth[f"{key}_rel_est"] = relative(est[obj], tool)
+    objects = {o["name"]: tuple(o["pose"]) for o in record["objects"] if o.get("name")}
+    return Learned(task, structure, result, record, truth, objects)
+
+
+def _body_pose(sim, name):
+    cell = sim.workcell
+    return cell.object_pose(cell.body(name))
+
+
+def _truth_after_demo(sim, task: str, record: dict) -> dict:
+    cell = sim.workcell
+    if task == "lay_out_table":
+        est = {o["name"]: o["pose"] for o in record["objects"] if o.get("name")}
+        mat = nearest_symmetric(_body_pose(sim, "placemat"), _yaw(est["placemat"]), math.pi)
+        return {name: alignment(_body_pose(sim, name), mat, side)
+                for name, side in (("knife", "right"), ("fork", "left"))}
+    return {"beads_in_cup": cell.beads_in("cup"), "beads": len(cell.beads)}
+
+
+def _critical_speed_agreement(path, record: dict) -> dict:
+    """Executed vs taught linear speed in the critical episodes (moving samples only)."""
+    t = np.asarray(record["samples"]["t"])
+    pos = np.asarray(record["samples"]["pose"])[:, :3]
+    prog = np.asarray(record["progress"])
+    if len(t) < 3:
+        return {"correlation": None, "mean_relative_error": None}
+    v = np.linalg.norm(np.diff(pos, axis=0), axis=1) / np.maximum(np.diff(t), 1e-9)
+    s = prog[:-1]
+    taught = np.asarray(path.linear_speed)[s]
+    mask = np.asarray(path.critical)[s] & (taught > 0.01)
+    mask &= np.r_[prog[1:-1] != prog[:-2], False] | np.r_[False, prog[2:] != prog[1:-1]] if len(prog) > 2 else mask
+    if mask.sum() < 10:
+        return {"correlation": None, "mean_relative_error": None, "samples": int(mask.sum())}
+    ex, ta = v[mask], taught[mask]
+    corr = float(np.corrcoef(ex, ta)[0, 1]) if np.std(ex) > 0 and np.std(ta) > 0 else None
+    return {"correlation": corr, "mean_relative_error": float(np.median(np.abs(ex - ta) / ta)),
+            "samples": int(mask.sum())}
+
+
+def run_setup(sim, learned: Learned, setup: int, scheme: str, known) -> dict:
+    """Lay out a setup, explore it, adapt, check and perform the task; measure the outcome."""
+    from teachbot.hardware.performer import (
+        TaskPerformer,
+        primitives_from_learning,
+        skills_from_learning,
+    )
+    from teachbot.hardware.scene import load_scene
+    from teachbot.learning.adaptation import (
+        AdaptationError,
+        FollowerSettings,
+        adapt_learned,
+    )
+
+    task = learned.task
+    sim.load(load_scene(f"{task}_setup_{setup}"))
+    report = sim.vision.explore(known)
+    objects = {o.name: tuple(o.pose) for o in report.objects if o.name}
+    for name, period in SYMMETRIC.items():
+        if name in objects and name in learned.demo_objects:
+            objects[name] = nearest_symmetric(objects[name], _yaw(learned.demo_objects[name]), period)
+    for name in ROUND:
+        if name in objects and name in learned.demo_objects:
+            objects[name] = round_frame(objects[name], learned.demo_objects[name])
+    out: dict = {"setup": setup, "scheme": scheme, "success": False}
+    performer = getattr(sim, "_bench_performer", None)
+    if performer is None:
+        performer = TaskPerformer(sim.arm)
+        sim._bench_performer = performer
+    performer.set_objects(report.objects)
+    try:
+        path = adapt_learned(learned.result, objects, sim.arm.commanded_pose(), scheme=scheme)
+    except AdaptationError as exc:
+        out["problem"] = str(exc)
+        return out
+    skills = skills_from_learning(learned.result, path)
+    prims = primitives_from_learning(learned.result, path)
+    wall = time.perf_counter()
+    reach = performer.check(path, sim.arm.commanded_joints(), skills)
+    out.update({"check_s": round(time.perf_counter() - wall, 2), "replanned": len(reach.replanned), "path_flips": reach.flips,
+                "unreachable_critical": reach.unreachable_critical})
+    performer.drain_events()
+    verdict = performer.start(path, skills, prims, FollowerSettings(speed_scale=1.0), reachability=reach)
+    if not verdict:
+        out["problem"] = verdict.reason
+        return out
+    engaged = {}
+    t_start = sim.workcell.time
+    while performer.running and sim.workcell.time - t_start < 400:
+        sim.workcell.step_period()
+        for ev in performer.drain_events():
+            if ev.kind == "skill" and task == "pour_liquid":
+                key, obj = {"close": ("grasp", "bottle"), "pour": ("pour", "cup")}.get(ev.text, (None, None))
+                if key is not None and key not in engaged:
+                    gt = round_frame(_body_pose(sim, obj), learned.demo_truth[f"{obj}_pose"])
+                    engaged[key] = (performer.engaged_poses.get(ev.index, sim.arm.pose()), gt, objects[obj])
+            if ev.kind in ("refused", "stopped"):
+                out["problem"] = ev.text
+    sim.workcell.advance(1.0)
+    record = performer.recording()
+    out["execution_s"] = round(sim.workcell.time - t_start - 1.0, 2)
+    out["executed_flips"] = performer.executed_flips
+    out["violations"] = len(sim.arm.violations)
+    out["refusals"] = list(performer.refusals)
+    out["speed_agreement"] = _critical_speed_agreement(path, record)
+    out["finished"] = out.get("problem") is None
+    if task == "lay_out_table":
+        mat = nearest_symmetric(_body_pose(sim, "placemat"), _yaw(objects["placemat"]), math.pi)
+        diffs, on_mat = {}, True
+        from teachbot.hardware.models import PLACEMAT_SIZE
+        for name, side in (("knife", "right"), ("fork", "left")):
+            pose = _body_pose(sim, name)
+            a = alignment(pose, mat, side)
+            d = [a[i] - learned.demo_truth[name][i] for i in range(3)]
+            diffs[name] = [round(v, 2) for v in d]
+            local = relative(mat, pose)
+            on_mat &= (abs(local[0]) < PLACEMAT_SIZE[0] / 2 and abs(local[1]) < PLACEMAT_SIZE[1] / 2
+                       and abs(local[2] - PLACEMAT_SIZE[2]) < 0.006)
+            out[f"{name}_alignment"] = [round(v, 2) for v in a]
+        out["differences"] = diffs
+        out["on_placemat"] = bool(on_mat)
+        close = all(abs(diffs[n][0]) < 20 and abs(diffs[n][1]) < 20 and abs(diffs[n][2]) < 5 for n in diffs)
+        out["success"] = bool(on_mat and close and out["finished"])
+    else:
+        out.update(_pour_outcome(sim, learned, engaged))
+        out["success"] = bool(out["finished"] and out["beads_in_cup"] > 0 and out["bottle_upright_on_table"])
+    return out
+
+
+def _pour_outcome(sim, learned: Learned, engaged: dict) -> dict:
+    from teachbot.hardware.scene import PLATFORM_TOP_Z
+
+    cell = sim.workcell
+    bottle = _body_pose(sim, "bottle")
+    up = Rotation.from_quat(bottle[3:]).apply([0, 0, 1.0])
+    out = {"beads_in_cup": cell.beads_in("cup"), "beads": len(cell.beads),
+           "bottle_upright_on_table": bool(up[2] > 0.98 and abs(bottle[2] - PLATFORM_TOP_Z) < 0.01)}
+    out["beads_in_cup_fraction"] = out["beads_in_cup"] / max(1, out["beads"])
+    for key in ("grasp", "pour"):
+        if key not in engaged or f"{key}_rel" not in learned.demo_truth:
+            continue
+        tool, gt, est = engaged[key]
+        mm, deg = pose_difference(relative(gt, tool), learned.demo_truth[f"{key}_rel"])
+        out[f"{key}_mm"], out[f"{key}_deg"] = round(mm, 3), round(deg, 3)
+        mm, deg = pose_difference(relative(est, tool), learned.demo_truth[f"{key}_rel_est"])
+        out[f"{key}_mm_vs_estimate"], out[f"{key}_deg_vs_estimate"] = round(mm, 3), round(deg, 3)
+    return out
+
+
+# --------------------------------------------------------------------------- benchmark
+
+
+def _setups_wanted(args) -> list[int]:
+    import os
+
+    chosen = getattr(args, "setups", None) or os.environ.get("TEACHBOT_ADAPTATION_SETUPS")
+    if getattr(args, "quick", False):
+        return [QUICK_SETUP]
+    if chosen:
+        return [int(v) for v in str(chosen).replace(",", " ").split()] if not isinstance(chosen, list) else list(chosen)
+    return list(range(1, 11))
+
+
+def _mean(values) -> float | None:
+    values = [v for v in values if v is not None]
+    return float(np.mean(values)) if values else None
+
+
+def _task_bench(task: str, setups: list[int], scheme_one: int, known, seed: int) -> dict:
+    from teachbot.hardware.simulation import Simulation
+
+    started = time.perf_counter()
+    print(f"adaptation: {task}: recording and learning the demonstration ...", file=sys.stderr)
+    beads = 100 if task == "pour_liquid" else 0
+    with Simulation.start(f"{task}_demo", beads=beads, vision_noise=True, seed=seed) as sim:
+        learned = learn_demonstration(sim, task, known)
+        runs = []
+        for setup in setups:
+            t0 = time.perf_counter()
+            run = run_setup(sim, learned, setup, "II", known)
+            run["wall_s"] = round(time.perf_counter() - t0, 1)
+            print(f"adaptation: {task} setup {setup}: {'success' if run['success'] else 'FAILED'} "
+                  f"({run.get('problem', '')}) {run['wall_s']} s", file=sys.stderr)
+            runs.append(run)
+        scheme_runs = []
+        if scheme_one in setups:
+            run = run_setup(sim, learned, scheme_one, "I", known)
+            print(f"adaptation: {task} setup {scheme_one}, Scheme I: {'success' if run['success'] else 'FAILED'}",
+                  file=sys.stderr)
+            scheme_runs.append(run)
+    out = {"setups": len(runs), "successes": sum(1 for r in runs if r["success"]),
+           "executed_flips": sum(int(r.get("executed_flips") or 0) for r in runs),
+           "path_flips_replanned": sum(int(r.get("path_flips") or 0) for r in runs),
+           "mean_execution_s": _mean([r.get("execution_s") for r in runs]),
+           "critical_speed_correlation": _mean([(r.get("speed_agreement") or {}).get("correlation") for r in runs]),
+           "critical_speed_relative_error": _mean([(r.get("speed_agreement") or {}).get("mean_relative_error")
+                                                   for r in runs]),
+           "demonstration_s": learned.record["samples"]["t"][-1],
+           "per_setup": runs, "scheme_I": scheme_runs, "seconds": round(time.perf_counter() - started, 1)}
+    if task == "lay_out_table":
+        mm = [abs(v) for r in runs if "differences" in r for d in r["differences"].values() for v in d[:2]]
+        deg = [abs(d[2]) for r in runs if "differences" in r for d in r["differences"].values()]
+        out["mean_abs_mm"] = _mean(mm)
+        out["mean_abs_deg"] = _mean(deg)
+        out["taught_alignment"] = {k: [round(v, 2) for v in learned.demo_truth[k]] for k in ("knife", "fork")}
+    else:
+        for key in ("grasp_mm", "grasp_deg", "pour_mm", "pour_deg", "grasp_mm_vs_estimate", "grasp_deg_vs_estimate",
+                    "pour_mm_vs_estimate", "pour_deg_vs_estimate"):
+            out[key] = _mean([r.get(key) for r in runs])
+        total = sum(int(r.get("beads") or 0) for r in runs)
+        out["beads_in_cup_fraction"] = (sum(int(r.get("beads_in_cup") or 0) for r in runs) / total) if total else 0.0
+        out["demonstration_beads_in_cup_fraction"] = (learned.demo_truth["beads_in_cup"]
+                                                      / max(1, learned.demo_truth["beads"]))
+    return out
+
+
+def measure(args) -> dict:
+    from teachbot.hardware.vision import seed_features
+
+    setups = _setups_wanted(args)
+    known = seed_features()
+    seed = int(getattr(args, "seed", 0) or 0)
+    jobs = [("lay_out_table", setups, 7, known, seed), ("pour_liquid", setups, 8, known, seed)]
+    if getattr(args, "serial", False):
+        results = [_task_bench(*job) for job in jobs]
+    else:  # the two tasks in two processes (one simulator each): the machine has two cores
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
+            results = list(pool.map(_task_bench_job, jobs))
+    return {"lay_out_table": results[0], "pour_liquid": results[1], "vision_noise": True,
+            "setups_run": setups}
+
+
+def _task_bench_job(job) -> dict:
+    return _task_bench(*job)
+
+
+def _fmt(v, spec: str = ".2f") -> str:
+    return "n/a" if v is None else format(v, spec)
+
+
+def report(result: dict) -> str:
+    lay, pour = result["lay_out_table"], result["pour_liquid"]
+    lines = [
+        "adaptation to new setups (vision noise on; Scheme II; reference: Table 6-1 and §6.3):",
+        f"  Lay out Table: {lay['successes']}/{lay['setups']} setups succeeded          (reference 10/10; target 10/10)",
+        (f"    mean |alignment difference| {_fmt(lay['mean_abs_mm'])} mm, {_fmt(lay['mean_abs_deg'])} deg"
+        f"   (reference 4.4 mm, 1.25 deg; target <= 2 mm, <= 0.5 deg)"),
+        f"    taught alignment (knife, fork) {lay.get('taught_alignment')}",
+        (f"    flips executed {lay['executed_flips']} (target 0), mean execution {_fmt(lay['mean_execution_s'], '.1f')} s"
+        f" (demonstration {_fmt(lay['demonstration_s'], '.1f')} s)"),
+        (f"    critical-episode speed vs taught: correlation {_fmt(lay['critical_speed_correlation'])}, "
+        f"median relative error {_fmt(lay['critical_speed_relative_error'])}"),
+    ]
+    for r in lay["per_setup"] + [dict(r, setup=f"{r['setup']} (Scheme I)") for r in lay["scheme_I"]]:
+        d = r.get("differences", {})
+        lines.append(f"    setup {r['setup']}: {'ok  ' if r['success'] else 'FAIL'} knife {d.get('knife')} fork "
+                     f"{d.get('fork')} flips {r.get('executed_flips')} {r.get('problem') or ''}")
+    lines += [
+        f"  Pour Liquid: {pour['successes']}/{pour['setups']} setups succeeded            (reference 10/10; target 10/10)",
+        (f"    grasp pose vs learned {_fmt(pour['grasp_mm'])} mm, {_fmt(pour['grasp_deg'])} deg; pour pose "
+        f"{_fmt(pour['pour_mm'])} mm, {_fmt(pour['pour_deg'])} deg   (ground truth; reference < 0.26 mm, 0.05 deg)"),
+        (f"    against the vision's estimates (the reference's measure): grasp {_fmt(pour['grasp_mm_vs_estimate'])} mm, "
+        f"{_fmt(pour['grasp_deg_vs_estimate'])} deg; pour {_fmt(pour['pour_mm_vs_estimate'])} mm, "
+        f"{_fmt(pour['pour_deg_vs_estimate'])} deg"),
+        (f"    beads in the cup {pour['beads_in_cup_fraction'] * 100:.0f} %   (demonstration "
+        f"{pour['demonstration_beads_in_cup_fraction'] * 100:.0f} %; reference: some beads; target >= 80 %)"),
+        f"    flips executed {pour['executed_flips']} (reference: forearm flips in setups 7 and 10; target 0)",
+    ]
+    for r in pour["per_setup"] + [dict(r, setup=f"{r['setup']} (Scheme I)") for r in pour["scheme_I"]]:
+        lines.append(f"    setup {r['setup']}: {'ok  ' if r['success'] else 'FAIL'} beads {r.get('beads_in_cup')}"
+                     f" grasp {r.get('grasp_mm')} mm pour {r.get('pour_mm')} mm flips {r.get('executed_flips')} "
+                     f"{r.get('problem') or ''}")
+    return "\n".join(lines)

@@ -1,0 +1,691 @@
+"""The Task-Performing Agent (§4.2.6): executes an adapted task path on the simulated arm.
+
+A workcell controller, like the Teleoperation Agent: once per control period it asks the
+progress-driven :class:`~teachbot.learning.adaptation.PathFollower` for the next pose,
+turns it into joints (closed-form IK nearest to the joints it commanded last) and commands
+them through the arm, whose safety unit checks every configuration before it is sent.
+
+Before a run, :meth:`TaskPerformer.check` examines every path point: IK along the whole
+path from the start joints, always the solution nearest to the previous one (branch
+continuity). A point without a safe solution is unreachable; a step between neighbouring
+points that would turn a joint (the forearm roll and wrist roll, q4 and q6, or the elbow)
+by more than ``flip_threshold`` is a flip. Critical episodes are planned first — from every
+IK solution at their start, the first one that follows the whole episode continuously —
+and the non-critical stretches in between are re-planned where needed: the good ends
+(forward from the previous anchor, backward from the next one) are joined by joint-space
+interpolation, each configuration checked by the safety unit. An unreachable or
+discontinuous critical episode (or engagement pose) makes the check fail and names the
+engagement, so the dialogue can ask the teacher to move that object.
+
+At an engagement the follower stands still: "close"/"open" set the gripper and wait for
+the fingers to settle; "pour" starts the pour skill (position held at the pour pose,
+orientation rolled by the skill), holds the full angle as long as the demonstration did,
+stops, waits until the skill has turned back, then skips the path to where the
+demonstrated pour had turned back. A run is recorded as a ``teachbot-demonstration/1``
+record with the progress s(t) per sample.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from teachbot.hardware import kinematics as kin
+from teachbot.hardware.arm import SimulatedArm
+from teachbot.hardware.interfaces import GripperState, Verdict
+from teachbot.hardware.pour import PourSkill
+from teachbot.learning.adaptation import FollowerSettings, PathFollower, TaskPath
+
+DEMONSTRATION_FORMAT = "teachbot-demonstration/1"
+#: joints whose jump between neighbouring path points counts as a flip: elbow, forearm roll, wrist roll
+FLIP_JOINTS = (2, 3, 5)
+
+
+@dataclass(frozen=True)
+class SkillAction:
+    """A primitive skill at a path index: the hand acts when the follower stands there."""
+
+    index: int
+    kind: str  # "close" | "open" | "pour"
+    direction: str = "right"
+    hold_s: float = 0.0  # pour: demonstrated time from the pour command to "stop pouring"
+    resume_index: int | None = None  # pour: path index where the demonstrated pour had turned back
+
+
+@dataclass(frozen=True)
+class PerformerEvent:
+    kind: str  # "primitive", "skill", "finished", "refused", "stopped"
+    t: float
+    index: int
+    text: str = ""
+
+
+@dataclass
+class Reachability:
+    ok: bool
+    unreachable_critical: list[int]  # engagement numbers k (0-based, as in TaskPath.engagements)
+    replanned: list[tuple[int, int]]  # path index ranges [a, b] followed in joint space
+    joints: np.ndarray  # (n, 6) planned joints per path point (nan where unreachable)
+    flips: int  # flips found along the path as generated (before re-planning)
+    reasons: list[str] = field(default_factory=list)
+    joint_mode: np.ndarray | None = None  # bool per path point: commanded from ``joints``
+
+
+def _jump(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(np.abs(np.asarray(a)[list(FLIP_JOINTS)] - np.asarray(b)[list(FLIP_JOINTS)])))
+
+
+def count_flips(joints: np.ndarray, poses: np.ndarray | None = None, window: int = 100,
+                joint_turn: float = math.radians(135.0), tool_turn: float = math.radians(45.0)) -> int:
+    """Flips in an executed joint trajectory: within ``window`` samples the forearm roll or wrist
+    roll turns by more than ``joint_turn`` while the tool turns by less than ``tool_turn``
+    (the arm reconfigures instead of moving the tool). Each flip is counted once."""
+    q = np.asarray(joints, float)
+    n = len(q)
+    if n < 2:
+        return 0
+    roll = [3, 5]  # forearm and wrist roll: the elbow turns legitimately as the reach changes
+    rots = Rotation.from_quat(np.asarray(poses, float)[:, 3:7]) if poses is not None else None
+    flips, i = 0, 0
+    while i < n - 1:
+        hi = min(n, i + window + 1)
+        turn = np.max(np.abs(q[i + 1:hi][:, roll] - q[i, roll]), axis=1)
+        over = np.flatnonzero(turn > joint_turn)
+        if len(over):
+            k = i + 1 + int(over[0])
+            tool = (rots[i].inv() * rots[k]).magnitude() if rots is not None else 0.0
+            if tool < tool_turn:
+                flips += 1
+                i = k
+                continue
+        i += max(1, window // 4)
+    return flips
+
+
+class TaskPerformer:
+    """Executes a TaskPath on the SimulatedArm in simulated time (a workcell controller)."""
+
+    NAME = "performer"
+
+    def __init__(self, arm: SimulatedArm, pour: PourSkill | None = None, rate_hz: float = 50.0,
+                 flip_threshold: float = 0.35) -> None:
+        self.arm = arm
+        self.workcell = arm.workcell
+        self.pour = pour or PourSkill()
+        self.rate_hz = float(rate_hz)
+        self.flip_threshold = float(flip_threshold)
+        self.settle_s = (0.3, 0.8)  # the fingers settle in this time window
+        self.departure_m = 0.06  # departures are followed as taught until this far from the engagement
+        self.follower: PathFollower | None = None
+        self.running = False
+        self.paused = False
+        self.path: TaskPath | None = None
+        self.reachability: Reachability | None = None
+        self.path_version = 0
+        self.applied_version = -1
+        self.applied_at: float | None = None
+        self.objects: list[dict[str, Any]] = []
+        self.executed_flips = 0
+        self.refusals: list[str] = []
+        #: the measured tool pose when the hand began to act at each engagement (path index)
+        self.engaged_poses: dict[int, tuple[float, ...]] = {}
+        self._events: list[PerformerEvent] = []
+        self._skills: dict[int, SkillAction] = {}
+        self._primitives: list[tuple[int, str]] = []
+        self._announced = 0
+        self._action: dict[str, Any] | None = None
+        self._q_last: np.ndarray | None = None
+        self._record: dict[str, Any] | None = None
+        self._t0 = 0.0
+        self._next_sample = 0.0
+        self._joint_log: list[np.ndarray] = []
+        self._pose_log: list[tuple[float, ...]] = []
+        self._misses = 0
+        self.workcell.add_controller(self._control, first=True)
+
+    # ------------------------------------------------------------------ reachability
+
+    def _solve(self, pose, near: np.ndarray) -> np.ndarray | None:
+        for solution in kin.inverse_kinematics_all(pose, near):
+            if self.arm.safety.check(solution.joints):
+                return np.asarray(solution.joints)
+        return None
+
+    def _propagate(self, poses: np.ndarray, q0: np.ndarray) -> tuple[np.ndarray, int]:
+        """IK along ``poses`` nearest to the previous solution from ``q0``; returns the joints and
+        the first bad index (unreachable or a flip), len(poses) if none."""
+        out = np.full((len(poses), 6), np.nan)
+        prev = np.asarray(q0, float)
+        for i, pose in enumerate(poses):
+            q = self._solve(pose, prev)
+            if q is None or _jump(q, prev) > self.flip_threshold:
+                return out, i
+            out[i] = q
+            prev = q
+        return out, len(poses)
+
+    def _interpolation_safe(self, qa: np.ndarray, qb: np.ndarray, samples: int) -> bool:
+        steps = max(2, samples, int(np.max(np.abs(qb - qa)) / 0.02) + 2)
+        for a in np.linspace(0.0, 1.0, steps):
+            if not self.arm.safety.check(tuple(qa + a * (qb - qa))):
+                return False
+        return True
+
+    def _via(self, poses: np.ndarray, q_lo: np.ndarray, q_hi: np.ndarray) -> np.ndarray | None:
+        """A configuration for the middle of a re-planned stretch, raised to its highest point."""
+        mid = poses[len(poses) // 2].copy()
+        mid[2] = float(np.max(poses[:, 2])) + 0.02
+        q = self._solve(mid, 0.5 * (q_lo + q_hi))
+        if q is None or _jump(q, 0.5 * (q_lo + q_hi)) > math.pi / 2:
+            return None
+        return q
+
+    def check(self, path: TaskPath, start_joints=None, skills: Sequence[SkillAction] = ()) -> Reachability:
+        """Examine (and where needed re-plan) the whole path before it is performed."""
+        n = path.n
+        poses = np.hstack([path.positions, path.quaternions])
+        q_start = np.asarray(start_joints if start_joints is not None else self.arm.commanded_joints(), float)
+        joints = np.full((n, 6), np.nan)
+        joint_mode = np.zeros(n, dtype=bool)
+        reasons: list[str] = []
+        bad_critical: list[int] = []
+        replanned: list[tuple[int, int]] = []
+        # samples a pour skill covers are not followed: the skill's own roll is checked instead
+        covered = np.zeros(n, dtype=bool)
+        for sk in skills:
+            if sk.kind == "pour" and sk.resume_index is not None and sk.resume_index > sk.index + 1:
+                covered[sk.index + 1:sk.resume_index] = True
+        critical = np.asarray(path.critical, bool) & ~covered
+        for h in path.engagements:
+            if 0 <= h < n:
+                critical[h] = True
+        truly_critical = critical.copy()
+        # the first part of each departure (until the tool is ``departure_m`` from where the hand
+        # acted) is followed as taught too: a joint-space detour there would drag the fingers
+        # over what they just released or grasped
+        for h in path.engagements:
+            if not 0 <= h < n - 1:
+                continue
+            far = np.flatnonzero(np.linalg.norm(path.positions[h + 1:] - path.positions[h], axis=1) >= self.departure_m)
+            end = h + 1 + (int(far[0]) if len(far) else n - h - 2)
+            critical[h + 1:end + 1] |= ~covered[h + 1:end + 1]
+        # flips along the path as generated, for the report
+        raw, flips, prev = np.full((n, 6), np.nan), 0, q_start
+        for i in range(n):
+            if covered[i]:
+                continue
+            q = self._solve(poses[i], prev)
+            if q is None:
+                continue
+            if _jump(q, prev) > self.flip_threshold:
+                flips += 1
+            raw[i], prev = q, q
+        # 1. critical runs first
+        runs: list[tuple[int, int]] = []
+        i = 0
+        while i < n:
+            if critical[i]:
+                j = i
+                while j + 1 < n and critical[j + 1]:
+                    j += 1
+                runs.append((i, j))
+                i = j + 1
+            else:
+                i += 1
+        used_runs: list[tuple[int, int]] = []
+        for b, e in runs:
+            ref = raw[b] if np.all(np.isfinite(raw[b])) else (raw[b - 1] if b > 0 and np.all(np.isfinite(raw[b - 1])) else q_start)
+            candidates = kin.inverse_kinematics_all(poses[b], ref)
+            done = False
+            true_idx = np.flatnonzero(truly_critical[b:e + 1])
+            ends = [e] + ([b + int(true_idx[-1])] if len(true_idx) and b + int(true_idx[-1]) < e else [])
+            for end in ends:  # with its departure, else the critical part alone
+                for sol in candidates:
+                    if not self.arm.safety.check(sol.joints):
+                        continue
+                    seg, bad = self._propagate(poses[b:end + 1], np.asarray(sol.joints))
+                    if bad == end + 1 - b:
+                        joints[b:end + 1] = seg
+                        done = True
+                        used_runs.append((b, end))
+                        break
+                if done:
+                    break
+            if not done and not truly_critical[b:e + 1].any():
+                continue  # only a departure: re-planned with the stretch it belongs to
+            if not done:
+                k = int(path.segment[b]) if b < len(path.segment) else 0
+                k = min(k, len(path.engagements) - 1)
+                if k not in bad_critical:
+                    bad_critical.append(k)
+                reasons.append(f"the critical stretch {b}..{e} of engagement {k} cannot be followed")
+        # 2. the stretches in between, from anchor to anchor
+        ok_runs = used_runs
+        gaps = []
+        prev_end, prev_q = -1, q_start
+        for b, e in ok_runs + [(n, n)]:
+            gaps.append((prev_end + 1, b - 1, prev_q, joints[b] if b < n else None))
+            if b < n:
+                prev_end, prev_q = e, joints[e]
+        for a, z, qa, qb in gaps:
+            if a > z:
+                if qb is not None and a < n and _jump(qa, qb) > self.flip_threshold:
+                    # two anchors meet without a stretch between: cannot join in joint space
+                    reasons.append(f"no room to join the configurations before sample {a}")
+                continue
+            idx = np.arange(a, z + 1)
+            follow_idx = idx[~covered[idx]]
+            fw, bad = self._propagate(poses[follow_idx], qa)
+            if qb is None and bad == len(follow_idx):
+                joints[follow_idx] = fw
+                continue
+            if qb is not None and bad == len(follow_idx) and _jump(fw[-1] if len(fw) else qa, qb) <= self.flip_threshold:
+                joints[follow_idx] = fw
+                continue
+            if qb is None:
+                # the tail: keep what can be followed, then hold the last good configuration
+                good = bad
+                joints[follow_idx[:good]] = fw[:good]
+                last = fw[good - 1] if good else qa
+                joints[follow_idx[good:]] = last
+                joint_mode[follow_idx[good:]] = True
+                replanned.append((int(follow_idx[good]), int(follow_idx[-1])))
+                continue
+            bw_poses = poses[follow_idx][::-1]
+            bw, bad_b = self._propagate(bw_poses, qb)
+            bw = bw[::-1]
+            m = len(follow_idx)
+            f_good = bad  # fw valid on [0, f_good)
+            b_good = m - bad_b  # bw valid on [b_good, m)
+            # a join where the two agree, else joint-space interpolation across the bad part
+            joined = False
+            if b_good < f_good:
+                d = [np.max(np.abs(fw[k] - bw[k])) for k in range(b_good, f_good)]
+                k = b_good + int(np.argmin(d))
+                if min(d) <= self.flip_threshold / 2:
+                    joints[follow_idx[:k]] = fw[:k]
+                    joints[follow_idx[k:]] = bw[k:]
+                    joined = True
+            if joined:
+                continue
+            lo = max(0, min(f_good, m) - 1)
+            hi = min(m - 1, max(b_good, lo + 1))
+            if f_good >= b_good:  # overlap without agreement: interpolate around the middle
+                mid = (b_good + f_good) // 2
+                lo, hi = max(0, mid - 25), min(m - 1, mid + 25)
+            q_lo = fw[lo] if lo < f_good else qa
+            q_hi = bw[hi] if hi >= b_good else qb
+            if not (np.all(np.isfinite(q_lo)) and np.all(np.isfinite(q_hi))):
+                q_lo, q_hi, lo, hi = qa, qb, 0, m - 1
+            span = max(1, hi - lo)
+            via = self._via(poses[follow_idx[lo:hi + 1]], q_lo, q_hi) if span >= 4 else None
+            half = span // 2 or 1
+            if via is not None and self._interpolation_safe(q_lo, via, half) and self._interpolation_safe(via, q_hi, half):
+                # through the stretch's middle, lifted to its highest point: the joint-space
+                # detour does not sweep lower than the path it replaces
+                path_q = [q_lo + (k / half) * (via - q_lo) for k in range(half + 1)]
+                path_q += [via + (k / (span - half)) * (q_hi - via) for k in range(1, span - half + 1)]
+            elif self._interpolation_safe(q_lo, q_hi, span):
+                path_q = [q_lo + (k / span) * (q_hi - q_lo) for k in range(span + 1)]
+            else:
+                # via the start configuration (known to be safe) when the straight joint line is not
+                half = span // 2 or 1
+                if not (self._interpolation_safe(q_lo, q_start, half) and self._interpolation_safe(q_start, q_hi, half)):
+                    reasons.append(f"the stretch {follow_idx[lo]}..{follow_idx[hi]} cannot be re-planned safely")
+                    k = min(int(path.segment[follow_idx[hi]]), len(path.engagements) - 1)
+                    if k not in bad_critical:
+                        bad_critical.append(k)
+                    continue
+                path_q = [q_lo + (k / half) * (q_start - q_lo) for k in range(half + 1)]
+                path_q += [q_start + (k / (span - half)) * (q_hi - q_start) for k in range(1, span - half + 1)]
+            if lo > 0:
+                joints[follow_idx[:lo]] = fw[:lo]
+            joints[follow_idx[lo:hi + 1]] = np.asarray(path_q)
+            joint_mode[follow_idx[lo:hi + 1]] = True
+            if hi + 1 < m:
+                joints[follow_idx[hi + 1:]] = bw[hi + 1:]
+            replanned.append((int(follow_idx[lo]), int(follow_idx[hi])))
+        # the pour skill's roll at the pour pose, in the direction and to the angle the skill turns
+        for sk in skills:
+            if sk.kind != "pour" or not (0 <= sk.index < n) or not np.all(np.isfinite(joints[sk.index])):
+                continue
+            base = Rotation.from_quat(poses[sk.index][3:])
+            sign = PourSkill.sign_of(sk.direction)
+            prev = joints[sk.index]
+            for ang in np.linspace(0.0, self.pour.angle_target, 40):
+                rot = base * Rotation.from_rotvec([sign * ang, 0.0, 0.0])
+                q = self._solve((*poses[sk.index][:3], *rot.as_quat()), prev)
+                if q is None or _jump(q, prev) > self.flip_threshold:
+                    k = path.engagements.index(sk.index) if sk.index in path.engagements else 0
+                    if k not in bad_critical:
+                        bad_critical.append(k)
+                    reasons.append(f"the pour at sample {sk.index} cannot roll to its full angle")
+                    break
+                prev = q
+        for i in np.flatnonzero(covered):
+            if not np.all(np.isfinite(joints[i])):
+                joints[i] = joints[max(0, i - 1)]
+        result = Reachability(ok=not bad_critical and not any("cannot" in r or "no room" in r for r in reasons),
+                              unreachable_critical=sorted(bad_critical), replanned=replanned, joints=joints,
+                              flips=flips, reasons=reasons, joint_mode=joint_mode)
+        return result
+
+    # ------------------------------------------------------------------ commands
+
+    def set_objects(self, objects: Sequence[Any]) -> None:
+        """The objects the exploration found (for the run's record)."""
+        self.objects = [o.to_record() if hasattr(o, "to_record") else dict(o) for o in objects]
+
+    def start(self, path: TaskPath, skills: Sequence[SkillAction] = (), primitives: Sequence[tuple[int, str]] = (),
+              settings: FollowerSettings | None = None, reachability: Reachability | None = None) -> Verdict:
+        """Check the path and start performing it from the arm's present pose."""
+        if self.running:
+            return Verdict(False, "I am already performing a task")
+        if not self.arm.acquire(self.NAME):
+            return Verdict(False, f"the arm is busy ({self.arm.controller} controls it)")
+        start_q = np.asarray(self.arm.commanded_joints(), float)
+        reach = reachability or self.check(path, start_q, skills)
+        self.reachability = reach
+        now = self.workcell.time
+        if not reach.ok:
+            self.arm.release(self.NAME)
+            reason = "; ".join(reach.reasons) or "part of the task cannot be reached"
+            self._events.append(PerformerEvent("refused", now, 0, reason))
+            return Verdict(False, reason)
+        st = settings or FollowerSettings()
+        limits = self.arm.limits
+        st = replace(st, period_s=self.workcell.control_period,
+                     max_linear_m_s=min(st.max_linear_m_s, limits.linear_speed),
+                     max_angular_rad_s=min(st.max_angular_rad_s, limits.angular_speed))
+        self.path = path
+        self.follower = PathFollower(path, self.arm.commanded_pose(), st)
+        self._skills = {int(s.index): s for s in skills}
+        self._primitives = sorted((int(i), str(name)) for i, name in primitives)
+        self._announced = 0
+        self._action = None
+        self._q_last = start_q
+        self._misses = 0
+        self.running, self.paused = True, False
+        self.executed_flips = 0
+        self.refusals = []
+        self.engaged_poses = {}
+        self._joint_log, self._pose_log = [], []
+        self.pour.stop()
+        self.pour.angle = 0.0
+        self._t0 = now
+        self._next_sample = 0.0
+        self._record = {
+            "format": DEMONSTRATION_FORMAT,
+            "rate_hz": self.rate_hz,
+            "robot_start": list(self.arm.pose()),
+            "objects": [dict(o) for o in self.objects],
+            "samples": {"t": [], "pose": [], "gripper": []},
+            "events": [],
+            "progress": [],
+        }
+        self._announce()
+        return Verdict(True)
+
+    def pause(self) -> None:
+        if self.running and not self.paused:
+            self.paused = True
+            self.arm.halt()
+
+    def resume(self) -> None:
+        self.paused = False
+
+    def abort(self) -> None:
+        """Halt now (the arm stands still from the next control period on) and release the arm."""
+        if not self.running:
+            return
+        self._finish("stopped", "aborted")
+
+    def path_changed(self) -> None:
+        """The path's arrays were changed in place (feedback): the follower re-reads them."""
+        self.path_version += 1
+        if self.follower is not None:
+            self.follower.refresh()
+
+    def drain_events(self) -> list[PerformerEvent]:
+        out, self._events = self._events, []
+        return out
+
+    def recording(self) -> dict[str, Any] | None:
+        return self._record
+
+    @property
+    def executed_joints(self) -> np.ndarray:
+        return np.asarray(self._joint_log)
+
+    # ------------------------------------------------------------------ control period
+
+    def _finish(self, kind: str, text: str = "") -> None:
+        self.running = False
+        self.paused = False
+        self.arm.halt()
+        self.pour.stop()
+        self.pour.angle = 0.0
+        if self._joint_log:
+            self.executed_flips = count_flips(np.asarray(self._joint_log), np.asarray(self._pose_log))
+        self.arm.release(self.NAME)
+        index = self.follower.progress if self.follower is not None else 0
+        self._events.append(PerformerEvent(kind, self.workcell.time, index, text))
+
+    def _announce(self) -> None:
+        s = self.follower.progress
+        while self._announced < len(self._primitives) and self._primitives[self._announced][0] <= s:
+            index, name = self._primitives[self._announced]
+            self._events.append(PerformerEvent("primitive", self.workcell.time, index, name))
+            self._announced += 1
+
+    def _elapsed(self) -> float:
+        return self.workcell.time - self._t0
+
+    def _command(self, q: np.ndarray) -> bool:
+        verdict = self.arm.move_joints(self.NAME, tuple(float(v) for v in q))
+        if not verdict:
+            if not self.refusals or self.refusals[-1] != verdict.reason:
+                self.refusals.append(verdict.reason)
+            return False
+        self._q_last = np.asarray(q, float)
+        return True
+
+    def _command_pose(self, pose, index: int) -> None:
+        reach = self.reachability
+        if reach is not None and reach.joint_mode is not None and 0 <= index < len(reach.joint_mode) and reach.joint_mode[index]:
+            q = reach.joints[index]
+        else:
+            q = None
+            for solution in kin.inverse_kinematics_all(pose, self._q_last):
+                if self.arm.safety.check(solution.joints):
+                    q = np.asarray(solution.joints)
+                    break
+            if q is not None and _jump(q, self._q_last) > self.flip_threshold and reach is not None:
+                planned = reach.joints[index] if 0 <= index < len(reach.joints) else None
+                if planned is not None and np.all(np.isfinite(planned)):
+                    q = planned  # the plan's configuration, approached in joint space
+        if q is None:
+            self._misses += 1
+            if self._misses > int(1.0 / self.workcell.control_period):
+                self._finish("refused", "the arm cannot reach the task path here")
+            return
+        self._misses = 0
+        self._command(q)
+
+    def _control(self, _t: float) -> None:
+        if not self.running:
+            return
+        if self.arm.controller != self.NAME:
+            self._finish("stopped", "the control right was taken")
+            return
+        self.applied_version = self.path_version
+        self.applied_at = self.workcell.time
+        if self.paused:
+            self._record_sample()
+            return
+        f = self.follower
+        if self._action is None and f.waiting_at is not None:
+            self._begin_action(f.waiting_at)
+        if self._action is not None:
+            self._run_action()
+        elif f.finished:
+            if not self.arm.moving:
+                self._record_sample()
+                self._finish("finished")
+                return
+        else:
+            pose = f.step()
+            self._announce()
+            self._command_pose(pose, f.progress)
+            if f.waiting_at is not None:
+                pass  # the hand acts from the next period on
+        self._record_sample()
+
+    def _begin_action(self, index: int) -> None:
+        skill = self._skills.get(index)
+        now = self.workcell.time
+        if skill is None:
+            self.follower.proceed()
+            return
+        self._events.append(PerformerEvent("skill", now, index, skill.kind))
+        self.engaged_poses[index] = tuple(self.arm.pose())
+        self._action = {"skill": skill, "t0": now, "phase": "start", "fingers": None, "still": 0}
+        if skill.kind in ("close", "open"):
+            state = GripperState.CLOSED if skill.kind == "close" else GripperState.OPEN
+            self.arm.set_gripper(self.NAME, state)
+        elif skill.kind == "pour":
+            pose = self.follower.pose
+            self._action["pose"] = pose
+            self.pour.start(skill.direction, Rotation.from_quat(pose[3:]))
+            word = "right" if self.pour.direction > 0 else "left"
+            self._add_event("command", f"start to pour to {word}")
+
+    def _run_action(self) -> None:
+        act = self._action
+        skill: SkillAction = act["skill"]
+        now = self.workcell.time
+        dt = self.workcell.control_period
+        f = self.follower
+        if skill.kind in ("close", "open"):
+            fingers = self.workcell.finger_positions()
+            if act["fingers"] is not None and float(np.max(np.abs(fingers - act["fingers"]))) < 2e-4:
+                act["still"] += 1
+            else:
+                act["still"] = 0
+            act["fingers"] = fingers
+            waited = now - act["t0"]
+            lo, hi = self.settle_s
+            if (waited >= lo and act["still"] >= 3) or waited >= hi:
+                self._action = None
+                f.proceed()
+            return
+        # pour: hold the position, roll as the skill says
+        self.pour.update(dt)
+        pose = act["pose"]
+        rot = self.pour.orientation(Rotation.from_quat(pose[3:]))
+        self._command_pose((*pose[:3], *rot.as_quat()), -1)
+        if act["phase"] == "start" and self.pour.holding and now - act["t0"] >= skill.hold_s:
+            self.pour.stop()
+            self._add_event("command", "stop pouring")
+            act["phase"] = "back"
+        elif act["phase"] == "back" and not self.pour.active:
+            self._action = None
+            if skill.resume_index is not None:
+                f.skip_to(skill.resume_index)
+            f.proceed()
+
+    def _add_event(self, kind: str, text: str) -> None:
+        if self._record is not None:
+            self._record["events"].append({"t": round(self._elapsed(), 4), "kind": kind, "text": text})
+
+    def _record_sample(self) -> None:
+        q = np.asarray(self.arm.joints())
+        pose = self.arm.forward_kinematics(q)
+        self._joint_log.append(q)
+        self._pose_log.append(pose)
+        now = self._elapsed()
+        if self._record is None or now + 1e-9 < self._next_sample:
+            return
+        samples = self._record["samples"]
+        samples["t"].append(round(now, 4))
+        samples["pose"].append([round(v, 6) for v in pose])
+        samples["gripper"].append(1 if self.arm.gripper == GripperState.CLOSED else 0)
+        self._record["progress"].append(int(self.follower.progress) if self.follower is not None else 0)
+        self._next_sample += 1.0 / self.rate_hz
+
+
+# --------------------------------------------------------------------------- from a learning result
+
+
+def path_index(path: TaskPath, sample: int) -> int:
+    """The first path point that came from Γ_W sample ``sample`` (or the next later one)."""
+    source = np.asarray(path.source)
+    hits = np.flatnonzero(source >= sample)
+    return int(hits[0]) if len(hits) else path.n - 1
+
+
+def skills_from_learning(result, path: TaskPath) -> list[SkillAction]:
+    """The primitive skills of a LearningResult as SkillActions on ``path`` (pour timing from the
+    demonstration: the command, "stop pouring", and where the recorded roll had turned back)."""
+    demo = result.demo
+    out: list[SkillAction] = []
+    gen = result.generalization
+    times = np.asarray(gen.t, float)
+    quats = np.asarray(gen.quaternions, float)
+    events = list(getattr(demo, "events", []) or [])
+    for sk in result.skills:
+        kind = {"close hand": "close", "open hand": "open", "pour": "pour"}.get(sk.skill)
+        if kind is None:
+            continue
+        index = path_index(path, sk.index)
+        if kind != "pour":
+            out.append(SkillAction(index, kind))
+            continue
+        direction = "right"
+        stop_t = None
+        for ev in events:
+            text = (ev.text if hasattr(ev, "text") else ev.get("text", "")).lower()
+            t = float(ev.t if hasattr(ev, "t") else ev.get("t", 0.0))
+            if text.startswith("start to pour") and abs(t - sk.t) < 1.0:
+                direction = "left" if text.endswith("left") else "right"
+            if text.startswith("stop pour") and t > sk.t and stop_t is None:
+                stop_t = t
+        hold = (stop_t - sk.t) if stop_t is not None else PourSkill().angle_target / PourSkill().speed + 2.0
+        # where the recorded roll had come back: after "stop pouring", the orientation nearest the start's
+        base = Rotation.from_quat(quats[sk.index])
+        lo = int(np.searchsorted(times, stop_t if stop_t is not None else sk.t + hold))
+        resume = None
+        if lo < len(times):
+            ang = (base.inv() * Rotation.from_quat(quats[lo:])).magnitude()
+            back = np.flatnonzero(ang < math.radians(2.0))
+            resume = lo + int(back[0]) if len(back) else lo + int(np.argmin(ang))
+        out.append(SkillAction(index, "pour", direction, float(hold),
+                               path_index(path, resume) if resume is not None else None))
+    return out
+
+
+def primitives_from_learning(result, path: TaskPath) -> list[tuple[int, str]]:
+    """(path index, name) where each primitive subtask starts."""
+    times = np.asarray(result.generalization.t, float)
+    out = []
+    for span in result.spans:
+        sample = int(np.searchsorted(times, span.start - 1e-9))
+        out.append((path_index(path, sample), span.primitive))
+    return out
+
+
+__all__ = [
+    "PerformerEvent",
+    "Reachability",
+    "SkillAction",
+    "TaskPerformer",
+    "count_flips",
+    "path_index",
+    "primitives_from_learning",
+    "skills_from_learning",
+]

@@ -1,0 +1,140 @@
+"""The Task-Performing Agent on the real simulator, headless: a learned pick-and-place
+performed in a new setup, reachability refusals, flips, abort within one period."""
+
+import json
+
+import numpy as np
+import pytest
+
+from teachbot.bench import adaptation as bench
+from teachbot.commands.learn import load_task
+from teachbot.hardware.models import PLACEMAT_SIZE
+from teachbot.hardware.performer import (
+    TaskPerformer,
+    count_flips,
+    primitives_from_learning,
+    skills_from_learning,
+)
+from teachbot.hardware.scene import load_scene
+from teachbot.hardware.simulation import Simulation
+from teachbot.hardware.vision import seed_features
+from teachbot.learning.adaptation import FollowerSettings, adapt_learned
+
+KNIFE_TASK = {"format": "teachbot-task/1", "name": "lay out knife", "children": [
+    {"name": "pick up knife", "hand_actions": ["close"]},
+    {"name": "place knife onto placemat", "hand_actions": ["open"]}]}
+
+
+@pytest.fixture(scope="module")
+def taught(tmp_path_factory):
+    path = tmp_path_factory.mktemp("task") / "lay_out_knife.json"
+    path.write_text(json.dumps(KNIFE_TASK))
+    sim = Simulation.start("lay_out_table_demo", beads=0, vision_noise=False)
+    known = seed_features()
+    learned = bench.learn_demonstration(sim, "lay_out_table", known, load_task(str(path)), items=("knife",))
+    performer = TaskPerformer(sim.arm)
+    yield sim, known, learned, performer
+    sim.close()
+
+
+def _setup(sim, known, learned, name):
+    sim.load(load_scene(name))
+    report = sim.vision.explore(known)
+    objects = {o.name: tuple(o.pose) for o in report.objects if o.name}
+    objects["placemat"] = bench.nearest_symmetric(objects["placemat"], bench._yaw(learned.demo_objects["placemat"]),
+                                                  np.pi)
+    path = adapt_learned(learned.result, objects, sim.arm.commanded_pose())
+    sim.last_report = report
+    return path, skills_from_learning(learned.result, path), primitives_from_learning(learned.result, path)
+
+
+@pytest.fixture(scope="module")
+def performed(taught):
+    sim, known, learned, performer = taught
+    path, skills, prims = _setup(sim, known, learned, "lay_out_table_setup_1")
+    performer.set_objects(sim.last_report.objects)
+    performer.drain_events()
+    assert performer.start(path, skills, prims, FollowerSettings(speed_scale=1.0))
+    events = []
+    while performer.running and sim.time < 400:
+        sim.workcell.step_period()
+        events += performer.drain_events()
+    sim.advance(0.5)
+    knife = sim.workcell.object_pose(sim.workcell.body("knife"))
+    mat = sim.workcell.object_pose(sim.workcell.body("placemat"))
+    return {"path": path, "skills": skills, "prims": prims, "events": events, "knife": knife, "mat": mat,
+            "record": performer.recording(), "flips": performer.executed_flips,
+            "joints": performer.executed_joints, "refusals": list(performer.refusals)}
+
+
+def test_the_learned_task_places_the_knife_on_the_moved_placemat(taught, performed):
+    sim = taught[0]
+    local = bench.relative(performed["mat"], performed["knife"])
+    assert abs(local[0]) < PLACEMAT_SIZE[0] / 2 and abs(local[1]) < PLACEMAT_SIZE[1] / 2
+    assert local[2] == pytest.approx(PLACEMAT_SIZE[2], abs=0.004)  # resting on it
+    kinds = [e.kind for e in performed["events"]]
+    assert kinds[-1] == "finished" and "refused" not in kinds and "stopped" not in kinds
+    assert [e.text for e in performed["events"] if e.kind == "skill"] == ["close", "open"]
+    assert [e.text for e in performed["events"] if e.kind == "primitive"] == ["pick up knife",
+                                                                              "place knife onto placemat"]
+    assert sim.arm.violations == [] and performed["refusals"] == []
+    assert sim.arm.controller is None  # the control right was returned
+
+
+def test_no_flips_in_the_executed_joints(performed):
+    assert performed["flips"] == 0
+    assert count_flips(performed["joints"]) == 0
+    # the counter does see a forearm turning half round while the tool stays put
+    q = np.zeros((60, 6))
+    q[:, 3] = np.linspace(0, np.pi, 60)
+    q[:, 5] = -np.linspace(0, np.pi, 60)
+    assert count_flips(q) == 1
+
+
+def test_the_run_is_recorded_as_a_demonstration(performed):
+    rec = performed["record"]
+    assert rec["format"] == "teachbot-demonstration/1" and rec["rate_hz"] == 50.0
+    n = len(rec["samples"]["t"])
+    assert n == len(rec["samples"]["pose"]) == len(rec["samples"]["gripper"]) == len(rec["progress"]) > 100
+    assert np.allclose(np.diff(rec["samples"]["t"]), 0.02, atol=1e-3)
+    assert np.all(np.diff(rec["progress"]) >= 0) and rec["progress"][-1] == performed["path"].n - 1
+    grip = rec["samples"]["gripper"]
+    assert grip[0] == 0 and 1 in grip and grip[-1] == 0
+    assert {o["name"] for o in rec["objects"]} >= {"knife", "placemat"}
+
+
+def test_an_unreachable_critical_episode_is_refused_with_its_engagement(taught):
+    sim, _, learned, performer = taught
+    sim.load(load_scene("lay_out_table_demo"))
+    objects = dict(learned.demo_objects)
+    k = objects["knife"]
+    objects["knife"] = (k[0] + 0.30, k[1] + 0.10, *k[2:])  # beyond the arm's reach
+    path = adapt_learned(learned.result, objects, sim.arm.commanded_pose())
+    skills = skills_from_learning(learned.result, path)
+    reach = performer.check(path, sim.arm.commanded_joints(), skills)
+    assert not reach.ok and reach.unreachable_critical == [0]  # the knife's grasp
+    performer.drain_events()
+    verdict = performer.start(path, skills, [], FollowerSettings())
+    assert not verdict
+    assert [e.kind for e in performer.drain_events()] == ["refused"]
+    assert sim.arm.controller is None and not performer.running
+
+
+def test_abort_stops_within_one_control_period(taught):
+    sim, known, learned, performer = taught
+    path, skills, prims = _setup(sim, known, learned, "lay_out_table_setup_1")
+    assert performer.start(path, skills, prims, FollowerSettings())
+    for _ in range(60):
+        sim.workcell.step_period()
+    assert performer.running and performer.follower.progress > 0
+    performer.abort()
+    sim.workcell.step_period()  # the period already commanded ends
+    held = np.array(sim.arm.commanded_joints())
+    first = np.array(sim.arm.joints())
+    for _ in range(25):
+        sim.workcell.step_period()
+    assert np.array(sim.arm.commanded_joints()) == pytest.approx(held, abs=1e-12)
+    assert np.array(sim.arm.joints()) == pytest.approx(first, abs=2e-3)
+    assert not performer.running and sim.arm.controller is None
+    assert performer.drain_events()[-1].kind == "stopped"
+    assert sim.arm.violations == []
