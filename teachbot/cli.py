@@ -94,6 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("bench", "run a benchmark and print what it measured beside the reference's figure")
     p.add_argument("name", choices=BENCH_NAMES, metavar="NAME", help=", ".join(BENCH_NAMES))
+    p.add_argument("--setups", metavar="LIST", help="adaptation: only these setups, e.g. 1,3,7 (default: all ten)")
+    p.add_argument("--quick", action="store_true", help="adaptation: one setup per task")
     return parser
 
 

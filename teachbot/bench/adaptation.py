@@ -481,7 +481,17 @@ def _setups_wanted(args) -> list[int]:
     if getattr(args, "quick", False):
         return [QUICK_SETUP]
     if chosen:
-        return [int(v) for v in str(chosen).replace(",", " ").split()] if not isinstance(chosen, list) else list(chosen)
+        if isinstance(chosen, list):
+            return list(chosen)
+        from teachbot.errors import TeachbotError
+
+        try:
+            wanted = [int(v) for v in str(chosen).replace(",", " ").split()]
+        except ValueError:
+            wanted = []
+        if not wanted or any(not 1 <= v <= 10 for v in wanted):
+            raise TeachbotError(f"--setups takes setup numbers from 1 to 10, such as 1,3,7 (not '{chosen}').")
+        return wanted
     return list(range(1, 11))
 
 
