@@ -176,7 +176,7 @@ def _frame_pose(frame: FrameTrajectory, objects: Mapping, names: Sequence[str | 
     raise MissingObjectError(name or f"object {idx}")
 
 
-def _pairs(gen: GeneralizedTrajectory, engagement_samples: Sequence[int] | None):
+def frame_pairs(gen: GeneralizedTrajectory, engagement_samples: Sequence[int] | None):
     """(BlendingIndices, object frame, object-oriented frame) per blended engagement, in order."""
     if engagement_samples is not None:
         by_h = {}
@@ -223,7 +223,7 @@ def adapt(gen: GeneralizedTrajectory, objects: Mapping, robot_pose, *, names: Se
     if not gen.indices:
         raise AdaptationError("the learned task engages no object, so there is nothing to adapt.")
     y = _as_pose(robot_pose)
-    pairs = _pairs(gen, engagement_samples)
+    pairs = frame_pairs(gen, engagement_samples)
     n = len(gen.t)
     world_p = np.asarray(gen.positions, dtype=float)
     world_r = Rotation.from_quat(gen.quaternions)

@@ -37,7 +37,14 @@ from dataclasses import fields, replace
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from teachbot.learning.adaptation import AdaptationError, TaskPath, adapt, oriented_frame, taught_speeds
+from teachbot.learning.adaptation import (
+    AdaptationError,
+    TaskPath,
+    adapt,
+    frame_pairs,
+    oriented_frame,
+    taught_speeds,
+)
 from teachbot.learning.generalization import (
     Blending,
     BlendingIndices,
@@ -65,25 +72,6 @@ def _full_blending(gen: GeneralizedTrajectory) -> Blending:
     return blending_weights(cumulative_distance(np.asarray(gen.positions, dtype=float)), gen.indices)
 
 
-def _frame_pairs(gen: GeneralizedTrajectory, engagement_samples: Sequence[int] | None):
-    """(BlendingIndices, object frame, object-oriented frame) per blended engagement, paired
-    as ``adapt`` pairs them."""
-    if engagement_samples is not None:
-        by_h: dict[int, tuple[FrameTrajectory, FrameTrajectory]] = {}
-        for h, of, gf in zip(engagement_samples, gen.object_frames, gen.oriented_frames):
-            by_h.setdefault(int(h), (of, gf))
-        out = []
-        for ix in gen.indices:
-            if ix.h not in by_h:
-                raise AdaptationError(f"no frame is known for the engagement at sample {ix.h}.")
-            out.append((ix, *by_h[ix.h]))
-        return out
-    if len(gen.indices) != len(gen.object_frames) or len(gen.oriented_frames) != len(gen.object_frames):
-        raise AdaptationError("the blending indices do not pair with the object frames one to one; "
-                              "give the engagement samples.")
-    return list(zip(gen.indices, gen.object_frames, gen.oriented_frames))
-
-
 def _cut_frame(frame: FrameTrajectory, lo: int, hi: int, k: int) -> FrameTrajectory:
     return replace(frame, engagement=k, positions=np.asarray(frame.positions[lo:hi], dtype=float).copy(),
                    quaternions=np.asarray(frame.quaternions[lo:hi], dtype=float).copy())
@@ -102,7 +90,7 @@ def _slice(gen: GeneralizedTrajectory, start: int, end: int, keep_from: int,
     full = _full_blending(gen)
     lam1 = np.asarray(full.lambda1, dtype=float)[start:end].copy()
     lam2 = np.asarray(full.lambda2, dtype=float)[start:end].copy()
-    kept = [(ix, of, gf) for ix, of, gf in _frame_pairs(gen, engagement_samples) if keep_from <= ix.h < end]
+    kept = [(ix, of, gf) for ix, of, gf in frame_pairs(gen, engagement_samples) if keep_from <= ix.h < end]
     indices: list[BlendingIndices] = []
     object_frames: list[FrameTrajectory] = []
     oriented_frames: list[FrameTrajectory] = []
