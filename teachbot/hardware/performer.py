@@ -39,9 +39,9 @@ from teachbot.hardware import kinematics as kin
 from teachbot.hardware.arm import SimulatedArm
 from teachbot.hardware.interfaces import GripperState, Verdict
 from teachbot.hardware.pour import PourSkill
+from teachbot.hardware.teleoperation import empty_record
 from teachbot.learning.adaptation import FollowerSettings, PathFollower, TaskPath
 
-DEMONSTRATION_FORMAT = "teachbot-demonstration/1"
 #: joints whose jump between neighbouring path points counts as a flip: elbow, forearm roll, wrist roll
 FLIP_JOINTS = (2, 3, 5)
 
@@ -419,15 +419,7 @@ class TaskPerformer:
         self.pour.angle = 0.0
         self._t0 = now
         self._next_sample = 0.0
-        self._record = {
-            "format": DEMONSTRATION_FORMAT,
-            "rate_hz": self.rate_hz,
-            "robot_start": list(self.arm.pose()),
-            "objects": [dict(o) for o in self.objects],
-            "samples": {"t": [], "pose": [], "gripper": []},
-            "events": [],
-            "progress": [],
-        }
+        self._record = {**empty_record(self.rate_hz, self.arm.pose(), self.objects), "progress": []}
         self._announce()
         return Verdict(True)
 

@@ -153,6 +153,12 @@ def write_csv(path: str | Path, samples: Sequence[HandSample]) -> None:
             writer.writerow([f"{s.t:.4f}", *(f"{v:.6f}" for v in s.pose), int(s.grip)])
 
 
+def empty_record(rate_hz: float, robot_start, objects) -> dict[str, Any]:
+    """A ``teachbot-demonstration/1`` record with no samples yet (teleoperation, task runs)."""
+    return {"format": DEMONSTRATION_FORMAT, "rate_hz": float(rate_hz), "robot_start": list(robot_start),
+            "objects": [dict(o) for o in objects], "samples": {"t": [], "pose": [], "gripper": []}, "events": []}
+
+
 # --------------------------------------------------------------------------- mapping
 
 
@@ -236,14 +242,7 @@ class TeleoperationAgent:
             self._time_offset = self._record["samples"]["t"][-1] + 1.0 / self.rate_hz
         else:
             self._time_offset = 0.0
-            self._record = {
-                "format": DEMONSTRATION_FORMAT,
-                "rate_hz": self.rate_hz,
-                "robot_start": list(self.arm.pose()),
-                "objects": [dict(o) for o in self.objects],
-                "samples": {"t": [], "pose": [], "gripper": []},
-                "events": [],
-            }
+            self._record = empty_record(self.rate_hz, self.arm.pose(), self.objects)
         self._next_sample = self._time_offset
         return Verdict(True)
 
