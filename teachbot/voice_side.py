@@ -30,6 +30,18 @@ class VoiceSide:
         if self._speech is None or self._grammar is not grammar:
             self._speech = SpeechInput(grammar, self._recognizer, names=names)
             self._grammar = grammar
+        else:
+            # names taught since (a subtask named in the introduction is said again in later stages): the
+            # speech grammars only hear names they were given
+            known = set(self._speech.grammars.names)
+            new = [n for n in dict.fromkeys(" ".join(n.lower().split()) for n in names) if n and n not in known]
+            if new:
+                from teachbot.hardware.audio.base import AudioError
+
+                try:
+                    self._speech.learn(names=new)
+                except AudioError:  # a name with no speakable form stays typed only
+                    pass
         return self._speech
 
     def recognize_file(self, path: Path, grammar, stage: str, names: list[str]):

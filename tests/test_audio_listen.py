@@ -68,3 +68,30 @@ def test_bench_asr_keys_on_a_tiny_corpus(monkeypatch, capsys):
 
     text = report(result)
     assert "intent accuracy" in text and "95 %" in text
+    assert result["held_out"] is None  # quick: no held-out voices
+    result["held_out"] = {"voices": ["en-us@140"], "intent_accuracy": 0.9, "sentence_accuracy": 0.85,
+                          "oog_rejection": 0.95, "clips": 4,
+                          "per_condition": {"en-us@140/floor": {"n": 1, "intent_accuracy": 1.0,
+                                                                "sentence_accuracy": 1.0}}}
+    text = report(result)
+    assert "held-out voices (en-us@140" in text and "en-us@140/floor" in text
+
+
+def test_held_out_voices_are_neither_bench_nor_calibration_voices():
+    from teachbot.hardware.audio.evaluation import BENCH_VOICES, HELD_OUT_VOICES, VOICES
+
+    assert HELD_OUT_VOICES and not set(HELD_OUT_VOICES) & (set(VOICES) | set(BENCH_VOICES))
+
+
+def test_voice_side_hears_names_taught_after_it_started():
+    from teachbot.grammar import load_grammar
+    from teachbot.voice_side import VoiceSide
+
+    grammar = load_grammar()
+    side = VoiceSide()
+    speech = side._speech_for(grammar, ["pick up knife"])
+    speech.set_stage("stepwise")
+    assert speech.recognizer.accepts("the next subtask is pick up knife")
+    assert not speech.recognizer.accepts("the next subtask is grasp bottle")
+    assert side._speech_for(grammar, ["pick up knife", "Grasp  Bottle"]) is speech  # same input, names added
+    assert speech.recognizer.accepts("the next subtask is grasp bottle")

@@ -117,3 +117,18 @@ def test_garbage_loop_is_a_grammar_alternative_that_never_passes_as_text():
     assert rec.accepts("hello robot") and not rec.accepts("hello")
     assert rec.accepts(f"{GARBAGE_PREFIX}aa {GARBAGE_PREFIX}b")  # the loop is in the search graph
     assert rec.added_words[f"{GARBAGE_PREFIX}aa"] == ("AA", "garbage")
+
+
+def test_next_subtask_and_segments_take_task_names_not_bare_objects(real):
+    from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxRecognizer
+
+    rec = PocketSphinxRecognizer()
+    g = build_jsgf(["i_next_subtask", "i_assign_segment"], real.vocabulary, names=NAMES, open_names=False)
+    rec.set_grammar(g.text, "g")
+    assert rec.accepts("the next subtask is pick up knife")
+    assert rec.accepts("the last segment should belong to place knife onto placemat")
+    assert not rec.accepts("the next subtask is bottle")  # "grasp knife" was heard as "drink"
+    assert not rec.accepts("the next segment belongs to knife")
+    assert real.parse("the next subtask is pick up knife").family == "next_subtask"
+    bare = build_jsgf(["i_next_subtask"], real.vocabulary, names=(), open_names=False, always=())
+    assert sentences(bare, 50)  # no names known yet: the slot falls back to what can be said

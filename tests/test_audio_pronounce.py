@@ -63,3 +63,20 @@ def test_unusable_words_and_phones_are_clear_errors(recognizer):
         recognizer.add_word("blorp", "Q Q Q")
     with pytest.raises(AudioError, match="JSGF"):
         recognizer.set_grammar("#JSGF V1.0;\ngrammar g;\npublic <u> = hello ( robot ;\n", "broken")
+
+
+def test_variants_sit_beside_the_dictionary_and_report_the_word():
+    from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig, PocketSphinxRecognizer
+    from teachbot.hardware.audio.pronounce import VARIANTS
+
+    rec = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None))
+    assert rec.added_words["first(21)"] == (VARIANTS["first"][0], "variant")
+    assert rec.lookup("first") == "F ER S T"  # the dictionary's own comes first
+    rec.add_variants("first", [VARIANTS["first"][0], "F ER S"])  # a repeat is skipped, never re-added
+    rec.add_variants("subtask", ["S AH B T AA S K"])  # a word the dictionary lacks is added first
+    assert rec.added_words["first(22)"] == ("F ER S", "variant") and "first(23)" not in rec.added_words
+    assert rec.added_words["subtask"][1] == "teachbot" and rec.added_words["subtask(21)"][1] == "variant"
+    rec.set_grammar("#JSGF V1.0;\ngrammar t;\npublic <u> = first step | next step | the first subtask;\n", "g")
+    assert rec.accepts("first step") and rec.accepts("the first subtask")
+    plain = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None, variants={}))
+    assert "first(21)" not in plain.added_words

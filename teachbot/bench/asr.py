@@ -6,7 +6,8 @@ given a microphone-like noise floor or 20 dB SNR noise, and recognized through
 the same listener path as the microphone (endpointing with its pre-roll, the
 stage's strict grammar from ``phrases.py``, the calibrated rejection thresholds).
 The threshold's sweep (``calibrate.py``) covers these four voices and two more, so
-the figures here are not on unseen voices; ``teachbot listen`` on other voices is. Intent accuracy compares the intent parsed from the
+the figures here are not on unseen voices; the held-out voices (``evaluation.HELD_OUT_VOICES``, reported apart
+under ``held_out``) are. Intent accuracy compares the intent parsed from the
 recognized words with the intent of the sentence that was spoken (the same
 ``teachbot.grammar`` parse as typed input).
 """
@@ -28,6 +29,12 @@ def _voices():
     return BENCH_VOICES[:1] if quick else BENCH_VOICES
 
 
+def _held_out_voices():
+    from teachbot.hardware.audio.evaluation import HELD_OUT_VOICES
+
+    return () if os.environ.get("TEACHBOT_BENCH_QUICK") else HELD_OUT_VOICES
+
+
 def measure(args) -> dict:
     from teachbot.hardware.audio.evaluation import Condition, Experiment, stderr_progress
     from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE, DEFAULT_MIN_SCORE_CONTESTED
@@ -47,7 +54,39 @@ def measure(args) -> dict:
             cache[text] = exp.intent(text)
         return cache[text]
 
-    intent_ok = [intent(t.recognition.text) == expected[t.sentence] and t.recognition.text is not None for t in ins]
+    def intent_right(t) -> bool:
+        return t.recognition.text is not None and intent(t.recognition.text) == expected[t.sentence]
+
+    held_out = None
+    held = [Condition(v, n) for v in _held_out_voices() for n in ("floor", "snr20")]
+    if held:
+        stderr_progress(f"asr: held-out voices, {len(exp.sentences)} sentences x {len(held)} conditions")
+        # a fresh recognizer, so nothing of the bench clips (cepstral mean) carries over
+        h_exp = Experiment.build(min_score=DEFAULT_MIN_SCORE)
+        h_trials = h_exp.run(held, progress=stderr_progress)
+        h_ins = [t for t in h_trials if t.in_grammar]
+        h_oogs = [t for t in h_trials if not t.in_grammar]
+        rows: dict[str, dict[str, float]] = {}
+        for t in h_ins:
+            row = rows.setdefault(t.condition, {"n": 0, "intent": 0, "sentence": 0})
+            row["n"] += 1
+            row["intent"] += intent_right(t)
+            row["sentence"] += t.correct
+        for row in rows.values():
+            row["intent_accuracy"] = row.pop("intent") / row["n"]
+            row["sentence_accuracy"] = row.pop("sentence") / row["n"]
+        held_out = {
+            "voices": [f"{v.voice}@{v.rate_wpm}" for v in _held_out_voices()],
+            "intent_accuracy": sum(map(intent_right, h_ins)) / len(h_ins),
+            "sentence_accuracy": sum(t.correct for t in h_ins) / len(h_ins),
+            "oog_rejection": sum(t.recognition.text is None for t in h_oogs) / len(h_oogs),
+            "clips": len(h_trials),
+            "per_condition": rows,
+            "errors": [{"said": t.sentence, "heard": t.recognition.hypothesis, "rejected": t.recognition.rejected,
+                        "condition": t.condition} for t in h_ins if not intent_right(t)][:40],
+        }
+
+    intent_ok = [intent_right(t) for t in ins]
     sentence_ok = [t.correct for t in ins]
     per_condition: dict[str, dict[str, float]] = {}
     for t, ok_i, ok_s in zip(ins, intent_ok, sentence_ok):
@@ -84,6 +123,7 @@ def measure(args) -> dict:
         "per_condition": per_condition,
         "errors": errors[:40],
         "false_accepts": false_accepts[:40],
+        "held_out": held_out,
         "seconds": time.perf_counter() - t0,
     }
 
@@ -123,4 +163,13 @@ def report(result: dict) -> str:
     ]
     for name, row in sorted(result["per_condition"].items()):
         lines.append(f"    {name:<28} {pct(row['intent_accuracy']):>8} {pct(row['sentence_accuracy']):>8}")
+    held = result.get("held_out")
+    if held:
+        lines += [
+            f"  held-out voices ({', '.join(held['voices'])}; not used by the sweep or any tuning, {held['clips']} clips):",
+            f"    intent {pct(held['intent_accuracy'])}, sentence {pct(held['sentence_accuracy'])}, "
+            f"out-of-grammar rejection {pct(held['oog_rejection'])}",
+        ]
+        for name, row in sorted(held["per_condition"].items()):
+            lines.append(f"    {name:<28} {pct(row['intent_accuracy']):>8} {pct(row['sentence_accuracy']):>8}")
     return "\n".join(lines)

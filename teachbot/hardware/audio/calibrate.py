@@ -26,6 +26,38 @@ from teachbot.hardware.audio.evaluation import CALIBRATION_VOICES, VOICES, Condi
     sweep
 
 CALIBRATION = """
+python -m teachbot.hardware.audio.calibrate   (2026-12-14, second run, load ~5 on 2 cores; 1044 clips: the six
+voices of ``evaluation.VOICES``, noise floor and 20 dB SNR; 57 in-grammar sentences (the corpus now has "the third
+subtask is place fork onto placemat"), 30 out-of-grammar; with this session's changes: the variant "first" TH ER S T
+(``pronounce.VARIANTS``), ``topn`` 16, endpointer ratio 0.7, ``<task_name>`` for the next subtask and segments)
+
+One threshold for every hypothesis:
+ threshold  intent sentence oog rej
+      -inf   0.943    0.940   0.500
+   -0.0032   0.879    0.879   0.939
+   -0.0034   0.901    0.901   0.936
+   -0.0036   0.909    0.909   0.922
+   -0.0038   0.923    0.921   0.903
+   -0.0040   0.936    0.933   0.872
+   -0.0044   0.942    0.939   0.794
+   -0.0050   0.942    0.939   0.669
+
+Two thresholds (best pairs rejecting at least 90 %):
+ threshold  contested  intent sentence oog rej
+   -0.0040    -0.0036   0.927    0.924   0.900   <- chosen (DEFAULT_MIN_SCORE_CONTESTED was -0.0038: 0.931 / 0.889)
+   -0.0040    -0.0034   0.924    0.921   0.903
+   -0.0038    -0.0038   0.923    0.921   0.903
+
+No margin is left on the rejection (0.900 exactly): what false accepts remain score as high as correct sentences
+("what is the weather like today" -> "what can i say", "this coffee is too hot" -> "stop the robot", "how old are
+you" -> "hello robot" at -0.0022 to -0.0032), so a threshold only trades accuracy for rejection.
+
+``teachbot bench asr`` with this pair (four voices, 696 clips, load ~4): intent 0.906, rejection 0.904; on the
+held-out voices (en-us@140, en-gb-scotland@175, 348 clips, ``evaluation.HELD_OUT_VOICES``): intent 0.917,
+rejection 0.867 -- under the 90 % target on voices the sweep did not see.
+
+The first run (before this session's changes), kept for comparison:
+
 python -m teachbot.hardware.audio.calibrate   (2026-12-14, load ~3 on 2 cores; 1032 clips: the six voices of
 ``evaluation.VOICES`` (en-us@150, en-us@185, en-gb@165, en-us+f3@170, en-gb-x-rp@200, en-us-nyc@160), each with
 a -50 dBFS noise floor (``signal.MIC_FLOOR_DBFS``) and with 20 dB SNR noise; 56 in-grammar sentences

@@ -34,6 +34,7 @@ CORPUS: dict[str, tuple[str, ...]] = {
     "introduction": ("the task has three steps", "it has two subtasks", "the subtask is a primitive subtask",
                      "there is no hand action", "the involved hand actions are close hand and open hand",
                      "the first subtask is pick up knife", "the second subtask is place knife onto placemat",
+                     "the third subtask is place fork onto placemat",
                      "go to its next subtask", "go to the parent subtask", "yes it is"),
     "stepwise": ("the next subtask is grasp knife", "teleoperation system follow me", "stop following me",
                  "first step", "next step"),
@@ -43,7 +44,10 @@ CORPUS: dict[str, tuple[str, ...]] = {
     "practice": ("move more left", "move up", "turn more down", "roll right", "move faster", "move slower",
                  "go to the practice task stage"),
 }
-"""Teacher utterances of every family (reference Appendix A, utterances.md) by the stage they are said in."""
+"""Teacher utterances of every family (reference Appendix A, utterances.md) by the stage they are said in.
+
+"the third subtask is …" was added with the variant of "first" heard as "thirst" (``pronounce.VARIANTS``), so the
+cost of that variant to the other ordinals is measured too."""
 
 IN_GRAMMAR: tuple[str, ...] = tuple(dict.fromkeys(s for group in CORPUS.values() for s in group))
 
@@ -69,6 +73,10 @@ VOICES: tuple[VoiceSpec, ...] = (
 CALIBRATION_VOICES: tuple[VoiceSpec, ...] = (VOICES[0], VOICES[2])
 """The voices the rejection threshold is calibrated on; ``teachbot bench asr`` measures on the others."""
 BENCH_VOICES: tuple[VoiceSpec, ...] = (VOICES[1], VOICES[3], VOICES[4], VOICES[5])
+HELD_OUT_VOICES: tuple[VoiceSpec, ...] = (VoiceSpec("en-us", 140), VoiceSpec("en-gb-scotland", 175))
+"""Voices and rates neither the threshold sweep nor any tuning of the grammars, pronunciations or endpointer
+looked at: ``teachbot bench asr`` reports them apart (``held_out``), as the check of ``teachbot listen`` on
+speech it was not fitted to."""
 
 
 def default_names() -> list[str]:

@@ -586,4 +586,5 @@ def sentences(grammar: JsgfGrammar | str, limit: int = 1000) -> list[str]:
 
 
 def _tokens(body: str) -> list[str]:
+    body = re.sub(r"/[0-9.eE+-]+/", " ", body)  # weights: every alternative is a sentence all the same
     return re.findall(r"<[^>]+>|[()\[\]|*+]|[^\s()\[\]|*+<>]+", body)

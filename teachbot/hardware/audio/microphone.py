@@ -150,7 +150,12 @@ class EndpointerConfig:
     """
 
     window_s: float = 0.3
-    ratio: float = 0.9
+    ratio: float = 0.7
+    """0.9 (PocketSphinx's default) missed short cues at 20 dB SNR ("stop", "next step", "first step" at 185–200 wpm:
+    no speech detected in 5 of 448 bench clips); 0.7 detects them and ends an utterance sooner (end of speech ->
+    intent 484 -> 419 ms on the short cues; 440 -> 377 ms median over the whole bench) but has cost "it has two
+    subtasks" and "the subtask is a primitive subtask" at 20 dB SNR (en-us@185: no hypothesis, about as many clips
+    as it won); 0.5 lost "go to the parent subtask" at 20 dB SNR in all four voices."""
     vad_mode: int = 0
     preroll_s: float = 0.6
     """Audio from before the detected start that the recognizer hears too: in noise the detector fires late,

@@ -12,7 +12,10 @@ every sentence here parses to its family.
 
 Slots are rules the speech grammar fills in per stage (``build_jsgf``):
 ``<name>`` a task or subtask name (the known names, and where new ones are taught
-a compact chain of §3.2.2's syntax), ``<known>`` a known name or object word (what is asked about or
+a compact chain of §3.2.2's syntax), ``<task_name>`` a known task or subtask name only (what the
+next subtask is, what a segment belongs to: names of the task being taught, never a bare object
+word — "the next subtask is bottle" let "grasp knife" be heard as "drink", ``teachbot bench asr``),
+``<known>`` a known name or object word (what is asked about or
 performed), ``<object>`` an object word or known
 object, ``<color>`` a colour word, ``<number>`` zero to ten, ``<ordinal>``.
 """
@@ -63,14 +66,14 @@ CANONICAL: dict[str, str] = {
     "i_involved_objects": "the involved object is <object> | the involved objects are <object> and <object>",
     "i_tree_nav": "go to its (next | previous | child | parent) subtask | go to the parent subtask",
     # stages 3 to 6
-    "i_next_subtask": "the next subtask is <name>",
+    "i_next_subtask": "the next subtask is <task_name>",
     "i_cue": "first step | next step | first subtask | next subtask | then",
     "i_pour": "start to pour to (left | right)",
     "i_stop_pouring": "stop pouring",
     "i_pause": "pause here | stop here",
     "i_segmentation_move": "segmentation move (forward | backward)",
-    "i_assign_segment": "the (last | next) segment (should belong to | belongs to) <name>"
-                        " | the segment just shown belongs to <name>",
+    "i_assign_segment": "the (last | next) segment (should belong to | belongs to) <task_name>"
+                        " | the segment just shown belongs to <task_name>",
     "i_feedback": "move [more] (forward | backward | left | right | up | down) | turn [more] (up | down | left | right)"
                   " | tilt [more] (up | down) | roll [more] (left | right)",
     "i_speed": "move (faster | slower)",
@@ -120,6 +123,7 @@ def build_jsgf(families: Sequence[str], vocabulary, *, names: Sequence[str] = ()
         "ordinal": _alts(ORDINALS),
     }
     rules["known"] = " | ".join(["<object>", *[n for n in known if len(n.split()) > 1]])
+    rules["task_name"] = _alts(known) if known else "<name>"
     if open_names:
         chain, extra = name_chain(vocabulary)
         rules.update(extra)

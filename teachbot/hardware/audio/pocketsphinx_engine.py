@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from typing import Iterable, Mapping
 
 from teachbot.hardware.audio.base import AudioError, AudioUnavailable, Recognition, Timings
-from teachbot.hardware.audio.pronounce import Pronouncer, valid_word
+from teachbot.hardware.audio.pronounce import VARIANTS, Pronouncer, valid_word
 from teachbot.hardware.audio.signal import SAMPLE_RATE
 
 FRAME_S = 0.01
@@ -32,7 +32,7 @@ and rates, noise floor and 20 dB SNR, in-grammar vs out-of-grammar sentences, th
 strict grammars of ``phrases.py``); the sweep's figures are in ``calibrate.CALIBRATION``.
 """
 
-DEFAULT_MIN_SCORE_CONTESTED = -0.0038
+DEFAULT_MIN_SCORE_CONTESTED = -0.0036
 """The threshold for a contested hypothesis (another word sequence among the first ``NBEST`` of the lattice).
 
 Calibrated with ``DEFAULT_MIN_SCORE`` by the same two-dimensional sweep (``calibrate.CALIBRATION``)."""
@@ -75,6 +75,10 @@ class PocketSphinxConfig:
     hmm: str | None = None
     dictionary: str | None = None
     beam: float | None = None
+    topn: int | None = 16
+    """Gaussians computed per mixture and frame (PocketSphinx's default is 4). 16 measured on
+    ``teachbot bench asr``: intent without threshold 0.906 -> 0.922 (first variant aside); real-time factor 0.213
+    at load ~4 with it, 0.217 at load ~6.8 without (the shared cores' load decides that figure)."""
     use_espeak_for_new_words: bool = True
     garbage_weight: float | None = None
     """When set, every grammar gets a competing loop of single phones (a garbage model) entered with this JSGF
@@ -83,6 +87,9 @@ class PocketSphinxConfig:
     """More PocketSphinx options by name (``{"fsgusefiller": False}``), for experiments and calibration."""
     bestpath: bool = False
     """A lattice best-path pass after the Viterbi search: seconds on large grammars, no gain measured."""
+    variants: Mapping[str, tuple[str, ...]] = field(default_factory=lambda: dict(VARIANTS))
+    """Alternative pronunciations (word → ARPABET strings) added beside the dictionary's before any grammar
+    is loaded (``pronounce.VARIANTS`` by default; ``{}`` for none)."""
     phone_loop: bool = False
     """Score against a free phone loop decoded alongside (the best any phone sequence fits the audio):
     ``score`` becomes grammar words' ln score per frame minus the phone loop's. Off by default: with the strict
@@ -110,6 +117,8 @@ class PocketSphinxRecognizer:
             kwargs["dict"] = self.config.dictionary
         if self.config.beam is not None:
             kwargs["beam"] = self.config.beam
+        if self.config.topn is not None:
+            kwargs["topn"] = self.config.topn
         kwargs.update(self.config.decoder_options)
         try:
             self._decoder = pocketsphinx.Decoder(**kwargs)
@@ -131,9 +140,12 @@ class PocketSphinxRecognizer:
         self._decode_s = 0.0
         self._samples = 0
         self.added_words: dict[str, tuple[str, str]] = {}
+        self._variants: dict[str, list[str]] = {}
         if self.config.extra_words:
             for word, phones in self.config.extra_words.items():
                 self._add(word.lower(), phones, "given")
+        for word, variants in self.config.variants.items():
+            self.add_variants(word, variants)
 
     # dictionary ---------------------------------------------------------------------------------
     def lookup(self, word: str) -> str | None:
@@ -153,6 +165,22 @@ class PocketSphinxRecognizer:
             self._add(word, phones, source)
             added.append(word)
         return added
+
+    def add_variants(self, word: str, variants: Iterable[str]) -> None:
+        """More pronunciations of ``word`` beside its own (added first if the dictionary lacks it).
+
+        They are named ``word(21)``, ``word(22)``…: the bundled dictionary's own variants stop at ``(4)``, and
+        PocketSphinx 5.1 must never be asked to add a name it has (a failed ``add_word`` corrupts its
+        dictionary: the next grammar load never returns)."""
+        word = word.lower()
+        self.add_words([word])
+        taken = self._variants.setdefault(word, [])
+        for phones in variants:
+            phones = " ".join(phones.upper().split())
+            if phones in taken or phones == self._decoder.lookup_word(word):
+                continue
+            self._add(f"{word}({21 + len(taken)})", phones, "variant")
+            taken.append(phones)
 
     def add_word(self, word: str, phones: str) -> None:
         """Add (or override) one pronunciation, e.g. a learned name spoken differently."""
@@ -313,7 +341,7 @@ class PocketSphinxRecognizer:
         grammar = self._active or ""
         if hyp is None or not hyp.hypstr.strip():
             return Recognition(text=None, rejected="no_hypothesis", grammar=grammar)
-        words = " ".join(hyp.hypstr.lower().split())
+        words = " ".join(re.sub(r"\(\d+\)", "", hyp.hypstr.lower()).split())  # "first(21)": a variant
         score = self._word_score(hyp, frames)
         if GARBAGE_PREFIX in words:
             return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar)
@@ -339,7 +367,8 @@ class PocketSphinxRecognizer:
             for k, alt in enumerate(self._decoder.nbest()):
                 if k >= NBEST:
                     break
-                text = " ".join(w for w in (alt.hypstr or "").lower().split() if not _is_filler(w))
+                text = " ".join(re.sub(r"\(\d+\)$", "", w) for w in (alt.hypstr or "").lower().split()
+                                if not _is_filler(w))  # another pronunciation is not another sentence
                 if text and text != words:
                     return True
         except (RuntimeError, TypeError, AttributeError):

@@ -32,6 +32,16 @@ TEACHBOT_WORDS: Mapping[str, str] = {
     "placemats": "P L EY S M AE T S",
 }
 
+VARIANTS: Mapping[str, tuple[str, ...]] = {
+    # espeak-ng's /f/ under a microphone-like noise floor is taken for /θ/ by the bundled US model: "first
+    # subtask" was heard as "third/fourth/fifth subtask" and "first step" missed (``teachbot bench asr``:
+    # 14 of 448 in-grammar clips wrong, 7 with this variant). A variant as the model hears it, not as anybody
+    # says it; the bench corpus has "the third subtask is …" to catch what it costs the other ordinals.
+    "first": ("TH ER S T",),
+}
+"""Alternative pronunciations added beside the dictionary's (PocketSphinx writes them ``first(21)``; the grammar
+search tries every variant and reports the word). Each one was measured by ``teachbot bench asr``."""
+
 # IPA as espeak-ng writes it for en-us, longest symbols first when matched.
 _IPA: Mapping[str, str] = {
     "tʃ": "CH", "dʒ": "JH", "aɪ": "AY", "aʊ": "AW", "eɪ": "EY", "oʊ": "OW", "ɔɪ": "OY",
