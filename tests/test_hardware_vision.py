@@ -122,3 +122,22 @@ def test_elongated_objects_are_not_read_end_for_end_and_containers_are_named():
             if body.scene_object.model not in ROUND:
                 gap = (yaw_of(obj.pose) - yaw_of(truth) + math.pi) % (2 * math.pi) - math.pi
                 assert abs(math.degrees(gap)) < 5.0, f"{obj.model}: yaw off by {math.degrees(gap):.0f} deg"
+
+
+def test_a_placemat_partly_covered_by_a_block_keeps_its_pose():
+    """Table 5-1's setup 4 puts the knife's block over a corner of the placemat: the placemat's
+    centre and yaw come from the rectangle its uncovered outline spans, not from the visible area."""
+    import math
+
+    from scipy.spatial.transform import Rotation
+
+    from teachbot.hardware.simulation import Simulation
+    from teachbot.hardware.vision import seed_features
+
+    with Simulation.start("lay_out_table_setup_4", beads=0, vision_noise=False) as sim:
+        found = sim.vision.explore(seed_features()).find("placemat")
+        truth = sim.workcell.object_pose(sim.workcell.body("placemat"))
+    assert found is not None
+    assert math.hypot(found.pose[0] - truth[0], found.pose[1] - truth[1]) < 0.004
+    dyaw = (Rotation.from_quat(found.pose[3:]).inv() * Rotation.from_quat(truth[3:])).magnitude()
+    assert min(dyaw, math.pi - dyaw) < math.radians(1.0)  # a placemat looks the same turned half round

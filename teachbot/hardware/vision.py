@@ -30,6 +30,7 @@ segment (for records and benchmarks); the dialogue should rely on ``name``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -271,6 +272,7 @@ class VisionAgent:
             if result is None:
                 continue
             features, footprint = result
+            footprint = self._unoccluded(footprint, closed, label[r0:r1, c0:c1], uid, background)
             cx = x0 + (c0 + footprint.centre[0] + 0.5) * cfg.cell
             cy = y0 + (r0 + footprint.centre[1] + 0.5) * cfg.cell
             top = float(np.percentile(height[r0:r1, c0:c1][mask[r0:r1, c0:c1]], 90))
@@ -316,6 +318,34 @@ class VisionAgent:
                 obj = DetectedObject(None, obj.model, obj.pose, obj.features, obj.distance, obj.height)
             out.append(obj)
         return out
+
+    @staticmethod
+    def _unoccluded(footprint: feat.Footprint, closed: np.ndarray, labels: np.ndarray, uid: int,
+                    background: set[int]) -> feat.Footprint:
+        """A flat rectangular object partly covered by another (a block standing on a placemat's
+        corner): its centre and axis from the rectangle its uncovered outline spans, since the
+        centre of the visible area and its principal axis both shift toward the uncovered part."""
+        import cv2
+
+        # flat and oblong, not a utensil block (long and narrow) nor a round container
+        rectangular = footprint.fill > 0.6 and 1.15 * footprint.width <= footprint.length < 2.0 * footprint.width
+        if not rectangular:
+            return footprint
+        others = (labels >= 0) & (labels != uid) & ~np.isin(labels, list(background))
+        if not others.any():
+            return footprint
+        outline, _ = cv2.findContours(closed.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        if not outline:
+            return footprint
+        points = max(outline, key=cv2.contourArea).reshape(-1, 2)  # (col, row)
+        near = cv2.dilate(others.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+        covered = near[points[:, 1], points[:, 0]]
+        if covered.mean() < 0.03 or (~covered).sum() < 20:
+            return footprint
+        (ccol, crow), (w, h), angle = cv2.minAreaRect(points[~covered].astype(np.float32))
+        theta = math.radians(angle) if w >= h else math.radians(angle + 90.0)
+        return dataclasses.replace(footprint, centre=(float(ccol), float(crow)), axis_angle=float(theta),
+                                   length=float(max(w, h)), width=float(min(w, h)))
 
     @staticmethod
     def _yaw(features: VisualFeatures, footprint: feat.Footprint) -> float | None:
