@@ -39,12 +39,8 @@ def apply(move, positions):
 
 
 @pytest.fixture(scope="module")
-def learned():
-    tk = load_task("lay_out_table")
-    demo = demonstration_from_dict(generate(tk, load_scene("lay_out_table_demo"), 5))
-    result = Learner().learn(demo, tk)
-    assert result.success
-    return result
+def learned(learned_lay_out_table):
+    return learned_lay_out_table
 
 
 @pytest.fixture(scope="module")

@@ -7,12 +7,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from teachbot.bench.synthetic_demo import generate
-from teachbot.commands.learn import load_task
-from teachbot.hardware.scene import load_scene
 from teachbot.learning.adaptation import AdaptationError, TaskPath, adapt, adapt_learned, follow
-from teachbot.learning.demonstration import demonstration_from_dict
-from teachbot.learning.learner import Learner, PrimitiveSpan
+from teachbot.learning.learner import PrimitiveSpan
 from teachbot.learning.ordering import (
     adapt_in_order,
     any_order_blocks,
@@ -38,12 +34,8 @@ def quat_angle(a, b):
 
 
 @pytest.fixture(scope="module")
-def learned():
-    tk = load_task("lay_out_table")
-    demo = demonstration_from_dict(generate(tk, load_scene("lay_out_table_demo"), 5))
-    result = Learner().learn(demo, tk)
-    assert result.success
-    return result
+def learned(learned_lay_out_table):
+    return learned_lay_out_table
 
 
 @pytest.fixture(scope="module")
