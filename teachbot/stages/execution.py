@@ -10,7 +10,7 @@ the refined knowledge when the run ends.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -62,7 +62,6 @@ class Run:
     speed: float
     announce: bool
     corrections: int = 0
-    announced: list[str] = field(default_factory=list)
 
 
 class TaskExecution:
@@ -203,14 +202,20 @@ class TaskExecution:
 
     @staticmethod
     def _objects_of(task, path, engagements: list[int]) -> list[str]:
+        """Names of the objects engaged at the path's engagements ``engagements`` (their order on this
+        path, which an any-order reordering may have changed from the taught one)."""
         names = []
         frames = task.generalization.object_frames
         for k in engagements:
-            if 0 <= k < len(frames):
-                idx = frames[k].object_index
-                name = task.object_names[idx] if idx is not None and idx < len(task.object_names) else None
-                if name and name not in names:
-                    names.append(name)
+            if not 0 <= k < len(path.engagements):
+                continue
+            sample = int(path.source[path.engagements[k]])
+            if sample not in task.engagement_samples:
+                continue
+            idx = frames[task.engagement_samples.index(sample)].object_index
+            name = task.object_names[idx] if idx is not None and idx < len(task.object_names) else None
+            if name and name not in names:
+                names.append(name)
         return names or ["objects"]
 
     # ------------------------------------------------------------------ during a run
