@@ -279,7 +279,7 @@ class RobotSide:
     def wait(self, what: str) -> None:
         """``@wait SECONDS | teleop | idle | task`` (task: until the learned task's run has ended)."""
         sim = self.sim
-        if what in ("task", "practice"):
+        if what == "task":
             sim.run_until(lambda: self._performer is None or not self._performer.running)
         elif what == "teleop":
             sim.run_until(lambda: sim.teleop.source is None or sim.teleop.stream_time() > sim.teleop.source.duration())

@@ -244,8 +244,7 @@ class DialogueManager:
             return
         self.ctx.memory["perform_task_id"], self.ctx.memory["perform_task_name"] = task.id, name
         self._say("perform_set_up", name=name)
-        self._leave_to("perform", announce=False)
-        self.stage.enter(self.ctx)
+        self._leave_to("perform")
 
     def poll(self) -> Reply:
         """What the robot says by itself since the last turn (announcements, the end of a run)."""
