@@ -138,3 +138,37 @@ def test_abort_stops_within_one_control_period(taught):
     assert not performer.running and sim.arm.controller is None
     assert performer.drain_events()[-1].kind == "stopped"
     assert sim.arm.violations == []
+
+
+def test_a_joint_space_detour_is_raised_to_the_height_of_the_path_it_replaces(taught):
+    """A detour that dips (here through a deliberately low middle configuration) is lifted
+    back to the replaced path's height, keeping its ends and passing the safety unit."""
+    from scipy.spatial.transform import Rotation
+
+    from teachbot.hardware import kinematics as kin
+
+    performer = taught[3]
+    down = Rotation.from_euler("zy", [0.0, np.radians(50)])
+
+    def pose(angle, z):
+        r = Rotation.from_euler("z", angle) * down
+        return (0.55 * np.cos(angle), 0.55 * np.sin(angle), z, *r.as_quat())
+
+    q_a = np.asarray(kin.inverse_kinematics_all(pose(-0.6, 0.33), np.zeros(6))[0].joints)
+    q_b = np.asarray(kin.inverse_kinematics_all(pose(0.6, 0.33), q_a)[0].joints)
+    q_low = np.asarray(kin.inverse_kinematics_all(pose(0.0, 0.20), 0.5 * (q_a + q_b))[0].joints)
+    m = 41
+    detour = [q_a + (k / 20) * (q_low - q_a) for k in range(21)] + [q_low + (k / 20) * (q_b - q_low)
+                                                                    for k in range(1, 21)]
+    replaced = np.array([pose(a, 0.33) for a in np.linspace(-0.6, 0.6, m)])
+    before = np.array([kin.forward_kinematics(q)[2] for q in detour])
+    assert before.min() < 0.25  # the detour as given sags far below the path
+
+    lifted = performer._keep_height(detour, replaced)
+    heights = np.array([kin.forward_kinematics(q)[2] for q in lifted])
+    assert len(lifted) == m
+    assert heights.min() >= 0.33 - 0.01
+    assert np.allclose(lifted[0], q_a) and np.allclose(lifted[-1], q_b)
+    assert all(performer.arm.safety.check(tuple(q)) for q in lifted)
+    steps = np.abs(np.diff(np.asarray(lifted), axis=0)).max()
+    assert steps < performer.flip_threshold  # still a continuous motion

@@ -185,6 +185,62 @@ class TaskPerformer:
             return None
         return q
 
+    def _keep_height(self, path_q: list[np.ndarray], poses: np.ndarray, tolerance: float = 0.005,
+                     max_lifts: int = 16) -> list[np.ndarray]:
+        """Raise a joint-space detour wherever it sags below the path it replaces.
+
+        Interpolating joints between two configurations lets the tool dip (the shoulder and
+        elbow swing while the base turns), and what the hand carries or has just released
+        would be dragged over what stands below. Where the tool point sinks more than
+        ``tolerance`` below the replaced path's height at the same sample, the configuration
+        there is replaced by the IK solution nearest to it with the same orientation and the
+        tool point raised toward that height — as far as the arm reaches, drawn up to 9 cm
+        toward the base if that lets it reach higher (re-planned stretches are often at the edge
+        of the reach) — and the change is spread linearly over the
+        detour back to its neighbouring fixed points (its ends and earlier lifts), so the
+        detour keeps its shape and branch. Every changed configuration passes the safety unit;
+        a lift that would not is not made.
+        """
+        m = len(path_q)
+        qs = np.array([np.asarray(q, float) for q in path_q])
+        if m < 3:
+            return list(qs)
+        goal = np.asarray(poses[:, 2], float).copy()
+        fixed = {0, m - 1}
+        for _ in range(max_lifts):
+            heights = np.array([kin.forward_kinematics(q)[2] for q in qs])
+            sag = goal - heights
+            sag[list(fixed)] = 0.0
+            k = int(np.argmax(sag))
+            if sag[k] <= tolerance:
+                break
+            fk = kin.forward_kinematics(qs[k])
+            radial = math.hypot(fk[0], fk[1])
+            lifted = None
+            for fraction in (1.0, 0.75, 0.5, 0.3, 0.15):
+                for pull in (0.0, 0.03, 0.06, 0.09):  # toward the base, where the arm reaches higher
+                    shrink = max(0.0, 1.0 - pull / max(radial, 1e-6))
+                    target = (fk[0] * shrink, fk[1] * shrink, heights[k] + fraction * sag[k], *fk[3:])
+                    q = self._solve(target, qs[k])
+                    if q is not None and _jump(q, qs[k]) <= self.flip_threshold:
+                        lifted = q
+                        break
+                if lifted is not None:
+                    break
+            fixed.add(k)
+            if lifted is None:
+                continue
+            lo = max(i for i in fixed if i < k)
+            hi = min(i for i in fixed if i > k)
+            change = lifted - qs[k]
+            trial = qs.copy()
+            for j in range(lo + 1, hi):
+                w = (j - lo) / (k - lo) if j <= k else (hi - j) / (hi - k)
+                trial[j] = qs[j] + w * change
+            if all(self.arm.safety.check(tuple(trial[j])) for j in range(lo + 1, hi)):
+                qs = trial
+        return list(qs)
+
     def check(self, path: TaskPath, start_joints=None, skills: Sequence[SkillAction] = ()) -> Reachability:
         """Examine (and where needed re-plan) the whole path before it is performed."""
         n = path.n
@@ -343,6 +399,7 @@ class TaskPerformer:
                     continue
                 path_q = [q_lo + (k / half) * (q_start - q_lo) for k in range(half + 1)]
                 path_q += [q_start + (k / (span - half)) * (q_hi - q_start) for k in range(1, span - half + 1)]
+            path_q = self._keep_height(path_q, poses[follow_idx[lo:hi + 1]])
             if lo > 0:
                 joints[follow_idx[:lo]] = fw[:lo]
             joints[follow_idx[lo:hi + 1]] = np.asarray(path_q)
