@@ -140,3 +140,22 @@ def test_pour_liquid_is_sequential():
     assert result.structure.relationships == {"pour liquid": "sequential"}
     move = next(k for k in result.structure.primitives if k.name == "move this bottle to cup")
     assert [k.skill for k in move.skills] == ["pour"] and 0.0 < move.skills[0].progress < 1.0
+
+
+def test_lambda2_holds_at_one_over_the_first_part_of_each_departure():
+    d = np.linspace(0.0, 10.0, 101)  # 0.1 per sample
+    idx = blending_indices(d, [(50, 60), (90, 95)], 0.4, 0.25)
+    second = idx[1]  # departs at 60, q at 68 (0.8 of distance)
+    held = blending_weights(d, idx, departure_hold_m=0.3)
+    plain = blending_weights(d, idx, departure_hold_m=0.0)
+    assert np.all(held.lambda2[60:64] == 1.0)  # the first 0.3 of the departure
+    assert plain.lambda2[62] < 1.0
+    assert np.all(np.diff(held.lambda2[63:second.q + 1]) <= 0) and held.lambda2[second.q + 1] == 0
+    # the fade over the rest of the way to q_k is eq. 3-21's quintic, rescaled
+    f = (d[66] - d[60] - 0.3) / (d[second.q] - d[60] - 0.3)
+    assert held.lambda2[66] == pytest.approx(1 - (6 * f ** 5 - 15 * f ** 4 + 10 * f ** 3))
+    # the start is no departure: λ2 fades from the first sample as before
+    assert np.array_equal(held.lambda2[:14], plain.lambda2[:14])
+    # a hold never eats more than half the way to q_k
+    long_hold = blending_weights(d, idx, departure_hold_m=5.0)
+    assert long_hold.lambda2[65] < 1.0 and long_hold.lambda2[64] == 1.0

@@ -16,7 +16,7 @@ from scipy.ndimage import maximum_filter1d, uniform_filter1d
 from scipy.spatial.transform import Rotation, Slerp
 
 from teachbot.learning.motion import consistent_signs, cumulative_distance, window_samples
-from teachbot.learning.parameters import LearningParameters
+from teachbot.learning.parameters import DEPARTURE_HOLD_M, LearningParameters
 
 
 @dataclass(frozen=True)
@@ -206,8 +206,16 @@ def _quintic(f: np.ndarray) -> np.ndarray:
     return 6 * f ** 5 - 15 * f ** 4 + 10 * f ** 3
 
 
-def blending_weights(d: np.ndarray, indices: list[BlendingIndices]) -> Blending:
-    """λ1 (eq. 3-17) and λ2 (eq. 3-21) for every sample of Γ_W."""
+def blending_weights(d: np.ndarray, indices: list[BlendingIndices],
+                     departure_hold_m: float = DEPARTURE_HOLD_M) -> Blending:
+    """λ1 (eq. 3-17) and λ2 (eq. 3-21) for every sample of Γ_W.
+
+    Beyond the reference, λ2 stays 1 over the first ``departure_hold_m`` of each departure
+    (at most half the way to q_k), and eq. 3-21's quintic fade runs over the rest of the way
+    to q_k. Without the hold, Scheme I's world-frame path starts to pull the fingers sideways
+    while they still straddle what they just released — enough to tip a standing block over
+    when the setup differs much from the demonstration's.
+    """
     n = len(d)
     l1 = np.zeros(n)
     l2 = np.zeros(n)
@@ -221,8 +229,9 @@ def blending_weights(d: np.ndarray, indices: list[BlendingIndices]) -> Blending:
         lam1 = np.where(seg <= p, 0.0, np.where(seg <= b - 1, _quintic(f1), 1.0))
         l1[seg] = lam1
         # eq. 3-21
-        den2 = d[q] - d[prev]
-        f2 = (d[seg] - d[prev]) / den2 if den2 > 0 else np.ones(len(seg))
+        hold = min(max(0.0, departure_hold_m), 0.5 * (d[q] - d[prev])) if prev > 0 else 0.0
+        den2 = d[q] - d[prev] - hold
+        f2 = np.clip((d[seg] - d[prev] - hold) / den2, 0.0, None) if den2 > 0 else np.ones(len(seg))
         l2[seg] = np.where(seg <= q, 1.0 - _quintic(f2), 0.0)
         l2[prev] = 1.0
     return Blending(l1, l2)
@@ -422,5 +431,5 @@ def generalize_trajectory(result, params: LearningParameters | None = None,
         if not monotone or b > monotone[-1][1]:
             monotone.append((b, h))
     out.indices = blending_indices(d, monotone, params.blend_p_fraction, params.blend_q_fraction)
-    out.blending = blending_weights(d, out.indices)
+    out.blending = blending_weights(d, out.indices, params.departure_hold_m)
     return out

@@ -10,6 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
+#: the first part of a departure (m) that keeps to the object just engaged (λ2 = 1): the fingers
+#: leave what they released or grasped the way the teacher's did, before the path blends on
+DEPARTURE_HOLD_M = 0.06
+
+
 @dataclass(frozen=True)
 class SignalParameters:
     """Weight w_k (eq. 3-4) and proximity factor of one segmentation signal.
@@ -75,6 +80,8 @@ class LearningParameters:
     #: blending indices p_k and q_k as fractions of the distance (§5.2.3)
     blend_p_fraction: float = 0.4
     blend_q_fraction: float = 0.25
+    #: λ2 stays 1 over this much of each departure before eq. 3-21's fade begins
+    departure_hold_m: float = DEPARTURE_HOLD_M
     #: limits for the generalized trajectory Γ_W (eq. 3-13)
     max_speed_m_s: float = 0.5
     max_acceleration_m_s2: float = 2.0
