@@ -172,3 +172,32 @@ def test_a_joint_space_detour_is_raised_to_the_height_of_the_path_it_replaces(ta
     assert all(performer.arm.safety.check(tuple(q)) for q in lifted)
     steps = np.abs(np.diff(np.asarray(lifted), axis=0)).max()
     assert steps < performer.flip_threshold  # still a continuous motion
+
+
+def test_feedback_given_after_the_check_moves_a_re_planned_point_in_the_tool_frame(taught):
+    from types import SimpleNamespace
+
+    from scipy.spatial.transform import Rotation
+
+    from teachbot.hardware import kinematics as kin
+    from teachbot.hardware.performer import Reachability
+
+    performer = taught[3]
+    rot = Rotation.from_euler("zy", [0.3, np.radians(50)])
+    pose = np.array([0.5, 0.15, 0.30, *rot.as_quat()])
+    q_plan = np.asarray(kin.inverse_kinematics_all(pose, np.zeros(6))[0].joints)
+    reach = Reachability(ok=True, unreachable_critical=[], replanned=[(0, 0)], joints=q_plan[None, :], flips=0,
+                         joint_mode=np.array([True]), checked_poses=pose[None, :].copy())
+    saved = performer.path
+    try:
+        performer.path = SimpleNamespace(positions=pose[None, :3].copy(), quaternions=pose[None, 3:].copy())
+        assert np.array_equal(performer._with_feedback(reach, 0), q_plan)  # no feedback: the plan
+        # "move more up" in the tool frame: +Z_T by 1 cm, applied as the feedback module does
+        performer.path.positions[0] = pose[:3] + rot.apply([0.0, 0.0, 0.01])
+        q = performer._with_feedback(reach, 0)
+        before, after = kin.forward_kinematics(q_plan), kin.forward_kinematics(q)
+        moved = Rotation.from_quat(before[3:]).inv().apply(np.subtract(after[:3], before[:3]))
+        assert moved == pytest.approx([0.0, 0.0, 0.01], abs=1e-6)
+        assert (Rotation.from_quat(before[3:]).inv() * Rotation.from_quat(after[3:])).magnitude() < 1e-6
+    finally:
+        performer.path = saved

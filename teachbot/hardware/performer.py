@@ -74,6 +74,8 @@ class Reachability:
     flips: int  # flips found along the path as generated (before re-planning)
     reasons: list[str] = field(default_factory=list)
     joint_mode: np.ndarray | None = None  # bool per path point: commanded from ``joints``
+    #: (n, 7) the path's poses as checked: feedback given later is carried into ``joints``
+    checked_poses: np.ndarray | None = None
 
 
 def _jump(a: np.ndarray, b: np.ndarray) -> float:
@@ -429,7 +431,7 @@ class TaskPerformer:
                 joints[i] = joints[max(0, i - 1)]
         result = Reachability(ok=not bad_critical and not any("cannot" in r or "no room" in r for r in reasons),
                               unreachable_critical=sorted(bad_critical), replanned=replanned, joints=joints,
-                              flips=flips, reasons=reasons, joint_mode=joint_mode)
+                              flips=flips, reasons=reasons, joint_mode=joint_mode, checked_poses=poses.copy())
         return result
 
     # ------------------------------------------------------------------ commands
@@ -547,7 +549,7 @@ class TaskPerformer:
     def _command_pose(self, pose, index: int) -> None:
         reach = self.reachability
         if reach is not None and reach.joint_mode is not None and 0 <= index < len(reach.joint_mode) and reach.joint_mode[index]:
-            q = reach.joints[index]
+            q = self._with_feedback(reach, index)
         else:
             q = None
             for solution in kin.inverse_kinematics_all(pose, self._q_last):
@@ -565,6 +567,32 @@ class TaskPerformer:
             return
         self._misses = 0
         self._command(q)
+
+    def _with_feedback(self, reach: Reachability, index: int) -> np.ndarray:
+        """The planned joints of a re-planned point, carrying any correction given since the check.
+
+        Feedback right-multiplies the path's poses by a tool-frame offset
+        (``learning/feedback.py``); the same offset is applied to the planned configuration's tool pose and
+        solved nearest to it. If that has no safe, continuous solution the plan stands.
+        """
+        q = np.asarray(reach.joints[index], float)
+        path = self.path
+        if reach.checked_poses is None or path is None or index >= len(reach.checked_poses):
+            return q
+        old = reach.checked_poses[index]
+        new_p, new_q = path.positions[index], path.quaternions[index]
+        r_old, r_new = Rotation.from_quat(old[3:]), Rotation.from_quat(new_q)
+        if np.allclose(old[:3], new_p, atol=1e-6) and (r_old.inv() * r_new).magnitude() < 1e-6:
+            return q
+        d_p = r_old.inv().apply(np.asarray(new_p) - old[:3])  # the offset in the tool frame
+        d_r = r_old.inv() * r_new
+        fk = kin.forward_kinematics(q)
+        r_fk = Rotation.from_quat(fk[3:])
+        target = (*(np.asarray(fk[:3]) + r_fk.apply(d_p)), *(r_fk * d_r).as_quat())
+        solved = self._solve(target, q)
+        if solved is None or _jump(solved, q) > self.flip_threshold:
+            return q
+        return solved
 
     def _control(self, _t: float) -> None:
         if not self.running:
