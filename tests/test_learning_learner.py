@@ -161,3 +161,24 @@ def test_learning_imports_neither_simulator_nor_database_nor_grammar():
             " 'teachbot.knowledge', 'teachbot.stages') if m in sys.modules]; print(bad)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_a_partition_the_teacher_confirmed_is_learned_as_given_and_generalized(learned_lay_out_table):
+    from teachbot.learning.learner import Learner
+
+    result = learned_lay_out_table
+    spans = [[s.primitive, s.start, s.end] for s in result.spans]
+    # the teacher moves the boundary between the second and third primitive 0.4 s later
+    moved = spans[1][2] + 0.4
+    spans[1][2] = spans[2][1] = moved
+    out = Learner().learn_partition(result, spans)
+    assert out.success and out.generalization is not None and out.structure is not None
+    assert [s.primitive for s in out.spans] == [s[0] for s in spans]
+    dt = float(np.median(np.diff(result.demo.t)))
+    for got, want in zip(out.spans, spans):
+        assert got.start == pytest.approx(want[1], abs=dt) and got.end == pytest.approx(want[2], abs=dt)
+    assert out.final.result.method == "teacher"
+    assert [s.skill for s in out.skills] == [s.skill for s in result.skills]
+    assert len(out.generalization.indices) == len(result.generalization.indices)
+    with pytest.raises(ValueError):
+        Learner().learn_partition(result, spans[::-1])

@@ -156,3 +156,25 @@ def test_failed_learning_replays_each_segment_in_the_simulator_and_asks(tmp_path
     assert "Segment 2" in said
     assert not manager.robot.sim.arm.violations
     manager.close()
+
+
+def test_a_corrected_segmentation_is_learned_and_can_be_practised(tmp_path, lay_out_demo):
+    from teachbot.stages.execution import load_learned
+
+    kb, task = _kb_at_learning(tmp_path, "lay_out_table_training_video.json", "lay_out_table_demo", lay_out_demo)
+    manager = build_manager(kb)
+    _resume(manager)
+    review = manager.ctx.memory["learning"]
+    review.proposals.clear()
+    review.position = 1
+    manager.handle_text("segmentation move forward")
+    moved = review.spans[1][1]
+    said = []
+    for _ in range(len(review.spans) - 1):
+        said += manager.handle_text("yes").utterances
+    assert any("learned the task with the corrected segmentation" in u for u in said)
+    assert load_learned(manager.ctx, task.id) is not None  # saved whole: the practice can use it
+    result = manager.ctx.memory["learning_result"]
+    assert result.final.result.method == "teacher" and result.generalization is not None
+    assert result.spans[1].start == pytest.approx(moved, abs=0.05)
+    assert manager.stage.name != "learning"

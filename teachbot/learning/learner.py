@@ -9,7 +9,7 @@ the docking poses.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Sequence
 
 import numpy as np
@@ -283,6 +283,15 @@ class Learner:
             if refined is not None:
                 attempts.append(refined)
                 final = refined
+        return self._complete(demo, task, votes, events, engagements, attempts, final, success,
+                              step_results if generalize else None)
+
+    def _complete(self, demo: Demonstration, task: TaskStructure, votes: Votes, events: list[KeyEvent],
+                  engagements: list[Engagement], attempts: list[Attempt], final: Attempt, success: bool,
+                  step_results: Sequence[StepResult] | None) -> LearningResult:
+        """The result of a chosen assignment; generalized when it succeeded (``step_results``
+        None: no generalization)."""
+        p = self.params
         spans = _spans(task, final.episodes, final.result.assignment, demo)
         objects = infer_object_names(demo, engagements, final.episodes, list(final.result.assignment),
                                      task.primitives)
@@ -295,7 +304,7 @@ class Learner:
                              attempts=attempts, episodes=final.episodes, assignment=final.result.assignment,
                              spans=spans, engagements=engagements, objects=objects, skills=skills, seconds=0.0,
                              chosen=attempts.index(final))
-        if success and generalize:
+        if success and step_results is not None:
             extra: dict = {}
             for step in step_results:
                 if step.success:
@@ -303,6 +312,41 @@ class Learner:
                         extra.setdefault(key, []).extend(offsets)
             out.generalization = generalize_trajectory(out, p, extra)
             out.structure = generalize_structure(out)
+        return out
+
+    def learn_partition(self, result: LearningResult, spans: Sequence[tuple[str, float, float]]) -> LearningResult:
+        """The partition the teacher confirmed, learned as given (§3.3.5: the teacher corrects
+        the segmentation by voice when the learning could not find one on its own).
+
+        The teacher's boundaries join the segmentation points of the learner's chosen attempt;
+        every resulting episode belongs to the teacher's span its middle falls in. The result is
+        generalized like a successful learning (its score stays the learner's, for the record).
+        """
+        demo, task, votes = result.demo, result.task, result.votes
+        names = [pr.name for pr in task.primitives]
+        spans = [(str(n), float(a), float(b)) for n, a, b in spans]
+        if [n for n, _, _ in spans] != names:
+            raise ValueError("the partition must name the task's primitive subtasks in order")
+        events = key_events(votes)
+        t = np.asarray(demo.t, dtype=float)
+        last = len(t) - 1
+        cuts = {int(np.clip(np.searchsorted(t, b), 1, last - 1)) for _, _, b in spans[:-1] if t[0] < b < t[-1]}
+        final = result.final
+        points = sorted(set(int(i) for i in final.kept) | cuts)
+        episodes = build_episodes(votes, points, events)
+        starts = [a for _, a, _ in spans]
+        assignment = []
+        for e in episodes:
+            middle = 0.5 * (e.t_start + e.t_end)
+            j = max(0, int(np.searchsorted(starts, middle, side="right")) - 1)
+            assignment.append(max(j, assignment[-1]) if assignment else j)
+        chosen = replace(final.result, assignment=tuple(assignment), method="teacher")
+        attempt = Attempt(final.threshold_factor, final.points, points, list(final.removed), episodes,
+                          final.problem, chosen)
+        attempts = list(result.attempts) + [attempt]
+        out = self._complete(demo, task, votes, events, result.engagements, attempts, attempt, True,
+                             result.steps)
+        out.steps = result.steps
         return out
 
     def _refine(self, votes: Votes, events: list[KeyEvent], engagements: list[Engagement], task: TaskStructure,

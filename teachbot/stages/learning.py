@@ -152,8 +152,14 @@ class LearningStage(Stage):
                 review.position += 1
                 self._announce(ctx, review)
                 return None
-            self._save(ctx, review, ctx.memory.get("learning_result"))
-            ctx.say("partition_confirmed")
+            result, redone = self._with_partition(ctx, review, ctx.memory.get("learning_result"))
+            self._save(ctx, review, result)
+            if redone:
+                ctx.say("partition_confirmed")
+            elif getattr(result, "generalization", None) is not None:
+                ctx.say("partition_saved_motion_kept")
+            else:
+                ctx.say("partition_saved_unlearned")
             return "next"
         if isinstance(intent, I.No):
             ctx.say("how_to_correct", name=review.spans[review.position][0])
@@ -213,6 +219,24 @@ class LearningStage(Stage):
         prev[2] = cur[1] = boundary
         ctx.say("boundary_moved", name=cur[0], start=boundary)
         return None
+
+    def _with_partition(self, ctx: StageContext, review: _Review, result):
+        """The learner's result redone on the partition the teacher confirmed (when it failed
+        or the teacher changed it), so the task can be practised either way."""
+        if result is None:
+            return None, False
+        spans = [tuple(s) for s in review.spans]
+        learned = [(s.primitive, s.start, s.end) for s in result.spans]
+        if result.success and spans == learned:
+            return result, True
+        if any(end <= start for _, start, end in spans):
+            return result, False  # a subtask without a segment has no motion to generalize
+        try:
+            redone = self.learner.learn_partition(result, spans)
+        except Exception:  # noqa: BLE001 - a partition that cannot be generalized keeps what there is
+            return result, False
+        ctx.memory["learning_result"] = redone
+        return redone, True
 
     def _save(self, ctx: StageContext, review: _Review, result) -> None:
         """Keep the learned partition (and the learner's full result) in the knowledge base."""
