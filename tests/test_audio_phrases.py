@@ -87,6 +87,29 @@ def test_threshold_choice_puts_the_rejection_target_first():
     assert choose(rows, min_rejection=0.995)["threshold"] == -0.005  # none reaches it: the best balance
 
 
+def test_threshold_choice_holds_the_target_for_every_voice():
+    from teachbot.hardware.audio.base import Recognition
+    from teachbot.hardware.audio.calibrate import choose
+    from teachbot.hardware.audio.evaluation import Trial, sweep
+
+    def trial(said, heard, score, voice, in_grammar=True):
+        rec = Recognition(text=heard, score=score, hypothesis=heard)
+        return Trial(said, "g", in_grammar, f"{voice}/floor", rec, 1.0, 1.0, 0.3)
+
+    # voice a: its out-of-grammar clips score low; voice b: one scores as high as a correct sentence
+    trials = [trial("hello robot", "hello robot", -0.0020, "a"), trial("stop", "stop", -0.0034, "b"),
+              *[trial(f"noise {k}", "stop", -0.0045, "a", False) for k in range(5)],
+              *[trial(f"noise {k}", "stop", -0.0050, "b", False) for k in range(4)],
+              trial("noise 9", "stop", -0.0032, "b", False)]
+    rows = sweep(trials, lambda text: text or "none", [-0.0030, -0.0035])
+    by = {r["threshold"]: r for r in rows}
+    assert by[-0.0035]["oog_rejection"] == 0.9 and by[-0.0035]["worst_voice_rejection"] == 0.8
+    assert by[-0.0030]["worst_voice_rejection"] == 1.0
+    assert by[-0.0035]["intent_accuracy"] == 1.0 and by[-0.0030]["intent_accuracy"] == 0.5
+    # 90 % over both voices at -0.0035, but voice b only rejects 80 % there: the stricter threshold wins
+    assert choose(rows)["threshold"] == -0.0030
+
+
 def test_sweep_applies_the_stricter_threshold_to_contested_hypotheses_only():
     from teachbot.hardware.audio.base import Recognition
     from teachbot.hardware.audio.evaluation import Trial, sweep

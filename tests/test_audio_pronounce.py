@@ -80,3 +80,25 @@ def test_variants_sit_beside_the_dictionary_and_report_the_word():
     assert rec.accepts("first step") and rec.accepts("the first subtask")
     plain = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None, variants={}))
     assert "first(21)" not in plain.added_words
+
+
+def test_espeak_accents_give_their_own_pronunciations():
+    from teachbot.hardware.audio.pronounce import espeak_pronunciations
+
+    british = espeak_pronunciations(["pour", "first", "stop", "two words"], "en-gb")
+    assert british["pour"] == "P AO"  # non-rhotic, unlike the dictionary's P AO R
+    assert british["first"] == "F ER S T" and "two words" not in british
+    assert espeak_pronunciations(["pour"], "en-us")["pour"] == "P OW R"
+    assert espeak_pronunciations([], "en-gb") == {}
+
+
+def test_accent_variants_are_added_where_they_differ_from_the_dictionary():
+    jsgf = "#JSGF V1.0;\ngrammar p;\npublic <u> = start to pour to (left | right) | stop;\n"
+    rec = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None, accent_voices=("en-gb",)))
+    rec.set_grammar(jsgf, "pour")
+    assert rec.added_words["pour(21)"] == ("P AO", "variant")
+    assert not any(w.startswith("stop(") for w in rec.added_words)  # en-gb says it as the dictionary does
+    assert rec.accepts("start to pour to left")
+    plain = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None, accent_voices=()))
+    plain.set_grammar(jsgf, "pour")
+    assert "pour(21)" not in plain.added_words

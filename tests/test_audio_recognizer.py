@@ -99,3 +99,60 @@ def test_raw_tts_file_with_digital_silence_is_recognized(tmp_path, small):
     write_wav(silent, Clip(np.zeros(16000, dtype=np.int16), 16000))
     result = recognize_file(small, silent)
     assert result.text is None and result.rejected == "no_speech"
+
+
+class _Seg:
+    def __init__(self, word, start, end, ln_per_frame):
+        import math
+
+        self.word, self.start_frame, self.end_frame = word, start, end
+        self.ascore = math.exp(ln_per_frame * (end - start + 1))
+
+
+class _Decoder:
+    def __init__(self, segs):
+        self._segs = segs
+
+    def seg(self):
+        return iter(self._segs)
+
+
+def test_the_utterance_score_counts_the_pauses_the_words_leave():
+    """Speech a short sentence cannot explain goes to pauses between and after its words: the words' own score
+    does not see it, the utterance score does."""
+    clean = [_Seg("(NULL)", -1, -1, 0.0), _Seg("<sil>", 0, 9, -0.001), _Seg("hello", 10, 29, -0.002),
+             _Seg("robot", 30, 49, -0.002), _Seg("<sil>", 50, 59, -0.001)]
+    stuffed = clean[:3] + [_Seg("<sil>", 30, 69, -0.008), _Seg("robot", 70, 89, -0.002),
+                           _Seg("[NOISE]", 90, 119, -0.008)]
+    words = PocketSphinxRecognizer._segments_score
+    assert words(_Decoder(clean)) == pytest.approx(-0.002) == words(_Decoder(stuffed))  # words alike
+    whole_clean = words(_Decoder(clean), words_only=False)
+    whole_stuffed = words(_Decoder(stuffed), words_only=False)
+    assert whole_clean == pytest.approx((-0.001 * 20 - 0.002 * 40) / 60)
+    assert whole_stuffed == pytest.approx((-0.001 * 10 - 0.002 * 40 - 0.008 * 70) / 120)
+    assert whole_stuffed < -0.004 < whole_clean  # a threshold between them tells the two apart
+
+
+def test_the_score_span_is_chosen_by_the_config():
+    audio = spoken("hello robot", snr_db=20.0).to_bytes()
+    scores = {}
+    for span in ("words", "utterance"):
+        rec = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None, score_span=span))
+        rec.set_grammar(SMALL_JSGF)
+        result = rec.recognize(audio)
+        assert result.text == "hello robot"
+        scores[span] = result.score
+    assert scores["words"] != scores["utterance"]  # the lead-in and tail silence count in one only
+
+
+def test_noisy_counts_keep_their_path_through_the_stage_grammar():
+    """At PocketSphinx's default word-exit beam (7e-29) this clip came out as "the fifth subtask is tilt up
+    juice" through the introduction grammar (and in the bench other noisy counts as no hypothesis at all)."""
+    from teachbot.grammar import load_grammar
+    from teachbot.hardware.audio.evaluation import default_names
+    from teachbot.hardware.audio.speech import SpeechInput
+
+    rec = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None))
+    SpeechInput(load_grammar(), rec, names=default_names()).set_stage("introduction")
+    clip = spoken("it has two subtasks", "en-us", 150, snr_db=20.0, seed=0)
+    assert recognize_file(rec, clip, grammar="stage_introduction").text == "it has two subtasks"

@@ -8,11 +8,11 @@ and prints intent accuracy, sentence accuracy and rejection for a range of
 thresholds, and for pairs of thresholds: one for every hypothesis, a stricter
 one for a contested hypothesis (the N-best list holds another word sequence,
 ``Recognition.contested``). The chosen pair is the most accurate one that still
-rejects 90 % of out-of-grammar speech (see ``choose``); it goes into
+rejects 90 % of out-of-grammar speech with every voice (see ``choose``); it goes into
 ``pocketsphinx_engine.DEFAULT_MIN_SCORE`` and ``DEFAULT_MIN_SCORE_CONTESTED``.
 
-The score is ln(acoustic score) per 10 ms frame of the recognized words
-(silence and fillers left out).
+The score is ln(acoustic score) per 10 ms frame of the whole path: the words and the
+silences and fillers before, between and after them (``PocketSphinxConfig.score_span``).
 ``CALIBRATION`` below is the run behind the default.
 """
 
@@ -26,6 +26,49 @@ from teachbot.hardware.audio.evaluation import CALIBRATION_VOICES, VOICES, Condi
     sweep
 
 CALIBRATION = """
+Third run (2026-12-17, load ~5 on 2 cores; the same ``Experiment``, six voices, noise floor and 20 dB SNR, 1044
+clips: 57 in-grammar sentences, 30 out-of-grammar), with this session's changes: the score over the whole path
+(``PocketSphinxConfig.score_span="utterance"``), word-exit beam 1e-40, silence probability 5e-4, accent variants
+from espeak-ng's en-gb and en-us-nyc (``pocketsphinx_engine.ACCENT_VOICES``):
+
+ threshold  intent sentence oog rej  worst voice's rej
+      -inf   0.972    0.971   0.392
+   -0.0027   0.953    0.953   0.975
+   -0.0028   0.963    0.963   0.961
+   -0.0029   0.966    0.965   0.956   0.933   <- chosen
+   -0.0030   0.966    0.965   0.944   0.917
+   -0.0031   0.966    0.965   0.925   0.883
+   -0.0032   0.969    0.968   0.922   0.883
+   -0.0033   0.971    0.969   0.914   0.867   (the best intent with 90 % over all voices together)
+   -0.0034   0.971    0.969   0.894
+   -0.0036   0.971    0.969   0.844
+   -0.0040   0.972    0.971   0.667
+
+``choose`` now asks 90 % of every voice (en-us@150 rejects least: 0.867 at -0.0033), which costs half a point of
+intent here. No contested threshold did better than the single one (best pair -0.0033 / -0.0034: 0.971 / 0.914, as
+-0.0033 alone), so ``DEFAULT_MIN_SCORE_CONTESTED`` is off.
+
+What the utterance score changed: out-of-grammar speech decoded through a strict grammar leaves what its short
+sentence cannot explain to pauses inside and after it ("where did i put my keys" -> "what can i <sil> say", the
+pause 0.46 s long and scoring -0.005 per frame where true silence scores -0.0005), and the words' own score never
+saw those frames. On the second run's recognitions (offline): words only 0.930 / 0.900 at its best threshold,
+whole path 0.942 / 0.900 and 0.936 / 0.933. The misrecognitions left (19 of 684): "pour liquid" heard as "pull
+liquid" / "pull in plate" (8: espeak-ng's pour with liquid fits P UH L + L better than any pour pronunciation,
+and a JSGF weight for known names changed nothing below a ratio of 1e10), "third/first subtask" as "fifth" (3),
+no hypothesis for short or noisy sentences (5: "no", "stop", "first step", "next step", "what objects do you know
+about"), "grasp knife" as "approach knife", "roll right" as "turn more right".
+
+``teachbot bench asr`` with -0.0029 (four voices, 696 clips, load ~7.7): intent 0.952 (was 0.906), sentence
+0.952, rejection 0.958 (was 0.904), RTF 0.114, last sample -> text 1.9 ms, end of speech -> text 371 ms; on the
+held-out voices (en-us@140, en-gb-scotland@175, 348 clips): intent 0.943 (was 0.917), rejection 0.950 (was 0.867).
+Bench errors left (22 of 456): en-us+f3@170 "first/third subtask" as "fifth" (4), "pour liquid" (6 over three
+voices), en-gb-x-rp@200 correct but under the threshold (4: "hello robot" twice, "no i do not", "what do you
+know about knife"), no hypothesis or no speech found (5), "grasp knife" as "approach knife" (2), "roll right" as
+"turn more right".
+
+Measured and left out this time: a phone insertion penalty (``pip`` 0.1: intent 0.959 -> 0.937; 0.01: 0.794),
+``topn`` 32 (0.959 -> 0.961, decoding ~30 % slower), ``remove_noise`` (no change at all).
+
 python -m teachbot.hardware.audio.calibrate   (2026-12-14, second run, load ~5 on 2 cores; 1044 clips: the six
 voices of ``evaluation.VOICES``, noise floor and 20 dB SNR; 57 in-grammar sentences (the corpus now has "the third
 subtask is place fork onto placemat"), 30 out-of-grammar; with this session's changes: the variant "first" TH ER S T
@@ -112,8 +155,8 @@ subtask" is still heard as "third/fourth/fifth subtask", "pour" as "pull", on ev
 the FSG search used the variants was not checked.
 """
 
-THRESHOLDS = tuple(round(-0.0010 - 0.0002 * k, 4) for k in range(0, 31))  # -0.0010 … -0.0070
-CONTESTED = tuple(round(-0.0026 - 0.0002 * k, 4) for k in range(11))  # -0.0026 … -0.0046
+THRESHOLDS = tuple(round(-0.0015 - 0.0001 * k, 4) for k in range(0, 46))  # -0.0015 … -0.0060
+CONTESTED = tuple(round(-0.0020 - 0.0002 * k, 4) for k in range(14))  # -0.0020 … -0.0046
 """Thresholds for a contested hypothesis (another word sequence in the N-best list), swept against each of
 ``THRESHOLDS``; the higher of the pair applies to a contested hypothesis."""
 
@@ -123,14 +166,18 @@ MIN_REJECTION = 0.90
 
 
 def choose(rows: list[dict[str, float]], min_rejection: float = MIN_REJECTION) -> dict[str, float]:
-    """The threshold with the best intent accuracy among those rejecting at least ``min_rejection``.
+    """The threshold with the best intent accuracy among those rejecting at least ``min_rejection`` with
+    every voice of the sweep (``worst_voice_rejection``), else over all voices together.
 
     A false accept makes the robot act on words nobody said, a false reject only makes it ask again, so the
-    rejection target comes first. If no threshold reaches it, the best balanced rate (intent + rejection).
+    rejection target comes first, and for each voice: a teacher has one voice, and the voices' scores differ.
+    If no threshold reaches it, the best balanced rate (intent + rejection).
     """
-    good = [r for r in rows[1:] if r["oog_rejection"] >= min_rejection]
-    if good:
-        return max(good, key=lambda r: (r["intent_accuracy"], r["oog_rejection"]))
+    for good in ([r for r in rows[1:] if r["oog_rejection"] >= min_rejection
+                  and r.get("worst_voice_rejection", 1.0) >= min_rejection],
+                 [r for r in rows[1:] if r["oog_rejection"] >= min_rejection]):
+        if good:
+            return max(good, key=lambda r: (r["intent_accuracy"], r["oog_rejection"]))
     return max(rows[1:], key=lambda r: (round(r["intent_accuracy"] + r["oog_rejection"], 2), r["intent_accuracy"]))
 
 
@@ -160,10 +207,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _print(rows: list[dict[str, float]]) -> None:
-    print(f"{'threshold':>10} {'contested':>10} {'intent':>7} {'sentence':>8} {'oog rej':>7}")
+    print(f"{'threshold':>10} {'contested':>10} {'intent':>7} {'sentence':>8} {'oog rej':>7} {'worst voice':>11}")
     for r in rows:
         print(f"{r['threshold']:>10.4f} {r['contested_threshold']:>10.4f} {r['intent_accuracy']:>7.3f} "
-              f"{r['sentence_accuracy']:>8.3f} {r['oog_rejection']:>7.3f}")
+              f"{r['sentence_accuracy']:>8.3f} {r['oog_rejection']:>7.3f} {r.get('worst_voice_rejection', 0.0):>11.3f}")
 
 
 if __name__ == "__main__":  # pragma: no cover

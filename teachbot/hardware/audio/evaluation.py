@@ -273,7 +273,8 @@ class Experiment:
 
 def sweep(trials: Sequence[Trial], intent_of: Callable[[str | None], str],
           thresholds: Sequence[float], contested: Sequence[float] | None = None) -> list[dict[str, float]]:
-    """Intent accuracy, sentence accuracy and out-of-grammar rejection for each score threshold.
+    """Intent accuracy, sentence accuracy and out-of-grammar rejection for each score threshold, and the
+    rejection of the voice (``Condition.label`` before the "/") that rejects least.
 
     ``contested``: thresholds for contested hypotheses (``Recognition.contested``), swept against every one of
     ``thresholds`` (the higher of the pair applies to a contested hypothesis); without it both are the same.
@@ -298,11 +299,15 @@ def sweep(trials: Sequence[Trial], intent_of: Callable[[str | None], str],
                 if key not in got:
                     got[key] = intent_of(key)
                 intent_ok += got[key] == expected[t.sentence]
+        by_voice: dict[str, list[bool]] = {}
+        for t in oogs:
+            by_voice.setdefault(t.condition.split("/")[0], []).append(not accepted(t))
         rows.append({
             "threshold": thr,
             "contested_threshold": cthr,
             "intent_accuracy": intent_ok / len(ins) if ins else 0.0,
             "sentence_accuracy": sum(accepted(t) and t.correct for t in ins) / len(ins) if ins else 0.0,
             "oog_rejection": sum(not accepted(t) for t in oogs) / len(oogs) if oogs else 0.0,
+            "worst_voice_rejection": min(sum(v) / len(v) for v in by_voice.values()) if by_voice else 0.0,
         })
     return rows

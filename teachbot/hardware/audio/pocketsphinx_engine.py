@@ -1,10 +1,10 @@
 """PocketSphinx recognizer driven by JSGF grammars (pip ``pocketsphinx``; the wheel ships US English).
 
 Rejection, in order: the engine proposes nothing; the proposal is a partial path
-the grammar does not accept; ln(path score) per 10 ms frame is under
-``min_score``, or under the stricter ``min_score_contested`` when the N-best
-list holds another word sequence (a close competitor: misrecognitions and
-out-of-grammar speech have one far more often than correct hypotheses). Both
+the grammar does not accept; ln(acoustic score) per 10 ms frame of the whole
+path (words, and the pauses and fillers around them: ``PocketSphinxConfig.score_span``)
+is under ``min_score``, or, when ``min_score_contested`` is set, under that
+stricter threshold when the N-best list holds another word sequence. The
 thresholds come from the measured sweep in ``teachbot/hardware/audio/calibrate.py``
 (see ``DEFAULT_MIN_SCORE``).
 """
@@ -24,18 +24,25 @@ from teachbot.hardware.audio.signal import SAMPLE_RATE
 FRAME_S = 0.01
 """PocketSphinx computes one feature frame per 10 ms."""
 
-DEFAULT_MIN_SCORE = -0.0040
-"""ln(acoustic score) per frame of the recognized words under which a hypothesis is rejected.
+DEFAULT_MIN_SCORE = -0.0029
+"""ln(acoustic score) per frame of the utterance's path under which a hypothesis is rejected.
 
 Calibrated by ``python -m teachbot.hardware.audio.calibrate`` (six espeak-ng voices
 and rates, noise floor and 20 dB SNR, in-grammar vs out-of-grammar sentences, the
 strict grammars of ``phrases.py``); the sweep's figures are in ``calibrate.CALIBRATION``.
 """
 
-DEFAULT_MIN_SCORE_CONTESTED = -0.0036
-"""The threshold for a contested hypothesis (another word sequence among the first ``NBEST`` of the lattice).
+DEFAULT_MIN_SCORE_CONTESTED: float | None = None
+"""The threshold for a contested hypothesis (another word sequence among the first ``NBEST`` of the lattice),
+``None``: none. Swept with ``DEFAULT_MIN_SCORE`` (``calibrate.CALIBRATION``): with the utterance score
+(``PocketSphinxConfig.score_span``) no contested threshold did better than the single one, and reading the
+N-best list costs ~0.15 s after the last sample with the wider word-exit beam, so it is off."""
 
-Calibrated with ``DEFAULT_MIN_SCORE`` by the same two-dimensional sweep (``calibrate.CALIBRATION``)."""
+ACCENT_VOICES = ("en-gb", "en-us-nyc")
+"""A British and a New York voice of espeak-ng: their pronunciations of the grammar words become variants.
+Measured on the calibration sweep's six voices, in-grammar sentences without threshold (wbeam 1e-40, silprob
+5e-4): intent 0.959 -> 0.972, misrecognized 29 -> 19 of 684 clips ("move up" heard as "move left", "the
+first subtask" as "the fourth subtask", "last segment" as "next segment" all gone); decoding as fast."""
 
 NBEST = 10
 """How many N-best entries are looked at for a competing word sequence."""
@@ -75,6 +82,14 @@ class PocketSphinxConfig:
     hmm: str | None = None
     dictionary: str | None = None
     beam: float | None = None
+    wbeam: float | None = 1e-40
+    """Word-exit beam (PocketSphinx's default is 7e-29). At the default the search lost every path through
+    the grammar on some clips ("it has two subtasks" at 20 dB SNR: no hypothesis at all); 1e-40 measured on the
+    calibration sweep's six voices: intent without threshold 0.943 -> 0.958, decoding ~1.5 times slower."""
+    silprob: float | None = 5e-4
+    """Probability of a silence between two words (PocketSphinx's default is 5e-3). Out-of-grammar speech
+    fitted to a short sentence leaves the words it cannot match to pauses inside it; fewer pauses: measured
+    rejection at the same intent accuracy +0.3 to +1.4 points on the calibration sweep."""
     topn: int | None = 16
     """Gaussians computed per mixture and frame (PocketSphinx's default is 4). 16 measured on
     ``teachbot bench asr``: intent without threshold 0.906 -> 0.922 (first variant aside); real-time factor 0.213
@@ -90,6 +105,17 @@ class PocketSphinxConfig:
     variants: Mapping[str, tuple[str, ...]] = field(default_factory=lambda: dict(VARIANTS))
     """Alternative pronunciations (word → ARPABET strings) added beside the dictionary's before any grammar
     is loaded (``pronounce.VARIANTS`` by default; ``{}`` for none)."""
+    score_span: str = "utterance"
+    """What ``Recognition.score`` averages ln(acoustic score) over: ``"utterance"``, every frame of the path
+    (words, and the silences and fillers before, between and after them), or ``"words"``, the words' frames
+    only. Out-of-grammar speech decoded through a strict grammar leaves what does not fit to silence or filler
+    segments between and after the words (their frames score far worse than real silence), which ``"words"``
+    does not see: on the calibration sweep ``"utterance"`` kept intent accuracy at the no-threshold level while
+    rejecting 90 % (``calibrate.CALIBRATION``)."""
+    accent_voices: tuple[str, ...] = ACCENT_VOICES
+    """espeak-ng voices whose pronunciation of every grammar word is added as a variant where it differs from
+    the dictionary's (``pronounce.espeak_pronunciations``): accents the US dictionary lacks (non-rhotic "pour"
+    P AO, "tasks" T AA S K S, New York "first" F OY S T). Empty: none."""
     phone_loop: bool = False
     """Score against a free phone loop decoded alongside (the best any phone sequence fits the audio):
     ``score`` becomes grammar words' ln score per frame minus the phone loop's. Off by default: with the strict
@@ -119,6 +145,10 @@ class PocketSphinxRecognizer:
             kwargs["beam"] = self.config.beam
         if self.config.topn is not None:
             kwargs["topn"] = self.config.topn
+        if self.config.wbeam is not None:
+            kwargs["wbeam"] = self.config.wbeam
+        if self.config.silprob is not None:
+            kwargs["silprob"] = self.config.silprob
         kwargs.update(self.config.decoder_options)
         try:
             self._decoder = pocketsphinx.Decoder(**kwargs)
@@ -141,6 +171,7 @@ class PocketSphinxRecognizer:
         self._samples = 0
         self.added_words: dict[str, tuple[str, str]] = {}
         self._variants: dict[str, list[str]] = {}
+        self._accented: set[str] = set()
         if self.config.extra_words:
             for word, phones in self.config.extra_words.items():
                 self._add(word.lower(), phones, "given")
@@ -182,6 +213,18 @@ class PocketSphinxRecognizer:
             self._add(f"{word}({21 + len(taken)})", phones, "variant")
             taken.append(phones)
 
+    def _add_accents(self, words: Iterable[str]) -> None:
+        """Variants from ``config.accent_voices`` for the words not seen yet (one espeak-ng run per voice)."""
+        from teachbot.hardware.audio.pronounce import espeak_pronunciations
+
+        fresh = [w.lower() for w in words if w.lower() not in self._accented]
+        self._accented.update(fresh)
+        for voice in self.config.accent_voices:
+            for word, phones in espeak_pronunciations(fresh, voice).items():
+                own = {self._decoder.lookup_word(f"{word}({k})") for k in range(2, 10)} | {self.lookup(word)}
+                if phones not in own:
+                    self.add_variants(word, [phones])
+
     def add_word(self, word: str, phones: str) -> None:
         """Add (or override) one pronunciation, e.g. a learned name spoken differently."""
         self._add(word.lower(), phones, "given")
@@ -198,7 +241,10 @@ class PocketSphinxRecognizer:
     # grammars ----------------------------------------------------------------------------------
     def set_grammar(self, jsgf: str, name: str = "main") -> None:
         """Load (or replace) a named JSGF grammar; words it lacks are added first. The first becomes active."""
-        self.add_words(jsgf_words(jsgf))
+        words = jsgf_words(jsgf)
+        self.add_words(words)
+        if self.config.accent_voices:
+            self._add_accents(words)
         if self.config.garbage_weight is not None:
             jsgf = self._with_garbage(jsgf)
         if self._in_utt:
@@ -294,6 +340,11 @@ class PocketSphinxRecognizer:
         self.feed(data)
         return self.finish()
 
+    PRIME_PASSES = 2
+    """How often ``prime`` lets the feature extraction hear the audio: one pass moves PocketSphinx's live
+    cepstral mean only part of the way from a fresh decoder's default ("turn more down" at 20 dB SNR, en-us@175,
+    was heard as "move faster" after one pass and rightly after two)."""
+
     def prime(self, data: bytes) -> None:
         """Let the feature extraction hear ``data`` without searching, so its running cepstral mean suits
         this audio (a fresh decoder's default mean costs the first utterance dearly)."""
@@ -302,16 +353,17 @@ class PocketSphinxRecognizer:
         for decoder in (self._decoder, self._phones):
             if decoder is None:
                 continue
-            decoder.start_utt()
-            decoder.process_raw(data, True, False)
-            decoder.end_utt()
+            for _ in range(self.PRIME_PASSES):
+                decoder.start_utt()
+                decoder.process_raw(data, True, False)
+                decoder.end_utt()
 
     def _word_score(self, hyp, frames: int) -> float:
-        """ln(acoustic score) per frame over the words only (silence does not count), minus the phone loop's.
+        """ln(acoustic score) per frame over the segments ``score_span`` names, minus the phone loop's.
 
         Falls back to the whole path's ln(score) per frame when the segmentation is unavailable.
         """
-        own = self._segments_score(self._decoder)
+        own = self._segments_score(self._decoder, words_only=self.config.score_span == "words")
         if own is None:
             return math.log(hyp.score) / frames if hyp.score > 0 else float("-inf")
         if self._phones is not None:
@@ -321,12 +373,12 @@ class PocketSphinxRecognizer:
         return own
 
     @staticmethod
-    def _segments_score(decoder) -> float | None:
+    def _segments_score(decoder, words_only: bool = True) -> float | None:
         total = 0.0
         count = 0
         try:
             for seg in decoder.seg():
-                if _is_filler(seg.word):
+                if seg.word == "(NULL)" or (words_only and _is_filler(seg.word)):
                     continue
                 n = seg.end_frame - seg.start_frame + 1
                 if n <= 0:

@@ -44,7 +44,7 @@ search tries every variant and reports the word). Each one was measured by ``tea
 
 # IPA as espeak-ng writes it for en-us, longest symbols first when matched.
 _IPA: Mapping[str, str] = {
-    "tʃ": "CH", "dʒ": "JH", "aɪ": "AY", "aʊ": "AW", "eɪ": "EY", "oʊ": "OW", "ɔɪ": "OY",
+    "əʊ": "OW", "əɪ": "OY", "tʃ": "CH", "dʒ": "JH", "aɪ": "AY", "aʊ": "AW", "eɪ": "EY", "oʊ": "OW", "ɔɪ": "OY",
     "ɑːɹ": "AA R", "ɔːɹ": "AO R", "ɪɹ": "IH R", "ɛɹ": "EH R", "ʊɹ": "UH R", "iə": "IY AH",
     "ɑː": "AA", "ɔː": "AO", "iː": "IY", "uː": "UW", "ɜː": "ER", "ɚ": "ER", "ɝ": "ER",
     "ɑ": "AA", "ɒ": "AA", "æ": "AE", "ʌ": "AH", "ə": "AH", "ɐ": "AH", "ɔ": "AO", "ɛ": "EH",
@@ -71,6 +71,28 @@ _LETTERS: Mapping[str, str] = {
     "6": "S IH K S", "7": "S EH V AH N", "8": "EY T", "9": "N AY N",
 }
 _LETTER_KEYS = sorted(_LETTERS, key=len, reverse=True)
+
+
+def espeak_pronunciations(words, voice: str) -> dict[str, str]:
+    """ARPABET for each word as espeak-ng's ``voice`` says it (one espeak-ng run for all); ``{}`` without it."""
+    words = [w for w in dict.fromkeys(words) if valid_word(w)]
+    exe = shutil.which("espeak-ng") or shutil.which("espeak")
+    if not exe or not words:
+        return {}
+    try:
+        out = subprocess.run([exe, "-q", "--ipa", "-v", voice], input="\n".join(words) + "\n", capture_output=True,
+                             text=True, timeout=60, check=False).stdout
+    except (OSError, subprocess.SubprocessError):
+        return {}
+    lines = [line.strip() for line in out.splitlines() if line.strip()]
+    if len(lines) != len(words):  # espeak-ng joined or split a line: nothing is safe to pair up
+        return {}
+    found = {}
+    for word, ipa in zip(words, lines):
+        phones = ipa_to_arpabet(ipa)
+        if phones and len(ipa.split()) == 1:
+            found[word] = phones
+    return found
 
 
 def valid_word(word: str) -> bool:
