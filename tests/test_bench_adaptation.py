@@ -34,7 +34,8 @@ def test_success_is_what_the_objects_did(result):
     assert result["lay_out_table"]["successes"] == int(lay["success"])
     assert lay["violations"] == 0
     pour = result["pour_liquid"]["per_setup"][0]
-    assert pour["success"] == (pour["finished"] and pour["beads_in_cup"] > 0 and pour["bottle_upright_on_table"])
+    assert pour["success"] == (pour["finished"] and pour["beads_in_cup"] >= 0.8 * pour["beads"]
+                               and pour["bottle_upright_on_table"])
     assert 0.0 <= result["pour_liquid"]["beads_in_cup_fraction"] <= 1.0
     assert result["pour_liquid"]["beads_in_cup_fraction"] == pour["beads_in_cup"] / pour["beads"]
 

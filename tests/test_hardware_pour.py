@@ -39,6 +39,12 @@ def _asleep_after(cell, seconds):
     return sum(cell.asleep(uid) for uid in cell.beads)
 
 
+def _in_hand(cell, arm) -> Rotation:
+    """The bottle's orientation relative to the tool."""
+    bottle = cell.object_pose(cell.body("bottle"))
+    return Rotation.from_quat(arm.pose()[3:]).inv() * Rotation.from_quat(bottle[3:])
+
+
 @pytest.fixture(scope="module")
 def pour_run():
     z = PLATFORM_TOP_Z
@@ -69,12 +75,17 @@ def pour_run():
         assert teleop.follow(stream)
         while teleop.elapsed() < 5.8:
             cell.step_period()
+        in_hand_before = _in_hand(cell, arm)
         assert teleop.start_pour("right")
         start_rot = Rotation.from_quat(arm.pose()[3:])
         while teleop.elapsed() < 5.8 + 95 / 40 + 1.8:
             cell.step_period()
         held_rot = Rotation.from_quat(arm.pose()[3:])
         teleop.stop_pour()
+        turned_back_by = teleop.elapsed() + 95 / 40 + 1.0
+        while teleop.pour.active and teleop.elapsed() < turned_back_by:
+            cell.step_period()
+        in_hand_after = _in_hand(cell, arm)
         while not teleop.stream_finished():
             cell.step_period()
         teleop.stop_following()
@@ -88,6 +99,7 @@ def pour_run():
             "arm": arm,
             "refusals": teleop.refusals,
             "bottle_z": cell.object_pose(cell.body("bottle"))[2],
+            "in_hand_turn_deg": math.degrees((in_hand_before.inv() * in_hand_after).magnitude()),
         }
 
 
@@ -112,3 +124,9 @@ def test_the_pour_turns_95_degrees_about_tool_x_and_is_recorded(pour_run):
     assert abs(math.degrees(rotvec[1])) < 1.0 and abs(math.degrees(rotvec[2])) < 1.0
     texts = [(e["kind"], e["text"]) for e in pour_run["events"]]
     assert texts == [("command", "start to pour to right"), ("command", "stop pouring")]
+
+
+def test_the_bottle_does_not_turn_in_the_fingers_while_it_is_rolled(pour_run):
+    # the compliant foam pads hold it across their width: rolled to 95 degrees and back, the
+    # bottle keeps its orientation in the hand (rigid pads let it pivot on two points)
+    assert pour_run["in_hand_turn_deg"] < 2.0

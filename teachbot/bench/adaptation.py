@@ -15,7 +15,7 @@ Agent. Measured against the simulator's ground truth:
   corner; θ from the placemat's short edge to the block's long side) minus what the
   demonstration achieved; execution time; agreement of executed and taught speeds in the
   critical episodes; flips of the forearm/wrist.
-* Pour Liquid: success (beads in the cup, bottle released standing on the table), the tool
+* Pour Liquid: success (at least 80 % of the beads in the cup, bottle released standing on the table), the tool
   pose at the grasp relative to the bottle and at the pour relative to the cup vs the
   demonstration's, beads in the cup.
 
@@ -447,7 +447,8 @@ def run_setup(sim, learned: Learned, setup: int, scheme: str, known) -> dict:
         out["success"] = bool(on_mat and close and out["finished"])
     else:
         out.update(_pour_outcome(sim, learned, engaged))
-        out["success"] = bool(out["finished"] and out["beads_in_cup"] > 0 and out["bottle_upright_on_table"])
+        out["success"] = bool(out["finished"] and out["beads_in_cup_fraction"] >= TARGETS["beads"]
+                              and out["bottle_upright_on_table"])
     return out
 
 

@@ -32,6 +32,11 @@ from teachbot.hardware.workcell import Workcell
 
 _FLIP_JUMP = 0.35  # rad: a bigger jump of the nearest IK solution in one period is not a straight line
 _ARM_FORCES = [800.0, 800.0, 500.0, 120.0, 120.0, 60.0]
+#: The fingers' 5 mm foam pads are compliant: about 1 mm under the grip's ~10 N. As rigid boxes
+#: they bear on a round object at two diagonal points only, about which a held bottle turns in
+#: the fingers (and falls) while it is rolled to pour; compliant, the load spreads over the pad.
+PAD_STIFFNESS = 1.0e4  # N/m
+PAD_DAMPING = 100.0  # N s/m
 
 
 class SimulatedArm:
@@ -43,6 +48,7 @@ class SimulatedArm:
         self.limits = limits or MotionLimits()
         self.safety = safety or SafetyUnit()
         self.grip_force = grip_force
+        self._soften_pads()
         self._owner: str | None = None
         self._stopped = False
         self._gripper = GripperState.OPEN
@@ -335,6 +341,12 @@ class SimulatedArm:
             self._target_joints = None
             return q_next
         return self._q_cmd + dq * (max_step / biggest)
+
+    def _soften_pads(self) -> None:
+        cell = self.workcell
+        for link in cell.finger_joints:
+            cell.p.changeDynamics(cell.robot, link, contactStiffness=PAD_STIFFNESS, contactDamping=PAD_DAMPING,
+                                  physicsClientId=cell.client)
 
     def _couple_fingers(self) -> None:
         """The two fingers close together, like a parallel gripper's linkage, so a held
