@@ -172,7 +172,7 @@ def test_a_corrected_segmentation_is_learned_and_can_be_practised(tmp_path, lay_
     said = []
     for _ in range(len(review.spans) - 1):
         said += manager.handle_text("yes").utterances
-    assert any("learned the task with the corrected segmentation" in u for u in said)
+    assert any("learned the task from the segmentation you confirmed" in u for u in said)
     assert load_learned(manager.ctx, task.id) is not None  # saved whole: the practice can use it
     result = manager.ctx.memory["learning_result"]
     assert result.final.result.method == "teacher" and result.generalization is not None

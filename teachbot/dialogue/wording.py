@@ -290,7 +290,7 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "segment_reassigned": lambda name: f"All right, that segment belongs to {name} now.",
     "first_segment_fixed": "The first segment starts with the demonstration; it cannot move.",
     "boundary_moved": lambda name, start: f"{name} now starts at {start:.1f} seconds. Is this right?",
-    "partition_confirmed": "Thank you. I have learned the task with the corrected segmentation and saved it.",
+    "partition_confirmed": "Thank you. I have learned the task from the segmentation you confirmed and saved it.",
     "partition_saved_motion_kept": ("Thank you. I have saved the corrected segmentation. I keep the motion I "
                                     "learned before, because every subtask needs a segment of its own to learn "
                                     "the motion from."),
