@@ -198,9 +198,9 @@ class TaskPerformer:
         there is replaced by the IK solution nearest to it with the same orientation and the
         tool point raised toward that height — as far as the arm reaches, drawn up to 9 cm
         toward the base if that lets it reach higher (re-planned stretches are often at the edge
-        of the reach) — and the change is spread linearly over the
-        detour back to its neighbouring fixed points (its ends and earlier lifts), so the
-        detour keeps its shape and branch. Every changed configuration passes the safety unit;
+        of the reach) — and the change is spread linearly over the detour back to its
+        neighbouring fixed points (its ends and earlier lifts), so the detour keeps its shape
+        and branch. Every changed configuration passes the safety unit;
         a lift that would not is not made.
         """
         m = len(path_q)
@@ -571,9 +571,8 @@ class TaskPerformer:
     def _with_feedback(self, reach: Reachability, index: int) -> np.ndarray:
         """The planned joints of a re-planned point, carrying any correction given since the check.
 
-        Feedback right-multiplies the path's poses by a tool-frame offset
-        (``learning/feedback.py``); the same offset is applied to the planned configuration's tool pose and
-        solved nearest to it. If that has no safe, continuous solution the plan stands.
+        Feedback right-multiplies the path's poses by a tool-frame offset (``learning/feedback.py``);
+        the same offset is applied to the planned configuration's tool pose, solved nearest to it. If that has no safe, continuous solution the plan stands.
         """
         q = np.asarray(reach.joints[index], float)
         path = self.path
