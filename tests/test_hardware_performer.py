@@ -194,6 +194,7 @@ def test_feedback_given_after_the_check_moves_a_re_planned_point_in_the_tool_fra
         assert np.array_equal(performer._with_feedback(reach, 0), q_plan)  # no feedback: the plan
         # "move more up" in the tool frame: +Z_T by 1 cm, applied as the feedback module does
         performer.path.positions[0] = pose[:3] + rot.apply([0.0, 0.0, 0.01])
+        performer.path_changed()  # as the practice stage does after a correction
         q = performer._with_feedback(reach, 0)
         before, after = kin.forward_kinematics(q_plan), kin.forward_kinematics(q)
         moved = Rotation.from_quat(before[3:]).inv().apply(np.subtract(after[:3], before[:3]))

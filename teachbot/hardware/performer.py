@@ -129,6 +129,7 @@ class TaskPerformer:
         self.path: TaskPath | None = None
         self.reachability: Reachability | None = None
         self.path_version = 0
+        self._started_version = 0  # path_version when the run started: later ones carry feedback
         self.applied_version = -1
         self.applied_at: float | None = None
         self.objects: list[dict[str, Any]] = []
@@ -462,6 +463,7 @@ class TaskPerformer:
                      max_linear_m_s=min(st.max_linear_m_s, limits.linear_speed),
                      max_angular_rad_s=min(st.max_angular_rad_s, limits.angular_speed))
         self.path = path
+        self._started_version = self.path_version
         self.follower = PathFollower(path, self.arm.commanded_pose(), st)
         self._skills = {int(s.index): s for s in skills}
         self._primitives = sorted((int(i), str(name)) for i, name in primitives)
@@ -576,8 +578,9 @@ class TaskPerformer:
         """
         q = np.asarray(reach.joints[index], float)
         path = self.path
-        if reach.checked_poses is None or path is None or index >= len(reach.checked_poses):
-            return q
+        if (self.path_version == self._started_version or reach.checked_poses is None or path is None
+                or index >= len(reach.checked_poses)):
+            return q  # no correction since the run started
         old = reach.checked_poses[index]
         new_p, new_q = path.positions[index], path.quaternions[index]
         r_old, r_new = Rotation.from_quat(old[3:]), Rotation.from_quat(new_q)
