@@ -206,9 +206,10 @@ class PocketSphinxRecognizer:
         word = word.lower()
         self.add_words([word])
         taken = self._variants.setdefault(word, [])
+        own = {self._decoder.lookup_word(word)} | {self._decoder.lookup_word(f"{word}({k})") for k in range(2, 10)}
         for phones in variants:
             phones = " ".join(phones.upper().split())
-            if phones in taken or phones == self._decoder.lookup_word(word):
+            if phones in taken or phones in own:  # the dictionary's own pronunciations are there already
                 continue
             self._add(f"{word}({21 + len(taken)})", phones, "variant")
             taken.append(phones)
@@ -221,9 +222,7 @@ class PocketSphinxRecognizer:
         self._accented.update(fresh)
         for voice in self.config.accent_voices:
             for word, phones in espeak_pronunciations(fresh, voice).items():
-                own = {self._decoder.lookup_word(f"{word}({k})") for k in range(2, 10)} | {self.lookup(word)}
-                if phones not in own:
-                    self.add_variants(word, [phones])
+                self.add_variants(word, [phones])
 
     def add_word(self, word: str, phones: str) -> None:
         """Add (or override) one pronunciation, e.g. a learned name spoken differently."""
