@@ -81,6 +81,13 @@ def test_ik_round_trip_within_a_tenth_of_a_millimetre_and_005_degrees():
     assert max(counts) > 1  # several arm/wrist configurations exist
 
 
+def test_level_reach_is_the_references_864_mm():
+    # §5.2.4.1: the longest radial working distance, tooling included, was 864 mm
+    assert 0.711 + kin.TOOL_LENGTH == pytest.approx(0.864)
+    assert kin.inverse_kinematics((0.855, 0.0, 0.30, 0, 0, 0, 1)) is not None
+    assert kin.inverse_kinematics((0.870, 0.0, 0.33, 0, 0, 0, 1)) is None
+
+
 def test_ik_refuses_out_of_reach_and_respects_limits():
     assert kin.inverse_kinematics((1.5, 0, 0.3, 0, 0, 0, 1)) is None
     # close to the base the elbow would need more than its 110 degrees

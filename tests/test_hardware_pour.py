@@ -51,7 +51,7 @@ def pour_run():
     scene = Scene(
         [platform_object(), SceneObject("bottle", "bottle", (0.70, 0.12, z, 0, 0, 0, 1)),
          SceneObject("cup", "cup", (0.70, -0.12, z, 0, 0, 0, 1))],
-        (0.55, 0.0, 0.40, 0.0, 0.0, 0.0, 1.0),
+        (0.60, 0.0, 0.42, 0.0, 0.0, 0.0, 1.0),
         "pour test",
     )
     with Workcell(WorkcellConfig(beads=BEADS), scene) as cell:
@@ -61,7 +61,7 @@ def pour_run():
         grasp = (0.712, 0.12, z + 0.10, *level)
         beside_cup = (0.70, -0.12 + 0.09, z + 0.23, *level)  # the beads' jet lands mid-cup
         plan = [
-            Waypoint((0.58, 0.12, z + 0.10, *level), 1.5),
+            Waypoint((0.60, 0.12, z + 0.10, *level), 1.5),
             Waypoint(grasp, 1.0),
             hold(grasp, 0.6, 1),
             Waypoint((0.712, 0.12, z + 0.23, *level), 1.0, 1),

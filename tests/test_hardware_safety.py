@@ -30,7 +30,7 @@ def moved(arm, before):
 def test_refused_commands_name_a_reason_and_do_not_move_the_arm(arm):
     start = arm.pose()
     cases = [
-        (arm.move_towards("tester", (start[0], start[1], PLATFORM_TOP_Z - 0.02, *start[3:])), "table"),
+        (arm.move_towards("tester", (start[0] + 0.10, start[1], PLATFORM_TOP_Z - 0.02, *start[3:])), "table"),
         (arm.move_towards("tester", (1.4, 0.0, 0.4, 0, 0, 0, 1)), "reach"),
         (arm.move_towards("tester", start, speed_scale=3.0), "speed limit"),
         (arm.move_joints("tester", (0, math.radians(100), 0, 0, 0, 0)), "shoulder joint"),

@@ -38,8 +38,10 @@ SHOULDER_HEIGHT = 0.330
 UPPER_ARM = 0.305
 FOREARM = 0.330
 FLANGE = 0.076
-#: Flange to the finger tips along the approach direction: gripper body 40 mm + fingers 70 mm.
-GRIPPER_BODY = 0.040
+#: Flange to the finger tips along the approach direction: gripper body 83 mm + fingers 70 mm,
+#: so that the arm's longest horizontal reach is the reference's 864 mm (§5.2.4.1: 711 mm to
+#: the flange plus 153 mm of tooling).
+GRIPPER_BODY = 0.083
 FINGER_LENGTH = 0.070
 TOOL_LENGTH = GRIPPER_BODY + FINGER_LENGTH
 
