@@ -55,3 +55,18 @@ def test_scene_file_round_trip_and_errors(tmp_path):
     assert info.value.key == "objects[0].pose" and "bad.json" in str(info.value)
     with pytest.raises(TeachbotError, match="no scene called"):
         load_scene("kitchen")
+
+
+def test_the_workcell_gives_each_body_its_models_torsional_friction():
+    from teachbot.hardware import models
+    from teachbot.hardware.workcell import Workcell, WorkcellConfig
+
+    with Workcell(WorkcellConfig(beads=0), load_scene("pour_liquid_demo")) as cell:
+        bottle = cell.p.getDynamicsInfo(cell.body("bottle").uid, -1, physicsClientId=cell.client)
+    with Workcell(WorkcellConfig(beads=0), load_scene("lay_out_table_demo")) as cell:
+        knife = cell.p.getDynamicsInfo(cell.body("knife").uid, -1, physicsClientId=cell.client)
+    # index 7: spinning friction. The foam blocks' flat patches resist twisting; the bottle's
+    # line contacts keep the default
+    assert knife[7] == pytest.approx(models.BLOCK_SPINNING_FRICTION)
+    assert bottle[7] == pytest.approx(models.model_spec("bottle").spinning_friction)
+    assert knife[7] > 2 * bottle[7]

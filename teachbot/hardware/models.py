@@ -41,6 +41,9 @@ METAL_RGBA = (0.86, 0.87, 0.90, 1.0)
 
 # Pads and held objects: PyBullet multiplies the two bodies' coefficients (brief notes).
 GRIP_FRICTION = 1.0
+#: Torsional friction (m) of the utensils' foam blocks: about 2/3 of the friction coefficient times
+#: the radius of a pad-sized contact patch (~15 mm)
+BLOCK_SPINNING_FRICTION = 0.01
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,9 @@ class ModelSpec:
     footprint: tuple[float, float]  # x, y extents for support blocks
     fixed: bool = False
     friction: float = GRIP_FRICTION
+    #: torsional friction (m) of the body's contacts: PyBullet's contacts are points, and this
+    #: stands for the twisting resistance of a flat contact patch
+    spinning_friction: float = 0.002
     centre_of_mass: tuple[float, float, float] = (0.0, 0.0, 0.0)
     extra: dict = field(default_factory=dict)
 
@@ -158,7 +164,10 @@ def model_spec(model: str) -> ModelSpec:
         bx, by, bz = BLOCK_SIZE
         parts = [_box(bx / 2, by / 2, bz / 2, 0.0, 0.0, bz / 2, FOAM_RGBA)]
         parts += _fit_on_block(_utensil_outline(model, bz + 0.0015), bx / 2 - 0.006)
-        return ModelSpec(model, tuple(parts), 0.06, bz + 0.003, (bx, by), centre_of_mass=(0.0, 0.0, bz / 2))
+        # the foam block's flat faces meet the pads and the table over patches a few centimetres
+        # wide, which resist twisting far more than the round bottle's line contacts
+        return ModelSpec(model, tuple(parts), 0.06, bz + 0.003, (bx, by), spinning_friction=BLOCK_SPINNING_FRICTION,
+                         centre_of_mass=(0.0, 0.0, bz / 2))
     if model == "placemat":
         x, y, z = PLACEMAT_SIZE
         parts = (_box(x / 2, y / 2, z / 2, 0.0, 0.0, z / 2, (0.72, 0.16, 0.14, 1.0)),)

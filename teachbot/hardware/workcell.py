@@ -180,7 +180,8 @@ class Workcell:
         uid = p.createMultiBody(0.0 if spec.fixed else spec.mass, col, vis, basePosition=list(centre),
                                 baseOrientation=list(rot.as_quat()),
                                 useMaximalCoordinates=self.config.maximal_coordinates, physicsClientId=c)
-        p.changeDynamics(uid, -1, lateralFriction=spec.friction, frictionAnchor=True, spinningFriction=0.002,
+        p.changeDynamics(uid, -1, lateralFriction=spec.friction, frictionAnchor=True,
+                         spinningFriction=spec.spinning_friction,
                          rollingFriction=0.0, physicsClientId=c)
         if not spec.fixed:  # resting objects sleep until touched: ~3x faster stepping
             p.changeDynamics(uid, -1, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING, physicsClientId=c)
