@@ -58,6 +58,8 @@ BOTTLE_GRASP_Z = 0.12  # finger tips this high on the 160 mm bottle
 BOTTLE_BEYOND = 0.010  # finger tips this far beyond the bottle's axis
 BOTTLE_TILT_DEG = 0.0  # level: a tilted roll axis leaves the mouth above the bottom at full roll
 POUR_SIDE = 0.08  # tool this far beside the cup's axis (the mouth is 40 mm above the tool point)
+POUR_OUT = 0.015  # tool this far beyond the cup's axis, away from the base: the bottle's axis is
+# behind the finger tips, and so its mouth comes over the cup's middle
 POUR_HEIGHT = 0.23  # tool height above the cup's bottom
 
 
@@ -205,7 +207,8 @@ def _pour_liquid_plan(scene):
     dock = (*(np.asarray(grasp[:3]) - x_axis * 0.09), *quat)
     # the tool beside the cup on the side the bottle's mouth rolls away from (tool −Y for "right")
     flat = np.array([y_axis[0], y_axis[1], 0.0]) / np.linalg.norm(y_axis[:2])
-    pour = (*(cup + flat * POUR_SIDE + [0, 0, POUR_HEIGHT]), *quat)
+    out = np.array([x_axis[0], x_axis[1], 0.0]) / np.linalg.norm(x_axis[:2])
+    pour = (*(cup + flat * POUR_SIDE + out * POUR_OUT + [0, 0, POUR_HEIGHT]), *quat)
     release = (RELEASE_SPOT[0], RELEASE_SPOT[1], PLATFORM_TOP_Z + BOTTLE_GRASP_Z + 0.002, *quat)
     skill = PourSkill()
     pour_time = skill.angle_target / skill.speed
