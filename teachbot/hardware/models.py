@@ -164,8 +164,6 @@ def model_spec(model: str) -> ModelSpec:
         bx, by, bz = BLOCK_SIZE
         parts = [_box(bx / 2, by / 2, bz / 2, 0.0, 0.0, bz / 2, FOAM_RGBA)]
         parts += _fit_on_block(_utensil_outline(model, bz + 0.0015), bx / 2 - 0.006)
-        # the foam block's flat faces meet the pads and the table over patches a few centimetres
-        # wide, which resist twisting far more than the round bottle's line contacts
         return ModelSpec(model, tuple(parts), 0.06, bz + 0.003, (bx, by), spinning_friction=BLOCK_SPINNING_FRICTION,
                          centre_of_mass=(0.0, 0.0, bz / 2))
     if model == "placemat":
