@@ -46,8 +46,8 @@ SYMMETRIC = YAW_PERIOD  # yaw period of symmetric objects
 ROUND = ROUND_MODELS  # round objects: the vision reports no yaw for them
 #: Fig 5-4 alignment the scripted teacher aims for (mm, mm, deg): the fork's is the reference's;
 #: the knife goes 110 mm nearer the mat's middle than the reference's (-40, 11.5), so that its
-#: place stays within the simulated arm's reach in every setup (with the earlier 110 mm tool,
-#: setups 2 and 5 put the mat's right end beyond it; not measured again at the 864 mm reach)
+#: place stays within the simulated arm's reach in every setup (with the reference's aim, even
+#: at the 864 mm reach, 7 of the 10 setups cannot follow the knife's release)
 AIM = {"knife": (-150.0, 60.0, 1.0), "fork": (19.5, 26.5, -1.0)}
 GRASP_TILT_DEG = 50.0  # approach tilted down this much (as block_grasp_pose: the gripper clears the block top)
 GRASP_BACK = 0.0  # the finger tips this far from the block's middle toward its near end
