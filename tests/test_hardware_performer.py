@@ -48,10 +48,9 @@ def _setup(sim, known, learned, name):
     return path, skills_from_learning(learned.result, path), primitives_from_learning(learned.result, path)
 
 
-@pytest.fixture(scope="module")
-def performed(taught):
+def _perform(taught, setup: str) -> dict:
     sim, known, learned, performer = taught
-    path, skills, prims = _setup(sim, known, learned, "lay_out_table_setup_1")
+    path, skills, prims = _setup(sim, known, learned, setup)
     performer.set_objects(sim.last_report.objects)
     performer.drain_events()
     assert performer.start(path, skills, prims, FollowerSettings(speed_scale=1.0))
@@ -64,7 +63,19 @@ def performed(taught):
     mat = sim.workcell.object_pose(sim.workcell.body("placemat"))
     return {"path": path, "skills": skills, "prims": prims, "events": events, "knife": knife, "mat": mat,
             "record": performer.recording(), "flips": performer.executed_flips,
-            "joints": performer.executed_joints, "refusals": list(performer.refusals)}
+            "joints": performer.executed_joints, "refusals": list(performer.refusals),
+            "reach": performer.reachability}
+
+
+@pytest.fixture(scope="module")
+def performed(taught):
+    return _perform(taught, "lay_out_table_setup_1")
+
+
+@pytest.fixture(scope="module")
+def performed_far(taught):
+    """Setup 3: the placemat 35 cm to the left, so parts of the carry are re-planned in joint space."""
+    return _perform(taught, "lay_out_table_setup_3")
 
 
 def test_the_learned_task_places_the_knife_on_the_moved_placemat(taught, performed):
@@ -102,6 +113,21 @@ def test_the_run_is_recorded_as_a_demonstration(performed):
     assert grip[0] == 0 and 1 in grip and grip[-1] == 0
     assert {o["name"] for o in rec["objects"]} >= {"knife", "placemat"}
 
+
+
+def test_a_re_planned_stretch_takes_about_its_taught_time(performed_far):
+    mode, path = performed_far["reach"].joint_mode, performed_far["path"]
+    rec = performed_far["record"]
+    t, progress = np.asarray(rec["samples"]["t"]), np.asarray(rec["progress"])
+    edges = np.flatnonzero(np.diff(np.r_[0, mode.astype(int), 0]))
+    stretches = [(a, b - 1) for a, b in zip(edges[::2], edges[1::2]) if b - 1 > a]
+    assert stretches, "setup 3 re-plans part of its path in joint space"
+    for a, b in stretches:
+        inside = t[(progress >= a) & (progress < b)]
+        taught = float(path.t[b] - path.t[a])
+        # the taught time, plus what the arm needs to catch up with its plan; not paced by the
+        # poses the stretch replaces
+        assert inside[-1] - inside[0] <= taught + 1.0, (a, b, taught)
 
 def test_an_unreachable_critical_episode_is_refused_with_its_engagement(taught):
     sim, _, learned, performer = taught

@@ -222,6 +222,42 @@ def test_limits_relax_gradually_only_outside_critical_episodes():
     assert relaxed.positions[-1] == pytest.approx(strict.positions[-1])
 
 
+
+def _turning_path(engagements):
+    """60 points 20 ms apart turning 90 degrees about z in place, taught as standing still."""
+    n = 60
+    t = np.arange(n) * 0.02
+    quat = Rotation.from_euler("z", np.linspace(0.0, 90.0, n)[:, None], degrees=True).as_quat()
+    return TaskPath(t=t, positions=np.zeros((n, 3)), quaternions=quat, lambda1=np.zeros(n), lambda2=np.zeros(n),
+                    critical=np.zeros(n, dtype=bool), segment=np.zeros(n, dtype=int), engagements=engagements,
+                    linear_speed=np.zeros(n), angular_speed=np.zeros(n))
+
+
+def test_a_stretch_followed_in_joint_space_keeps_the_taught_time():
+    st = FollowerSettings(period_s=0.02)
+    # by pose, the turn is paced by the angular floor: far slower than it was taught
+    by_pose = PathFollower(_turning_path([59]), settings=st)
+    for _ in range(59):
+        by_pose.step()
+    assert by_pose.progress < 30
+    # by time: one taught period per control period, half as fast at half speed
+    for scale, periods in ((1.0, 59), (0.5, 118)):
+        f = PathFollower(_turning_path([59]), settings=FollowerSettings(period_s=0.02, speed_scale=scale))
+        for k in range(periods):
+            assert not f.finished
+            f.step_by_time()
+            assert f.progress == int((k + 1) * scale + 1e-9)
+        assert f.finished and f.progress == 59
+        assert np.allclose(f.pose[3:], _turning_path([59]).quaternions[59])
+    # it never passes an engagement before the hand has acted there
+    f = PathFollower(_turning_path([20, 59]), settings=st)
+    for _ in range(40):
+        f.step_by_time()
+    assert f.progress == 20 and f.waiting_at == 20
+    f.proceed()
+    f.step_by_time()
+    assert f.progress == 21
+
 def test_pour_liquid_keeps_grasp_and_pour_poses_relative_to_bottle_and_cup():
     tk = load_task("pour_liquid")
     result = Learner().learn(demonstration_from_dict(generate(tk, load_scene("pour_liquid_demo"), 3)), tk)

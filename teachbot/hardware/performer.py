@@ -123,6 +123,7 @@ class TaskPerformer:
         self.flip_threshold = float(flip_threshold)
         self.settle_s = (0.3, 0.8)  # the fingers settle in this time window
         self.departure_m = 0.06  # departures are followed as taught until this far from the engagement
+        self.joint_lag_rad = 0.08  # a re-planned stretch waits while the arm lags its plan by more
         self.follower: PathFollower | None = None
         self.running = False
         self.paused = False
@@ -570,6 +571,11 @@ class TaskPerformer:
         self._misses = 0
         self._command(q)
 
+    def _in_joint_stretch(self, index: int) -> bool:
+        """Whether the path point ``index`` and the next are commanded from the re-planned joints."""
+        mode = self.reachability.joint_mode if self.reachability is not None else None
+        return mode is not None and 0 <= index and index + 1 < len(mode) and bool(mode[index] and mode[index + 1])
+
     def _with_feedback(self, reach: Reachability, index: int) -> np.ndarray:
         """The planned joints of a re-planned point, carrying any correction given since the check.
 
@@ -617,6 +623,13 @@ class TaskPerformer:
                 self._record_sample()
                 self._finish("finished")
                 return
+        elif self._in_joint_stretch(f.progress):
+            # a re-planned stretch keeps the taught time, as fast as the arm follows its plan
+            lag = 0.0 if self._q_last is None else float(np.max(np.abs(np.asarray(self.arm.joints()) - self._q_last)))
+            if lag <= self.joint_lag_rad:
+                f.step_by_time()
+                self._announce()
+            self._command_pose(f.pose, f.progress)
         else:
             pose = f.step()
             self._announce()

@@ -374,6 +374,7 @@ class PathFollower:
         self.angular_limit = 0.0
         self._relax = 1.0
         self._owed = 0.0
+        self._taught_clock = 0.0  # taught time reached on a stretch followed in joint space
         self._passed: set[int] = set()
         self.refresh()
         self._check_arrival()
@@ -468,6 +469,24 @@ class PathFollower:
         self._check_arrival()
         return self.pose
 
+
+    def step_by_time(self) -> np.ndarray:
+        """One control period on a stretch the robot follows in joint space (a re-planned,
+        non-critical stretch: its poses are not where the robot goes, so their speeds say
+        nothing): the taught clock gains one period, scaled, and s(t) becomes the last point
+        it has reached, never past the next stop; the commanded pose becomes that point's."""
+        if self.finished or self.waiting_at is not None:
+            return self.pose
+        t = np.asarray(self.path.t, float)
+        s, stop = self.progress, self._next_stop()
+        self._taught_clock = max(self._taught_clock, float(t[s])) + self.speed_scale * self.period_s
+        j = s + int(np.searchsorted(t[s:stop + 1], self._taught_clock + 1e-9, side="right")) - 1
+        self._yp, self._yq = self._P[j].copy(), self._Q[j].copy()
+        self._owed = 0.0
+        self.progress = j
+        self.periods += 1
+        self._check_arrival()
+        return self.pose
 
 def follow(path: TaskPath, start_pose=None, settings: FollowerSettings | None = None,
            max_periods: int | None = None) -> FollowedPath:
