@@ -63,10 +63,12 @@ def test_the_workcell_gives_each_body_its_models_torsional_friction():
 
     with Workcell(WorkcellConfig(beads=0), load_scene("pour_liquid_demo")) as cell:
         bottle = cell.p.getDynamicsInfo(cell.body("bottle").uid, -1, physicsClientId=cell.client)
+        cup = cell.p.getDynamicsInfo(cell.body("cup").uid, -1, physicsClientId=cell.client)
     with Workcell(WorkcellConfig(beads=0), load_scene("lay_out_table_demo")) as cell:
         knife = cell.p.getDynamicsInfo(cell.body("knife").uid, -1, physicsClientId=cell.client)
-    # index 7: spinning friction. The foam blocks' flat patches resist twisting; the bottle's
-    # line contacts keep the default
-    assert knife[7] == pytest.approx(models.BLOCK_SPINNING_FRICTION)
-    assert bottle[7] == pytest.approx(models.model_spec("bottle").spinning_friction)
-    assert knife[7] > 2 * bottle[7]
+    # index 7: spinning friction. What the fingers hold over flat faces (the foam blocks, the
+    # bottle's wall facets) resists twisting in them; the cup keeps the default
+    assert knife[7] == pytest.approx(models.PATCH_SPINNING_FRICTION)
+    assert bottle[7] == pytest.approx(models.PATCH_SPINNING_FRICTION)
+    assert cup[7] == pytest.approx(models.model_spec("cup").spinning_friction)
+    assert knife[7] > 2 * cup[7]

@@ -41,9 +41,10 @@ METAL_RGBA = (0.86, 0.87, 0.90, 1.0)
 
 # Pads and held objects: PyBullet multiplies the two bodies' coefficients (brief notes).
 GRIP_FRICTION = 1.0
-#: Torsional friction (m) of the utensils' foam blocks: about 2/3 of the friction coefficient times
-#: the radius of a pad-sized contact patch (~15 mm)
-BLOCK_SPINNING_FRICTION = 0.01
+#: Torsional friction (m) of the bodies the fingers hold over flat faces (the utensils' foam blocks,
+#: the bottle's wall facets): about 2/3 of the friction coefficient times the radius of a pad-sized
+#: contact patch (~15 mm)
+PATCH_SPINNING_FRICTION = 0.01
 
 
 @dataclass(frozen=True)
@@ -164,7 +165,7 @@ def model_spec(model: str) -> ModelSpec:
         bx, by, bz = BLOCK_SIZE
         parts = [_box(bx / 2, by / 2, bz / 2, 0.0, 0.0, bz / 2, FOAM_RGBA)]
         parts += _fit_on_block(_utensil_outline(model, bz + 0.0015), bx / 2 - 0.006)
-        return ModelSpec(model, tuple(parts), 0.06, bz + 0.003, (bx, by), spinning_friction=BLOCK_SPINNING_FRICTION,
+        return ModelSpec(model, tuple(parts), 0.06, bz + 0.003, (bx, by), spinning_friction=PATCH_SPINNING_FRICTION,
                          centre_of_mass=(0.0, 0.0, bz / 2))
     if model == "placemat":
         x, y, z = PLACEMAT_SIZE
@@ -175,7 +176,7 @@ def model_spec(model: str) -> ModelSpec:
         parts = _ring(BOTTLE_RADIUS, BOTTLE_HEIGHT, BOTTLE_WALL, white)
         label = _box(0.0005, 0.012, 0.025, BOTTLE_RADIUS + 0.0006, 0.0, 0.09, (0.02, 0.02, 0.02, 1.0), collide=False)
         return ModelSpec(model, tuple(parts) + (label,), 0.12, BOTTLE_HEIGHT, (2 * BOTTLE_RADIUS,) * 2,
-                         centre_of_mass=(0.0, 0.0, 0.05))
+                         spinning_friction=PATCH_SPINNING_FRICTION, centre_of_mass=(0.0, 0.0, 0.05))
     if model == "cup":
         white = (0.95, 0.95, 0.95, 1.0)
         parts = list(_ring(CUP_RADIUS, CUP_HEIGHT, CUP_WALL, white))
