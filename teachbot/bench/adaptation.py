@@ -439,7 +439,7 @@ def run_setup(sim, learned: Learned, setup: int, scheme: str, known) -> dict:
             pose = _body_pose(sim, name)
             a = alignment(pose, mat, side)
             d = [a[i] - learned.demo_truth[name][i] for i in range(3)]
-            diffs[name] = [round(v, 2) for v in d]
+            diffs[name] = [round(v, 3) for v in d]
             local = relative(mat, pose)
             on_mat &= (abs(local[0]) < PLACEMAT_SIZE[0] / 2 and abs(local[1]) < PLACEMAT_SIZE[1] / 2
                        and abs(local[2] - PLACEMAT_SIZE[2]) < 0.006)
