@@ -150,6 +150,7 @@ class TaskPerformer:
         self._joint_log: list[np.ndarray] = []
         self._pose_log: list[tuple[float, ...]] = []
         self._misses = 0
+        self._lag_periods = 0  # control periods the re-planned stretch has waited for the arm
         self.workcell.add_controller(self._control, first=True)
 
     # ------------------------------------------------------------------ reachability
@@ -626,7 +627,9 @@ class TaskPerformer:
         elif self._in_joint_stretch(f.progress):
             # a re-planned stretch keeps the taught time, as fast as the arm follows its plan
             lag = 0.0 if self._q_last is None else float(np.max(np.abs(np.asarray(self.arm.joints()) - self._q_last)))
-            if lag <= self.joint_lag_rad:
+            self._lag_periods = self._lag_periods + 1 if lag > self.joint_lag_rad else 0
+            if self._lag_periods == 0 or self._lag_periods * self.workcell.control_period > 1.0:  # waits 1 s at most
+                self._lag_periods = 0
                 f.step_by_time()
                 self._announce()
             self._command_pose(f.pose, f.progress)

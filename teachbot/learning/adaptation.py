@@ -353,7 +353,8 @@ class PathFollower:
     the same way once it has caught up.
 
     ``speed_scale`` may be changed between periods ("move faster/slower"); after the path's
-    arrays were changed in place (feedback), :meth:`refresh` re-reads them.
+    arrays were changed in place (feedback), :meth:`refresh` re-reads them. On a stretch the
+    robot follows in joint space, :meth:`step_by_time` advances by taught time instead.
     """
 
     def __init__(self, path: TaskPath, start_pose=None, settings: FollowerSettings | None = None) -> None:
@@ -469,7 +470,6 @@ class PathFollower:
         self._check_arrival()
         return self.pose
 
-
     def step_by_time(self) -> np.ndarray:
         """One control period on a stretch the robot follows in joint space (a re-planned,
         non-critical stretch: its poses are not where the robot goes, so their speeds say
@@ -487,6 +487,7 @@ class PathFollower:
         self.periods += 1
         self._check_arrival()
         return self.pose
+
 
 def follow(path: TaskPath, start_pose=None, settings: FollowerSettings | None = None,
            max_periods: int | None = None) -> FollowedPath:
