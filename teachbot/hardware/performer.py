@@ -552,7 +552,7 @@ class TaskPerformer:
 
     def _command_pose(self, pose, index: int) -> None:
         reach = self.reachability
-        if reach is not None and reach.joint_mode is not None and 0 <= index < len(reach.joint_mode) and reach.joint_mode[index]:
+        if self._joint_mode_at(index):
             q = self._with_feedback(reach, index)
         else:
             q = None
@@ -572,16 +572,17 @@ class TaskPerformer:
         self._misses = 0
         self._command(q)
 
-    def _in_joint_stretch(self, index: int) -> bool:
-        """Whether the path point ``index`` and the next are commanded from the re-planned joints."""
+    def _joint_mode_at(self, index: int) -> bool:
+        """Whether the path point ``index`` is commanded from the re-planned joints."""
         mode = self.reachability.joint_mode if self.reachability is not None else None
-        return mode is not None and 0 <= index and index + 1 < len(mode) and bool(mode[index] and mode[index + 1])
+        return mode is not None and 0 <= index < len(mode) and bool(mode[index])
 
     def _with_feedback(self, reach: Reachability, index: int) -> np.ndarray:
         """The planned joints of a re-planned point, carrying any correction given since the check.
 
         Feedback right-multiplies the path's poses by a tool-frame offset (``learning/feedback.py``);
-        the same offset is applied to the planned configuration's tool pose, solved nearest to it. If that has no safe, continuous solution the plan stands.
+        the same offset is applied to the planned configuration's tool pose, solved nearest to it.
+        If that has no safe, continuous solution the plan stands.
         """
         q = np.asarray(reach.joints[index], float)
         path = self.path
@@ -624,11 +625,13 @@ class TaskPerformer:
                 self._record_sample()
                 self._finish("finished")
                 return
-        elif self._in_joint_stretch(f.progress):
+        elif self._joint_mode_at(f.progress) and self._joint_mode_at(f.progress + 1):
             # a re-planned stretch keeps the taught time, as fast as the arm follows its plan
+            # (waiting for it 1 s at most)
             lag = 0.0 if self._q_last is None else float(np.max(np.abs(np.asarray(self.arm.joints()) - self._q_last)))
-            self._lag_periods = self._lag_periods + 1 if lag > self.joint_lag_rad else 0
-            if self._lag_periods == 0 or self._lag_periods * self.workcell.control_period > 1.0:  # waits 1 s at most
+            if lag > self.joint_lag_rad and self._lag_periods * self.workcell.control_period < 1.0:
+                self._lag_periods += 1
+            else:
                 self._lag_periods = 0
                 f.step_by_time()
                 self._announce()
