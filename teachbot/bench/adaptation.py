@@ -54,10 +54,14 @@ GRASP_BACK = 0.0  # the finger tips this far from the block's middle toward its 
 RELEASE_SPOT = (0.62, 0.02)  # where the teacher puts the bottle back on the table
 POUR_HOLD_S = 2.5
 QUICK_SETUP = 2  # the setup ``--quick`` runs (for tests)
-BOTTLE_GRASP_Z = 0.12  # finger tips this high on the 160 mm bottle
+#: finger tips this high on the 160 mm bottle, a little above its middle: the weight's lever about
+#: the grip (the bottle's centre of mass is 50 mm up) stays short, so the bottle does not creep
+#: round the grip in the foam pads while it is rolled, held and carried (at 120 mm it did, and
+#: then stood on its rim when put down)
+BOTTLE_GRASP_Z = 0.09
 BOTTLE_BEYOND = 0.010  # finger tips this far beyond the bottle's axis
 BOTTLE_TILT_DEG = 0.0  # level: a tilted roll axis leaves the mouth above the bottom at full roll
-POUR_SIDE = 0.08  # tool this far beside the cup's axis (the mouth is 40 mm above the tool point)
+POUR_SIDE = 0.11  # tool this far beside the cup's axis (the mouth is 70 mm above the tool point)
 POUR_OUT = 0.015  # tool this far beyond the cup's axis, away from the base: the bottle's axis is
 # behind the finger tips, and so its mouth comes over the cup's middle
 POUR_HEIGHT = 0.23  # tool height above the cup's bottom
@@ -198,8 +202,8 @@ def _pour_liquid_plan(scene):
     poses = {o.name: o.pose for o in scene.objects}
     bottle, cup = np.asarray(poses["bottle"][:3]), np.asarray(poses["cup"][:3])
     yaw = math.atan2(bottle[1], bottle[0])
-    # approach along the bottle's direction from the base, level, high on the
-    # bottle: the wrist stays within reach when the bottle stands at the platform's far edge
+    # approach along the bottle's direction from the base, level (the wrist stays within reach
+    # when the bottle stands at the platform's far edge)
     rot = Rotation.from_euler("zy", [yaw, math.radians(BOTTLE_TILT_DEG)])
     quat = tuple(rot.as_quat())
     x_axis, y_axis = rot.apply([1.0, 0, 0]), rot.apply([0, 1.0, 0])
