@@ -2,12 +2,14 @@
 performed in a new setup, reachability refusals, flips, abort within one period."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from teachbot.bench import adaptation as bench
 from teachbot.commands.learn import load_task
+from teachbot.hardware.interfaces import GripperState
 from teachbot.hardware.models import PLACEMAT_SIZE
 from teachbot.hardware.performer import (
     TaskPerformer,
@@ -48,23 +50,36 @@ def _setup(sim, known, learned, name):
     return path, skills_from_learning(learned.result, path), primitives_from_learning(learned.result, path)
 
 
-def _perform(taught, setup: str) -> dict:
+def _perform(taught, setup: str, lift_release: float = 0.0) -> dict:
+    """Perform the knife task in ``setup``; ``lift_release`` raises everything after the grasp
+    (reached gradually over 20 samples), so the knife is let go that high above the placemat."""
     sim, known, learned, performer = taught
     path, skills, prims = _setup(sim, known, learned, setup)
+    if lift_release:
+        ramp = np.clip((np.arange(path.n) - path.engagements[0]) / 20.0, 0.0, 1.0)
+        positions = path.positions.copy()
+        positions[:, 2] += lift_release * ramp
+        path = replace(path, positions=positions)
     performer.set_objects(sim.last_report.objects)
     performer.drain_events()
     assert performer.start(path, skills, prims, FollowerSettings(speed_scale=1.0))
     events = []
+    knife = sim.workcell.body("knife")
+    closed, knife_z_at_open = False, None
     while performer.running and sim.time < 400:
         sim.workcell.step_period()
         events += performer.drain_events()
+        if sim.arm.gripper == GripperState.CLOSED:
+            closed = True
+        elif closed and knife_z_at_open is None:
+            knife_z_at_open = sim.workcell.object_pose(knife)[2]
     sim.advance(0.5)
     knife = sim.workcell.object_pose(sim.workcell.body("knife"))
     mat = sim.workcell.object_pose(sim.workcell.body("placemat"))
     return {"path": path, "skills": skills, "prims": prims, "events": events, "knife": knife, "mat": mat,
             "record": performer.recording(), "flips": performer.executed_flips,
             "joints": performer.executed_joints, "refusals": list(performer.refusals),
-            "reach": performer.reachability}
+            "reach": performer.reachability, "knife_z_at_open": knife_z_at_open}
 
 
 @pytest.fixture(scope="module")
@@ -128,6 +143,25 @@ def test_a_re_planned_stretch_takes_about_its_taught_time(performed_far):
         # the taught time, plus what the arm needs to catch up with its plan; not paced by the
         # poses the stretch replaces
         assert inside[-1] - inside[0] <= taught + 1.0, (a, b, taught)
+
+def test_a_release_taught_above_the_support_is_a_guarded_put_down(taught):
+    # let go 12 mm above the placemat: the hand goes on down until the mat takes the knife's
+    # block, so it is not dropped; with the guard off the same run drops it
+    performer = taught[3]
+    guarded = _perform(taught, "lay_out_table_setup_1", lift_release=0.012)
+    depth = performer.touch_down_depth
+    performer.touch_down_depth = 0.0
+    try:
+        dropped = _perform(taught, "lay_out_table_setup_1", lift_release=0.012)
+    finally:
+        performer.touch_down_depth = depth
+    for run in (guarded, dropped):
+        assert run["refusals"] == [] and [e.text for e in run["events"] if e.kind == "skill"] == ["close", "open"]
+    resting = guarded["mat"][2] + PLACEMAT_SIZE[2]  # the block's bottom on the mat's top
+    assert guarded["knife"][2] == pytest.approx(resting, abs=0.002)
+    assert guarded["knife_z_at_open"] - resting < 0.003
+    assert dropped["knife_z_at_open"] - resting > 0.008
+
 
 def test_an_unreachable_critical_episode_is_refused_with_its_engagement(taught):
     sim, _, learned, performer = taught

@@ -72,3 +72,25 @@ def test_the_workcell_gives_each_body_its_models_torsional_friction():
     assert bottle[7] == pytest.approx(models.PATCH_SPINNING_FRICTION)
     assert cup[7] == pytest.approx(models.model_spec("cup").spinning_friction)
     assert knife[7] > 2 * cup[7]
+
+
+def test_the_support_force_is_the_weight_the_support_carries():
+    from teachbot.hardware.workcell import Workcell, WorkcellConfig
+
+    with Workcell(WorkcellConfig(beads=20), load_scene("pour_liquid_demo")) as cell:
+        bottle, cup = cell.body("bottle"), cell.body("cup")
+        cell.advance(0.5)
+        standing = cell.support_force(bottle)
+        empty = cell.support_force(cup)
+        lifted = cell.object_pose(cup)
+        cell.p.resetBasePositionAndOrientation(cup.uid, [lifted[0], lifted[1], lifted[2] + 0.2], lifted[3:],
+                                               physicsClientId=cell.client)
+        cell.step_period()
+        in_the_air = cell.support_force(cup)
+        held = cell.held_body()
+    # the bottle presses on the platform with at least its own weight (its beads' contacts with
+    # it do not count as support), the empty cup with its weight; lifted, nothing supports the
+    # cup; and the hand holds nothing
+    assert standing > 9.81 * bottle.spec.mass * 0.9
+    assert empty == pytest.approx(9.81 * cup.spec.mass, rel=0.1)
+    assert in_the_air == 0.0 and held is None

@@ -18,11 +18,12 @@ discontinuous critical episode (or engagement pose) makes the check fail and nam
 engagement, so the dialogue can ask the teacher to move that object.
 
 At an engagement the follower stands still: "close"/"open" set the gripper and wait for
-the fingers to settle; "pour" starts the pour skill (position held at the pour pose,
-orientation rolled by the skill), holds the full angle as long as the demonstration did,
-stops, waits until the skill has turned back, then skips the path to where the
-demonstrated pour had turned back. A run is recorded as a ``teachbot-demonstration/1``
-record with the progress s(t) per sample.
+the fingers to settle (before "open", a hand holding an object that nothing else supports
+yet goes on down slowly, 20 mm at most, until the support takes it: a guarded put-down);
+"pour" starts the pour skill (position held at the pour pose, orientation rolled by the
+skill), holds the full angle as long as the demonstration did, stops, waits until the skill
+has turned back, then skips the path to where the demonstrated pour had turned back. A run
+is recorded as a ``teachbot-demonstration/1`` record with the progress s(t) per sample.
 """
 
 from __future__ import annotations
@@ -124,6 +125,10 @@ class TaskPerformer:
         self.settle_s = (0.3, 0.8)  # the fingers settle in this time window
         self.departure_m = 0.06  # departures are followed as taught until this far from the engagement
         self.joint_lag_rad = 0.08  # a re-planned stretch waits while the arm lags its plan by more
+        # guarded put-down: lower at this speed, at most this far, until the support bears this much
+        self.touch_down_speed = 0.02  # m/s
+        self.touch_down_depth = 0.02  # m
+        self.touch_down_n = 0.3  # N
         self.follower: PathFollower | None = None
         self.running = False
         self.paused = False
@@ -653,7 +658,11 @@ class TaskPerformer:
         self._events.append(PerformerEvent("skill", now, index, skill.kind))
         self.engaged_poses[index] = tuple(self.arm.pose())
         self._action = {"skill": skill, "t0": now, "phase": "start", "fingers": None, "still": 0}
-        if skill.kind in ("close", "open"):
+        held = self.workcell.held_body() if skill.kind == "open" else None
+        if held is not None and self.workcell.support_force(held) < self.touch_down_n:
+            # a guarded put-down: the hand goes on down until the support takes the object
+            self._action.update(phase="lower", held=held, pose=tuple(self.follower.pose), lowered=0.0)
+        elif skill.kind in ("close", "open"):
             state = GripperState.CLOSED if skill.kind == "close" else GripperState.OPEN
             self.arm.set_gripper(self.NAME, state)
         elif skill.kind == "pour":
@@ -669,6 +678,9 @@ class TaskPerformer:
         now = self.workcell.time
         dt = self.workcell.control_period
         f = self.follower
+        if act["phase"] == "lower":
+            self._lower_to_support(act, dt)
+            return
         if skill.kind in ("close", "open"):
             fingers = self.workcell.finger_positions()
             if act["fingers"] is not None and float(np.max(np.abs(fingers - act["fingers"]))) < 2e-4:
@@ -696,6 +708,23 @@ class TaskPerformer:
             if skill.resume_index is not None:
                 f.skip_to(skill.resume_index)
             f.proceed()
+
+    def _lower_to_support(self, act: dict[str, Any], dt: float) -> None:
+        """One period of a guarded put-down: lower the hand at ``touch_down_speed`` until the
+        support carries the held object (or ``touch_down_depth`` below the taught release
+        pose), then open. A release taught a few millimetres above the support, or an object
+        that sits a little higher in the fingers than it did in the demonstration, then does
+        not drop (a tilted bottle dropped on its rim falls over)."""
+        q = None
+        if self.workcell.support_force(act["held"]) < self.touch_down_n and act["lowered"] < self.touch_down_depth:
+            lowered = min(self.touch_down_depth, act["lowered"] + self.touch_down_speed * dt)
+            pose = act["pose"]
+            q = self._solve((pose[0], pose[1], pose[2] - lowered, *pose[3:]), self._q_last)
+        if q is None or not self._command(q):  # down, as deep as allowed, or nothing safe further down
+            self.arm.set_gripper(self.NAME, GripperState.OPEN)
+            act.update(phase="start", t0=self.workcell.time, fingers=None, still=0)
+            return
+        act["lowered"] = lowered
 
     def _add_event(self, kind: str, text: str) -> None:
         if self._record is not None:

@@ -265,6 +265,23 @@ class Workcell:
         right = bool(p.getContactPoints(self.robot, body.uid, self.links["finger_right"], -1, physicsClientId=c))
         return left, right
 
+    def held_body(self) -> Body | None:
+        """The object both fingers touch, if any."""
+        for body in self.bodies:
+            if not body.spec.fixed and all(self.touching(body)):
+                return body
+        return None
+
+    def support_force(self, body: Body) -> float:
+        """How much of ``body``'s load something other than the hand carries: the sum of the
+        normal forces (N) of its contacts with the platform, supports and other objects (beads
+        inside it excluded). It stands in for the drop in load a wrist force sensor reads when a
+        held object touches down."""
+        p, c = self.p, self.client
+        beads = set(self.beads)
+        return float(sum(cp[9] for cp in p.getContactPoints(bodyA=body.uid, physicsClientId=c)
+                         if cp[2] != self.robot and cp[2] not in beads))
+
     def beads_in(self, model: str = "cup") -> int:
         """Beads inside the ``model`` body's cylinder (the pour's measure)."""
         target = self.body(model)
