@@ -41,9 +41,11 @@ METAL_RGBA = (0.86, 0.87, 0.90, 1.0)
 
 # Pads and held objects: PyBullet multiplies the two bodies' coefficients (brief notes).
 GRIP_FRICTION = 1.0
-#: Torsional friction (m) of the bodies the fingers hold over flat faces (the utensils' foam blocks,
-#: the bottle's wall facets): about 2/3 of the friction coefficient times the radius of a pad-sized
-#: contact patch (~15 mm)
+#: Torsional friction (m) of the utensils' foam blocks, which the fingers hold over flat faces:
+#: about 2/3 of the friction coefficient times the radius of a pad-sized contact patch (~15 mm).
+#: The bottle keeps the default: with this much, the held bottle crept round the grip in the
+#: soft pads while the wrist turned (PyBullet's torsional friction on compliant contacts), up to
+#: 40 degrees, and was then put down on its rim
 PATCH_SPINNING_FRICTION = 0.01
 
 
@@ -176,7 +178,7 @@ def model_spec(model: str) -> ModelSpec:
         parts = _ring(BOTTLE_RADIUS, BOTTLE_HEIGHT, BOTTLE_WALL, white)
         label = _box(0.0005, 0.012, 0.025, BOTTLE_RADIUS + 0.0006, 0.0, 0.09, (0.02, 0.02, 0.02, 1.0), collide=False)
         return ModelSpec(model, tuple(parts) + (label,), 0.12, BOTTLE_HEIGHT, (2 * BOTTLE_RADIUS,) * 2,
-                         spinning_friction=PATCH_SPINNING_FRICTION, centre_of_mass=(0.0, 0.0, 0.05))
+                         centre_of_mass=(0.0, 0.0, 0.05))
     if model == "cup":
         white = (0.95, 0.95, 0.95, 1.0)
         parts = list(_ring(CUP_RADIUS, CUP_HEIGHT, CUP_WALL, white))
