@@ -64,7 +64,7 @@ def _perform(taught, setup: str, lift_release: float = 0.0) -> dict:
     performer.drain_events()
     assert performer.start(path, skills, prims, FollowerSettings(speed_scale=1.0))
     events = []
-    knife = sim.workcell.body("knife")
+    knife_body = sim.workcell.body("knife")
     closed, knife_z_at_open = False, None
     while performer.running and sim.time < 400:
         sim.workcell.step_period()
@@ -72,7 +72,7 @@ def _perform(taught, setup: str, lift_release: float = 0.0) -> dict:
         if sim.arm.gripper == GripperState.CLOSED:
             closed = True
         elif closed and knife_z_at_open is None:
-            knife_z_at_open = sim.workcell.object_pose(knife)[2]
+            knife_z_at_open = sim.workcell.object_pose(knife_body)[2]
     sim.advance(0.5)
     knife = sim.workcell.object_pose(sim.workcell.body("knife"))
     mat = sim.workcell.object_pose(sim.workcell.body("placemat"))
@@ -143,6 +143,7 @@ def test_a_re_planned_stretch_takes_about_its_taught_time(performed_far):
         # the taught time, plus what the arm needs to catch up with its plan; not paced by the
         # poses the stretch replaces
         assert inside[-1] - inside[0] <= taught + 1.0, (a, b, taught)
+
 
 def test_a_release_taught_above_the_support_is_a_guarded_put_down(taught):
     # let go 12 mm above the placemat: the hand goes on down until the mat takes the knife's
