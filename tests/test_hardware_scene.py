@@ -68,7 +68,7 @@ def test_the_workcell_gives_each_body_its_models_torsional_friction():
         knife = cell.p.getDynamicsInfo(cell.body("knife").uid, -1, physicsClientId=cell.client)
     # index 7: spinning friction. The foam blocks the fingers hold over flat faces resist twisting
     # in them; the bottle and the cup keep the default
-    assert knife[7] == pytest.approx(models.PATCH_SPINNING_FRICTION)
+    assert knife[7] == pytest.approx(models.BLOCK_SPINNING_FRICTION)
     assert bottle[7] == pytest.approx(models.model_spec("bottle").spinning_friction)
     assert cup[7] == pytest.approx(models.model_spec("cup").spinning_friction)
     assert bottle[7] == cup[7]

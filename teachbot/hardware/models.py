@@ -46,7 +46,7 @@ GRIP_FRICTION = 1.0
 #: The bottle keeps the default: with this much, the held bottle crept round the grip in the
 #: soft pads while the wrist turned (PyBullet's torsional friction on compliant contacts), up to
 #: 40 degrees, and was then put down on its rim
-PATCH_SPINNING_FRICTION = 0.01
+BLOCK_SPINNING_FRICTION = 0.01
 
 
 @dataclass(frozen=True)
@@ -167,7 +167,7 @@ def model_spec(model: str) -> ModelSpec:
         bx, by, bz = BLOCK_SIZE
         parts = [_box(bx / 2, by / 2, bz / 2, 0.0, 0.0, bz / 2, FOAM_RGBA)]
         parts += _fit_on_block(_utensil_outline(model, bz + 0.0015), bx / 2 - 0.006)
-        return ModelSpec(model, tuple(parts), 0.06, bz + 0.003, (bx, by), spinning_friction=PATCH_SPINNING_FRICTION,
+        return ModelSpec(model, tuple(parts), 0.06, bz + 0.003, (bx, by), spinning_friction=BLOCK_SPINNING_FRICTION,
                          centre_of_mass=(0.0, 0.0, bz / 2))
     if model == "placemat":
         x, y, z = PLACEMAT_SIZE
