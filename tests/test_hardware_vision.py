@@ -141,3 +141,18 @@ def test_a_placemat_partly_covered_by_a_block_keeps_its_pose():
     assert math.hypot(found.pose[0] - truth[0], found.pose[1] - truth[1]) < 0.004
     dyaw = (Rotation.from_quat(found.pose[3:]).inv() * Rotation.from_quat(truth[3:])).magnitude()
     assert min(dyaw, math.pi - dyaw) < math.radians(1.0)  # a placemat looks the same turned half round
+
+
+@pytest.mark.parametrize("setup", [5, 10])
+def test_a_placemat_in_the_open_takes_its_yaw_from_its_straight_edges(setup):
+    """Every placement on the placemat is relative to its yaw. The principal axis of its cells
+    was up to 0.6 degrees off in these setups (the views cover the cells a little unevenly); the
+    smallest rectangle around its outline rests on the straight edges."""
+    from teachbot.hardware.simulation import Simulation
+
+    with Simulation.start(f"lay_out_table_setup_{setup}", beads=0, vision_noise=False) as sim:
+        found = sim.vision.explore(seed_features()).find("placemat")
+        truth = sim.workcell.object_pose(sim.workcell.body("placemat"))
+    assert found is not None
+    dyaw = (Rotation.from_quat(found.pose[3:]).inv() * Rotation.from_quat(truth[3:])).magnitude()
+    assert math.degrees(min(dyaw, math.pi - dyaw)) < 0.2
