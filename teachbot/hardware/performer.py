@@ -644,9 +644,7 @@ class TaskPerformer:
         else:
             pose = f.step()
             self._announce()
-            self._command_pose(pose, f.progress)
-            if f.waiting_at is not None:
-                pass  # the hand acts from the next period on
+            self._command_pose(pose, f.progress)  # at an engagement, the hand acts from the next period on
         self._record_sample()
 
     def _begin_action(self, index: int) -> None:
