@@ -22,11 +22,13 @@ from teachbot.hardware.models import BLOCK_SIZE
 
 @dataclass(frozen=True)
 class Waypoint:
-    """Reach ``pose`` over ``duration`` seconds, then hold the grip value ``grip``."""
+    """Reach ``pose`` over ``duration`` seconds, then hold the grip value ``grip`` (from the
+    first sample on if ``grip_first``)."""
 
     pose: tuple[float, ...]
     duration: float
     grip: int = 0
+    grip_first: bool = False
 
 
 def minimum_jerk(tau: np.ndarray) -> np.ndarray:
@@ -47,7 +49,7 @@ def waypoint_stream(start: Sequence[float], waypoints: Sequence[Waypoint], rate_
         rots = slerp(s)
         for k in range(n):
             position = pose[:3] + s[k] * (goal[:3] - pose[:3])
-            g = wp.grip if k == n - 1 else grip
+            g = wp.grip if wp.grip_first or k == n - 1 else grip
             samples.append(HandSample(t + (k + 1) / rate_hz, (*map(float, position), *map(float, rots[k].as_quat())), g))
         t += n / rate_hz
         pose, grip = goal, wp.grip
@@ -55,8 +57,10 @@ def waypoint_stream(start: Sequence[float], waypoints: Sequence[Waypoint], rate_
 
 
 def hold(pose: Sequence[float], duration: float, grip: int) -> Waypoint:
-    """Stay at ``pose`` (e.g. while the fingers close)."""
-    return Waypoint(tuple(pose), duration, grip)
+    """Set the grip to ``grip`` and stay at ``pose`` for ``duration`` while the fingers act, as
+    a teacher waits for the grip to close (or open) before moving on: a hand that starts to
+    lift while the fingers still close drags the object round in them."""
+    return Waypoint(tuple(pose), duration, grip, grip_first=True)
 
 
 def block_grasp_pose(object_pose: Sequence[float], depth: float = 0.040, tilt_deg: float = 50.0,
