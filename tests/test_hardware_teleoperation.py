@@ -42,6 +42,16 @@ def test_mapping_imitates_the_hand_motion_relative_to_its_start():
         assert np.allclose(map_hand_to_robot(robot0, hand0, hand0)[:3], robot0[:3])
 
 
+def test_a_hold_sets_the_grip_as_it_begins_and_keeps_the_pose():
+    """A scripted teacher closes the hand, waits while the fingers close, then lifts."""
+    start = (0.5, 0.0, 0.4, 0, 0, 0, 1)
+    samples = waypoint_stream(start, [hold(start, 0.5, 1), Waypoint((0.5, 0.0, 0.5, 0, 0, 0, 1), 0.5, 1)])
+    held = [s for s in samples if 0.0 < s.t <= 0.5 + 1e-9]
+    assert len(held) == 25 and all(s.grip == 1 for s in held)
+    assert all(np.allclose(s.pose, start) for s in held)
+    assert samples[-1].pose[2] == pytest.approx(0.5)
+
+
 def test_hand_stream_files(tmp_path):
     samples = waypoint_stream((0.5, 0, 0.4, 0, 0, 0, 1), [Waypoint((0.6, 0.1, 0.4, 0, 0, 0, 1), 1.0, 1)])
     path = tmp_path / "hand.csv"
@@ -156,3 +166,35 @@ def test_a_stream_attached_early_moves_the_arm_only_while_following():
         # only the motion made while following is imitated: up, not sideways
         assert np.subtract(arm.pose()[:3], start[:3]) == pytest.approx([0.0, 0.0, 0.10], abs=2e-3)
         assert teleop.recording()["samples"]["t"][0] == 0.0
+
+
+@pytest.mark.parametrize("off_centre", [-0.0015, 0.0015])
+def test_closing_fingers_hold_a_block_where_it_stands(off_centre):
+    """The hand 1.5 mm off the block's middle along the fingers: the finger that touches first
+    stops against the block instead of pushing it across the table (which turned it by about
+    half a degree), and the other closes up to it."""
+    scene = load_scene("lay_out_table_demo")
+    with Workcell(WorkcellConfig(beads=0), scene) as cell:
+        arm = SimulatedArm(cell)
+        teleop = TeleoperationAgent(arm)
+        fork = cell.body("fork")
+        grasp = block_grasp_pose(cell.object_pose(fork))
+        across = Rotation.from_quat(grasp[3:]).apply([0.0, 1.0, 0.0])  # the fingers close along tool y
+        grasp = (*(np.asarray(grasp[:3]) + off_centre * across), *grasp[3:])
+        plan = [Waypoint(offset(grasp, dz=0.08), 2.0), Waypoint(grasp, 1.2), hold(grasp, 1.0, 1)]
+        assert teleop.follow(RecordedHandStream(waypoint_stream(scene.robot_start, plan), "off-centre"))
+        before = None
+        while not teleop.stream_finished():
+            cell.step_period()
+            if before is None and teleop.elapsed() >= 3.15:  # arrived, the hand still open
+                before = cell.object_pose(fork)
+        teleop.stop_following()
+        after = cell.object_pose(fork)
+        held = cell.held_body()
+        fingers = cell.finger_positions()
+    turned = (Rotation.from_quat(before[3:]).inv() * Rotation.from_quat(after[3:])).as_rotvec()
+    assert held is fork
+    assert abs(np.degrees(turned[2])) < 0.15  # about the vertical
+    assert np.linalg.norm(np.subtract(after[:2], before[:2])) < 0.0005
+    # the fingers closed unevenly, by the hand's offset, instead of centring the block
+    assert abs((fingers[0] - fingers[1]) / 2) == pytest.approx(abs(off_centre), abs=0.0006)

@@ -37,6 +37,15 @@ _ARM_FORCES = [800.0, 800.0, 500.0, 120.0, 120.0, 60.0]
 #: the fingers (and falls) while it is rolled to pour; compliant, the load spreads over the pad.
 PAD_STIFFNESS = 1.0e4  # N/m
 PAD_DAMPING = 100.0  # N s/m
+#: Closing, each finger moves in at FINGER_CLOSING_SPEED with no more than TOUCH_FORCE (half a
+#: foam block's weight), so the finger that touches first stops against the object instead of
+#: pushing it across the table, which turned a standing block by up to 0.7 degrees before the
+#: other finger arrived. Once both touch, each squeezes SQUEEZE_DEPTH beyond where it touched
+#: with the grip force.
+FINGER_CLOSING_SPEED = 0.045  # m/s
+TOUCH_FORCE = 0.3  # N
+SQUEEZE_DEPTH = 0.004  # m
+TOUCH_TIMEOUT_S = 1.5  # a finger blocked short of anything it could touch squeezes after this
 
 
 class SimulatedArm:
@@ -52,6 +61,8 @@ class SimulatedArm:
         self._owner: str | None = None
         self._stopped = False
         self._gripper = GripperState.OPEN
+        self._grip_targets: list[float] | None = None  # each finger's squeeze set point, once both touch
+        self._closing_periods = 0
         self._target_pose: np.ndarray | None = None
         self._target_joints: np.ndarray | None = None
         self._goal_joints: np.ndarray | None = None  # safe IK solution of the pose target
@@ -232,12 +243,18 @@ class SimulatedArm:
         if not verdict:
             return self._refuse(verdict)
         self._gripper = state
-        target = a465.FINGER_TRAVEL if state == GripperState.CLOSED else 0.0
+        self._grip_targets = None
+        self._closing_periods = 0
         p = self.workcell.p
-        p.setJointMotorControlArray(self.workcell.robot, self.workcell.finger_joints, p.POSITION_CONTROL,
-                                    targetPositions=[target, target], forces=[self.grip_force] * 2,
-                                    targetVelocities=[0.0, 0.0], positionGains=[0.05, 0.05],
-                                    physicsClientId=self.workcell.client)
+        if state == GripperState.CLOSED:
+            p.setJointMotorControlArray(self.workcell.robot, self.workcell.finger_joints, p.VELOCITY_CONTROL,
+                                        targetVelocities=[FINGER_CLOSING_SPEED] * 2, forces=[TOUCH_FORCE] * 2,
+                                        physicsClientId=self.workcell.client)
+        else:
+            p.setJointMotorControlArray(self.workcell.robot, self.workcell.finger_joints, p.POSITION_CONTROL,
+                                        targetPositions=[0.0, 0.0], forces=[self.grip_force] * 2,
+                                        targetVelocities=[0.0, 0.0], positionGains=[0.05, 0.05],
+                                        physicsClientId=self.workcell.client)
         return Verdict(True)
 
     def stop(self) -> None:
@@ -276,7 +293,7 @@ class SimulatedArm:
         self._observe(dt)
         self._q_prev = self._q_cmd.copy()
         self._substep = 0
-        self._couple_fingers()
+        self._grip()
         if self._stopped:
             return
         if self._target_pose is not None:
@@ -348,18 +365,26 @@ class SimulatedArm:
             cell.p.changeDynamics(cell.robot, link, contactStiffness=PAD_STIFFNESS, contactDamping=PAD_DAMPING,
                                   physicsClientId=cell.client)
 
-    def _couple_fingers(self) -> None:
-        """The two fingers close together, like a parallel gripper's linkage, so a held
-        object is squeezed from both sides with the same force and does not drift."""
+    def _grip(self) -> None:
+        """While closing, wait until both fingers touch something (or are fully closed); then
+        squeeze each ``SQUEEZE_DEPTH`` beyond where it touched, with the same force on both
+        sides, so a held object is neither pushed off centre nor let go."""
         if self._gripper != GripperState.CLOSED:
             return
-        mean = float(np.mean(self.workcell.finger_positions()))
-        target = min(a465.FINGER_TRAVEL, mean + 0.004)
-        p = self.workcell.p
-        p.setJointMotorControlArray(self.workcell.robot, self.workcell.finger_joints, p.POSITION_CONTROL,
-                                    targetPositions=[target, target], forces=[self.grip_force] * 2,
+        cell = self.workcell
+        if self._grip_targets is None:
+            self._closing_periods += 1
+            fingers = cell.finger_positions()
+            stopped = [x >= a465.FINGER_TRAVEL - 1e-4 or cell.finger_touches(link)
+                       for link, x in zip(cell.finger_joints, fingers)]
+            if not all(stopped) and self._closing_periods * cell.control_period < TOUCH_TIMEOUT_S:
+                return
+            self._grip_targets = [min(a465.FINGER_TRAVEL, float(x) + SQUEEZE_DEPTH) for x in fingers]
+        p = cell.p
+        p.setJointMotorControlArray(cell.robot, cell.finger_joints, p.POSITION_CONTROL,
+                                    targetPositions=self._grip_targets, forces=[self.grip_force] * 2,
                                     targetVelocities=[0.0, 0.0], positionGains=[0.05, 0.05],
-                                    physicsClientId=self.workcell.client)
+                                    physicsClientId=cell.client)
 
     def _interpolate(self) -> None:
         n = self.workcell.config.substeps

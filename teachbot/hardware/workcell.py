@@ -265,6 +265,11 @@ class Workcell:
         right = bool(p.getContactPoints(self.robot, body.uid, self.links["finger_right"], -1, physicsClientId=c))
         return left, right
 
+    def finger_touches(self, link: int) -> bool:
+        """Whether the finger ``link`` touches anything but the robot itself."""
+        contacts = self.p.getContactPoints(bodyA=self.robot, linkIndexA=link, physicsClientId=self.client)
+        return any(cp[2] != self.robot for cp in contacts)
+
     def held_body(self) -> Body | None:
         """The object both fingers touch, if any."""
         for body in self.bodies:
