@@ -42,6 +42,8 @@ def _feedback_latency() -> dict:
             play_teacher_side(manager, transcript)
             while manager.current == "learning":
                 manager.handle_text("yes")
+            # the teacher lays the objects out again (the demonstration left them on the mat)
+            manager.set_option("scene", "lay_out_table_demo")
             manager.handle_text("it is ready")
             perf = manager.robot.performer
             if not perf.running:
