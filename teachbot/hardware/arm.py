@@ -251,10 +251,7 @@ class SimulatedArm:
                                         targetVelocities=[FINGER_CLOSING_SPEED] * 2, forces=[TOUCH_FORCE] * 2,
                                         physicsClientId=self.workcell.client)
         else:
-            p.setJointMotorControlArray(self.workcell.robot, self.workcell.finger_joints, p.POSITION_CONTROL,
-                                        targetPositions=[0.0, 0.0], forces=[self.grip_force] * 2,
-                                        targetVelocities=[0.0, 0.0], positionGains=[0.05, 0.05],
-                                        physicsClientId=self.workcell.client)
+            self._drive_fingers_to([0.0, 0.0])
         return Verdict(True)
 
     def stop(self) -> None:
@@ -380,11 +377,15 @@ class SimulatedArm:
             if not all(stopped) and self._closing_periods * cell.control_period < TOUCH_TIMEOUT_S:
                 return
             self._grip_targets = [min(a465.FINGER_TRAVEL, float(x) + SQUEEZE_DEPTH) for x in fingers]
-        p = cell.p
-        p.setJointMotorControlArray(cell.robot, cell.finger_joints, p.POSITION_CONTROL,
-                                    targetPositions=self._grip_targets, forces=[self.grip_force] * 2,
+        self._drive_fingers_to(self._grip_targets)
+
+    def _drive_fingers_to(self, targets: list[float]) -> None:
+        """Each finger toward its target position, with at most the grip force."""
+        p = self.workcell.p
+        p.setJointMotorControlArray(self.workcell.robot, self.workcell.finger_joints, p.POSITION_CONTROL,
+                                    targetPositions=targets, forces=[self.grip_force] * 2,
                                     targetVelocities=[0.0, 0.0], positionGains=[0.05, 0.05],
-                                    physicsClientId=cell.client)
+                                    physicsClientId=self.workcell.client)
 
     def _interpolate(self) -> None:
         n = self.workcell.config.substeps
