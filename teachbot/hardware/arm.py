@@ -365,18 +365,18 @@ class SimulatedArm:
     def _grip(self) -> None:
         """While closing, wait until both fingers touch something (or are fully closed); then
         squeeze each ``SQUEEZE_DEPTH`` beyond where it touched, with the same force on both
-        sides, so a held object is neither pushed off centre nor let go."""
-        if self._gripper != GripperState.CLOSED:
+        sides, so a held object is neither pushed off centre nor let go. The motors keep that
+        command until the gripper is set again."""
+        if self._gripper != GripperState.CLOSED or self._grip_targets is not None:
             return
         cell = self.workcell
-        if self._grip_targets is None:
-            self._closing_periods += 1
-            fingers = cell.finger_positions()
-            stopped = [x >= a465.FINGER_TRAVEL - 1e-4 or cell.finger_touches(link)
-                       for link, x in zip(cell.finger_joints, fingers)]
-            if not all(stopped) and self._closing_periods * cell.control_period < TOUCH_TIMEOUT_S:
-                return
-            self._grip_targets = [min(a465.FINGER_TRAVEL, float(x) + SQUEEZE_DEPTH) for x in fingers]
+        self._closing_periods += 1
+        fingers = cell.finger_positions()
+        stopped = [x >= a465.FINGER_TRAVEL - 1e-4 or cell.finger_touches(link)
+                   for link, x in zip(cell.finger_joints, fingers)]
+        if not all(stopped) and self._closing_periods * cell.control_period < TOUCH_TIMEOUT_S:
+            return
+        self._grip_targets = [min(a465.FINGER_TRAVEL, float(x) + SQUEEZE_DEPTH) for x in fingers]
         self._drive_fingers_to(self._grip_targets)
 
     def _drive_fingers_to(self, targets: list[float]) -> None:
