@@ -159,6 +159,19 @@ def test_compound_answers_keep_their_order(grammar):
     assert intent.parts[0].name == "lay out table" and intent.parts[1].count == 2
 
 
+@pytest.mark.parametrize("text", ["it is a primitive subtask and and there is no hand action",
+                                  "it is a primitive subtask and and and the hand action is close gripper"])
+def test_a_repeated_and_joins_two_answers_once(grammar, text):
+    intent = grammar.parse(text)
+    assert isinstance(intent, I.Compound)
+    assert [type(p) for p in intent.parts] == [I.StepsAre, I.HandActionsAre]
+
+
+@pytest.mark.parametrize("text", ["hi and and robot", "and and", "yes and and and no", "and"])
+def test_stray_ands_are_not_understood_and_do_not_raise(grammar, text):
+    assert isinstance(grammar.parse(text), I.Unparsed)
+
+
 NEAR_MISSES = [
     "teleoperation system follow", "go to the stage", "start to pour", "tell me", "the task name is",
     "it has steps", "move more", "roll up", "hand action", "blah blah blah", "teach you", "robot robot robot",

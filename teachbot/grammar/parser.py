@@ -169,7 +169,10 @@ class Grammar:
         return I.Unparsed(text=norm, unknown_words=self.unknown_words(norm))
 
     def _parse_family(self, norm: str, rule: str) -> I.Intent | None:
-        first = norm.split()[0]
+        words = norm.split()
+        if not words:
+            return None
+        first = words[0]
         starts = self._first_words[rule]
         if first not in starts and "*" not in starts and not (first.isdigit() and "#" in starts):
             return None
@@ -184,7 +187,10 @@ class Grammar:
         Every way of cutting at the "and"s is tried, most pieces first; each piece must be a
         name, steps or hand-action answer. Same result as the rule, at a fraction of the cost.
         """
-        words = norm.split()
+        words = []
+        for w in norm.split():  # a repeated "and" (a stutter) joins two answers once
+            if not (w == "and" and words and words[-1] == "and"):
+                words.append(w)
         cuts = [i for i, w in enumerate(words) if w == "and" and 0 < i < len(words) - 1]
         if not cuts or len(cuts) > 4:
             return None
