@@ -35,8 +35,11 @@ def default_db_path() -> Path:
     return Path(user_data_dir("teachbot", appauthor=False)) / DB_FILENAME
 
 
-def open_knowledge_base(path: str | Path | None = None, vocab_dir: Path | None = None) -> KnowledgeBase:
-    """The knowledge base at ``path`` (default: the user's data directory), seeded when new (§6.2.1)."""
+def open_knowledge_base(path: str | Path | None = None, vocab_dir: Path | None = None, *,
+                        mode: str = "write") -> KnowledgeBase:
+    """The knowledge base at ``path`` (default: the user's data directory), seeded when new (§6.2.1).
+
+    ``mode`` as :class:`KnowledgeBase`: ``"exclusive"`` for a teaching session, ``"read"`` to inspect."""
     vocab_dir = Path(vocab_dir) if vocab_dir else DEFAULT_VOCAB_DIR
 
     def seed(kb: KnowledgeBase) -> None:
@@ -49,7 +52,7 @@ def open_knowledge_base(path: str | Path | None = None, vocab_dir: Path | None =
         seed_initial_knowledge(kb, vocab_dir, slots)
         seed_visual_features(kb)
 
-    return KnowledgeBase(path if path is not None else default_db_path(), seed=seed)
+    return KnowledgeBase(path if path is not None else default_db_path(), seed=seed, mode=mode)
 
 
 def robot_factory(gui: bool = False):
@@ -92,9 +95,10 @@ def stage_grammar(kb: KnowledgeBase | None = None, vocab_dir: Path | None = None
 
 def make_replayer(observer=None):
     from teachbot.dialogue.transcript import Replayer
+    from teachbot.robot_side import check_scene
 
     return Replayer(make_manager=lambda db, options: build_manager(open_knowledge_base(db), options),
-                    make_db=lambda db: open_knowledge_base(db).close(), observer=observer)
+                    make_db=lambda db: open_knowledge_base(db).close(), observer=observer, check_scene=check_scene)
 
 
 REPO_ROOT = Path(__file__).resolve().parents[1]

@@ -14,7 +14,14 @@ def run(args) -> int:
 
     from teachbot.app import open_knowledge_base
 
-    kb = open_knowledge_base(args.db)
+    from pathlib import Path
+
+    from teachbot.app import default_db_path
+
+    path = Path(args.db) if args.db else default_db_path()
+    if str(path) != ":memory:" and (not path.exists() or path.stat().st_size == 0):
+        open_knowledge_base(path).close()  # a first look at a new base: create it, seeded
+    kb = open_knowledge_base(path, mode="read")  # never written, so it works beside a teaching session
     try:
         if args.what == "objects":
             objects = kb.objects()

@@ -19,15 +19,30 @@ import peewee
 from peewee import SqliteDatabase
 
 from teachbot.errors import TeachbotError
-from teachbot.knowledge import migrations
+from teachbot.knowledge import files, migrations
 from teachbot.knowledge.models import (MODELS, Artefact, Demonstration, ObjectKnowledge, SchemaInfo, Task,
                                        TaskNode, TeachingSession, Word)
 
 SlotFunction = Callable[[str], "dict[str, str | None] | None"]
+SEEDED_KEY = "seeded"  # schema_info row written in the transaction that seeded the base
 
 
 class KnowledgeBaseError(TeachbotError):
     """The knowledge base file cannot be used; the message says why and that nothing was changed."""
+
+
+class KnowledgeBaseReadOnly(KnowledgeBaseError):
+    """The file (or its folder) cannot be written: it can be read, or copied and taught on without saving."""
+
+
+class KnowledgeBaseInUse(KnowledgeBaseError):
+    """Another teachbot process is teaching on this knowledge base."""
+
+    def __init__(self, path: Path, pid: int | None) -> None:
+        self.pid = pid
+        who = f"another teachbot (pid {pid})" if pid else "another teachbot"
+        super().__init__(f"the knowledge base {path} is in use by {who}. Finish that session first, "
+                         "or use --db to teach on another file; `teachbot knowledge` can still read it.")
 
 
 @dataclass
@@ -117,30 +132,127 @@ def _now() -> _dt.datetime:
 class KnowledgeBase:
     """The robot's knowledge: objects, vocabulary, tasks, demonstrations, learned artefacts, progress."""
 
-    def __init__(self, path: str | Path, *, seed: Callable[["KnowledgeBase"], None] | None = None) -> None:
+    def __init__(self, path: str | Path, *, seed: Callable[["KnowledgeBase"], None] | None = None,
+                 mode: str = "write") -> None:
+        """Open (creating and seeding it when new) the knowledge base at ``path``.
+
+        ``mode``: ``"write"`` (the default), ``"exclusive"`` (as write, and no other process may teach on
+        it while this one is open: the teaching session), ``"read"`` (never written, e.g. `teachbot
+        knowledge`), or ``"scratch"`` (a private copy that is thrown away when closed: teaching on a
+        file that cannot be written, "without saving"). Nothing is written to a file that is not a
+        teachbot knowledge base of a schema this version knows, not even a pragma.
+        """
+        if mode not in ("write", "exclusive", "read", "scratch"):
+            raise ValueError(f"unknown knowledge base mode {mode!r}")
+        self.mode = mode
         self.path = Path(path) if str(path) != ":memory:" else None
+        self._lock: files.WriterLock | None = None
+        self._scratch: Path | None = None
+        db_path = ":memory:"
         if self.path is not None:
-            if self.path.is_dir():
-                raise KnowledgeBaseError(f"{self.path} is a folder, not a knowledge base file.")
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            fresh = not self.path.exists() or self.path.stat().st_size == 0
-        else:
-            fresh = True
-        self._db = SqliteDatabase(str(self.path) if self.path else ":memory:",
-                                  pragmas={"foreign_keys": 1, "journal_mode": "wal", "synchronous": "full"})
+            db_path = str(self._prepare_file(self.path, seed))
+        self._db = SqliteDatabase(db_path, pragmas=self._pragmas(), uri=db_path.startswith("file:"))
         try:
             self._db.connect()
             with self.bound():
-                if fresh:
-                    self._create()
-                    if seed is not None:
-                        seed(self)
+                if self.path is None:
+                    self._create_and_seed(seed)
                 else:
-                    self._check_and_migrate()
+                    self._check_and_migrate(seed)
         except (peewee.DatabaseError, sqlite3.DatabaseError) as exc:
-            self._db.close()
+            self.close()
             raise KnowledgeBaseError(f"{self.path} is not a teachbot knowledge base or is damaged ({exc}); "
                                      "it was left untouched. Use --db to choose another file.") from None
+        except BaseException:
+            self.close()
+            raise
+
+    def _pragmas(self) -> dict[str, Any]:
+        if self.mode == "read" and self._scratch is None:
+            return {"query_only": 1}
+        # a rollback journal (not a write-ahead log): a reader then never needs to create files beside
+        # the base, so `teachbot knowledge` works on a read-only one and leaves every byte as it was
+        return {"foreign_keys": 1, "journal_mode": "delete", "synchronous": "full"}
+
+    def _prepare_file(self, path: Path, seed) -> str | Path:
+        """Make sure a complete knowledge base is at ``path`` (built whole or not at all) and checked
+        before anything writes to it; returns what SQLite should open."""
+        if path.is_dir():
+            raise KnowledgeBaseError(f"{path} is a folder, not a knowledge base file.")
+        if not path.exists() or path.stat().st_size == 0:
+            if self.mode == "read" and not path.exists():
+                raise KnowledgeBaseError(f"there is no knowledge base at {path} yet.")
+            if self.mode == "scratch":  # nothing to copy: a new base that is thrown away at the end
+                self._scratch = files.private_folder() / path.name
+                self._build(self._scratch, seed)
+                return self._scratch
+            self._build(path, seed)
+        files.check_sqlite_header(path)
+        version = self._check_schema_read_only(path)
+        if self.mode == "read" and version == migrations.SCHEMA_VERSION:
+            return files.read_only_uri(path)
+        if self.mode in ("read", "scratch"):  # (an older schema is read from a migrated private copy)
+            self._scratch = files.private_copy(path)
+            return self._scratch
+        problem = files.unwritable(path)
+        if problem:
+            raise KnowledgeBaseReadOnly(f"the knowledge base {path} is read-only ({problem}).")
+        if self.mode == "exclusive":
+            self._lock = files.WriterLock.acquire(path)
+            if self._lock is None:
+                raise KnowledgeBaseInUse(path, files.WriterLock.holder(path))
+        return path
+
+    def _build(self, path: Path, seed) -> None:
+        """A new knowledge base is created and seeded in a private file that appears at ``path`` whole,
+        so a process killed meanwhile leaves no half-seeded base (and two creating it at once agree)."""
+        problem = files.uncreatable(path)
+        if problem:
+            raise KnowledgeBaseReadOnly(f"cannot create a knowledge base at {path} ({problem}). "
+                                        "Use --db to choose a file in a folder you may write to.")
+        files.remove_abandoned_builds(path)
+        tmp = files.build_path(path)
+        self._db = SqliteDatabase(str(tmp), pragmas=self._pragmas())  # opened on ``path`` afterwards
+        try:
+            self._db.connect()
+            with self.bound():
+                self._create_and_seed(seed)
+            self._db.close()
+            files.publish(tmp, path)
+        finally:
+            self._db.close()
+            tmp.unlink(missing_ok=True)
+
+    @staticmethod
+    def _check_schema_read_only(path: Path) -> int:
+        """The schema version of the base at ``path``; another program's database, a newer or broken
+        schema are refused without writing a byte."""
+        try:
+            con = sqlite3.connect(files.read_only_uri(path), uri=True)
+        except sqlite3.Error as exc:
+            raise KnowledgeBaseError(f"{path} cannot be opened ({exc}); it was left untouched.") from None
+        try:
+            tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+            if "schema_info" not in tables:
+                raise KnowledgeBaseError(f"{path} is not a teachbot knowledge base (it has no schema version); "
+                                         "it was left untouched. Use --db to choose another file.")
+            row = con.execute("SELECT value FROM schema_info WHERE key='version'").fetchone()
+        except sqlite3.DatabaseError as exc:
+            raise KnowledgeBaseError(f"{path} is not a teachbot knowledge base or is damaged ({exc}); "
+                                     "it was left untouched. Use --db to choose another file.") from None
+        finally:
+            con.close()
+        try:
+            version = int(row[0]) if row else -1
+        except (TypeError, ValueError):
+            version = -1
+        if version < 1:
+            raise KnowledgeBaseError(f"{path} has a broken schema version; it was left untouched.")
+        if version > migrations.SCHEMA_VERSION:
+            raise KnowledgeBaseError(
+                f"{path} was written by a newer teachbot (schema {version}; this one knows up to "
+                f"{migrations.SCHEMA_VERSION}). It was left untouched: update teachbot or use --db.")
+        return version
 
     # ------------------------------------------------------------------ plumbing
     @contextmanager
@@ -153,35 +265,52 @@ class KnowledgeBase:
         with self.bound(), self._db.atomic():
             yield
 
-    def close(self) -> None:
-        if not self._db.is_closed():
-            self._db.close()
+    @contextmanager
+    def transaction(self) -> Iterator[None]:
+        """Several changes that belong together (the answers of one confirmation, what one learning
+        produced) are committed together or not at all; the calls inside nest as savepoints."""
+        with self._tx():
+            yield
 
-    def _create(self) -> None:
+    def close(self) -> None:
+        if hasattr(self, "_db") and not self._db.is_closed():
+            self._db.close()
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
+        if self._scratch is not None:
+            files.remove_private_copy(self._scratch)
+            self._scratch = None
+
+    @property
+    def saves(self) -> bool:
+        """False for a scratch copy: what is taught is thrown away when the session ends."""
+        return self.mode != "scratch"
+
+    def _create_and_seed(self, seed) -> None:
+        """Tables, schema version, seed knowledge and the mark that seeding finished: one transaction."""
         with self._db.atomic():
             self._db.create_tables(MODELS)
             SchemaInfo.create(key="version", value=str(migrations.SCHEMA_VERSION))
+            if seed is not None:
+                seed(self)
+            SchemaInfo.create(key=SEEDED_KEY, value="1")
 
-    def _check_and_migrate(self) -> None:
-        tables = set(self._db.get_tables())
-        if "schema_info" not in tables:
-            raise KnowledgeBaseError(f"{self.path} is not a teachbot knowledge base (it has no schema version); "
-                                     "it was left untouched. Use --db to choose another file.")
+    def _check_and_migrate(self, seed) -> None:
         row = SchemaInfo.get_or_none(SchemaInfo.key == "version")
-        try:
-            version = int(row.value) if row else -1
-        except ValueError:
-            version = -1
-        if version < 1:
-            raise KnowledgeBaseError(f"{self.path} has a broken schema version; it was left untouched.")
-        if version > migrations.SCHEMA_VERSION:
-            raise KnowledgeBaseError(
-                f"{self.path} was written by a newer teachbot (schema {version}; this one knows up to "
-                f"{migrations.SCHEMA_VERSION}). It was left untouched: update teachbot or use --db.")
-        if version < migrations.SCHEMA_VERSION:
-            with self._db.atomic():
+        version = int(row.value)  # checked before the file was opened for writing
+        if self.mode == "read" and self._scratch is None:
+            return
+        with self._db.atomic():
+            if version < migrations.SCHEMA_VERSION:
                 migrations.migrate(self._db, version)
                 SchemaInfo.update(value=str(migrations.SCHEMA_VERSION)).where(SchemaInfo.key == "version").execute()
+            if SchemaInfo.get_or_none(SchemaInfo.key == SEEDED_KEY) is None:
+                # an older teachbot seeded in several transactions: a base killed while it was created
+                # holds none (or part) of its seed knowledge; complete it, keeping what is there
+                if seed is not None and not ObjectKnowledge.select().exists():
+                    seed(self)
+                SchemaInfo.create(key=SEEDED_KEY, value="1")
 
     def schema_version(self) -> int:
         with self.bound():

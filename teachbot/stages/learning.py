@@ -114,7 +114,8 @@ class LearningStage(Stage):
             ctx.say("learned_report", segments=len(result.episodes), seconds=result.seconds,
                     skills=[(s.skill, s.t) for s in result.skills],
                     objects=[(o.name or "an object", o.engaged_at) for o in result.objects])
-            self._save(ctx, review, result)
+            with ctx.kb.transaction():  # all that one learning produced, or nothing
+                self._save(ctx, review, result)
             if result.structure is not None:
                 review.proposals = [(n, r) for n, r in result.structure.relationships.items() if r != "sequential"]
             if self._next_proposal(ctx, review) == "next":
@@ -153,7 +154,8 @@ class LearningStage(Stage):
                 self._announce(ctx, review)
                 return None
             result, redone = self._with_partition(ctx, review, ctx.memory.get("learning_result"))
-            self._save(ctx, review, result)
+            with ctx.kb.transaction():
+                self._save(ctx, review, result)
             if redone:
                 ctx.say("partition_confirmed")
             elif getattr(result, "generalization", None) is not None:
