@@ -33,6 +33,8 @@ def _common_options(parser: argparse.ArgumentParser, *, suppress: bool) -> None:
                         help="speak replies aloud in replay, learn, bench and knowledge")
     parser.add_argument("--confirm", choices=("always", "adaptive"), default=default("adaptive"),
                         help="confirmation policy in the task introduction (default: adaptive)")
+    parser.add_argument("--debug", action="store_true", default=default(False),
+                        help="print what went wrong in full (tracebacks) on stderr")
     parser.add_argument("--vosk-model", metavar="DIR", default=default(None),
                         help="recognize speech with this Vosk model folder instead of PocketSphinx "
                              "(also TEACHBOT_VOSK_MODEL)")
@@ -102,6 +104,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from teachbot import diagnostics
+
+    diagnostics.configure(debug=args.debug)
     try:
         import importlib
 
@@ -110,9 +115,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("\nBye.", file=sys.stderr)
         return 130
-    except Exception as exc:  # never a traceback for a teacher
+    except Exception as exc:  # never a traceback for a teacher (unless asked for with --debug)
+        import logging
+
         from teachbot.errors import describe
 
+        logging.getLogger("teachbot").debug("the command failed", exc_info=True)
         print(f"teachbot: {describe(exc)}", file=sys.stderr)
         return 2
 

@@ -7,9 +7,11 @@ making a new one on the same knowledge base loses no confirmed answer.
 
 from __future__ import annotations
 
+import logging
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 from teachbot import intents as I
 from teachbot.dialogue.confirmation import ConfirmationPolicy
@@ -19,6 +21,8 @@ from teachbot.grammar import Grammar, Vocabulary
 from teachbot.knowledge.base import KnowledgeBase
 from teachbot.stages.base import Options, StageContext
 from teachbot.stages.machine import FINISHED, build_stages, resolve
+
+log = logging.getLogger("teachbot.dialogue")
 
 
 @dataclass
@@ -82,15 +86,13 @@ class DialogueManager:
         self.grammar = self._build_grammar()
 
     def set_option(self, key: str, value: str) -> None:
+        """A run-time option by its text; ValueError (nothing changed) for a bad one."""
+        self.options.set(key, value)
+        value = value.strip()
         if key == "confirm":
-            if value not in ("always", "adaptive"):
-                raise ValueError("confirm must be always or adaptive")
-            self.options.confirm = value
-            self.ctx.confirmation = ConfirmationPolicy(mode=value, streak=self.options.confirm_streak)
-        elif key == "vision_noise":
-            self.options.vision_noise = value not in ("off", "false", "0", "no")
-            if self.robot is not None:
-                self.robot.set_vision_noise(self.options.vision_noise)
+            self.ctx.confirmation = ConfirmationPolicy(mode=self.options.confirm, streak=self.options.confirm_streak)
+        elif key == "vision_noise" and self.robot is not None:
+            self.robot.set_vision_noise(self.options.vision_noise)
         elif key == "scene":
             if self.robot is None:
                 if self.robot_factory is None:
@@ -99,14 +101,6 @@ class DialogueManager:
                 self.ctx.robot_side = lambda: self.robot
             else:
                 self.robot.set_scene(value)
-        elif key == "scheme":
-            if value not in ("I", "II"):
-                raise ValueError("scheme must be I or II")
-            self.options.scheme = value
-        elif key == "seed":
-            self.options.seed = int(value)
-        else:
-            self.options.extra[key] = value
 
     # ------------------------------------------------------------------ simulated time (transcripts)
     def teleop(self, path) -> list[str]:
@@ -163,19 +157,34 @@ class DialogueManager:
         return Reply()
 
     def handle_text(self, text: str) -> Reply:
-        return self.handle_intent(self.grammar.parse(text, self.current))
+        """One typed (or transcript) turn; whatever goes wrong, the teacher gets an answer."""
+        self._reply = Reply()
+        with self._turn_boundary(text):
+            intent = self.grammar.parse(text, self.current)
+        if self._reply.utterances:  # the parse itself failed
+            return self._reply
+        return self.handle_intent(intent)
 
     def handle_intent(self, intent: I.Intent) -> Reply:
         self._reply = Reply(intent=intent)
         self.ctx.show = self._reply_show
-        try:
+        with self._turn_boundary(getattr(intent, "text", "")):
             self._route(intent)
             self._stage_events()
-        except Exception as exc:  # a teacher never sees a traceback; the turn is refused, nothing is lost
+        return self._reply
+
+    @contextmanager
+    def _turn_boundary(self, text: str) -> Iterator[None]:
+        """Every turn is answered: an unexpected error becomes one polite line and a log entry (with its
+        traceback, which ``--debug`` also prints), and the session goes on. Each answer the teacher
+        confirmed was committed when it was confirmed, so nothing confirmed is lost."""
+        try:
+            yield
+        except Exception as exc:
             from teachbot.errors import describe
 
-            self._reply.utterances.append(f"Sorry, something went wrong on my side: {describe(exc)}")
-        return self._reply
+            log.exception("a turn failed (stage %s, utterance %r)", self.current, str(text)[:200])
+            self._reply.utterances.append(self.wording.render("internal_error", problem=describe(exc).rstrip(".")))
 
     def _stage_events(self) -> None:
         """What the stage says by itself right now (e.g. the subtask a run has just started) joins the reply."""
@@ -191,7 +200,7 @@ class DialogueManager:
             self._say("stopped")
             return
         if isinstance(intent, I.Quit):
-            self._say("goodbye")
+            self._say("goodbye" if self.kb.saves else "goodbye_unsaved")
             self._reply.quit = True
             return
         if isinstance(intent, I.Help):
@@ -249,12 +258,8 @@ class DialogueManager:
     def poll(self) -> Reply:
         """What the robot says by itself since the last turn (announcements, the end of a run)."""
         self._reply = Reply()
-        try:
+        with self._turn_boundary("(robot events)"):
             self._stage_events()
-        except Exception as exc:  # never a traceback for the teacher
-            from teachbot.errors import describe
-
-            self._reply.utterances.append(f"Sorry, something went wrong on my side: {describe(exc)}")
         return self._reply
 
     # ------------------------------------------------------------------ stages

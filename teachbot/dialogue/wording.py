@@ -132,6 +132,9 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "needs_workcell": lambda title: (f"The {title} stage needs the robot's workcell, and none is laid out in this "
                                      "session."),
     "stopped_following": "I have stopped following you.",
+    "hand_poses_dropped": lambda count: (f"While I followed you, {plural(count, 'message')} from the tracker "
+                                         f"{'was' if count == 1 else 'were'} not a hand pose; I ignored "
+                                         f"{'it' if count == 1 else 'them'}."),
     "exploration_done": lambda count: f"Exploration is finished. {plural(count, 'object').capitalize()} "
                                       f"{'is' if count == 1 else 'are'} detected.",
     "say_ready": "When the objects are in place, please say 'it is ready'.",
@@ -210,6 +213,10 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "nothing_to_undo": "There is no answer to take back just now.",
     "undone": "All right, I have taken back that answer.",
     "introduction_expected": "I need an answer to my question.",
+    "too_many_steps": lambda limit: (f"A task or subtask can have at most {number(limit)} steps; please group "
+                                     "them into subtasks and tell me how many steps this one has."),
+    "too_many_nodes": lambda limit: (f"A task can have at most {limit} subtasks in all, and this answer would "
+                                     "go beyond that. Please tell me a smaller number of steps."),
     "say_name_first": "Please tell me the name first.",
     "say_steps_first": "Please tell me first how many steps it has, or that it is a primitive subtask.",
     "unknown_word": lambda word: (f"I do not know the word {word}. Is it an object, an action, a direction or a "
@@ -361,9 +368,12 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "not_understood_words": lambda words: (f"Sorry, I did not understand that; I do not know the word "
                                            f"{listing(words, 'or')}."),
     "not_caught": "Sorry, I did not catch that.",
+    "internal_error": lambda problem: (f"Sorry, something went wrong on my side ({problem}). Nothing you "
+                                       "confirmed is lost; please go on, or say it another way."),
     "stopped": "Stopped.",
     "help": lambda title, examples: f"In the {title} stage you can say: {listing(examples, 'or')}.",
     "goodbye": "Goodbye. Everything you taught me is saved.",
+    "goodbye_unsaved": "Goodbye. As agreed, nothing of this session was saved.",
     "no_teaching_yet": "We have not started a teaching yet. Say 'I would like to teach you a task' first.",
     "no_stage_there": lambda direction: f"There is no {direction} stage.",
     "structure_caption": lambda name: f"Here is the structure of {name}.",

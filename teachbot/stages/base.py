@@ -18,7 +18,35 @@ class Options:
     vision_noise: bool = True
     seed: int = 0
     scheme: str = "II"  # blending scheme of practice and execution (§3.3.4): "I" or "II"
-    extra: dict[str, str] = field(default_factory=dict)
+
+    #: run-time options that take a value, and what each accepts (``scene`` is checked by the workcell)
+    KNOWN = ("confirm", "vision_noise", "seed", "scheme", "scene")
+
+    def set(self, key: str, value: str) -> None:
+        """Set one option from its text (``--confirm``, ``@option key=value``); a bad value raises
+        ValueError with a sentence saying what is allowed, and changes nothing."""
+        value = value.strip()
+        if key == "confirm":
+            if value not in ("always", "adaptive"):
+                raise ValueError(f"confirm must be always or adaptive, not {value!r}")
+            self.confirm = value
+        elif key == "vision_noise":
+            if value.lower() not in ("on", "off", "true", "false", "1", "0", "yes", "no"):
+                raise ValueError(f"vision_noise must be on or off, not {value!r}")
+            self.vision_noise = value.lower() in ("on", "true", "1", "yes")
+        elif key == "scheme":
+            if value not in ("I", "II"):
+                raise ValueError(f"scheme must be I or II, not {value!r}")
+            self.scheme = value
+        elif key == "seed":
+            if not value.isdigit() or len(value) > 9:
+                raise ValueError(f"seed must be a whole number from 0 to 999999999, not {value!r}")
+            self.seed = int(value)
+        elif key == "scene":  # laid out by the workcell, which says whether it knows the scene
+            if not value:
+                raise ValueError("scene needs a scene name or file")
+        else:
+            raise ValueError(f"there is no option {key!r}; the options are {', '.join(self.KNOWN)}")
 
 
 @dataclass

@@ -23,6 +23,8 @@ PROPOSED_HAND_ACTIONS: dict[str, tuple[str, ...]] = {
 }
 # Verbs whose primitive subtask must say where the object goes (a primitive with a target names it).
 NEEDS_TARGET = frozenset({"place", "put", "insert", "stack", "set", "bring"})
+MAX_STEPS = 20  # steps of one task or subtask: more are grouped into subtasks
+MAX_NODES = 200  # nodes of one task tree, so no answer can make a tree too big to teach
 RESPONSES_PER_NON_PRIMITIVE = 4  # §5.5: name and steps, each answered and confirmed
 RESPONSES_PER_PRIMITIVE = 6  # §5.5: plus the hand actions, answered and confirmed
 
@@ -209,6 +211,12 @@ class IntroductionStage(Stage):
         if name is None:
             ctx.say("say_name_first")
             return self._ask(ctx, again=True)
+        if "steps" in given and steps > MAX_STEPS:
+            ctx.say("too_many_steps", limit=MAX_STEPS)
+            return self._ask(ctx, again=True)
+        if "steps" in given and sum(1 for _ in root.walk()) - len(node.children) + steps > MAX_NODES:
+            ctx.say("too_many_nodes", limit=MAX_NODES)
+            return self._ask(ctx, again=True)
         if "hand" in given and steps is None:
             ctx.say("say_steps_first")
             return self._ask(ctx, again=True)
@@ -286,19 +294,20 @@ class IntroductionStage(Stage):
         if node is None:
             return
         undo = []
-        for f, value in answers:
-            if f == "name":
-                undo.append((node.id, "name", (node.name, node.slots)))
-                ctx.kb.set_node_name(node.id, value, ctx.name_slots(value))
-            elif f == "steps":
-                undo.append((node.id, "steps", node.child_count))
-                ctx.kb.set_child_count(node.id, int(value))
-            elif f == "hand":
-                undo.append((node.id, "hand", node.hand_actions))
-                ctx.kb.set_hand_actions(node.id, list(value))
+        with ctx.kb.transaction():  # the answers of one confirmation are kept together or not at all
+            for f, value in answers:
+                if f == "name":
+                    undo.append((node.id, "name", (node.name, node.slots)))
+                    ctx.kb.set_node_name(node.id, value, ctx.name_slots(value))
+                elif f == "steps":
+                    undo.append((node.id, "steps", node.child_count))
+                    ctx.kb.set_child_count(node.id, int(value))
+                elif f == "hand":
+                    undo.append((node.id, "hand", node.hand_actions))
+                    ctx.kb.set_hand_actions(node.id, list(value))
+            ctx.save_progress(cursor_id=node.id)
         state.undo = undo if undoable else []
         state.proposed = False
-        ctx.save_progress(cursor_id=node.id)
 
     def _undo(self, ctx: StageContext) -> None:
         state = self._state(ctx)
