@@ -8,11 +8,14 @@ before the hand-pose stream starts (``@teleop``); following then begins with it.
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
+
+log = logging.getLogger("teachbot.robot")
 
 DEFAULT_SCENE = "lay_out_table_demo"
 
@@ -28,9 +31,26 @@ class _Accepted:
         return self.allowed
 
 
+def check_scene(scene: str):
+    """The scene ``scene`` (a name or a ``teachbot-scene/1`` file), refused with a sentence naming the
+    file and the key when it cannot be laid out safely — before anything in the workcell changes."""
+    from teachbot.errors import TeachbotError
+    from teachbot.hardware.safety import start_configuration
+    from teachbot.hardware.scene import load_scene
+
+    layout = load_scene(scene)
+    joints, verdict = start_configuration(layout.robot_start)
+    if joints is None:
+        raise TeachbotError(f"{scene}: the key 'robot_start' is not a safe start pose for the arm "
+                            f"({verdict.reason}).")
+    return layout
+
+
 class RobotSide:
     def __init__(self, scene: str | None = DEFAULT_SCENE, *, gui: bool = False, vision_noise: bool = True,
                  seed: int = 0, beads: int = 100) -> None:
+        if scene is not None:
+            check_scene(scene)
         self.scene = scene
         self.gui, self.vision_noise, self.seed, self.beads = gui, vision_noise, seed, beads
         self._sim = None
@@ -58,9 +78,7 @@ class RobotSide:
 
     def set_scene(self, scene: str) -> None:
         """``@scene``: lay out another workcell (validated now, loaded when the simulator runs)."""
-        from teachbot.hardware.scene import load_scene
-
-        load_scene(scene)  # a clear error for an unknown name or a broken file, before anything changes
+        check_scene(scene)  # a clear error for an unknown name or a broken file, before anything changes
         self.scene = scene
         if self._sim is not None:
             self._sim.load(scene)
@@ -92,18 +110,29 @@ class RobotSide:
     def jog(self, key: str) -> bool:
         return self._jog.press(key) if self.jogging else False
 
-    def run_in_real_time(self, lock: threading.Lock) -> None:
-        """Advance the simulation with the wall clock in a background thread (the REPL; replays don't)."""
+    def run_in_real_time(self, lock: threading.Lock, on_failure: Callable[[str], None] | None = None) -> None:
+        """Advance the simulation with the wall clock in a background thread (the REPL; replays don't).
+
+        A control period that fails stops the robot (never a silent death of the clock): the teacher
+        is told once through ``on_failure``, and the clock goes on; if the simulation keeps failing,
+        the clock stops and says so."""
+        report = on_failure or (lambda message: None)
 
         def tick() -> None:
             next_tick = time.monotonic()
+            failures = 0
             while not self._clock_stop.is_set():
+                period = 0.05
                 if self._sim is not None:
                     with lock:
                         period = self._sim.workcell.control_period
-                        self._sim.workcell.step_period()
-                else:
-                    period = 0.05
+                        try:
+                            self._sim.workcell.step_period()
+                            failures = 0
+                        except Exception as exc:
+                            failures += 1
+                            if not self._clock_failed(exc, failures, report):
+                                return
                 next_tick += period
                 delay = next_tick - time.monotonic()
                 if delay > 0:
@@ -113,6 +142,27 @@ class RobotSide:
 
         self._clock = threading.Thread(target=tick, name="teachbot-sim-clock", daemon=True)
         self._clock.start()
+
+    MAX_CLOCK_FAILURES = 50  # control periods in a row (one second) before the clock gives up
+
+    def _clock_failed(self, exc: Exception, failures: int, report: Callable[[str], None]) -> bool:
+        """A failed control period: stop the robot, tell the teacher once; False when the clock must stop."""
+        from teachbot.errors import describe
+
+        if failures == 1:
+            log.exception("a control period of the simulation failed")
+            try:
+                self.stop()
+            except Exception:  # the arm could not even be told to stop: the clock stops below
+                log.exception("the robot could not be stopped after a failed control period")
+                failures = self.MAX_CLOCK_FAILURES
+            report(f"I stopped the robot because its simulation failed ({describe(exc).rstrip('.')}). "
+                   "Say what you want to do next.")
+        if failures >= self.MAX_CLOCK_FAILURES:
+            report("The simulation keeps failing, so the robot stays still. Please leave (Ctrl-D) and start "
+                   "teachbot again; everything you confirmed is saved.")
+            return False
+        return True
 
     def close(self) -> None:
         if self._udp is not None:
@@ -150,6 +200,7 @@ class RobotSide:
         teleop = self.sim.teleop
         self.sim.arm.reset_stop()  # a new, explicit command after an emergency stop
         if self._udp is not None:
+            self._udp.malformed = 0  # counted per following, and told when it stops
             verdict = teleop.follow(self._udp, resume=resume)
             if not verdict and self._udp.received == 0:
                 return _Accepted(False, f"no hand pose has arrived on UDP port {self._udp.address[1]} yet")
@@ -171,6 +222,10 @@ class RobotSide:
         self._follow_requested = False
         if self._sim is not None:
             self._sim.teleop.stop_following()
+
+    def dropped_hand_poses(self) -> int:
+        """Datagrams that were not hand poses since following began (UDP only)."""
+        return self._udp.malformed if self._udp is not None else 0
 
     def attach_stream(self, path: Path) -> list[str]:
         """``@teleop path``: start streaming a hand-pose file (CSV or demonstration record)."""

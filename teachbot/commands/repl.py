@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import logging
 import sys
 import threading
 from pathlib import Path
 
-from teachbot.errors import TeachbotError
+from teachbot.errors import TeachbotError, describe
+
+log = logging.getLogger("teachbot.repl")
 
 
 class _Output:
@@ -90,53 +93,110 @@ def _start_listening(manager, speaker, output, lock, console) -> None:
         return manager.grammar, manager.current, manager.speech_names()
 
     def loop():
-        from teachbot.errors import describe
-
         try:
             for intent in manager.voice.listen(current, speaker=speaker):
                 with lock:
                     reply = manager.handle_heard(intent)
                 output.reply(reply)
         except Exception as exc:  # no microphone, no PortAudio: say so once, typing goes on
+            log.exception("listening stopped")
             console.print(f"[yellow]Listening stopped: {describe(exc)}[/yellow]")
 
     threading.Thread(target=loop, name="teachbot-microphone", daemon=True).start()
 
 
-def _start_polling(manager, output, lock, recorder) -> threading.Event:
+def _start_polling(manager, output, lock, recorder, console) -> threading.Event:
     """What the robot says by itself (naming subtasks as it practises, the end of a run) is printed and spoken
     as it happens; a recorded transcript keeps it as comments, since its timing cannot be replayed exactly."""
     stop = threading.Event()
 
     def loop():
+        failures = 0
         while not stop.wait(0.1):
-            with lock:
-                reply = manager.poll()
-            if reply.utterances or reply.displays:
-                output.reply(reply)
-                if recorder:
-                    recorder.comment(reply.utterances)
+            try:
+                with lock:
+                    reply = manager.poll()
+                if reply.utterances or reply.displays:
+                    output.reply(reply)
+                    if recorder:
+                        recorder.comment(reply.utterances)
+                failures = 0
+            except Exception as exc:  # never a silent death: stop the robot, say so, keep listening
+                failures += 1
+                log.exception("the robot's events could not be handled")
+                if failures == 1:
+                    _stop_robot(manager, lock)
+                    console.print(f"[yellow]I stopped the robot: {describe(exc)}[/yellow]")
+                if failures >= 50:
+                    console.print("[yellow]I cannot report what the robot does any more; please leave "
+                                  "(Ctrl-D) and start teachbot again. Everything you confirmed is saved.[/yellow]")
+                    return
 
     threading.Thread(target=loop, name="teachbot-robot-events", daemon=True).start()
     return stop
 
 
+def _stop_robot(manager, lock) -> None:
+    try:
+        with lock:
+            if manager.robot is not None:
+                manager.robot.stop()
+    except Exception:
+        log.exception("the robot could not be stopped")
+
+
+def _open_for_teaching(args, console):
+    """The knowledge base for this session, one teacher at a time; a read-only one is offered as a copy
+    that is not saved (or the session ends)."""
+    from teachbot.app import open_knowledge_base
+    from teachbot.knowledge.base import KnowledgeBaseReadOnly
+
+    try:
+        return open_knowledge_base(args.db, mode="exclusive")
+    except KnowledgeBaseReadOnly as exc:
+        console.print(f"[yellow]{str(exc)[:1].upper() + str(exc)[1:]}[/yellow]")
+        console.print("I can teach on a copy of it, but nothing you teach in this session will be saved.")
+        answer = _ask("Go on without saving? (yes/no) ")
+        if answer not in ("y", "yes"):
+            console.print("Then I stop here; nothing was changed. Use --db to choose another file.")
+            return None
+        return open_knowledge_base(args.db, mode="scratch")
+
+
+def _ask(question: str) -> str:
+    try:
+        return input(question).strip().lower()
+    except EOFError:
+        return ""
+
+
 def run(args) -> int:
     from rich.console import Console
 
-    from teachbot.app import build_manager, default_db_path, open_knowledge_base
+    from teachbot import diagnostics
+    from teachbot.app import build_manager, default_db_path
     from teachbot.dialogue.transcript import TranscriptRecorder
 
     from teachbot.hardware.audio import make_speaker
     from teachbot.robot_side import RobotSide
 
     console = Console()
-    kb = open_knowledge_base(args.db)
-    robot = RobotSide(args.scene, gui=args.gui)
-    robot.set_scene(args.scene)  # a clear message now for an unknown scene
+    log_file = diagnostics.configure(debug=args.debug, log_file=diagnostics.default_log_file())
+    kb = _open_for_teaching(args, console)
+    if kb is None:
+        return 1
+    try:
+        robot = RobotSide(args.scene, gui=args.gui)
+    except BaseException:
+        kb.close()
+        raise
     robot.enable_jogging()
     if args.udp is not None:
-        host, port = robot.enable_udp(args.udp)
+        try:
+            host, port = robot.enable_udp(args.udp)
+        except BaseException:
+            kb.close()
+            raise
         console.print(f"[dim]Following hand poses from UDP {host}:{port} when you say 'follow me'.[/dim]")
     manager = build_manager(kb, {"confirm": args.confirm, "scheme": args.scheme}, robot=robot,
                             vosk_model=args.vosk_model)
@@ -157,12 +217,17 @@ def run(args) -> int:
             recorder.directive("option", f"confirm={args.confirm}")
         if args.scheme != "II":
             recorder.directive("option", f"scheme={args.scheme}")
-    console.print(f"[dim]teachbot — knowledge base {args.db or default_db_path()}. "
+    where = args.db or default_db_path()
+    if not kb.saves:
+        where = f"a copy of {where}, not saved"
+    console.print(f"[dim]teachbot — knowledge base {where}. "
                   "Type what you would say to the robot, e.g. 'hi robot'.[/dim]")
+    if log_file is not None:
+        log.info("session started on %s", where)
     interactive = sys.stdin.isatty() and sys.stdout.isatty()
     lock = threading.Lock()  # one turn at a time, typed or spoken, and one simulation step
-    robot.run_in_real_time(lock)
-    polling = _start_polling(manager, output, lock, recorder)
+    robot.run_in_real_time(lock, on_failure=lambda line: console.print(f"[yellow]{line}[/yellow]"))
+    polling = _start_polling(manager, output, lock, recorder, console)
     if args.voice:
         _start_listening(manager, speaker, output, lock, console)
     if interactive:

@@ -27,7 +27,7 @@ from teachbot.hardware.interfaces import (
     RobotStatus,
     Verdict,
 )
-from teachbot.hardware.safety import SafetyUnit
+from teachbot.hardware.safety import SafetyUnit, pose_problem
 from teachbot.hardware.workcell import Workcell
 
 _FLIP_JUMP = 0.35  # rad: a bigger jump of the nearest IK solution in one period is not a straight line
@@ -150,6 +150,9 @@ class SimulatedArm:
         return joints
 
     def is_reachable(self, pose: Sequence[float]) -> Verdict:
+        problem = pose_problem(pose)
+        if problem is not None:
+            return Verdict(False, problem)
         solutions = kin.inverse_kinematics_all(pose, self._q_cmd)
         if not solutions:
             if self.numerical_inverse_kinematics(pose) is not None:
@@ -199,6 +202,9 @@ class SimulatedArm:
         for verdict in (self._may_command(agent), self.safety.check_speed(speed_scale)):
             if not verdict:
                 return self._refuse(verdict)
+        problem = pose_problem(pose)
+        if problem is not None:
+            return self._refuse(Verdict(False, problem))
         target = np.asarray(pose, float)
         target[3:] /= np.linalg.norm(target[3:])
         goal = self.inverse_kinematics(target)

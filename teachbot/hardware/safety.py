@@ -88,7 +88,13 @@ class SafetyUnit:
         self.config = config or SafetyConfig()
 
     def check_joints(self, q) -> Verdict:
-        for i, (v, (lo, hi)) in enumerate(zip(q, kin.JOINT_LIMITS)):
+        try:
+            values = [float(v) for v in q]
+        except (TypeError, ValueError):
+            return Verdict(False, "that is not a configuration of the arm's six joints")
+        if len(values) != len(kin.JOINT_LIMITS) or not all(math.isfinite(v) for v in values):
+            return Verdict(False, "that is not a configuration of the arm's six joints")
+        for i, (v, (lo, hi)) in enumerate(zip(values, kin.JOINT_LIMITS)):
             if not lo - 1e-9 <= v <= hi + 1e-9:
                 return Verdict(False, f"the {_JOINT_NAMES[i]} joint would pass its limit "
                                       f"({math.degrees(v):.0f} degrees, limit {math.degrees(hi):.0f})")
@@ -99,6 +105,7 @@ class SafetyUnit:
         verdict = self.check_joints(q)
         if not verdict:
             return verdict
+        q = [float(v) for v in q]
         cfg = self.config
         frames = kin.joint_frames(q)
         tool = frames[5] @ kin.tool_from_flange()
@@ -132,6 +139,8 @@ class SafetyUnit:
         return Verdict(True)
 
     def check_speed(self, speed_scale: float) -> Verdict:
+        if not math.isfinite(speed_scale):
+            return Verdict(False, "the speed must be a number")
         if not (0.0 < speed_scale <= 1.0 + 1e-9):
             return Verdict(False, "that is faster than the arm's speed limit" if speed_scale > 1 else "the speed must be positive")
         return Verdict(True)
@@ -141,3 +150,38 @@ class SafetyUnit:
         cx, cy = cfg.platform_centre
         sx, sy = cfg.platform_size
         return (np.abs(points[:, 0] - cx) < sx / 2 + 0.01) & (np.abs(points[:, 1] - cy) < sy / 2 + 0.01)
+
+
+def pose_problem(pose) -> str | None:
+    """Why ``pose`` is not a tool pose at all (seven finite numbers, a non-zero quaternion), or None."""
+    try:
+        values = np.asarray(pose, dtype=float)
+    except (TypeError, ValueError):
+        return "a pose must be seven numbers (x, y, z, qx, qy, qz, qw)"
+    if values.shape != (7,):
+        return "a pose must be seven numbers (x, y, z, qx, qy, qz, qw)"
+    if not np.isfinite(values).all():
+        return "a pose must hold finite numbers"
+    if float(np.linalg.norm(values[3:])) < 1e-9:
+        return "a pose's quaternion must not be zero"
+    return None
+
+
+def start_configuration(pose, safety: SafetyUnit | None = None,
+                        near=(0.0, 0.3, 1.2, 0.0, 0.4, 0.0)) -> tuple[tuple[float, ...] | None, Verdict]:
+    """Joint angles that put the tool at a scene's ``robot_start`` and that the safety unit passes,
+    nearest ``near`` first; (None, why not) when there are none. The arm is placed there without
+    moving, so this check is all that stands between a start pose and the arm."""
+    problem = pose_problem(pose)
+    if problem is not None:
+        return None, Verdict(False, problem)
+    safety = safety or SafetyUnit()
+    solutions = kin.inverse_kinematics_all(pose, near)
+    if not solutions:
+        return None, Verdict(False, "the arm cannot reach it")
+    verdict = Verdict(False, "")
+    for solution in solutions:
+        verdict = safety.check(solution.joints)
+        if verdict:
+            return solution.joints, verdict
+    return None, verdict

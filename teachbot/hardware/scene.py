@@ -63,6 +63,12 @@ PLATFORM_XY = (0.580, 0.0)
 #: A setup's dz at or above this is a raised support, below it measurement scatter.
 RAISED_SUPPORT_MIN_DZ = 0.020
 
+#: A scene file's limits: more objects slow every control period down; objects are somewhere on the
+#: robot's table (the base at the origin), resting on it or on the platform, never below it.
+MAX_SCENE_OBJECTS = 40
+MAX_OBJECT_DISTANCE = 1.5  # m from the robot's base, horizontally
+OBJECT_Z_RANGE = (-0.005, 0.6)  # m, the bottom face's height
+
 _TASK_KEYS = {"lay_out_table": ("knife", "fork", "placemat"), "pour_liquid": ("bottle", "cup")}
 
 _SETUPS_PATH = Path(__file__).resolve().parent.parent / "data" / "thesis_setups.json"
@@ -135,7 +141,14 @@ def scene_from_dict(data: Any, path: str = "<scene>", name: str = "") -> Scene:
     raw_objects = data.get("objects")
     if not isinstance(raw_objects, list):
         raise FormatError(path, "objects", "is missing" if "objects" not in data else "must be a list")
+    if len(raw_objects) > MAX_SCENE_OBJECTS:
+        raise FormatError(path, "objects", f"holds {len(raw_objects)} objects; a scene may hold at most "
+                                           f"{MAX_SCENE_OBJECTS}")
+    from teachbot.hardware.models import known_models
+
+    models = known_models()
     objects: list[SceneObject] = []
+    names: set[str] = set()
     for i, raw in enumerate(raw_objects):
         where = f"objects[{i}]"
         if not isinstance(raw, dict):
@@ -143,12 +156,25 @@ def scene_from_dict(data: Any, path: str = "<scene>", name: str = "") -> Scene:
         model = raw.get("model")
         if not isinstance(model, str) or not model:
             raise FormatError(path, where + ".model", "is missing" if "model" not in raw else "must be a text")
+        if model not in models:
+            raise FormatError(path, where + ".model", f"is '{model[:40]}', which the workcell does not know "
+                                                      f"(it knows {', '.join(models)})")
         obj_name = raw.get("name")
-        if obj_name is not None and not isinstance(obj_name, str):
-            raise FormatError(path, where + ".name", "must be a text or null")
+        if obj_name is not None and (not isinstance(obj_name, str) or len(obj_name) > 80):
+            raise FormatError(path, where + ".name", "must be a text (of at most 80 characters) or null")
+        if obj_name and obj_name in names:
+            raise FormatError(path, where + ".name", f"'{obj_name}' names two objects")
+        names.add(obj_name or "")
         if "pose" not in raw:
             raise FormatError(path, where + ".pose")
-        objects.append(SceneObject(obj_name or None, model, _pose_from_json(raw["pose"], path, where + ".pose")))
+        pose = _pose_from_json(raw["pose"], path, where + ".pose")
+        if math.hypot(pose[0], pose[1]) > MAX_OBJECT_DISTANCE:
+            raise FormatError(path, where + ".pose", f"puts the {model} {math.hypot(pose[0], pose[1]):.3g} m from "
+                                                     f"the robot; objects stand within {MAX_OBJECT_DISTANCE} m of it")
+        if not OBJECT_Z_RANGE[0] <= pose[2] <= OBJECT_Z_RANGE[1]:
+            raise FormatError(path, where + ".pose", f"puts the {model}'s bottom at z = {pose[2]:.3g} m; it must "
+                                                     f"rest between {OBJECT_Z_RANGE[0]} and {OBJECT_Z_RANGE[1]} m")
+        objects.append(SceneObject(obj_name or None, model, pose))
     if "robot_start" not in data:
         raise FormatError(path, "robot_start")
     robot_start = _pose_from_json(data["robot_start"], path, "robot_start")
@@ -156,15 +182,9 @@ def scene_from_dict(data: Any, path: str = "<scene>", name: str = "") -> Scene:
 
 
 def _read_scene_file(path: Path) -> Scene:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise TeachbotError(f"{path} is not a text file.") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise TeachbotError(f"{path} is not valid JSON (line {exc.lineno}: {exc.msg}).") from None
-    return scene_from_dict(data, str(path), path.stem)
+    from teachbot.jsonfile import read_json_file
+
+    return scene_from_dict(read_json_file(path, "scene"), str(path), path.stem)
 
 
 # --------------------------------------------------------------------------- thesis setups

@@ -15,6 +15,7 @@ A_R(t) = A_R(0)·(A_H(0)⁻¹·A_H(t)) a jog moves the tool in its own frame:
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import socket
@@ -23,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from teachbot.errors import TeachbotError
 from teachbot.hardware import kinematics as kin
 from teachbot.hardware.interfaces import HandSample
 
@@ -77,12 +79,37 @@ class JogSource:
         return None
 
 
+MAX_DATAGRAM_BYTES = 1024  # a hand-pose message is under 200 bytes; longer ones are not read
+MAX_DATAGRAMS_PER_POLL = 64  # per control period (20 ms): over 3,000 a second; a flood waits in the OS
+MAX_HAND_COORDINATE = 100.0  # m; a tracker's frame may be anywhere, but not beyond this
+
+
+def _udp_port(port: object) -> int:
+    if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+        raise TeachbotError(f"--udp needs a port number from 1024 to 65535, not {port}.")
+    if 0 < port < 1024:
+        raise TeachbotError(f"--udp needs a port number from 1024 to 65535 (ports below 1024 are the "
+                            f"system's), not {port}.")
+    return port
+
+
 class UdpSource:
-    """Hand poses from a localhost UDP stream of JSON datagrams (latest one wins)."""
+    """Hand poses from a localhost UDP stream of JSON datagrams (latest one wins).
+
+    Datagrams that are not a hand pose (too long, not JSON, a pose that is not seven finite
+    numbers, a grip that is not 0 or 1) are dropped and counted in ``malformed``."""
 
     def __init__(self, port: int = 0, host: str = "127.0.0.1") -> None:
+        port = _udp_port(port)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind((host, port))
+        try:
+            self.sock.bind((host, port))
+        except OSError as exc:
+            self.sock.close()
+            if exc.errno == errno.EADDRINUSE:
+                raise TeachbotError(f"UDP port {port} is already in use by another program; choose another "
+                                    "with --udp PORT.") from None
+            raise TeachbotError(f"cannot listen on UDP {host}:{port} ({exc.strerror}).") from None
         self.sock.setblocking(False)
         self.address = self.sock.getsockname()
         self.received = 0
@@ -90,15 +117,15 @@ class UdpSource:
         self._latest: HandSample | None = None
 
     def poll(self) -> None:
-        """Read every waiting datagram."""
-        while True:
+        """Read the datagrams waiting (at most :data:`MAX_DATAGRAMS_PER_POLL`)."""
+        for _ in range(MAX_DATAGRAMS_PER_POLL):
             try:
-                data, _ = self.sock.recvfrom(65536)
+                data, _ = self.sock.recvfrom(MAX_DATAGRAM_BYTES + 1)
             except (BlockingIOError, InterruptedError):
                 return
             except OSError:
                 return
-            sample = self._parse(data)
+            sample = self._parse(data) if len(data) <= MAX_DATAGRAM_BYTES else None
             if sample is None:
                 self.malformed += 1
             else:
@@ -107,16 +134,23 @@ class UdpSource:
 
     @staticmethod
     def _parse(data: bytes) -> HandSample | None:
+        """The hand pose in one datagram, or None when it is not one (never raises)."""
         try:
             message = json.loads(data.decode("utf-8"))
-            pose = [float(v) for v in message["pose"]]
-            grip = 1 if float(message.get("grip", 0)) >= 0.5 else 0
-            t = float(message.get("t", 0.0))
-        except (ValueError, KeyError, TypeError, UnicodeDecodeError, AttributeError):
+        except (ValueError, UnicodeDecodeError, RecursionError):
             return None
-        if len(pose) != 7 or not all(math.isfinite(v) for v in pose) or np.linalg.norm(pose[3:]) < 1e-9:
+        if not isinstance(message, dict):
             return None
-        return HandSample(t, tuple(pose), grip)  # type: ignore[arg-type]
+        pose, grip, t = message.get("pose"), message.get("grip", 0), message.get("t", 0.0)
+        if not isinstance(pose, list) or len(pose) != 7 or not all(_is_number(v) for v in pose):
+            return None
+        if not all(math.isfinite(v) and abs(v) <= MAX_HAND_COORDINATE for v in pose):
+            return None
+        if float(np.linalg.norm(pose[3:])) < 1e-9:
+            return None
+        if grip not in (0, 1) or not _is_number(t) or not math.isfinite(t):
+            return None
+        return HandSample(float(t), tuple(float(v) for v in pose), int(grip))  # type: ignore[arg-type]
 
     def sample_at(self, t: float) -> HandSample | None:
         self.poll()
@@ -129,3 +163,7 @@ class UdpSource:
 
     def close(self) -> None:
         self.sock.close()
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)

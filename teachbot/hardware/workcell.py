@@ -23,6 +23,7 @@ from teachbot.errors import TeachbotError
 from teachbot.hardware import a465, models
 from teachbot.hardware import kinematics as kin
 from teachbot.hardware.quiet import import_pybullet, silenced_fds
+from teachbot.hardware.safety import start_configuration
 from teachbot.hardware.scene import PLATFORM_TOP_Z, Scene, SceneObject
 
 Controller = Callable[[float], None]
@@ -137,9 +138,9 @@ class Workcell:
         bottle = self.body("bottle")
         if bottle is not None and self.config.beads > 0:
             self._fill_beads(bottle, self.config.beads)
-        start = kin.inverse_kinematics(scene.robot_start, near=(0.0, 0.3, 1.2, 0.0, 0.4, 0.0))
+        start, verdict = start_configuration(scene.robot_start)
         if start is None:
-            raise TeachbotError("the arm cannot reach the scene's start pose.")
+            raise TeachbotError(f"the scene's start pose (robot_start) is not safe for the arm: {verdict.reason}.")
         self.reset_arm(start)
         if self.beads:
             self.settle(0.6)

@@ -72,6 +72,9 @@ class _TeleoperatedStage(Stage):
                 ctx.say("not_following")
                 return True
             side.stop_following()
+            dropped = side.dropped_hand_poses()
+            if dropped:
+                ctx.say("hand_poses_dropped", count=dropped)
             record = teleop.recording()
             if not record or not record["samples"]["t"]:
                 ctx.say("nothing_recorded")
