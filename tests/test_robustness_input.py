@@ -261,3 +261,44 @@ def test_a_busy_udp_port_gets_a_clear_message(tmp_path, capsys):
         assert f"UDP port {port} is already in use" in err
     finally:
         busy.close()
+
+
+HEADER = "t,x,y,z,qx,qy,qz,qw,grip\n"
+BAD_STREAMS = {
+    "time goes back": (HEADER + "0,0,0,0,0,0,0,1,0\n1,0,0,0,0,0,0,1,0\n0.5,0,0,0,0,0,0,1,0\n", "times must increase"),
+    "nan time": (HEADER + "nan,0,0,0,0,0,0,1,0\n", "finite number of seconds"),
+    "grip nan": (HEADER + "0,0,0,0,0,0,0,1,nan\n", r"must be 0 \(open\) or 1 \(closed\)"),
+    "grip half": (HEADER + "0,0,0,0,0,0,0,1,0.5\n", r"must be 0 \(open\) or 1 \(closed\)"),
+    "inf position": (HEADER + "0,inf,0,0,0,0,0,1,0\n", "7 finite numbers"),
+    "zero quaternion": (HEADER + "0,0,0,0,0,0,0,0,0\n", "zero quaternion"),
+    "too fast": (HEADER + "".join(f"{i * 1e-6},0,0,0,0,0,0,1,0\n" for i in range(20)), "samples a second"),
+    "column missing": ("t,x,y,z,qx,qy,qz,grip\n0,0,0,0,0,0,0,1\n", "'qw' is missing"),
+    "words": (HEADER + "0,a,b,c,0,0,0,1,0\n", "nine numbers"),
+    "record pose as text": (json.dumps({"format": "teachbot-demonstration/1", "samples": {
+        "t": [0.0], "pose": ["0000001"], "gripper": [0]}}), "a pose of 7 numbers"),
+    "record huge time": ('{"format": "teachbot-demonstration/1", "samples": {"t": [0, 1e400], '
+                         '"pose": [[0,0,0,0,0,0,1],[0,0,0,0,0,0,1]], "gripper": [0, 0]}}', "finite number"),
+    "record NaN": ('{"format": "teachbot-demonstration/1", "samples": {"t": [NaN], '
+                   '"pose": [[0,0,0,0,0,0,1]], "gripper": [0]}}', "NaN"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_STREAMS))
+def test_a_bad_hand_pose_file_is_refused_naming_what_is_wrong(tmp_path, case):
+    from teachbot.hardware.teleoperation import RecordedHandStream
+
+    text, problem = BAD_STREAMS[case]
+    path = tmp_path / ("stream.json" if text.startswith("{") else "stream.csv")
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(TeachbotError, match=problem) as caught:
+        RecordedHandStream.from_file(path)
+    assert str(path) in str(caught.value)
+
+
+def test_a_hand_pose_file_that_is_not_text_says_so(tmp_path):
+    from teachbot.hardware.teleoperation import RecordedHandStream
+
+    path = tmp_path / "stream.csv"
+    path.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00")
+    with pytest.raises(TeachbotError, match="not a UTF-8 text file"):
+        RecordedHandStream.from_file(path)

@@ -46,6 +46,41 @@ from teachbot.hardware.pour import PourSkill
 
 DEMONSTRATION_FORMAT = "teachbot-demonstration/1"
 CSV_COLUMNS = ("t", "x", "y", "z", "qx", "qy", "qz", "qw", "grip")
+#: What a hand-pose file may hold: two hours at 50 Hz, at most 1 kHz, coordinates within 100 m.
+MAX_STREAM_SAMPLES = 360_000
+MAX_STREAM_RATE_HZ = 1000.0
+MAX_HAND_COORDINATE = 100.0
+
+
+def checked_samples(samples: Sequence[HandSample], path: str) -> list[HandSample]:
+    """``samples`` of a hand-pose file, refused with a :class:`FormatError` naming the file and the
+    sample when they are not a stream the arm can follow: times finite and increasing, at most
+    :data:`MAX_STREAM_RATE_HZ`, poses of seven finite numbers with a non-zero quaternion, grips 0 or 1."""
+    if len(samples) > MAX_STREAM_SAMPLES:
+        raise FormatError(path, "samples", f"holds {len(samples)} samples; a stream may hold at most "
+                                           f"{MAX_STREAM_SAMPLES}")
+    previous = -math.inf
+    for n, sample in enumerate(samples):
+        where = f"sample {n + 1}"
+        if not math.isfinite(sample.t):
+            raise FormatError(path, f"{where}.t", "must be a finite number of seconds")
+        if sample.t <= previous:
+            raise FormatError(path, f"{where}.t", f"is {sample.t:g} s, not after the sample before it "
+                                                  f"({previous:g} s): times must increase")
+        previous = sample.t
+        pose = sample.pose
+        if len(pose) != 7 or not all(math.isfinite(v) and abs(v) <= MAX_HAND_COORDINATE for v in pose):
+            raise FormatError(path, f"{where}.pose", f"must be 7 finite numbers of at most {MAX_HAND_COORDINATE:g}")
+        if float(np.linalg.norm(pose[3:])) < 1e-9:
+            raise FormatError(path, f"{where}.pose", "has a zero quaternion")
+        if sample.grip not in (0, 1):
+            raise FormatError(path, f"{where}.grip", "must be 0 (open) or 1 (closed)")
+    if len(samples) > 1:
+        rate = (len(samples) - 1) / (samples[-1].t - samples[0].t)
+        if rate > MAX_STREAM_RATE_HZ:
+            raise FormatError(path, "t", f"gives {rate:.3g} samples a second; a stream has at most "
+                                         f"{MAX_STREAM_RATE_HZ:g}")
+    return list(samples)
 
 
 # --------------------------------------------------------------------------- sources
@@ -90,14 +125,21 @@ class RecordedHandStream:
     @classmethod
     def from_file(cls, path: str | Path) -> RecordedHandStream:
         """A CSV hand-pose stream or a ``teachbot-demonstration/1`` record."""
+        from teachbot.jsonfile import MAX_BYTES, parse_json_text
+
         path = Path(path)
-        text = path.read_text(encoding="utf-8")
-        if path.suffix.lower() == ".json" or text.lstrip().startswith("{"):
-            try:
-                data = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise TeachbotError(f"{path} is not valid JSON (line {exc.lineno}: {exc.msg}).") from None
-            return cls.from_demonstration(data, str(path))
+        try:
+            if path.stat().st_size > MAX_BYTES:
+                raise TeachbotError(f"{path} is too big for a hand-pose stream.")
+            text = path.read_bytes().decode("utf-8-sig")
+        except UnicodeDecodeError:
+            raise TeachbotError(f"{path} is not a UTF-8 text file, so it cannot be a hand-pose stream.") from None
+        except IsADirectoryError:
+            raise TeachbotError(f"{path} is a folder, not a hand-pose stream.") from None
+        except FileNotFoundError:
+            raise TeachbotError(f"cannot find the hand-pose stream {path}.") from None
+        if path.suffix.lower() == ".json" or text.lstrip().startswith(("{", "[")):
+            return cls.from_demonstration(parse_json_text(text, str(path), "demonstration record"), str(path))
         return cls.from_csv_text(text, str(path))
 
     @classmethod
@@ -110,6 +152,9 @@ class RecordedHandStream:
             if column not in header:
                 raise FormatError(path, column, "is missing from the header")
         index = {c: header.index(c) for c in CSV_COLUMNS}
+        if len(rows) - 1 > MAX_STREAM_SAMPLES:
+            raise FormatError(path, "samples", f"holds {len(rows) - 1} rows; a stream may hold at most "
+                                               f"{MAX_STREAM_SAMPLES}")
         samples = []
         for n, row in enumerate(rows[1:], start=2):
             try:
@@ -117,10 +162,9 @@ class RecordedHandStream:
             except (ValueError, IndexError):
                 raise FormatError(path, f"line {n}", "must hold nine numbers") from None
             pose = tuple(values[c] for c in CSV_COLUMNS[1:8])
-            if not all(math.isfinite(v) for v in pose) or np.linalg.norm(pose[3:]) < 1e-9:
-                raise FormatError(path, f"line {n}", "has an invalid pose")
-            samples.append(HandSample(values["t"], pose, 1 if values["grip"] >= 0.5 else 0))  # type: ignore[arg-type]
-        return cls(samples, path)
+            grip = int(values["grip"]) if values["grip"] in (0.0, 1.0) else -1
+            samples.append(HandSample(values["t"], pose, grip))  # type: ignore[arg-type]
+        return cls(checked_samples(samples, path), path)
 
     @classmethod
     def from_demonstration(cls, data: Any, path: str = "<demonstration>") -> RecordedHandStream:
@@ -135,13 +179,16 @@ class RecordedHandStream:
         t, poses, grips = samples["t"], samples["pose"], samples["gripper"]
         if not (len(t) == len(poses) == len(grips)):
             raise FormatError(path, "samples", "must hold lists of the same length")
-        try:
-            items = [HandSample(float(a), tuple(float(v) for v in b), int(c)) for a, b, c in zip(t, poses, grips)]
-        except (TypeError, ValueError):
-            raise FormatError(path, "samples", "must hold numbers") from None
-        if any(len(s.pose) != 7 for s in items):
-            raise FormatError(path, "samples.pose", "must hold 7 numbers per sample")
-        return cls(items, path)
+        items = []
+        for n, (a, b, c) in enumerate(zip(t, poses, grips), start=1):
+            if not _number(a) or not isinstance(b, list) or len(b) != 7 or not all(_number(v) for v in b):
+                raise FormatError(path, f"samples, sample {n}", "must hold a time and a pose of 7 numbers")
+            items.append(HandSample(float(a), tuple(float(v) for v in b), c if c in (0, 1) else -1))
+        return cls(checked_samples(items, path), path)
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def write_csv(path: str | Path, samples: Sequence[HandSample]) -> None:
