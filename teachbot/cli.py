@@ -10,7 +10,7 @@ import argparse
 import sys
 
 STAGE_NAMES = ("greeting", "background", "introduction", "stepwise", "demonstration", "learning", "practice")
-BENCH_NAMES = ("dialogue", "segmentation", "adaptation", "asr", "sim", "vision", "latency")
+BENCH_NAMES = ("dialogue", "segmentation", "adaptation", "asr", "sim", "vision", "latency", "robustness")
 
 
 def _common_options(parser: argparse.ArgumentParser, *, suppress: bool) -> None:
@@ -97,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("bench", "run a benchmark and print what it measured beside the reference's figure")
     p.add_argument("name", choices=BENCH_NAMES, metavar="NAME", help=", ".join(BENCH_NAMES))
     p.add_argument("--setups", metavar="LIST", help="adaptation: only these setups, e.g. 1,3,7 (default: all ten)")
-    p.add_argument("--quick", action="store_true", help="adaptation: one setup per task")
+    p.add_argument("--quick", action="store_true", help="adaptation, robustness: a short run with the same keys (for tests)")
     return parser
 
 

@@ -8,45 +8,12 @@ the grammar without being one.
 
 from __future__ import annotations
 
-import json
-
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from teachbot import intents as I
 from teachbot.app import build_manager, open_knowledge_base
-
-#: How a teaching reaches each stage from a fresh knowledge base (no workcell: dialogue only).
-TO_STAGE = {
-    "greeting": [],
-    "background": ["hi robot", "I would like to teach you a task", "it is ready"],
-    "introduction": ["hi robot", "I would like to teach you a task", "it is ready",
-                     "go to the overall task introduction stage"],
-    "introduction_deep": ["hi robot", "I would like to teach you a task", "it is ready",
-                          "go to the overall task introduction stage", "the task name is lay out table", "yes",
-                          "it has two steps", "yes"],
-    "stepwise": ["hi robot", "I would like to teach you a task", "it is ready",
-                 "go to the teach task step by step stage"],
-    "demonstration": ["hi robot", "I would like to teach you a task", "it is ready",
-                      "go to the demonstrate task in whole stage"],
-    "learning": ["hi robot", "I would like to teach you a task", "it is ready", "go to the robot learning stage"],
-    "practice": ["hi robot", "I would like to teach you a task", "it is ready", "go to the practice task stage"],
-}
-
-SEEDS = [
-    "hi robot", "I would like to teach you a task", "it is ready", "yes", "no, that is wrong",
-    "the task name is lay out table", "it has two steps", "it is a primitive subtask and there is no hand action",
-    "the hand action is close gripper", "the subtask name is pick up knife", "go to its parent subtask",
-    "tell me your knowledge about knife", "what objects do you know about", "switch to tasks",
-    "its main color should be green", "teleoperation system follow me", "next step", "first step",
-    "start to pour to right", "stop pouring", "teleoperation system stop following me",
-    "the next segment should belong to pick up knife", "segmentation move forward", "move more left",
-    "turn more up", "move faster", "stop here", "go to the next teaching and learning stage",
-    "show me the task structure", "what can I say", "polish is an action", "the next subtask is grasp knife",
-    "please perform the task pour juice for me", "tell me the name of this object",
-]
-NOISE_WORDS = ["and", "and and", "the", "1000000", "99999999999999999999", "0", "-1", "step", "steps", "of",
-               "\u2028", "\x0b", "\x00", "é", "日本", "🙂", "'", "?!", "robot", "subtask", "nan", "inf"]
+from teachbot.bench.robustness import NOISE_WORDS, SEEDS, TO_STAGE, knowledge
 
 words = st.sampled_from(SEEDS).map(str.split)
 
@@ -72,12 +39,6 @@ def near_miss(draw) -> str:
 
 
 utterance = st.one_of(near_miss(), st.text(max_size=60), st.sampled_from(SEEDS))
-
-
-def knowledge(kb) -> str:
-    """What the robot knows (not the teaching progress): objects, words and named task trees."""
-    return json.dumps({"objects": [o.__dict__ for o in kb.objects()], "words": kb.learned_words(),
-                       "tasks": [t.root.to_structure() for t in kb.tasks()]}, sort_keys=True, default=str)
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from teachbot.app import make_replayer
+from teachbot.bench.robustness import DATAGRAM_KINDS
 from teachbot.cli import main
 from teachbot.dialogue.transcript import TranscriptRecorder, parse_transcript
 from teachbot.errors import FormatError, TeachbotError
@@ -124,34 +125,22 @@ def test_every_configuration_the_safety_unit_passes_is_within_the_joint_limits()
             assert ((q >= lo) & (q <= hi)).all()
 
 
-DATAGRAMS = [
-    b"[" * 60_000, b"{" * 1000, b"not json", b"\xff\xfe\xfd", b"", b"null", b"[1, 2, 3]", b'"pose"',
-    b'{"pose": "0000001"}', b'{"pose": [1, 2]}', b'{"pose": [0, 0, 0, 0, 0, 0, 0]}',
-    b'{"pose": [0, 0, 0, 0, 0, 0, 1], "grip": NaN}', b'{"pose": [NaN, 0, 0, 0, 0, 0, 1]}',
-    b'{"pose": [1e400, 0, 0, 0, 0, 0, 1]}', b'{"pose": [0, 0, 0, 0, 0, 0, 1], "grip": 2}',
-    b'{"pose": [0, 0, 0, 0, 0, 0, 1], "grip": "1"}', b'{"pose": [0, 0, 0, 0, 0, 0, 1], "t": "now"}',
-    b'{"pose": [true, 0, 0, 0, 0, 0, 1]}', b'{"pose": [0, 0, 0, 0, 0, 0, 1, 0]}', b'{"grip": 1}',
-    b'{"pose": [1000, 0, 0, 0, 0, 0, 1]}', json.dumps({"pose": [0] * 6 + [1], "pad": "x" * 2000}).encode(),
-    b'{"pose": [0, 0, 0, 0, 0, 0, 1], "t": 1e999}',
-]
-
-
 def test_udp_datagrams_that_are_not_hand_poses_are_dropped_and_counted():
     source = UdpSource()
     sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         good = {"pose": [0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 1.0], "grip": 1}
-        for datagram in DATAGRAMS:
+        for datagram in DATAGRAM_KINDS:
             sender.sendto(datagram, source.address)
         sender.sendto(json.dumps(good).encode(), source.address)
         time.sleep(0.05)
         sample = source.sample_at(1.0)
-        while source.received + source.malformed < len(DATAGRAMS) + 1:
+        while source.received + source.malformed < len(DATAGRAM_KINDS) + 1:
             time.sleep(0.01)
             sample = source.sample_at(1.0) or sample
-        assert source.malformed == len(DATAGRAMS) and source.received == 1
+        assert source.malformed == len(DATAGRAM_KINDS) and source.received == 1
         assert sample.pose == tuple(good["pose"]) and sample.grip == 1
-        assert len(DATAGRAMS[0]) > MAX_DATAGRAM_BYTES
+        assert len(DATAGRAM_KINDS[0]) > MAX_DATAGRAM_BYTES
     finally:
         sender.close()
         source.close()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import os
 import signal
 import sqlite3
@@ -14,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from teachbot.app import open_knowledge_base
+from teachbot.bench.robustness import read_only_folder
 from teachbot.knowledge.base import KnowledgeBase, KnowledgeBaseError, KnowledgeBaseInUse, KnowledgeBaseReadOnly
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,6 +102,7 @@ def test_an_abandoned_build_of_a_killed_process_is_cleared(tmp_path):
 _CREATE = """
 import sys
 from teachbot.app import open_knowledge_base
+from teachbot.bench.robustness import read_only_folder
 kb = open_knowledge_base(sys.argv[1])
 print(len(kb.objects()), flush=True)
 kb.close()
@@ -147,6 +148,7 @@ def test_one_teacher_at_a_time_and_reading_still_works(tmp_path):
     probe = subprocess.run([sys.executable, "-c", """
 import sys
 from teachbot.app import open_knowledge_base
+from teachbot.bench.robustness import read_only_folder
 from teachbot.knowledge.base import KnowledgeBaseInUse
 try:
     open_knowledge_base(sys.argv[1], mode="exclusive")
@@ -169,6 +171,7 @@ def test_a_killed_teacher_leaves_the_base_free(tmp_path):
     holder = subprocess.Popen([sys.executable, "-c", """
 import sys, time
 from teachbot.app import open_knowledge_base
+from teachbot.bench.robustness import read_only_folder
 kb = open_knowledge_base(sys.argv[1], mode="exclusive")
 print("holding", flush=True)
 time.sleep(600)
@@ -193,37 +196,12 @@ def test_the_read_mode_never_writes(tmp_path):
     assert _folder_bytes(tmp_path) == before
 
 
-@contextlib.contextmanager
-def _read_only(folder: Path):
-    """``folder`` made read-only for real: a read-only bind mount as root (who may write anything
-    else), the permission bits otherwise."""
-    if os.geteuid() == 0:
-        view = folder.parent / (folder.name + "-ro")
-        view.mkdir()
-        subprocess.run(["mount", "--bind", str(folder), str(view)], check=True)
-        try:
-            subprocess.run(["mount", "-o", "remount,ro,bind", str(view)], check=True)
-            yield view
-        finally:
-            subprocess.run(["umount", str(view)], check=True)
-            view.rmdir()
-    else:
-        modes = {p: p.stat().st_mode for p in [folder, *folder.iterdir()]}
-        for p in modes:
-            p.chmod(0o555 if p.is_dir() else 0o444)
-        try:
-            yield folder
-        finally:
-            for p, mode in modes.items():
-                p.chmod(mode)
-
-
 def test_a_read_only_base_is_said_to_be_read_only_and_can_be_taught_on_a_copy(tmp_path):
     folder = tmp_path / "shared"
     folder.mkdir()
     open_knowledge_base(folder / "kb.sqlite").close()
     before = _folder_bytes(folder)
-    with _read_only(folder) as view:
+    with read_only_folder(folder) as view:
         with pytest.raises(KnowledgeBaseReadOnly, match="read-only"):
             open_knowledge_base(view / "kb.sqlite", mode="exclusive")
         reader = open_knowledge_base(view / "kb.sqlite", mode="read")
@@ -245,7 +223,7 @@ def test_the_repl_offers_a_copy_of_a_read_only_base_and_says_nothing_is_saved(tm
     open_knowledge_base(folder / "kb.sqlite").close()
     env = {**os.environ, "PYTHONPATH": str(ROOT), "XDG_DATA_HOME": str(tmp_path / "data"),
            "XDG_STATE_HOME": str(tmp_path / "state")}
-    with _read_only(folder) as view:
+    with read_only_folder(folder) as view:
         said = subprocess.run([sys.executable, "-m", "teachbot.cli", "--db", str(view / "kb.sqlite"),
                                "--text-only"], input="yes\nhi robot\nquit\n", capture_output=True,
                               text=True, env=env, timeout=300)

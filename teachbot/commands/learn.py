@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from teachbot.errors import FormatError, TeachbotError
+from teachbot.errors import TeachbotError
 from teachbot.learning.task import Slots, TaskStructure, task_from_dict
 
 _TASKS_DIR = Path(__file__).resolve().parent.parent / "data" / "tasks"
@@ -74,11 +74,9 @@ def load_task(spec: str, db=None) -> TaskStructure:
             raise TeachbotError(f"cannot find the task '{spec}': give a teachbot-task/1 file, a task of the "
                                 f"knowledge base or one of: {known}.")
         path = candidate
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise FormatError(path, "format", f"cannot be read: the file is not valid JSON ({exc.msg})") from None
-    return task_from_dict(data, slots_from_name, path)
+    from teachbot.jsonfile import read_json_file
+
+    return task_from_dict(read_json_file(path, "task structure"), slots_from_name, path)
 
 
 def describe_result(result) -> str:

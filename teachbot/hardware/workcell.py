@@ -21,7 +21,6 @@ from scipy.spatial.transform import Rotation
 
 from teachbot.errors import TeachbotError
 from teachbot.hardware import a465, models
-from teachbot.hardware import kinematics as kin
 from teachbot.hardware.quiet import import_pybullet, silenced_fds
 from teachbot.hardware.safety import start_configuration
 from teachbot.hardware.scene import PLATFORM_TOP_Z, Scene, SceneObject

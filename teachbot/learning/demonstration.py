@@ -8,7 +8,6 @@ records is deliberately never read here.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -176,11 +175,10 @@ def demonstration_from_dict(data: dict, path="<memory>") -> Demonstration:
 
 def load_demonstration(path) -> Demonstration:
     """Read a `teachbot-demonstration/1` JSON file."""
+    from teachbot.jsonfile import read_json_file
+
     path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise FormatError(path, "format", f"cannot be read: the file is not valid JSON ({exc.msg})") from None
+    data = read_json_file(path, "demonstration record")
     if not isinstance(data, dict):
         raise FormatError(path, "format", "cannot be read: the file is not a JSON object")
     return demonstration_from_dict(data, path)

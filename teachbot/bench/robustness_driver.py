@@ -1,4 +1,5 @@
-"""A teaching run as a separate process, for the kill tests: ``python kill_driver.py DB TRANSCRIPT``.
+"""A teaching run as a separate process, for the kill probes of ``bench robustness`` and the kill
+test: ``python -m teachbot.bench.robustness_driver DB TRANSCRIPT``.
 
 It plays the teacher's side of a transcript (T, T@, @scene, @teleop, @wait) on a dialogue over
 the knowledge base DB, printing ``OPENING 0`` as it opens (creates and seeds) the base, and
