@@ -55,6 +55,7 @@ class ObjectRecord:
     features: dict | None = None
     docking_poses: list = field(default_factory=list)
     grasping_poses: list = field(default_factory=list)
+    symmetry: str = "none"  # of the footprint about the vertical: none | half_turn (a rectangle) | round
 
 
 @dataclass
@@ -330,7 +331,8 @@ class KnowledgeBase:
     def _object(row: ObjectKnowledge) -> ObjectRecord:
         return ObjectRecord(name=row.name, color=row.color, roles=row.roles, places=list(row.places or []),
                             identifiable=row.identifiable, features=row.features,
-                            docking_poses=list(row.docking_poses or []), grasping_poses=list(row.grasping_poses or []))
+                            docking_poses=list(row.docking_poses or []), grasping_poses=list(row.grasping_poses or []),
+                            symmetry=row.symmetry or "none")
 
     def objects(self) -> list[ObjectRecord]:
         with self.bound():
@@ -345,8 +347,8 @@ class KnowledgeBase:
         with self._tx():
             ObjectKnowledge.insert(name=record.name, color=record.color, roles=record.roles, places=record.places,
                                    identifiable=record.identifiable, features=record.features,
-                                   docking_poses=record.docking_poses,
-                                   grasping_poses=record.grasping_poses).on_conflict_replace().execute()
+                                   docking_poses=record.docking_poses, grasping_poses=record.grasping_poses,
+                                   symmetry=record.symmetry).on_conflict_replace().execute()
 
     def set_object_attribute(self, name: str, attribute: str, value: Any) -> Any:
         """Change one attribute of an object (creating the object if new); returns the previous value."""

@@ -11,7 +11,7 @@ from typing import Callable
 from peewee import CharField, SqliteDatabase
 from playhouse.migrate import SqliteMigrator, migrate as run_migration
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
 
 def _v1_to_v2(db: SqliteDatabase) -> None:
@@ -21,7 +21,20 @@ def _v1_to_v2(db: SqliteDatabase) -> None:
         run_migration(SqliteMigrator(db).add_column("task_node", "relationship", CharField(default="sequential")))
 
 
-STEPS: dict[int, Callable[[SqliteDatabase], None]] = {1: _v1_to_v2}
+def _v2_to_v3(db: SqliteDatabase) -> None:
+    """Version 3 records each object's symmetry (none, half_turn, round), which the practice uses to
+    compare an object's frame with the demonstrated one; the seeded objects get the seed's value."""
+    columns = {c.name for c in db.get_columns("object_knowledge")}
+    if "symmetry" not in columns:
+        run_migration(SqliteMigrator(db).add_column("object_knowledge", "symmetry", CharField(default="none")))
+    for name, symmetry in SEEDED_SYMMETRY.items():
+        db.execute_sql("UPDATE object_knowledge SET symmetry = ? WHERE name = ?", (symmetry, name))
+
+
+#: What version 3 knows of the seeded objects' symmetry (as ``vocab/initial_knowledge.json``).
+SEEDED_SYMMETRY = {"placemat": "half_turn", "table": "half_turn", "bottle": "round", "cup": "round"}
+
+STEPS: dict[int, Callable[[SqliteDatabase], None]] = {1: _v1_to_v2, 2: _v2_to_v3}
 
 
 def migrate(db: SqliteDatabase, from_version: int) -> None:

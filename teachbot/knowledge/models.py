@@ -53,6 +53,7 @@ class ObjectKnowledge(BaseModel):
     features = JSONField(null=True)  # visual features from the vision agent
     docking_poses = JSONField(default=list)  # [[x,y,z,qx,qy,qz,qw], ...] relative to the object
     grasping_poses = JSONField(default=list)
+    symmetry = CharField(default="none")  # of its footprint about the vertical: none | half_turn | round
 
 
 class Task(BaseModel):

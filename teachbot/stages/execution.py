@@ -82,7 +82,8 @@ class TaskExecution:
             ctx.say("not_learned_yet")
             return None
         report = robot.explore(ctx.known_features())
-        found = self._object_frames(task, report.objects)
+        symmetry = {o.name: o.symmetry for o in ctx.kb.objects()}
+        found = self._object_frames(task, report.objects, symmetry)
         missing = [name for name in task.engaged_objects() if name not in found]
         if missing:
             ctx.say("objects_missing", names=missing)
@@ -113,11 +114,13 @@ class TaskExecution:
         return run
 
     @staticmethod
-    def _object_frames(task, detected) -> dict:
-        """The frames of the objects found, made comparable with the demonstration's: a placemat's
-        yaw turned by half a turn to the one nearest the taught, a round object's frame turned with
-        its direction from the robot (its yaw is arbitrary)."""
-        from teachbot.hardware.models import ROUND_MODELS, YAW_PERIOD
+    def _object_frames(task, detected, symmetry: dict[str, str]) -> dict:
+        """The frames of the objects found, made comparable with the demonstration's by what the robot
+        knows of each object's symmetry (``symmetry[name]``, from the knowledge base): a rectangle's
+        (half_turn) yaw turned by half a turn to the one nearest the taught, a round object's frame
+        turned with its direction from the robot (its yaw is arbitrary)."""
+        import math
+
         from teachbot.learning.adaptation import nearest_symmetric, round_frame
 
         taught = task.demonstration_poses()
@@ -126,10 +129,11 @@ class TaskExecution:
             if not d.name:
                 continue
             pose = tuple(d.pose)
-            if d.name in taught and d.model in YAW_PERIOD:
+            kind = symmetry.get(d.name, "none")
+            if d.name in taught and kind == "half_turn":
                 yaw = Rotation.from_quat(taught[d.name][3:]).as_euler("xyz")[2]
-                pose = nearest_symmetric(pose, yaw, YAW_PERIOD[d.model])
-            elif d.name in taught and d.model in ROUND_MODELS:
+                pose = nearest_symmetric(pose, yaw, math.pi)
+            elif d.name in taught and kind == "round":
                 pose = round_frame(pose, taught[d.name])
             found[d.name] = pose
         return found
