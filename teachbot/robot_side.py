@@ -61,6 +61,7 @@ class RobotSide:
         self._clock: threading.Thread | None = None
         self._clock_stop = threading.Event()
         self._performer = None  # the Task-Performing Agent, made when a learned task first runs
+        self._taught: dict | None = None  # ground-truth poses at the end of the last demonstration (@expect)
 
     # ------------------------------------------------------------------ lifecycle
     @property
@@ -221,7 +222,28 @@ class RobotSide:
     def stop_following(self) -> None:
         self._follow_requested = False
         if self._sim is not None:
+            demonstrated = self._sim.teleop.following
             self._sim.teleop.stop_following()
+            if demonstrated:  # where everything ended is the taught placement, for @expect lines
+                from teachbot.hardware.outcome import ground_truth
+
+                self._taught = ground_truth(self._sim.workcell)
+
+    # ------------------------------------------------------------------ the examiner (@expect): ground truth
+    def placement(self, obj: str, target: str):
+        from teachbot.hardware.outcome import placement
+
+        return placement(self.sim.workcell, obj, target, self._taught)
+
+    def beads_fraction(self, container: str) -> float:
+        from teachbot.hardware.outcome import beads_fraction
+
+        return beads_fraction(self.sim.workcell, container)
+
+    def tilt(self, obj: str) -> tuple[float, bool]:
+        from teachbot.hardware.outcome import tilt
+
+        return tilt(self.sim.workcell, obj)
 
     def dropped_hand_poses(self) -> int:
         """Datagrams that were not hand poses since following began (UDP only)."""

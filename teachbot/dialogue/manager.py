@@ -138,6 +138,12 @@ class DialogueManager:
         self.robot.wait(what)
         return self.poll().utterances
 
+    def expect(self, expectation) -> tuple[bool, str]:
+        """``@expect``: a physical outcome judged on the workcell's ground truth (passed, measured)."""
+        if self.robot is None:
+            return False, "there is no workcell in this replay (lay one out with @scene)"
+        return expectation.judge(self.robot)
+
     def advance_teleop_to(self, t: float) -> None:
         if self.robot is not None:
             self.robot.advance_stream_to(t)

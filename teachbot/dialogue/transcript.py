@@ -273,6 +273,16 @@ class Replayer:
 
                         raise _Mismatch(item, "a recognizable WAV clip", [describe(exc)]) from None
                     self.observer("T", f"(clip {item.text})")
+                elif item.kind == "@expect":
+                    from teachbot.dialogue.expectations import parse_expectation
+
+                    try:
+                        expectation = parse_expectation(item.text)
+                    except TeachbotError as exc:
+                        raise _Mismatch(item, "a valid @expect", [str(exc)]) from None
+                    passed, measured = ensure_manager().expect(expectation)
+                    if not passed:
+                        raise _Mismatch(item, f"@expect {item.text}", [measured])
                 elif item.kind == "@teleop":
                     feed = getattr(ensure_manager(), item.kind[1:], None)
                     if feed is None:
@@ -284,7 +294,8 @@ class Replayer:
 
                         raise _Mismatch(item, f"a usable {item.kind} file", [describe(exc)]) from None
                 else:
-                    raise _Mismatch(item, "a known directive (@scene @teleop @wait @audio @db @restart @option)",
+                    raise _Mismatch(item, "a known directive (@scene @teleop @wait @audio @db @restart @option "
+                                          "@expect)",
                                     [item.kind])
             check_forbidden()
         finally:  # the simulator and the knowledge base are let go, however the replay ends
