@@ -76,6 +76,9 @@ def load_task(spec: str, db=None) -> TaskStructure:
         path = candidate
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise FormatError(path, "format", "cannot be read: the file is not UTF-8 text (a teachbot-task/1 "
+                                          "structure is a JSON file)") from None
     except json.JSONDecodeError as exc:
         raise FormatError(path, "format", f"cannot be read: the file is not valid JSON ({exc.msg})") from None
     return task_from_dict(data, slots_from_name, path)

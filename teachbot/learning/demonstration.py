@@ -100,7 +100,7 @@ def _require(data: dict, key: str, path) -> object:
 def _pose(value, path, key: str) -> tuple[float, ...]:
     try:
         pose = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise FormatError(path, key, "is not a list of 7 numbers") from None
     if len(pose) != 7 or not np.all(np.isfinite(pose)):
         raise FormatError(path, key, "is not a list of 7 numbers")
@@ -109,17 +109,51 @@ def _pose(value, path, key: str) -> tuple[float, ...]:
     return pose
 
 
+#: what a teleoperated recording can plausibly be; beyond these it is broken, not unusual
+MAX_RATE_HZ = 10_000.0
+MAX_SAMPLES = 2_000_000
+MAX_DURATION_S = 24 * 3600.0
+MAX_REACH_M = 10.0  # no pose of the hand is this far from the robot's base
+MAX_EVENTS = 1000
+MAX_EVENTS_PER_S = 2.0  # a teacher does not say more than two cues or commands a second
+
+
+def _number(value, path, key: str, what: str = "a number") -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise FormatError(path, key, f"is not {what}") from None
+    if not np.isfinite(x):
+        raise FormatError(path, key, f"is {x}, not a finite number")
+    return x
+
+
+def _numbers(value, path, key: str) -> np.ndarray:
+    try:
+        out = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise FormatError(path, key, "holds values that are not numbers") from None
+    return out
+
+
 def demonstration_from_dict(data: dict, path="<memory>") -> Demonstration:
-    """Build a Demonstration from the parsed JSON; raises FormatError naming the key."""
+    """Build a Demonstration from the parsed JSON; raises FormatError naming the key.
+
+    Besides missing and malformed keys it refuses what no recording can be: non-finite
+    times or poses, times out of order, a rate beyond ``MAX_RATE_HZ``, gripper values
+    other than 0 and 1, hand positions more than ``MAX_REACH_M`` from the base, more
+    events than a teacher can say (``MAX_EVENTS``, ``MAX_EVENTS_PER_S``).
+    """
+    if not isinstance(data, dict):
+        raise FormatError(path, "format", "cannot be read: the record is not a JSON object")
     fmt = _require(data, "format", path)
     if fmt != FORMAT:
         raise FormatError(path, "format", f"is '{fmt}', expected '{FORMAT}'")
-    try:
-        rate = float(_require(data, "rate_hz", path))
-    except (TypeError, ValueError):
-        raise FormatError(path, "rate_hz", "is not a number") from None
+    rate = _number(_require(data, "rate_hz", path), path, "rate_hz")
     if not rate > 0:
         raise FormatError(path, "rate_hz", "must be positive")
+    if rate > MAX_RATE_HZ:
+        raise FormatError(path, "rate_hz", f"is {rate:g} Hz; a recording rate is at most {MAX_RATE_HZ:g} Hz")
     robot_start = _pose(_require(data, "robot_start", path), path, "robot_start")
     objects = []
     raw_objects = _require(data, "objects", path)
@@ -137,38 +171,45 @@ def demonstration_from_dict(data: dict, path="<memory>") -> Demonstration:
         objects.append(DemoObject(name=name, model=str(model),
                                   pose=_pose(obj["pose"], path, f"objects[{k}].pose")))
     samples = _require(data, "samples", path)
-    t = _require(samples, "t", path)
-    pose = _require(samples, "pose", path)
-    grip = _require(samples, "gripper", path)
-    try:
-        t = np.asarray(t, dtype=float)
-        pose = np.asarray(pose, dtype=float)
-        grip = np.asarray(grip, dtype=float)
-    except (TypeError, ValueError):
-        raise FormatError(path, "samples", "holds values that are not numbers") from None
+    if not isinstance(samples, dict):
+        raise FormatError(path, "samples", "is not an object with t, pose and gripper")
+    t = _numbers(_require(samples, "t", path), path, "samples.t")
+    pose = _numbers(_require(samples, "pose", path), path, "samples.pose")
+    grip = _numbers(_require(samples, "gripper", path), path, "samples.gripper")
     if t.ndim != 1 or len(t) < 3:
         raise FormatError(path, "samples.t", "needs at least 3 times")
-    if pose.shape != (len(t), 7):
-        raise FormatError(path, "samples.pose", "must hold one 7-number pose per time")
-    if grip.shape != t.shape or not np.all(np.isin(grip, (0, 1))):
-        raise FormatError(path, "samples.gripper", "must hold one 0 or 1 per time")
+    if len(t) > MAX_SAMPLES:
+        raise FormatError(path, "samples.t", f"holds {len(t)} samples, more than {MAX_SAMPLES} a recording can have")
+    if not np.all(np.isfinite(t)):
+        raise FormatError(path, "samples.t", "holds a time that is not a finite number")
     if np.any(np.diff(t) <= 0):
         raise FormatError(path, "samples.t", "is not strictly increasing")
+    if t[-1] - t[0] > MAX_DURATION_S:
+        raise FormatError(path, "samples.t", f"spans {t[-1] - t[0]:.3g} s, longer than a demonstration can last")
+    if pose.shape != (len(t), 7):
+        raise FormatError(path, "samples.pose", "must hold one 7-number pose per time")
     if not np.all(np.isfinite(pose)) or np.any(np.linalg.norm(pose[:, 3:], axis=1) < 1e-9):
         raise FormatError(path, "samples.pose", "holds a non-finite value or a zero quaternion")
+    if np.any(np.linalg.norm(pose[:, :3], axis=1) > MAX_REACH_M):
+        raise FormatError(path, "samples.pose", f"holds a position more than {MAX_REACH_M:g} m from the robot")
+    if grip.shape != t.shape or not np.all(np.isin(grip, (0, 1))):
+        raise FormatError(path, "samples.gripper", "must hold one 0 or 1 per time")
     events = []
     raw_events = data.get("events", [])
     if not isinstance(raw_events, list):
         raise FormatError(path, "events", "is not a list")
+    limit = min(MAX_EVENTS, max(20, int(MAX_EVENTS_PER_S * (t[-1] - t[0]))))
+    if len(raw_events) > limit:
+        raise FormatError(path, "events", f"holds {len(raw_events)} events, more than a teacher can say in "
+                                          f"{t[-1] - t[0]:.0f} s (at most {limit})")
     for k, ev in enumerate(raw_events):
         for key in ("t", "kind", "text"):
             if not isinstance(ev, dict) or key not in ev:
                 raise FormatError(path, f"events[{k}].{key}")
-        try:
-            et = float(ev["t"])
-        except (TypeError, ValueError):
-            raise FormatError(path, f"events[{k}].t", "is not a number") from None
-        events.append(DemoEvent(t=et, kind=str(ev["kind"]), text=str(ev["text"])))
+        et = _number(ev["t"], path, f"events[{k}].t")
+        if not isinstance(ev["text"], str):
+            raise FormatError(path, f"events[{k}].text", "is not a text")
+        events.append(DemoEvent(t=et, kind=str(ev["kind"]), text=ev["text"]))
     events.sort(key=lambda e: e.t)
     return Demonstration(rate_hz=rate, robot_start=robot_start, objects=objects, t=t, pose=pose,
                          gripper=grip.astype(int), events=events, source=str(path))
@@ -179,6 +220,9 @@ def load_demonstration(path) -> Demonstration:
     path = Path(path)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise FormatError(path, "format", "cannot be read: the file is not UTF-8 text (a "
+                                          "teachbot-demonstration/1 record is a JSON file)") from None
     except json.JSONDecodeError as exc:
         raise FormatError(path, "format", f"cannot be read: the file is not valid JSON ({exc.msg})") from None
     if not isinstance(data, dict):
