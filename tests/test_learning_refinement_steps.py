@@ -22,8 +22,9 @@ def test_refinement_moves_only_free_boundaries_and_keeps_j_successful():
     tk = layout_structure(["knife", "fork"])
     record = generate(tk, load_scene("workcell"), 3006, cue_rate=0.0)
     demo = demonstration_from_dict(record)
-    plain = Learner(LearningParameters(refine_boundaries=False), generalize=False).learn(demo, tk)
-    refined = Learner(generalize=False).learn(demo, tk)
+    # the reference's pipeline (the fallback for verbs outside the contract's table) refines its boundaries
+    plain = Learner(LearningParameters(refine_boundaries=False, use_phases=False), generalize=False).learn(demo, tk)
+    refined = Learner(LearningParameters(use_phases=False), generalize=False).learn(demo, tk)
     assert plain.success and refined.success
     assert "refined boundaries" in refined.final.result.method
     assert accuracy(refined, record) > accuracy(plain, record) + 0.02

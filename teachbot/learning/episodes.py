@@ -46,11 +46,15 @@ class EliminationResult:
     removed: list[int] = field(default_factory=list)
 
 
-def key_events(votes: Votes) -> list[KeyEvent]:
-    """Gripper closes/opens and pour commands, from the demonstration."""
+def key_events(votes: Votes, ignored: frozenset[int] | set[int] = frozenset()) -> list[KeyEvent]:
+    """Gripper closes/opens and pour commands, from the demonstration.
+
+    ``ignored`` are samples of gripper changes that do not count (the first close and the
+    open of a re-grasp, ``phases.hand_events``).
+    """
     demo = votes.context.demo
     out = [KeyEvent(int(i) + 1, "close" if demo.gripper[i + 1] == 1 else "open")
-           for i in np.flatnonzero(np.diff(demo.gripper) != 0)]
+           for i in np.flatnonzero(np.diff(demo.gripper) != 0) if int(i) + 1 not in ignored]
     pour = votes.of("pour")
     if pour is not None:
         out += [KeyEvent(k.index, "pour") for k in pour.candidates]
@@ -155,18 +159,20 @@ def episode_validity(episodes: list[Episode], mean_speed: float, eta: float) -> 
 
 
 def eliminate_false_episodes(votes: Votes, points: list[int], events: list[KeyEvent],
-                             threshold_factor: float) -> EliminationResult:
+                             threshold_factor: float, keep: frozenset[int] | set[int] = frozenset()
+                             ) -> EliminationResult:
     """Eq. 3-6: E_k is false if P(E_k) < δ_E = factor · mean P(E); merge and repeat.
 
     The least probable false episode is merged first: into E_{k−1} (dropping T_{k−1})
     if v(T_{k−1}) > v(T_k), otherwise into E_{k+1} (dropping T_k), as §3.3.1.2 says.
-    A boundary carrying a key event (gripper change, pour command) is never dropped:
-    the other boundary goes instead, and an episode between two such boundaries stays.
+    A boundary carrying a key event (gripper change, pour command), or listed in ``keep``
+    (the changes of motion phase), is never dropped: the other boundary goes instead, and
+    an episode between two such boundaries stays.
     """
     v = votes.total
     eta = votes.context.params.eta
     last = len(v) - 1
-    protected = {e.index for e in events}
+    protected = {e.index for e in events} | set(keep)
     bounds = np.array([0] + sorted(p for p in set(points) if 0 < p < last) + [last])
     removed: list[int] = []
     blocked: set[tuple[int, int]] = set()

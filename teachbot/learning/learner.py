@@ -22,10 +22,14 @@ from teachbot.learning.engagement import (
     find_engagements,
     infer_object_names,
 )
+from teachbot.learning.coverage import Coverage, VerbKind, compatibility, known, task_coverage
+from teachbot.learning.cues import CueTiming, cue_support, starts_demonstration
+from teachbot.learning.failure import FailureCause, LearningFailure, hand_action_problem, object_problem
 from teachbot.learning.episodes import Episode, KeyEvent, build_episodes, eliminate_false_episodes, episode_validity, key_events
 from teachbot.learning.generalization import critical_offsets, generalize_trajectory
 from teachbot.learning.matching import (MOTION_TABLE, EpisodeScene, MotionExpectation, match_probability,
-                                       task_expectations)
+                                       phase_log_odds, task_expectations)
+from teachbot.learning.phases import PhaseTimeline, detect_phases
 from teachbot.learning.stepwise import (StepRecording, StepResult, expectations_with_steps, learn_steps,
                                        step_hints)
 from teachbot.learning.objective import AssignmentProblem, evaluate
@@ -62,6 +66,52 @@ class PrimitiveSkill:
 
 
 @dataclass
+class PhaseModel:
+    """The contract applied to one demonstration: its phases, what each primitive covers,
+    c_j(t) per sample (``coverage.compatibility``, shape (n, m)) and the change instants."""
+
+    timeline: PhaseTimeline
+    coverage: list[Coverage]
+    fit: np.ndarray
+    cumulative: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.cumulative = np.vstack([np.zeros((1, self.fit.shape[1])), np.cumsum(self.fit, axis=0)])
+
+    @property
+    def points(self) -> list[int]:
+        return [c.index for c in self.timeline.changes]
+
+    def zone(self, index: int) -> tuple[int, int] | None:
+        return self.timeline.zone_of(index)
+
+    def episode_fit(self, start: int, end: int, j: int) -> float:
+        """Mean c_j over the samples (start, end] of an episode."""
+        a, b = start + 1, end + 1
+        if b <= a:
+            return float(self.fit[min(end, len(self.fit) - 1), j])
+        return float((self.cumulative[b, j] - self.cumulative[a, j]) / (b - a))
+
+    def applies_to(self, j: int) -> bool:
+        return self.coverage[j].kind != VerbKind.UNKNOWN
+
+
+def phase_model(votes: Votes, task: TaskStructure, params: LearningParameters) -> PhaseModel | None:
+    """The contract's phases and coverage for this demonstration, or None when it does not apply
+    (no verb of the task is in the contract's table, or the hand actions form no pick-and-place)."""
+    coverage = task_coverage(task.primitives)
+    if not params.use_phases or not known(coverage):
+        return None
+    ctx = votes.context
+    demo = ctx.demo
+    pours = [k.index for k in (votes.of("pour").candidates if votes.of("pour") else [])]
+    timeline = detect_phases(demo.t, ctx.positions, ctx.quaternions, demo.gripper, pours, params.phases)
+    if timeline is None or not timeline.changes:
+        return None
+    return PhaseModel(timeline, coverage, compatibility(timeline, coverage))
+
+
+@dataclass
 class Attempt:
     """One pass at a δ_T factor."""
 
@@ -94,6 +144,10 @@ class LearningResult:
     #: the step recordings, each learned on its own (``stepwise.StepResult``)
     steps: list = field(default_factory=list)
     chosen: int = -1  # index of the attempt whose result this is
+    #: the contract's phases and coverage, when they applied (``PhaseModel``)
+    phases: PhaseModel | None = None
+    #: why the learning failed, in structured form (``failure.LearningFailure``), or None
+    failure: object | None = None
 
     @property
     def final(self) -> Attempt:
@@ -129,6 +183,7 @@ class LearningResult:
                         for o in self.objects],
             "primitive_skills": [{"skill": s.skill, "t": s.t} for s in self.skills],
             "seconds": float(self.seconds),
+            "failure": self.failure.to_json() if self.failure is not None else None,
         }
 
 
@@ -160,6 +215,30 @@ def cue_boundaries(votes: Votes, episodes: list[Episode], window_s: float) -> np
     return out
 
 
+def cue_phase_boundaries(votes: Votes, episodes: list[Episode], phases: PhaseModel,
+                         timing: CueTiming) -> np.ndarray:
+    """Φ weights (eq. 3-11) of the boundaries after each episode under the cue timing model
+    (``cues``): only changes of motion phase can be supported; each cue supports the one it
+    fits nearest before it, never the cue's own instant."""
+    out = np.zeros(len(episodes))
+    if len(episodes) < 2:
+        return out
+    demo = votes.context.demo
+    t = demo.t
+    cues = [e.t for e in demo.events_of("cue") if not starts_demonstration(e.text)]
+    if not cues:
+        return out
+    eligible, zones = [], []
+    for i, e in enumerate(episodes[:-1]):
+        zone = phases.zone(e.end)
+        if zone is not None:
+            eligible.append(i)
+            zones.append((float(t[zone[0]]), float(t[zone[1]])))
+    support = cue_support(cues, zones, timing, float(t[phases.timeline.first_motion]))
+    out[eligible] = support
+    return out
+
+
 def episode_scene(votes: Votes, episodes: list[Episode], params: LearningParameters) -> EpisodeScene:
     """Named object positions, self-weighted mean episode length, hand positions, V̄ (for P(S|E))."""
     positions = {}
@@ -173,8 +252,15 @@ def episode_scene(votes: Votes, episodes: list[Episode], params: LearningParamet
 
 def build_problem(votes: Votes, episodes: list[Episode], engagements: list[Engagement],
                   task: TaskStructure, params: LearningParameters, table=MOTION_TABLE,
-                  expectations: Sequence[MotionExpectation] | None = None) -> AssignmentProblem:
-    """Tabulate P(E_i, S_j) (eq. 3-7), hand actions, cue boundaries and named engagements."""
+                  expectations: Sequence[MotionExpectation] | None = None,
+                  phases: PhaseModel | None = None) -> AssignmentProblem:
+    """Tabulate P(E_i, S_j) (eq. 3-7), hand actions, cue boundaries and named engagements.
+
+    With ``phases`` (the contract applies), P(S_j | E_i) of a primitive whose verb the
+    contract knows comes from the phases the episode lies in (``phase_log_odds``) and the
+    cues support the phase changes they fit (``cue_phase_boundaries``); primitives with
+    unknown verbs keep the reference's motion expectations (``match_probability``).
+    """
     demo = votes.context.demo
     prims = task.primitives
     n, m = len(episodes), len(prims)
@@ -189,14 +275,20 @@ def build_problem(votes: Votes, episodes: list[Episode], engagements: list[Engag
         expectations = task_expectations(prims, table)
     for i, e in enumerate(episodes):
         for j, p in enumerate(prims):
-            likelihood[i, j] = match_probability(e, p, expectations[j], scene, tuple(engaged_in[i]))
+            if phases is not None and phases.applies_to(j):
+                odds = np.exp(phase_log_odds(e, p, phases.episode_fit(e.start, e.end, j), tuple(engaged_in[i])))
+                likelihood[i, j] = odds / (1.0 + odds)
+            else:
+                likelihood[i, j] = match_probability(e, p, expectations[j], scene, tuple(engaged_in[i]))
             names = set(p.slots.object_names())
             named[i, j] = sum(1 for nm in engaged_in[i] if nm and nm in names)
     joint = likelihood * np.array([e.p_valid for e in episodes])[:, None] if n else likelihood
     return AssignmentProblem(joint=joint, hands=[tuple(h for h in e.events if h in ("close", "open"))
                                                  for e in episodes],
                              required=[tuple(p.hand_actions) for p in prims],
-                             cue_after=cue_boundaries(votes, episodes, params.cue_window_s), named=named,
+                             cue_after=(cue_phase_boundaries(votes, episodes, phases, params.cue_timing)
+                                        if phases is not None else
+                                        cue_boundaries(votes, episodes, params.cue_window_s)), named=named,
                              kappa=params.kappa, likelihood=likelihood)
 
 
@@ -256,17 +348,21 @@ class Learner:
                generalize: bool) -> LearningResult:
         p = self.params
         votes = compute_votes(demo, p, self.signals)
-        events = key_events(votes)
+        phases = phase_model(votes, task, p)
+        ignored = frozenset(phases.timeline.hands.ignored) if phases is not None else frozenset()
+        events = key_events(votes, ignored)
         engagements = find_engagements(demo, votes.context.positions, events, p.engagement_radius_m)
         attempts: list[Attempt] = []
         limit = -p.kappa[1] / 2.0
         for factor in (p.vote_threshold_factor,) + tuple(p.retry_vote_threshold_factors):
             points = segmentation_points(votes, factor)
-            elim = eliminate_false_episodes(votes, points.indices, events, p.episode_threshold_factor)
+            candidates = points.indices if phases is None else phase_candidates(votes, points, phases)
+            keep = frozenset(phases.points) if phases is not None else frozenset()
+            elim = eliminate_false_episodes(votes, candidates, events, p.episode_threshold_factor, keep)
             episodes = build_episodes(votes, elim.points, events)
             for e, pv in zip(episodes, episode_validity(episodes, votes.mean_speed, p.eta)):
                 e.p_valid = float(pv)
-            problem = build_problem(votes, episodes, engagements, task, p, self.motion_table, expectations)
+            problem = build_problem(votes, episodes, engagements, task, p, self.motion_table, expectations, phases)
             ends = list(stepwise_ends)
             if step_results and self.optimizer != "dp":
                 first = _spans(task, episodes, dynamic_program(problem).assignment, demo)
@@ -278,23 +374,31 @@ class Learner:
                 break
         final = _chosen(attempts, limit, p.strained_likelihood)
         success = final.result.score >= limit
-        if success and p.refine_boundaries:
+        if success and p.refine_boundaries and phases is None:
             refined = self._refine(votes, events, engagements, task, final, expectations)
             if refined is not None:
                 attempts.append(refined)
                 final = refined
-        return self._complete(demo, task, votes, events, engagements, attempts, final, success,
-                              step_results if generalize else None)
+        out = self._complete(demo, task, votes, events, engagements, attempts, final, success,
+                             step_results if generalize else None, check_objects=True)
+        out.phases = phases
+        if not out.success and out.failure is None:
+            out.failure = explain_failure(out)
+        return out
 
     def _complete(self, demo: Demonstration, task: TaskStructure, votes: Votes, events: list[KeyEvent],
                   engagements: list[Engagement], attempts: list[Attempt], final: Attempt, success: bool,
-                  step_results: Sequence[StepResult] | None) -> LearningResult:
+                  step_results: Sequence[StepResult] | None, check_objects: bool = False) -> LearningResult:
         """The result of a chosen assignment; generalized when it succeeded (``step_results``
-        None: no generalization)."""
+        None: no generalization). ``check_objects``: an object the task grasps that was not
+        seen or never grasped makes the learning fail (``failure.object_problem``)."""
         p = self.params
         spans = _spans(task, final.episodes, final.result.assignment, demo)
         objects = infer_object_names(demo, engagements, final.episodes, list(final.result.assignment),
                                      task.primitives)
+        failure = object_problem(demo, task.primitives, objects) if check_objects else None
+        if failure is not None:
+            success = False
         skills = []
         for ev in events:
             ep = engagement_episode(Engagement(ev.index, 0.0, ev.kind, None), final.episodes)
@@ -303,7 +407,7 @@ class Learner:
         out = LearningResult(success=success, score=final.result.score, task=task, demo=demo, votes=votes,
                              attempts=attempts, episodes=final.episodes, assignment=final.result.assignment,
                              spans=spans, engagements=engagements, objects=objects, skills=skills, seconds=0.0,
-                             chosen=attempts.index(final))
+                             chosen=attempts.index(final), failure=failure)
         if success and step_results is not None:
             extra: dict = {}
             for step in step_results:
@@ -327,7 +431,7 @@ class Learner:
         spans = [(str(n), float(a), float(b)) for n, a, b in spans]
         if [n for n, _, _ in spans] != names:
             raise ValueError("the partition must name the task's primitive subtasks in order")
-        events = key_events(votes)
+        events = key_events(votes, frozenset(result.phases.timeline.hands.ignored) if result.phases else frozenset())
         t = np.asarray(demo.t, dtype=float)
         last = len(t) - 1
         cuts = {int(np.clip(np.searchsorted(t, b), 1, last - 1)) for _, _, b in spans[:-1] if t[0] < b < t[-1]}
@@ -347,6 +451,7 @@ class Learner:
         out = self._complete(demo, task, votes, events, result.engagements, attempts, attempt, True,
                              result.steps)
         out.steps = result.steps
+        out.phases = result.phases
         return out
 
     def _refine(self, votes: Votes, events: list[KeyEvent], engagements: list[Engagement], task: TaskStructure,
@@ -397,6 +502,26 @@ class Learner:
         return [anchors] if anchors else []
 
 
+def phase_candidates(votes: Votes, points: SegmentationPoints, phases: PhaseModel) -> list[int]:
+    """Segmentation points when the contract applies: the changes of motion phase, the key
+    events, and the MSV candidates of eq. 3-5 outside the transition zones (inside a zone
+    its own instant stands for it). The cues' own instants are no candidates: a cue supports
+    the phase change it fits (``cue_phase_boundaries``)."""
+    cue = votes.of("cue")
+    cue_points = {k.index for k in cue.candidates} if cue is not None else set()
+    key = {k.index for s in votes.signals if s.key_event for k in s.candidates}
+    inside = np.zeros(len(votes.total), dtype=bool)
+    for c in phases.timeline.changes:
+        lo, hi = c.zone
+        inside[lo:hi + 1] = True
+    out = set(phases.points) | (key & set(points.indices))
+    for i in points.indices:
+        if i not in key and i not in cue_points and not inside[i]:
+            out.add(i)
+    last = len(votes.total) - 1
+    return sorted(i for i in out if 0 < i < last)
+
+
 def refinement_candidates(votes: Votes, admissible: np.ndarray, params: LearningParameters) -> list[int]:
     """Instants a subtask boundary may move to in the second pass (``refinement``).
 
@@ -417,6 +542,31 @@ def refinement_candidates(votes: Votes, admissible: np.ndarray, params: Learning
             if admissible[i] and (sig.kind != "msv" or k.mu >= params.mu_beside_maximum or i in clear):
                 out.append(i)
     return sorted(set(out))
+
+
+def explain_failure(result: LearningResult) -> LearningFailure:
+    """The likely cause of a failed assignment (J(χ*) < −κ2/2, §3.3.2): a hand action the
+    teacher introduced that the demonstration does not show, or one it shows that no subtask
+    has; more subtasks than segments; else the subtask whose segments match it least."""
+    shown = [e.kind for e in key_events(result.votes, frozenset(result.phases.timeline.hands.ignored)
+                                         if result.phases else frozenset())]
+    hands = hand_action_problem(result.task.primitives, shown)
+    if hands is not None:
+        return hands
+    final = result.final
+    terms = final.result.terms
+    names = [p.name for p in result.task.primitives]
+    if terms.omega:
+        used = set(final.result.assignment)
+        empty = next((names[j] for j in range(len(names)) if j not in used), None)
+        return LearningFailure(FailureCause.TOO_FEW_SEGMENTS, primitive=empty)
+    lik = final.problem.likelihood
+    if lik is not None and len(final.result.assignment):
+        best = np.zeros(len(names))
+        for i, j in enumerate(final.result.assignment):
+            best[j] = max(best[j], lik[i, j])
+        return LearningFailure(FailureCause.UNCLEAR, primitive=names[int(np.argmin(best))])
+    return LearningFailure(FailureCause.UNCLEAR)
 
 
 def strained_subtasks(problem: AssignmentProblem, assignment: Sequence[int], below: float = 0.65) -> int:

@@ -235,3 +235,31 @@ def match_log_odds(ep: Episode, primitive: PrimitiveSubtask, expectation: Motion
     if hands_seen:
         scores.append(0.0 if any(h not in primitive.hand_actions for h in hands_seen) else 1.0)
     return float(np.sum(np.log([2.0 * max(f, FLOOR) for f in scores]))) if scores else 0.0
+
+
+#: β of ``phase_log_odds``: a whole episode in a phase its primitive covers has odds e^β
+PHASE_EVIDENCE = 3.0
+
+
+def phase_log_odds(ep: Episode, primitive: PrimitiveSubtask, fit: float,
+                   engaged_names: tuple[str | None, ...]) -> float:
+    """ln odds of P(S_j | E_i) when the contract tells which phases S_j covers (``coverage``).
+
+    Factor (1) of §3.3.2 becomes the phase fit f ∈ [0, 1] — the mean over the episode's
+    samples of c_j(t) (``coverage.compatibility``) — contributing β (2f − 1), so a covered
+    episode has odds e^β, a foreign one e^−β; factors (2)–(4) are those of
+    ``match_log_odds``: hand actions the subtask was not introduced with and engaged
+    objects it does not name count against it.
+    """
+    score = PHASE_EVIDENCE * (2.0 * float(np.clip(fit, 0.0, 1.0)) - 1.0)
+    factors: list[float] = []
+    hands_seen = [e for e in ep.events if e in HAND_EVENTS]
+    if hands_seen:
+        factors.append(0.0 if any(h not in primitive.hand_actions for h in hands_seen) else 1.0)
+    names = set(primitive.slots.object_names())
+    known = [n for n in engaged_names if n]
+    if known:
+        factors.append(1.0 if all(n in names for n in known) else 0.0)
+    if factors:
+        score += float(np.sum(np.log([2.0 * max(f, FLOOR) for f in factors])))
+    return score

@@ -18,7 +18,7 @@ class JTerms:
     match: float  # Σ_j P(S_j, {E_i^j})
     omega: int  # eq. 3-9
     psi: int  # Σ_j Ψ (eq. 3-10)
-    phi: int  # Σ_l Φ (eq. 3-11)
+    phi: float  # Σ_l Φ (eq. 3-11), cues weighted by how well their timing fits
     eta_h: int  # Σ_q H (eq. 3-12)
     total: float
 
@@ -30,7 +30,7 @@ class AssignmentProblem:
     joint[i, j]   P(E_i, S_j) = P(S_j | E_i) P(E_i)      (eq. 3-7)
     hands[i]      hand actions (close/open) that happened in E_i
     required[j]   hand actions the teacher introduced for S_j
-    cue_after[i]  1 if the boundary after E_i is a segmentation point close to a vocal cue
+    cue_after[i]  Φ weight (0..1) when the boundary after E_i is the segmentation point of a vocal cue
     named[i, j]   number of objects engaged in E_i that S_j's name mentions
     """
 
@@ -80,7 +80,7 @@ def evaluate(problem: AssignmentProblem, assignment: Sequence[int]) -> JTerms:
     for i, j in enumerate(a):
         per[j].update(h for h in problem.hands[i] if h in HAND_EVENTS)
     psi_sum = sum(psi(problem.required[j], per[j]) for j in range(m))
-    phi = int(sum(problem.cue_after[i] for i in range(n - 1) if a[i] != a[i + 1]))
+    phi = float(sum(problem.cue_after[i] for i in range(n - 1) if a[i] != a[i + 1]))
     h = int(sum(problem.named[i, a[i]] for i in range(n)))
     total = match - k1 * omega - k2 * psi_sum + k3 * phi + k4 * h
     return JTerms(match, omega, psi_sum, phi, h, total)

@@ -7,7 +7,7 @@ mean speed), so nothing is tied to one teacher's speed or one task's length.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 
 #: the first part of a departure (m) that keeps to the object just engaged (λ2 = 1): the fingers
@@ -25,6 +25,55 @@ class SignalParameters:
 
     weight: float
     spread: float
+
+
+@dataclass(frozen=True)
+class PhaseParameters:
+    """Thresholds of the phase detector; all relative, or in gripper lengths, or in seconds."""
+
+    #: speeds below this fraction of the 99th percentile speed are rest (and below twice the 5th percentile)
+    floor_fraction: float = 0.015
+    #: a valley separates two movements when the speed there is below 1/ratio of both peaks
+    valley_depth_ratio: float = 2.0
+    #: a transition zone is where the speed stays below min + fraction · (lower peak − min)
+    zone_fraction: float = 0.2
+    #: a fine movement peaks below this fraction of the fastest movement of its stretch …
+    fine_fraction: float = 0.5
+    #: a rest between two movements: the speed stays below max(factor · floor, fraction · lower
+    #: peak) for at least ``rest_s``; movements without a rest between them form one burst
+    rest_floor_factor: float = 1.5
+    rest_fraction: float = 0.2
+    rest_s: float = 0.15
+    #: a fine movement begins within this distance (m) of where the hand acts
+    fine_reach_m: float = 0.16
+    #: a movement lifts when it rises by at least this share of its path
+    lift_vertical_share: float = 0.5
+    #: a rising movement that also travels is clear of the support this high above the grasp (m)
+    lift_clear_m: float = 0.03
+    #: a descent ends at the fine place and falls at least this much (m), moving sideways at most
+    #: ``descent_slope`` times as much as it falls (plus ``descent_slack_m``)
+    descent_min_m: float = 0.02
+    descent_slope: float = 0.5
+    descent_slack_m: float = 0.015
+    #: re-grasp: close, open, close again within this time (s) and path (m)
+    regrasp_s: float = 12.0
+    regrasp_path_m: float = 0.08
+    #: a pour turns the hand at least this much (rad); it has turned back below this fraction of it
+    pour_min_angle_rad: float = 0.35
+    pour_back_fraction: float = 0.1
+
+
+@dataclass(frozen=True)
+class CueTiming:
+    """When a cue is said relative to the motion onset of the primitive it announces (s)."""
+
+    lead_s: float = 0.5
+    lag_s: float = 1.5
+    #: tolerance for the measured onset (the averaging filter and the zone's edges)
+    slack_s: float = 0.5
+    #: Φ of a cue that fits its boundary, as a fraction of κ3: a cue alone does not outweigh
+    #: the motion of a whole phase (P(S|E) of one episode), but decides between equals
+    weight: float = 0.6
 
 
 @dataclass(frozen=True)
@@ -90,6 +139,12 @@ class LearningParameters:
     engagement_radius_m: float = 0.25
     #: brute-force groups larger than this many assignments are refused
     brute_force_limit: int = 200_000
+    #: the brief's contract "What a primitive covers": boundaries at changes of motion phase
+    #: and P(S|E) from the phases each name covers (False: the reference's method alone)
+    use_phases: bool = True
+    phases: PhaseParameters = field(default_factory=PhaseParameters)
+    #: when a vocal cue is said relative to the motion it announces (``cues``)
+    cue_timing: CueTiming = field(default_factory=CueTiming)
 
     @property
     def eta(self) -> float:

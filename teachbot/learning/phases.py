@@ -1,0 +1,529 @@
+"""The motion phases of a demonstration (the brief's contract "What a primitive covers").
+
+A pick-and-place shows, in order: reach, fine grasp (the slow adjustment around the
+object and the close), lift (until the object is clear of its support), transport,
+descent, fine place and release, retreat (the open hand moving away), and a pour
+(tilt, hold, turn back) where the robot was told to pour. This module finds them in a
+recording from the speed, the height, the distances to where the hand grasped and
+released, the gripper and the pour commands — not from any subtask name — and the
+transition zone of every change: where the teacher slows down, pauses and starts
+again, any instant of which is a right boundary.
+
+Speed: |ṗ| of the averaged positions (§5.2.3's filter), m/s, shape (n,). The motion is
+cut into *movements* at clear speed valleys (the speed falls to half of both
+neighbouring peaks, Lieberman's slow-down between action episodes that eq. 3-2
+uses). A change of phase is placed at a valley, never inside a movement, except where
+a rising movement turns into a level one (lift → transport) or a level one into a
+falling one (transport → descent) without slowing down.
+
+Fine adjustments are told from gross movements by speed alone: among the movements
+after the fastest one of a reach (or of a transport), the later, slower ones form the
+fine class when their log peak speeds separate from the earlier ones by more than
+``fine_gap_ratio`` (a time-ordered two-class split, least within-class variance).
+A corrective sub-movement after an undershoot is thus part of the reach when it is
+clearly faster than the fine adjustment that follows it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+
+from teachbot.learning.motion import rotation_angle_between
+from teachbot.learning.parameters import PhaseParameters
+from teachbot.learning.signals import significant_minima
+
+
+class Phase(str, Enum):
+    REACH = "reach"
+    FINE_GRASP = "fine grasp"
+    LIFT = "lift"
+    TRANSPORT = "transport"
+    DESCENT = "descent"
+    FINE_PLACE = "fine place"
+    RETREAT = "retreat"
+    POUR = "pour"
+
+
+@dataclass(frozen=True)
+class PhaseSegment:
+    """One phase: samples ``start`` ≤ i < ``end`` (the ends are the changes' instants).
+
+    ``cycle`` counts the pick-and-places (0-based, by observed grasps); a retreat belongs
+    to the cycle of the release it leaves. ``leg`` says where a transport goes: "pour"
+    (to where the pour happens) or "place" (to where the object is put down).
+    """
+
+    phase: Phase
+    start: int
+    end: int
+    cycle: int
+    leg: str | None = None
+
+
+@dataclass(frozen=True)
+class PhaseChange:
+    """A change of phase: its instant (sample) and its transition zone (first, last sample)."""
+
+    index: int
+    zone: tuple[int, int]
+    before: Phase
+    after: Phase
+
+
+@dataclass(frozen=True)
+class HandEvents:
+    """The hand actions that count (a re-grasp's first close and its open do not)."""
+
+    grasps: tuple[int, ...]
+    releases: tuple[int, ...]
+    ignored: tuple[int, ...] = ()
+
+
+@dataclass
+class PhaseTimeline:
+    """The phases covering a demonstration, in order, and the changes between them."""
+
+    segments: list[PhaseSegment]
+    changes: list[PhaseChange]
+    speed: np.ndarray  # (n,) m/s
+    hands: HandEvents
+    pours: list[tuple[int, int]] = field(default_factory=list)  # (first, last sample) of each pour
+    first_motion: int = 0  # the sample where the hand first starts to move
+
+    @property
+    def n(self) -> int:
+        return len(self.speed)
+
+    def labels(self) -> np.ndarray:
+        """Index of the segment each sample belongs to, shape (n,)."""
+        out = np.zeros(self.n, dtype=int)
+        for k, s in enumerate(self.segments):
+            out[s.start:s.end] = k
+        if self.segments:
+            out[self.segments[-1].end:] = len(self.segments) - 1
+        return out
+
+    def zone_of(self, index: int) -> tuple[int, int] | None:
+        for c in self.changes:
+            if c.index == index:
+                return c.zone
+        return None
+
+    def phase_at(self, index: int) -> Phase:
+        return self.segments[int(self.labels()[index])].phase
+
+
+# --------------------------------------------------------------------------- movements
+
+
+@dataclass(frozen=True)
+class Movement:
+    """A movement between two speed valleys: ``first``..``last`` samples, ``peak`` m/s at ``top``."""
+
+    first: int
+    last: int
+    top: int
+    peak: float
+
+
+def phase_speed(t: np.ndarray, positions: np.ndarray, window: int = 1) -> np.ndarray:
+    """|ṗ| (m/s) of the (already averaged) positions, lightly smoothed; shape (n,)."""
+    v = np.linalg.norm(np.gradient(np.asarray(positions, dtype=float), np.asarray(t, dtype=float), axis=0),
+                       axis=1)
+    return uniform_filter1d(v, size=max(1, window), mode="nearest") if window > 1 else v
+
+
+def rest_floor(speed: np.ndarray, params: PhaseParameters) -> float:
+    """Speeds below this are rest: the tracking noise (twice the 5th percentile) or a small
+    fraction of the fast movements, whichever is larger."""
+    if len(speed) == 0:
+        return 0.0
+    return max(2.0 * float(np.percentile(speed, 5)), params.floor_fraction * float(np.percentile(speed, 99)),
+               1e-5)
+
+
+def movements(speed: np.ndarray, lo: int, hi: int, floor: float, params: PhaseParameters) -> list[Movement]:
+    """The movements of samples lo..hi (inclusive), cut at valleys below 1/ratio of both peaks.
+
+    Speeds under ``floor`` count as rest (clipped to it), so the tracking noise of a pause
+    makes no valleys; a stretch at rest throughout has no movement.
+    """
+    if hi - lo < 2:
+        return []
+    v = np.maximum(speed[lo:hi + 1], floor)
+    if float(np.max(v)) <= floor * params.valley_depth_ratio:
+        return []
+    cuts = [0] + [int(k) for k in significant_minima(v, params.valley_depth_ratio) if 0 < k < len(v) - 1]
+    cuts.append(len(v) - 1)
+    out = []
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        top = a + int(np.argmax(v[a:b + 1]))
+        peak = float(v[top])
+        if peak > floor * params.valley_depth_ratio:
+            out.append(Movement(lo + a, lo + b, lo + top, peak))
+    return out
+
+
+def onset(speed: np.ndarray, m: Movement, fraction: float = 0.2) -> int:
+    """The sample where movement ``m`` starts: the speed last below ``fraction`` of its peak before it."""
+    below = np.flatnonzero(speed[m.first:m.top + 1] <= fraction * m.peak)
+    return m.first + int(below[-1]) if len(below) else m.first
+
+
+def offset(speed: np.ndarray, m: Movement, fraction: float = 0.2) -> int:
+    """The sample where movement ``m`` has stopped: the speed first below ``fraction`` of its peak after it."""
+    below = np.flatnonzero(speed[m.top:m.last + 1] <= fraction * m.peak)
+    return m.top + int(below[0]) if len(below) else m.last
+
+
+def zone_between(speed: np.ndarray, a: Movement | None, b: Movement | None, lo: int, hi: int,
+                 floor: float, params: PhaseParameters) -> tuple[int, int]:
+    """The transition zone between movement ``a`` and the next movement ``b`` (either may be
+    None: the stretch's end lo/hi). The zone is the valley between them where the speed stays
+    low: below its minimum plus ``zone_fraction`` of the way up to the lower peak."""
+    z0 = a.top if a is not None else lo
+    z1 = b.top if b is not None else hi
+    if z1 <= z0:
+        return (z0, z0)
+    seg = speed[z0:z1 + 1]
+    k = int(np.argmin(seg))
+    vmin = float(seg[k])
+    peaks = [m.peak for m in (a, b) if m is not None]
+    ref = min(peaks) if peaks else vmin
+    level = max(vmin + params.zone_fraction * (ref - vmin), floor)
+    low = seg <= level
+    i0 = k
+    while i0 > 0 and low[i0 - 1]:
+        i0 -= 1
+    i1 = k
+    while i1 < len(seg) - 1 and low[i1 + 1]:
+        i1 += 1
+    return (z0 + i0, z0 + i1)
+
+
+def middle(zone: tuple[int, int]) -> int:
+    return (zone[0] + zone[1]) // 2
+
+
+# --------------------------------------------------------------------------- hand events
+
+
+def hand_events(t: np.ndarray, positions: np.ndarray, gripper: np.ndarray,
+                params: PhaseParameters) -> HandEvents:
+    """Closes and opens of the gripper, a re-grasp collapsed to its last close.
+
+    A close, an open and a close again within ``regrasp_s`` and ``regrasp_path_m`` of hand
+    travel is one grasp (the teacher tried again); likewise an open, a close and an open
+    again is one release. Only well-formed alternations (close first) are returned as grasps
+    and releases; everything else is listed in ``ignored``.
+    """
+    g = np.asarray(gripper, dtype=int)
+    changes = [(int(i) + 1, "close" if g[i + 1] == 1 else "open") for i in np.flatnonzero(np.diff(g) != 0)]
+    d = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(positions, axis=0), axis=1))])
+    ignored: list[int] = []
+    k = 0
+    kept: list[tuple[int, str]] = []
+    while k < len(changes):
+        if k + 2 < len(changes):
+            (i0, a), (i1, b), (i2, c) = changes[k:k + 3]
+            if a == c != b and t[i2] - t[i0] <= params.regrasp_s and d[i2] - d[i0] <= params.regrasp_path_m:
+                ignored += [i0, i1]
+                k += 2
+                continue
+        kept.append(changes[k])
+        k += 1
+    grasps, releases = [], []
+    expect = "close"
+    for i, kind in kept:
+        if kind != expect:
+            ignored.append(i)
+            continue
+        (grasps if kind == "close" else releases).append(i)
+        expect = "open" if kind == "close" else "close"
+    return HandEvents(tuple(grasps), tuple(releases), tuple(sorted(ignored)))
+
+
+# --------------------------------------------------------------------------- the detector
+
+
+def bursts(speed: np.ndarray, moves: list[Movement], floor: float, rate: float,
+           params: PhaseParameters) -> list[list[int]]:
+    """Movements grouped into bursts of motion: consecutive movements with no rest between
+    them (the speed does not stay below the rest level for ``rest_s``) form one burst, as a
+    corrective sub-movement does with the movement it corrects. Lists of indices into ``moves``."""
+    out: list[list[int]] = []
+    need = max(1, int(round(params.rest_s * rate)))
+    for k, m in enumerate(moves):
+        if out:
+            prev = moves[k - 1]
+            level = max(params.rest_floor_factor * floor, params.rest_fraction * min(prev.peak, m.peak))
+            low = speed[prev.top:m.top + 1] <= level
+            run = longest_run(low)
+            if run < need:
+                out[-1].append(k)
+                continue
+        out.append([k])
+    return out
+
+
+def longest_run(mask: np.ndarray) -> int:
+    """Length of the longest run of True in a boolean array."""
+    if not np.any(mask):
+        return 0
+    edges = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
+    return int(np.max(np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)))
+
+
+def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray, speed: np.ndarray,
+                floor: float, rate: float, params: PhaseParameters) -> int:
+    """Index into ``moves`` of the first fine movement (len(moves) when none is fine).
+
+    The fine adjustment is the last run of bursts of motion before the hand acts that are
+    slow — each peaks below ``fine_fraction`` of the fastest movement of the stretch — and
+    begin within ``fine_reach_m`` of ``where`` (the position where the hand acts). A slow
+    corrective sub-movement that joins a fast one without a rest stays with it (a reach, a
+    transport). When no burst of its own is slow, the slow movements that end the last
+    burst are the fine adjustment.
+    """
+    if not moves:
+        return 0
+    top = max(m.peak for m in moves)
+    groups = bursts(speed, moves, floor, rate, params)
+
+    def fine(m: Movement) -> bool:
+        return m.peak <= params.fine_fraction * top and np.linalg.norm(positions[m.first] - where) <= params.fine_reach_m
+
+    k = len(groups)
+    while k > 0 and all(fine(moves[i]) for i in groups[k - 1]):
+        k -= 1
+    if k < len(groups):
+        return groups[k][0]
+    last = groups[-1]
+    i = len(last)
+    while i > 0 and fine(moves[last[i - 1]]):
+        i -= 1
+    return last[i] if 0 < i < len(last) else len(moves)
+
+
+@dataclass
+class _Builder:
+    """Collects phases in time order; a change closes the running phase."""
+
+    n: int
+    segments: list[PhaseSegment] = field(default_factory=list)
+    changes: list[PhaseChange] = field(default_factory=list)
+    current: Phase = Phase.REACH
+    cycle: int = 0
+    leg: str | None = None
+    since: int = 0
+
+    def change(self, to: Phase, zone: tuple[int, int], at: int | None = None, cycle: int | None = None,
+               leg: str | None = None) -> None:
+        at = middle(zone) if at is None else at
+        at = int(np.clip(at, self.since, self.n - 1))
+        if at <= self.since and self.segments:
+            # a phase of no duration: the new phase replaces it
+            self.current, self.leg = to, leg
+            self.cycle = self.cycle if cycle is None else cycle
+            prev = self.changes[-1]
+            self.changes[-1] = PhaseChange(prev.index, prev.zone, prev.before, to)
+            return
+        if at <= self.since:  # at the very start
+            self.current, self.leg = to, leg
+            self.cycle = self.cycle if cycle is None else cycle
+            return
+        self.segments.append(PhaseSegment(self.current, self.since, at, self.cycle, self.leg))
+        lo, hi = min(zone[0], at), max(zone[1], at)
+        self.changes.append(PhaseChange(at, (int(lo), int(hi)), self.current, to))
+        self.current, self.since, self.leg = to, at, leg
+        self.cycle = self.cycle if cycle is None else cycle
+
+    def finish(self) -> tuple[list[PhaseSegment], list[PhaseChange]]:
+        self.segments.append(PhaseSegment(self.current, self.since, self.n, self.cycle, self.leg))
+        # merge neighbours of the same phase (a zero-length phase between them vanished)
+        segs, chs = [self.segments[0]], []
+        for s, c in zip(self.segments[1:], self.changes):
+            last = segs[-1]
+            if s.phase == last.phase and s.cycle == last.cycle and s.leg == last.leg:
+                segs[-1] = PhaseSegment(last.phase, last.start, s.end, last.cycle, last.leg)
+                continue
+            segs.append(s)
+            chs.append(PhaseChange(c.index, c.zone, last.phase, s.phase))
+        return segs, chs
+
+
+def _pour_interval(quaternions: np.ndarray, command: int, lo: int, hi: int,
+                   params: PhaseParameters) -> tuple[int, int] | None:
+    """(tilt start, turned back) samples of the pour commanded at ``command``, within lo..hi."""
+    if hi - command < 3:
+        return None
+    angle = rotation_angle_between(quaternions[command:hi + 1], quaternions[command])
+    peak = int(np.argmax(angle))
+    if angle[peak] < params.pour_min_angle_rad:
+        return None
+    low = params.pour_back_fraction * angle[peak]
+    before = np.flatnonzero(angle[:peak + 1] <= low)
+    start = command + (int(before[-1]) if len(before) else 0)
+    after = np.flatnonzero(angle[peak:] <= low)
+    end = command + peak + (int(after[0]) if len(after) else len(angle) - 1 - peak)
+    return max(start, lo), min(end, hi)
+
+
+def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray, gripper: np.ndarray,
+                  pour_commands: list[int] | None = None,
+                  params: PhaseParameters | None = None) -> PhaseTimeline | None:
+    """The phases of a demonstration, or None when its hand actions do not form pick-and-places.
+
+    ``positions`` (n, 3) and ``quaternions`` (n, 4) are the averaged samples; ``gripper``
+    (n,) 0/1; ``pour_commands`` sample indices of "start to pour" commands.
+    """
+    p = params or PhaseParameters()
+    t = np.asarray(t, dtype=float)
+    pos = np.asarray(positions, dtype=float)
+    n = len(t)
+    hands = hand_events(t, pos, gripper, p)
+    if not hands.grasps:
+        return None
+    rate = (n - 1) / max(t[-1] - t[0], 1e-9)
+    speed = phase_speed(t, pos, max(1, int(round(0.1 * rate))))
+    floor = rest_floor(speed, p)
+    b = _Builder(n)
+    pours: list[tuple[int, int]] = []
+    start_moves = movements(speed, 0, hands.grasps[0], floor, p)
+    first_motion = onset(speed, start_moves[0]) if start_moves else 0
+    releases = list(hands.releases)
+    prev_release = None
+    for k, g in enumerate(hands.grasps):
+        r = releases[k] if k < len(releases) else None
+        # --- empty hand: retreat (after a release), reach, fine grasp
+        lo = prev_release if prev_release is not None else 0
+        moves = movements(speed, lo, g, floor, p)
+        if prev_release is not None and moves:
+            first = moves[0]
+            zone = (lo, max(lo, zone_between(speed, None, first, lo, g, floor, p)[1]))
+            b.change(Phase.RETREAT, zone, at=lo, cycle=k - 1)
+            disp = pos[first.last] - pos[first.first]
+            path = max(float(np.linalg.norm(disp)), 1e-9)
+            toward = np.linalg.norm(pos[first.first] - pos[g]) - np.linalg.norm(pos[first.last] - pos[g])
+            if disp[2] >= 0.6 * path or toward < 0.3 * path:
+                nxt = moves[1] if len(moves) > 1 else None
+                b.change(Phase.REACH, zone_between(speed, first, nxt, lo, g, floor, p), cycle=k)
+                moves = moves[1:]
+            else:
+                b.change(Phase.REACH, (b.since, b.since), at=b.since, cycle=k)
+        elif prev_release is not None:
+            b.change(Phase.REACH, (b.since, b.since), at=b.since, cycle=k)
+        split = _fine_split(moves, pos, pos[g], speed, floor, rate, p)
+        gross = moves[split - 1] if split > 0 else None
+        fine = moves[split] if split < len(moves) else None
+        if fine is None:
+            # no fine adjustment of its own: the fine grasp is the rest before the close
+            zone = zone_between(speed, gross, None, lo, g, floor, p) if gross is not None else (g, g)
+            b.change(Phase.FINE_GRASP, zone)
+        else:
+            b.change(Phase.FINE_GRASP, zone_between(speed, gross, fine, lo, g, floor, p))
+        if r is None:
+            break
+        # --- holding: lift, transport legs, pours, descent, fine place
+        held = movements(speed, g, r, floor, p)
+        first = held[0] if held else None
+        # the grasp ends with its close (the reference segments at the hand action, §3.3.1.1);
+        # the zone runs on to where the lift starts
+        zone = (g, onset(speed, first)) if first is not None else (g, r)
+        b.change(Phase.LIFT, zone, at=g)
+        lift_end = b.since
+        if held:
+            rising = 0
+            while rising < len(held):
+                m = held[rising]
+                disp = pos[m.last] - pos[m.first]
+                path = max(float(np.linalg.norm(disp)), 1e-9)
+                if disp[2] < p.lift_vertical_share * path:
+                    break
+                rising += 1
+            if rising:
+                after = held[rising] if rising < len(held) else None
+                zone = zone_between(speed, held[rising - 1], after, g, r, floor, p)
+                lift_end = middle(zone)
+                b.change(Phase.TRANSPORT, zone, leg="place")
+                rest = held[rising:]
+            else:
+                m = held[0]
+                z0 = pos[g, 2]
+                risen = np.flatnonzero((pos[m.first:m.last + 1, 2] - z0 >= p.lift_clear_m))
+                v = np.gradient(pos[m.first:m.last + 1], axis=0)
+                level = np.linalg.norm(v[:, :2], axis=1) > np.abs(v[:, 2])
+                ok = [i for i in risen if level[i]]
+                at = m.first + (int(ok[0]) if ok else 0)
+                at = max(at, b.since)
+                lift_end = at
+                b.change(Phase.TRANSPORT, (at, at), at=at, leg="place")
+                rest = held
+        else:
+            rest = []
+        # pours commanded while holding
+        legs_end = lift_end
+        for c in sorted(i for i in (pour_commands or []) if g < i < r):
+            span = _pour_interval(quaternions, c, max(c - int(rate), legs_end), r, p)
+            if span is None:
+                continue
+            s0, s1 = span
+            before = [m for m in rest if m.top < s0]
+            after = [m for m in rest if m.top > s1]
+            arrive = zone_between(speed, before[-1] if before else None, None, legs_end, s0, floor, p)
+            z_in = (arrive[0], max(arrive[0], s0))
+            # the transport before the pour goes to where the pour happens
+            if b.current == Phase.TRANSPORT:
+                b.leg = "pour"
+            b.change(Phase.POUR, z_in, at=max(middle(z_in), b.since + 1))
+            leave = zone_between(speed, None, after[0] if after else None, s1, r, floor, p)
+            b.change(Phase.TRANSPORT, (s1, max(s1, leave[1])), at=middle((s1, max(s1, leave[1]))), leg="place")
+            pours.append((s0, s1))
+            legs_end = b.since
+            rest = after
+        rest = [m for m in rest if m.top > legs_end]
+        split = _fine_split(rest, pos, pos[r], speed, floor, rate, p)
+        gross = rest[split - 1] if split > 0 else None
+        fine = rest[split] if split < len(rest) else None
+        if fine is None:
+            place_zone = zone_between(speed, gross, None, legs_end, r, floor, p) if gross is not None else (r, r)
+        else:
+            place_zone = zone_between(speed, gross, fine, legs_end, r, floor, p)
+        place_at = middle(place_zone)
+        # descent: the gross movements before the fine place that go mostly down; else the last
+        # part of the last one that falls more than it moves sideways
+        fine_at = max(place_at, b.since)
+        before_fine = rest[:split]
+        down = len(before_fine)
+        while down > 0:
+            m = before_fine[down - 1]
+            disp = pos[m.last] - pos[m.first]
+            if -disp[2] < p.lift_vertical_share * max(float(np.linalg.norm(disp)), 1e-9):
+                break
+            down -= 1
+        if 0 < down < len(before_fine):
+            zone = zone_between(speed, before_fine[down - 1], before_fine[down], legs_end, r, floor, p)
+            if middle(zone) > b.since:
+                b.change(Phase.DESCENT, zone)
+        elif down == len(before_fine) and fine_at > b.since:
+            drop = pos[b.since:fine_at + 1, 2] - pos[fine_at, 2]
+            side = np.linalg.norm(pos[b.since:fine_at + 1, :2] - pos[fine_at, :2], axis=1)
+            falling = side <= p.descent_slope * drop + p.descent_slack_m
+            k0 = len(falling) - 1
+            while k0 > 0 and falling[k0 - 1]:
+                k0 -= 1
+            if drop[k0] >= p.descent_min_m and k0 > 0:
+                at = b.since + k0
+                b.change(Phase.DESCENT, (at, at), at=at)
+        b.change(Phase.FINE_PLACE, place_zone, at=place_at)
+        prev_release = r
+        if k == len(hands.grasps) - 1:
+            after_moves = movements(speed, r, n - 1, floor, p)
+            zone = zone_between(speed, None, after_moves[0], r, n - 1, floor, p) if after_moves else (r, r)
+            b.change(Phase.RETREAT, (r, max(r, zone[1])), at=r, cycle=k)
+    segments, changes = b.finish()
+    return PhaseTimeline(segments, changes, speed, hands, pours, first_motion)
