@@ -2,17 +2,30 @@
 
 Given a task structure (primitive subtasks with their slots and hand actions) and
 a scene, the teacher plans the physical phases of the task — reach, hesitant
-docking, grasp, lift, transfer, lowering, hesitant placing, release, pour — and
-performs them the way people teleoperate: minimum-jerk sub-movements that
+docking, grasp, lift, transport, descent, hesitant placing, release, retreat, pour —
+and performs them the way people teleoperate: minimum-jerk sub-movements that
 undershoot and are corrected, slow stepwise fine adjustment before grasps and
-releases, pauses of varying length (or none, with overlapping movements),
-correlated tracking noise, and vocal cues that come late, early or not at all.
-Every style parameter is drawn per seed from a wide range (``TeacherStyle.sample``).
+releases, pauses of varying length (or none, with overlapping movements), now and
+then a pause in the middle of a transport or a re-grasp (close, open, close),
+correlated tracking noise, and vocal cues said around the start of a new subtask's
+motion, some missing, some repeated, some spurious. Every style parameter is drawn
+per seed from a wide range (``TeacherStyle.sample``; the quirks from a second stream
+of the same seed, so they leave the main motion of a seed as it was).
 
-The record is a `teachbot-demonstration/1` object plus ``ground_truth``: the span
-of each primitive subtask. A boundary at a hand action is the instant the gripper
-changed; any other boundary is the middle of the pause (or overlap) between the
-movements of the two subtasks.
+The record is a `teachbot-demonstration/1` object plus ``ground_truth``, read by the
+brief's contract "What a primitive covers" from the motion this teacher generated,
+not from the learner's tables: ``_contract_phases`` reads each subtask's verb,
+target, hand actions and neighbours into the physical phases it covers, the phases
+of each pick-and-place are split among the subtasks in order, and every boundary
+gets its transition zone — the pause (or the overlap) between the motion of the last
+phase of one subtask and the first of the next, from the hand action to the next
+motion after a grasp, and from the release through the retreat after a place::
+
+    "ground_truth": {"primitives": [{"name", "start", "end"}, …],
+                     "zones": [{"after": i, "start": t0, "end": t1}, …], …}
+
+``zones[k]`` is the zone of the boundary after primitive ``after``; it contains that
+primitive's ``end``.
 """
 
 from __future__ import annotations
@@ -52,6 +65,20 @@ class TeacherStyle:
     cue_rate: float  # probability of a cue at each subtask transition
     cue_delay: tuple[float, float]  # mean, sd of the cue's delay after the transition
     approach_tilt_deg: tuple[float, float]
+    # quirks (drawn from the second stream of the seed)
+    regrasp_probability: float = 0.0  # a grasp is tried twice (close, open, close)
+    transport_pause_probability: float = 0.0  # a transport stops half-way for a moment
+    cue_repeat_probability: float = 0.0  # a cue is said twice
+    spurious_cues: float = 0.0  # expected number of cues that announce nothing
+
+    def with_quirks(self, rng: np.random.Generator) -> "TeacherStyle":
+        """This style with human quirks drawn from ``rng``."""
+        from dataclasses import replace
+
+        return replace(self, regrasp_probability=float(rng.uniform(0.0, 0.3)),
+                       transport_pause_probability=float(rng.uniform(0.0, 0.5)),
+                       cue_repeat_probability=float(rng.uniform(0.0, 0.2)),
+                       spurious_cues=float(rng.uniform(0.0, 1.5)))
 
     @staticmethod
     def sample(rng: np.random.Generator, cue_rate: float | None = None) -> "TeacherStyle":
@@ -98,8 +125,8 @@ class Phase:
     """A physical step of the task; its subtask index is set by ``_assign``."""
 
     kind: str
-    start: float
-    end: float
+    start: float  # its first movement starts
+    end: float  # its last movement ends (or its hand action happens)
     event: str | None = None  # "close" / "open" at the end, "pour" at the start
     event_t: float | None = None
     primitive: int = -1
@@ -115,6 +142,7 @@ class _Plan:
     movements: list[Movement] = field(default_factory=list)
     phases: list[Phase] = field(default_factory=list)
     events: list[tuple[float, str]] = field(default_factory=list)  # gripper changes
+    quirks: np.random.Generator | None = None  # the second stream (re-grasps, transport pauses)
 
     def _duration(self, dist: float, speed: float, angle: float = 0.0) -> float:
         # a minimum-jerk move of mean speed v over dist lasts dist / v
@@ -228,42 +256,91 @@ def _cycles(task: TaskStructure) -> list[_Cycle]:
     return out
 
 
-#: the generator's own understanding of words: the physical phases a verb or a
-#: preposition refers to (preference 2 strong, 1 plausible)
-_PHASE_WORDS = {
-    "approach": {"reach": 2}, "reach": {"reach": 2}, "go": {"reach": 2},
-    "grasp": {"dock_grasp": 2}, "grab": {"dock_grasp": 2}, "grip": {"dock_grasp": 2}, "hold": {"dock_grasp": 2},
-    "pick up": {"reach": 1, "dock_grasp": 2, "lift": 1}, "pick": {"reach": 1, "dock_grasp": 2},
-    "take": {"reach": 1, "dock_grasp": 2},
-    "up": {"lift": 2}, "lift": {"lift": 2}, "raise": {"lift": 2},
-    "down": {"lower": 2}, "down to": {"lower": 2, "transfer": 1}, "lower": {"lower": 2},
-    "move": {"transfer": 1, "lift": 1, "lower": 1, "via": 1, "pour": 1},
-    "to": {"transfer": 2, "via": 2, "pour": 2}, "towards": {"transfer": 2, "via": 2},
-    "carry": {"transfer": 2}, "bring": {"transfer": 2}, "transport": {"transfer": 2},
-    "pour": {"via": 1, "pour": 2},
-    "place": {"dock_place": 2, "lower": 1}, "put": {"dock_place": 2, "lower": 1},
-    "set": {"dock_place": 2}, "release": {"dock_place": 2}, "drop": {"dock_place": 2},
-    "onto": {"dock_place": 2, "lower": 1, "transfer": 1}, "lay": {"dock_place": 2},
-    "retreat": {"retreat": 2},
-}
+#: the generator's reading of the brief's table "What a primitive covers": verbs of each row
+_APPROACH = {"approach", "reach", "go", "move"}
+_GRASP = {"grasp", "grab", "grip", "pick", "hold"}
+_PICK_UP = {"pick up", "take", "lift"}
+_RAISE = {"raise", "lift"}
+_CARRY = {"move", "carry", "bring", "transport", "take"}
+_PLACE = {"place", "put", "set", "lay", "release", "drop"}
 
 
-def _preference(p: PrimitiveSubtask, kind: str, pour_target: str | None) -> float:
-    words = [(p.slots.action or "").lower(), (p.slots.dir_prep or "").lower()]
-    score = sum(_PHASE_WORDS.get(w, {}).get(kind, 0) for w in words if w)
-    if kind in ("via", "pour") and pour_target and p.slots.target == pour_target:
-        score += 2
-    if kind in ("transfer", "lower", "dock_place") and pour_target and p.slots.target == pour_target:
-        score -= 2
-    return float(score)
+def _contract_phases(task: TaskStructure, j: int, pour_target: str | None) -> set[str]:
+    """The physical phases (this generator's names) that subtask ``j`` covers by the contract.
+
+    reach · dock_grasp (fine grasp and close) · lift · via (transport to the pour) · pour ·
+    transfer (transport to above the target) · lower (descent) · dock_place (fine place
+    and release). The retreat after a release is either neighbour's and is not listed.
+    """
+    prims = task.primitives
+    p = prims[j]
+    verb = (p.slots.action or "").lower()
+    prep = (p.slots.dir_prep or "").lower()
+    hands = p.hand_actions
+    closes_before = sum(q.hand_actions.count("close") for q in prims[:j])
+    opens_before = sum(q.hand_actions.count("open") for q in prims[:j])
+    holding = closes_before > opens_before
+    prev = prims[j - 1] if j > 0 else None
+    nxt = prims[j + 1] if j + 1 < len(prims) else None
+    prev_reaches = prev is not None and not prev.hand_actions and not (
+        sum(q.hand_actions.count("close") for q in prims[:j - 1]) > sum(q.hand_actions.count("open")
+                                                                          for q in prims[:j - 1]))
+    if verb.startswith("pour"):
+        return {"pour"}
+    if "close" in hands:
+        if verb in _PICK_UP or prep == "up":
+            return {"dock_grasp", "lift"} | (set() if prev_reaches else {"reach"})
+        if verb in _GRASP:
+            return {"dock_grasp"} | (set() if prev_reaches else {"reach"})
+        return {"dock_grasp"}
+    if "open" in hands:
+        if verb not in _PLACE:
+            return {"dock_place"}
+        out = {"dock_place"}
+        # the transport and the descent that no earlier subtask of this carry covered
+        covered: set[str] = set()
+        for i in range(j - 1, -1, -1):
+            if "open" in prims[i].hand_actions:
+                break
+            covered |= _contract_phases(task, i, pour_target) if i != j else set()
+            if "close" in prims[i].hand_actions:
+                break
+        return out | ({"transfer", "lower"} - covered)
+    if not holding:
+        return {"reach"} if verb in _APPROACH else set()
+    if prep.startswith("down") or verb == "lower":
+        return {"transfer", "lower"}
+    if prep == "up" or verb in _RAISE:
+        return {"lift"}
+    if verb in _CARRY:
+        target = p.slots.target
+        if pour_target is not None and target == pour_target:
+            out = {"via", "pour"}
+        else:
+            out = {"transfer"}
+            if nxt is not None and "open" in nxt.hand_actions and nxt.slots.target in (None, target):
+                out.add("lower")
+        if prev is not None and "close" in prev.hand_actions and "lift" not in _contract_phases(task, j - 1,
+                                                                                                 pour_target):
+            out.add("lift")
+        return out
+    return set()
 
 
-def _assign(phases: list[Phase], prims: list[int], task: TaskStructure, pour_target: str | None) -> None:
-    """Split the phases (in order) among the subtasks, each at least one phase, best word fit."""
+def _assign(phases: list[Phase], prims: list[int], task: TaskStructure, pour_target: str | None,
+            hands: dict[str, int] | None = None) -> None:
+    """Split the phases (in order) among the subtasks, each at least one phase, so that every
+    subtask gets the phases the contract says it covers; a phase no subtask covers goes to
+    the later candidate (so the earlier subtask ends where its own motion ends)."""
     n, m = len(phases), len(prims)
     if n < m:
         raise ValueError("more subtasks than physical steps in one pick-and-place")
-    pref = np.array([[_preference(task.primitives[j], ph.kind, pour_target) for ph in phases] for j in prims])
+    cover = [_contract_phases(task, j, pour_target) for j in prims]
+    pref = np.array([[(2.0 if ph.kind in cover[r] else 0.0) + 1e-3 * r for ph in phases] for r in range(m)])
+    for k, ph in enumerate(phases):  # a subtask with a hand action contains it
+        owner = (hands or {}).get(ph.event or "")
+        if owner in prims:
+            pref[[r for r in range(m) if prims[r] != owner], k] = -1e6
     best = np.full((m + 1, n + 1), -np.inf)
     arg = np.zeros((m + 1, n + 1), dtype=int)
     best[0, 0] = 0.0
@@ -291,10 +368,11 @@ def _split_phase(phases: list[Phase], need: int) -> None:
         phases[k:k + 1] = [Phase(ph.kind, ph.start, mid), Phase(ph.kind, mid, ph.end, ph.event, ph.event_t)]
 
 
-def plan_demonstration(task: TaskStructure, scene, style: TeacherStyle, rng: np.random.Generator):
+def plan_demonstration(task: TaskStructure, scene, style: TeacherStyle, rng: np.random.Generator,
+                       quirks: np.random.Generator | None = None):
     """Plan the movements, phases and key events of one demonstration of ``task`` in ``scene``."""
     start = np.asarray(scene.robot_start, dtype=float)
-    plan = _Plan(rng, style, start[:3].copy(), Rotation.from_quat(start[3:]))
+    plan = _Plan(rng, style, start[:3].copy(), Rotation.from_quat(start[3:]), quirks=quirks)
     plan.t = float(rng.uniform(0.5, 2.5))
     commands: list[tuple[float, str]] = []
     moved: dict[str, np.ndarray] = {}
@@ -313,12 +391,28 @@ def plan_demonstration(task: TaskStructure, scene, style: TeacherStyle, rng: np.
         if plan.pos[2] < dock[2] + 0.03:  # leave the last object upward first
             up = plan.pos + np.array([0, 0, rng.uniform(0.05, 0.12)])
             plan.move(up, plan.rot, style.gross_speed, correct=False)
+            if plan.phases:  # the open hand moving away from what it released
+                plan.phase("retreat", t0)
+                t0 = plan.t
         plan.move(dock, grip_rot, style.gross_speed)
         plan.phase("reach", t0)
         plan.pause()
         t0 = plan.t
         plan.fine(grasp, grip_rot)
         close_t = plan.t + rng.uniform(0.0, 0.3)
+        q = plan.quirks
+        if q is not None and q.random() < style.regrasp_probability:
+            # not happy with the grip: open again, adjust a little, close again
+            plan.events.append((close_t, "close"))
+            plan.t = close_t + q.uniform(0.4, 1.0)
+            plan.events.append((plan.t, "open"))
+            plan.t += q.uniform(0.3, 0.8)
+            nudge = q.normal(0.0, 0.003, 3)
+            dur = q.uniform(0.5, 1.5)
+            plan.movements.append(Movement(plan.t, dur, nudge, np.zeros(3)))
+            plan.pos = plan.pos + nudge
+            plan.t += dur
+            close_t = plan.t + q.uniform(0.1, 0.4)
         plan.events.append((close_t, "close"))
         plan.t = close_t
         plan.phase("dock_grasp", t0, "close", close_t)
@@ -340,8 +434,8 @@ def plan_demonstration(task: TaskStructure, scene, style: TeacherStyle, rng: np.
             plan.pause(force=True)
             cmd_t = plan.t
             commands.append((cmd_t, "start to pour to " + rng.choice(["right", "left"])))
-            t0 = plan.t
             plan.t += rng.uniform(0.3, 1.0)  # the robot starts its pour skill
+            t0 = plan.t
             tilt = Rotation.from_rotvec(plan.rot.apply([1.0, 0.0, 0.0]) * np.radians(rng.uniform(95, 130))
                                         * rng.choice([-1, 1]))
             before = plan.rot
@@ -366,6 +460,13 @@ def plan_demonstration(task: TaskStructure, scene, style: TeacherStyle, rng: np.
         pdock = release + np.array([0, 0, rng.uniform(*style.place_dock)])
         above = pdock + np.array([0, 0, rng.uniform(0.05, 0.15)])
         t0 = plan.t
+        q = plan.quirks
+        if q is not None and q.random() < style.transport_pause_probability:
+            # a moment's stop on the way (the teacher looks where to go)
+            way = plan.pos + (above - plan.pos) * q.uniform(0.35, 0.7)
+            way[2] = max(way[2], plan.pos[2])
+            plan.move(way, plan.rot, style.gross_speed, correct=False)
+            plan.t += q.uniform(0.4, 1.5)
         plan.move(above, place_rot, style.gross_speed)
         plan.phase("transfer", t0)
         plan.pause()
@@ -382,20 +483,14 @@ def plan_demonstration(task: TaskStructure, scene, style: TeacherStyle, rng: np.
         moved[cycle.obj] = release - np.array([0, 0, _object_top(obj.model)])
         plan.t += rng.uniform(0.3, 1.0)
         phases = plan.phases[first_phase:]
-        grasp_end = next(k for k, ph in enumerate(phases) if ph.event == "close") + 1
+        lead = [ph for ph in phases if ph.kind == "retreat"]  # either neighbour's: see render
+        body = [ph for ph in phases if ph.kind != "retreat"]
         own = [j for j in cycle.prims if j <= cycle.open_at]
-        if cycle.close_at == cycle.open_at:
-            groups = [(phases, own)]
-        else:
-            groups = [(phases[:grasp_end], [j for j in own if j <= cycle.close_at]),
-                      (phases[grasp_end:], [j for j in own if j > cycle.close_at])]
-        rebuilt = []
-        for part, prims_of in groups:
-            part = list(part)
-            _split_phase(part, len(prims_of))
-            _assign(part, prims_of, task, cycle.pour_target)
-            rebuilt += part
-        plan.phases[first_phase:] = rebuilt
+        _split_phase(body, len(own))
+        _assign(body, own, task, cycle.pour_target, {"close": cycle.close_at, "open": cycle.open_at})
+        for ph in lead:
+            ph.primitive = own[0]
+        plan.phases[first_phase:] = lead + body
     # leave the last object
     t0 = plan.t
     plan.move(plan.pos + np.array([0, 0, rng.uniform(0.06, 0.15)]), plan.rot, style.gross_speed * 0.6,
@@ -429,6 +524,74 @@ def _correlated_noise(n: int, dt: float, sigma: float, tau: float, rng: np.rando
     return out
 
 
+def ground_truth(plan: _Plan, task: TaskStructure, t_end: float):
+    """Spans, transition zones and motion onsets of the subtasks, from the planned phases.
+
+    The boundary after subtask j lies between the last phase given to j and the first
+    phase of j + 1. Its zone runs from the end of the one's motion (or from its hand
+    action) to the start of the other's (an overlap of the two movements is the zone
+    when they overlap); after a release, through the retreat to where the next reach
+    begins. The span's end is the middle of its zone (after a release: where the open
+    hand starts to move away). ``onsets[j]`` is when subtask j's own motion begins.
+    """
+    prims = task.primitives
+    m = len(prims)
+    mine = [sorted((ph for ph in plan.phases if ph.primitive == j), key=lambda ph: ph.start) for j in range(m)]
+    if any(not x for x in mine):
+        raise ValueError("a subtask was given no phase of the motion")
+    ends, zones, onsets = [], [], [mine[0][0].start]
+    for j in range(m - 1):
+        last = max(mine[j], key=lambda ph: ph.end)
+        nxt = mine[j + 1]
+        first = nxt[0]
+        if last.event in ("close", "open"):
+            z0 = float(last.event_t)
+        else:
+            z0 = min(last.end, first.start)
+        if first.kind == "retreat":
+            after = next((ph for ph in nxt if ph.kind != "retreat"), None)
+            z1 = after.start if after is not None else first.end
+            end = first.start
+            onset = after.start if after is not None else first.start
+        else:
+            z1 = max(last.end if last.event is None else z0, first.start)
+            end = 0.5 * (z0 + z1)
+            onset = first.start
+        z1 = max(z1, z0)
+        ends.append(float(np.clip(end, z0, z1)))
+        zones.append({"after": j, "start": float(z0), "end": float(z1)})
+        onsets.append(float(onset))
+    ends = list(np.maximum.accumulate(ends)) if ends else []
+    bounds = [0.0] + [float(e) for e in ends] + [t_end]
+    truth = [{"name": prims[j].name, "start": bounds[j], "end": bounds[j + 1]} for j in range(m)]
+    return truth, zones, onsets
+
+
+CUE_WORDS = ("next step", "next step", "next step", "then", "now", "okay next", "next subtask", "and then")
+
+
+def cue_events(style: TeacherStyle, rng: np.random.Generator, quirks: np.random.Generator | None,
+               onsets: list[float], t_end: float) -> list[dict]:
+    """Cues as the contract has teachers say them: each subtask after the first is announced
+    (with probability ``cue_rate``) from 0.5 s before to 1.5 s after its motion begins; some
+    are said twice; some cues announce nothing (``spurious_cues`` on average)."""
+    events = []
+    if rng.random() < style.cue_rate:
+        events.append({"t": float(rng.uniform(0.0, 1.0)), "kind": "cue", "text": "first step"})
+    for onset in onsets[1:]:
+        if rng.random() < style.cue_rate:
+            c = float(np.clip(onset + rng.uniform(-0.5, 1.5), 0.0, t_end))
+            events.append({"t": c, "kind": "cue", "text": str(rng.choice(CUE_WORDS))})
+            if quirks is not None and quirks.random() < style.cue_repeat_probability:
+                events.append({"t": float(min(c + quirks.uniform(0.4, 1.2), t_end)), "kind": "cue",
+                               "text": str(quirks.choice(CUE_WORDS))})
+    if quirks is not None:
+        for _ in range(int(quirks.poisson(style.spurious_cues))):
+            events.append({"t": float(quirks.uniform(0.0, t_end)), "kind": "cue",
+                           "text": str(quirks.choice(CUE_WORDS[3:]))})
+    return events
+
+
 def render(plan: _Plan, scene, commands, task: TaskStructure, rng: np.random.Generator) -> dict:
     """Sample the planned movements at the teacher's rate; add noise, cues, ground truth."""
     style = plan.style
@@ -450,32 +613,8 @@ def render(plan: _Plan, scene, commands, task: TaskStructure, rng: np.random.Gen
     gripper = np.zeros(n, dtype=int)
     for et, kind in plan.events:
         gripper[t >= et] = 1 if kind == "close" else 0
-    # ground truth
-    prims = task.primitives
-    spans = []
-    for j in range(len(prims)):
-        mine = [ph for ph in plan.phases if ph.primitive == j]
-        spans.append((min(p.start for p in mine), max(p.event_t if p.event in ("close", "open") else p.end
-                                                      for p in mine), mine))
-    bounds = [0.0]
-    for j in range(len(prims) - 1):
-        last = max(spans[j][2], key=lambda p: p.end)
-        if last.event in ("close", "open"):
-            bounds.append(float(last.event_t))
-        else:
-            bounds.append(0.5 * (last.end + spans[j + 1][0]))
-    bounds.append(float(t[-1]))
-    bounds = list(np.maximum.accumulate(bounds))
-    truth = [{"name": prims[j].name, "start": bounds[j], "end": bounds[j + 1]} for j in range(len(prims))]
-    events = []
-    first_cue = rng.random() < style.cue_rate
-    if first_cue:
-        events.append({"t": float(rng.uniform(0.0, 1.0)), "kind": "cue", "text": "first step"})
-    for b in bounds[1:-1]:
-        if rng.random() < style.cue_rate:
-            delay = float(np.clip(rng.normal(*style.cue_delay), -0.8, 3.0))
-            events.append({"t": float(np.clip(b + delay, 0.0, t[-1])), "kind": "cue",
-                           "text": str(rng.choice(["next step", "next step", "then", "now the next step"]))})
+    truth, zones, onsets = ground_truth(plan, task, float(t[-1]))
+    events = cue_events(style, rng, plan.quirks, onsets, float(t[-1]))
     for ct, text in commands:
         events.append({"t": float(ct), "kind": "command", "text": text})
     events.sort(key=lambda e: e["t"])
@@ -488,15 +627,22 @@ def render(plan: _Plan, scene, commands, task: TaskStructure, rng: np.random.Gen
         "samples": {"t": [round(float(v), 6) for v in t], "pose": np.round(np.hstack([pos, quat]), 7).tolist(),
                     "gripper": gripper.tolist()},
         "events": events,
-        "ground_truth": {"primitives": truth, "unnamed_models": sorted(unnamed),
+        "ground_truth": {"primitives": truth, "zones": zones, "unnamed_models": sorted(unnamed),
                          "style": {k: (list(v) if isinstance(v, tuple) else v)
                                    for k, v in style.__dict__.items()}},
     }
 
 
-def generate(task: TaskStructure, scene, seed: int, cue_rate: float | None = None) -> dict:
-    """One synthetic demonstration record (with ground truth) of ``task`` in ``scene``."""
+def generate(task: TaskStructure, scene, seed: int, cue_rate: float | None = None, human_quirks: bool = False) -> dict:
+    """One synthetic demonstration record (with ground truth) of ``task`` in ``scene``.
+
+    ``human_quirks`` adds re-grasps, pauses half-way through a transport, repeated and
+    spurious cues (from a second random stream, so the rest of the motion stays the seed's).
+    """
     rng = np.random.default_rng(seed)
     style = TeacherStyle.sample(rng, cue_rate)
-    plan, commands = plan_demonstration(task, scene, style, rng)
+    quirks = np.random.default_rng([seed, 1]) if human_quirks else None
+    if quirks is not None:
+        style = style.with_quirks(quirks)
+    plan, commands = plan_demonstration(task, scene, style, rng, quirks)
     return render(plan, scene, commands, task, rng)
