@@ -1,23 +1,44 @@
-"""`teachbot bench segmentation`: the learner against two baselines on synthetic demonstrations.
+"""`teachbot bench segmentation`: the learner against baselines, on two sources of demonstrations.
 
-Data: generated demonstrations (``synthetic_demo``) of Lay out Table, Pour Liquid
-and structures of 10 and 20 primitive subtasks, with vocal-cue rates from 0 to 1,
-in the thesis' demonstration and test setups. Each method partitions every
-demonstration into the introduced primitive subtasks:
+Sources, reported separately:
 
-* ``teachbot``: the learner (vote-based segmentation, eq. 3-8 assignment, exact DP,
-  then the boundary refinement among sub-threshold candidates);
-* ``msv_baseline``: MSV thresholding (eqs. 2-3/2-4) with ζ = mean MSV; the motion
-  episodes' rest gaps, longest first, become the m − 1 subtask boundaries in order;
-* ``ruptures_baseline``: a change-point detector (``ruptures`` binary segmentation,
-  L2 cost) on position, speed and gripper, asked for m − 1 change points, in order.
+* ``generated``: ``synthetic_demo`` — this project's own human-like teacher, with a
+  ground truth read by the brief's contract from the motion it generated;
+* ``teleoperated``: ``teachbot.bench.teleoperated_demo`` — a scripted operator driving
+  the simulated arm through the real teleoperation path, ground truth from physics,
+  written independently of the learner. When that module is not installed the source
+  reports ``{"available": false}`` (and says so on stderr).
 
-Measures per method: automatic success rate (the method claims success, every hand
-action lies in the subtask it was introduced for, and every subtask covers at least
-half of its true span — "partitioned as expected"),
-per-sample assignment accuracy, boundary error (median, p90) and, for teachbot,
-learning time for Lay out Table. Also the time of the coarse-to-fine search and of
-the exact dynamic program for 7 to 50 primitives.
+Structures (generated source): the bundled task structures of ``data/tasks`` (Lay out
+Table, its training-video version, Pour Liquid), two pick-and-places of five primitives
+each (10), the reference subjects' "make table" of Fig 6-16 with a third object (11), a
+"set the table" with other verbs (12) and four pick-and-places (20); the thesis'
+demonstration and test setups, vocal-cue rates 0 to 1. Subtask names get their slots
+from the grammar (``teachbot.commands.learn.slots_from_name``); names the grammar
+refuses are listed under ``unparsed_names`` and reach the learner without slots.
+
+Methods, each partitioning a demonstration into the introduced primitive subtasks:
+
+* ``teachbot``: the learner (phases by the contract, vote-based segmentation, eq. 3-8 by
+  the exact DP);
+* ``msv_baseline``: MSV thresholding (eqs. 2-3/2-4), ζ = mean MSV; the m − 1 longest
+  rest gaps, in time order, are the boundaries;
+* ``ruptures_baseline``: ``ruptures`` binary segmentation (L2) on position, speed and
+  gripper, asked for m − 1 change points;
+* ``msv_gripper_baseline``, ``ruptures_gripper_baseline``: the same detectors given what
+  the learner is given besides names and cues — the number of primitives and the
+  gripper events: the boundaries are chosen among the detector's candidates (2m of
+  them, strongest first) and the gripper instants so that every primitive with a hand
+  action contains its own (in order), preferring the strongest candidates;
+* ``naive_baseline``: primitives with hand actions end at their gripper event, the
+  others share the time between evenly.
+
+Scoring (the contract): a sample is right if assigned to its true primitive or,
+inside a transition zone (which includes the retreat after a release), to either
+neighbour; a boundary's error is its distance to the nearest instant of its zone
+(zero-width zones when the record has none). Success: the method claims it, every
+hand action lies in its own subtask, and every subtask covers at least half of its
+true span. Learning time is the learner's median on Lay out Table.
 """
 
 from __future__ import annotations
@@ -41,8 +62,13 @@ REFERENCE = {
     "success": "1 automatic failure in the user study (Subject 5, Lay out Table, §6.3)",
     "learning": "learning stage 0.05–0.58 min (Tables 6-2, 6-3)",
 }
-TARGETS = {"success_rate": 0.95, "accuracy": 0.95, "boundary_error_median_s": 0.3, "learn_seconds_lay_out_table": 0.5}
+TARGETS = {"success_rate": 0.98, "accuracy": 0.95, "boundary_error_median_s": 0.3, "boundary_error_p90_s": 1.0,
+           "learn_seconds_lay_out_table": 0.5}
 CUE_RATES = (0.0, 0.25, 0.5, 0.75, 1.0)
+METHODS = ("teachbot", "msv_baseline", "ruptures_baseline", "msv_gripper_baseline", "ruptures_gripper_baseline",
+           "naive_baseline")
+SUMMARY_KEYS = ("success_rate", "accuracy", "boundary_error_median_s", "boundary_error_p90_s",
+                "learn_seconds_lay_out_table")
 
 _TASKS = Path(__file__).resolve().parent.parent / "data" / "tasks"
 _SLOTS = {
@@ -58,14 +84,26 @@ def _log(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def _slots_of(name: str) -> Slots | None:
-    from teachbot.commands.learn import slots_from_name
+class _Names:
+    """Slots from the grammar, remembering the names it refused."""
 
-    return slots_from_name(name)
+    def __init__(self) -> None:
+        self.unparsed: set[str] = set()
+
+    def __call__(self, name: str) -> Slots | None:
+        from teachbot.commands.learn import slots_from_name
+
+        slots = slots_from_name(name)
+        if slots is None:
+            self.unparsed.add(name)
+        return slots
+
+
+_NAMES = _Names()
 
 
 def bundled_task(name: str) -> TaskStructure:
-    return task_from_dict(json.loads((_TASKS / f"{name}.json").read_text(encoding="utf-8")), _slots_of)
+    return task_from_dict(json.loads((_TASKS / f"{name}.json").read_text(encoding="utf-8")), _NAMES)
 
 
 def layout_structure(objects: list[str], target: str = "placemat") -> TaskStructure:
@@ -85,15 +123,45 @@ def layout_structure(objects: list[str], target: str = "placemat") -> TaskStruct
     return task_from_tree(TaskNode("lay out " + " and ".join(objects), children=children))
 
 
+def _prim(name: str, *hands: str) -> dict:
+    return {"name": name, "hand_actions": list(hands)}
+
+
+#: the reference subjects' names (Fig 6-16: "make table" = "put knife" and "put fork"), with a
+#: third object laid out the long way; 11 primitives
+MAKE_TABLE = {"format": "teachbot-task/1", "name": "make table", "children": [
+    {"name": "put knife", "children": [_prim("pick up knife", "close"), _prim("put knife onto placemat", "open")]},
+    {"name": "put fork", "children": [_prim("approach fork"), _prim("pick fork", "close"),
+                                      _prim("move fork to placemat"), _prim("put fork onto placemat", "open")]},
+    {"name": "put spoon", "children": [_prim("approach spoon"), _prim("grasp spoon", "close"),
+                                       _prim("move up spoon"), _prim("move spoon down to placemat"),
+                                       _prim("put spoon onto placemat", "open")]},
+]}
+#: other verbs of the contract's table (take, carry, set, grab, lift, bring, release); 12 primitives
+SET_THE_TABLE = {"format": "teachbot-task/1", "name": "set the table", "children": [
+    {"name": "lay out knife", "children": [_prim("take knife", "close"), _prim("carry knife to placemat"),
+                                           _prim("set knife on placemat", "open")]},
+    {"name": "lay out fork", "children": [_prim("approach fork"), _prim("grab fork", "close"), _prim("lift fork"),
+                                          _prim("bring fork to placemat"), _prim("release fork onto placemat", "open")]},
+    {"name": "lay out spatula", "children": [_prim("approach spatula"), _prim("grasp spatula", "close"),
+                                             _prim("move spatula down to placemat"),
+                                             _prim("place spatula onto placemat", "open")]},
+]}
+
+
 def datasets(per_set: int):
-    """(label, task, scene names) of the benchmark."""
+    """(label, task, scene names, demonstrations) of the generated source."""
+    demo_lot = ["lay_out_table_demo"] + [f"lay_out_table_setup_{i}" for i in range(1, 11)]
+    demo_pour = ["pour_liquid_demo"] + [f"pour_liquid_setup_{i}" for i in range(1, 11)]
     return [
-        ("lay_out_table", bundled_task("lay_out_table"),
-         ["lay_out_table_demo"] + [f"lay_out_table_setup_{i}" for i in range(1, 11)]),
-        ("pour_liquid", bundled_task("pour_liquid"),
-         ["pour_liquid_demo"] + [f"pour_liquid_setup_{i}" for i in range(1, 11)]),
-        ("structure_10", layout_structure(["knife", "fork"]), ["workcell"]),
-        ("structure_20", layout_structure(["knife", "fork", "spoon", "spatula"]), ["workcell"]),
+        ("lay_out_table", bundled_task("lay_out_table"), demo_lot, per_set),
+        ("lay_out_table_training_video", bundled_task("lay_out_table_training_video"), demo_lot, per_set),
+        ("pour_liquid", bundled_task("pour_liquid"), demo_pour, per_set),
+        ("structure_10", layout_structure(["knife", "fork"]), ["workcell"], per_set),
+        ("make_table_11", task_from_dict(MAKE_TABLE, _NAMES), ["workcell"], per_set),
+        ("set_the_table_12", task_from_dict(SET_THE_TABLE, _NAMES), ["workcell"], per_set),
+        ("structure_20", layout_structure(["knife", "fork", "spoon", "spatula"]), ["workcell"],
+         max(1, per_set // 2)),
     ]
 
 
@@ -105,10 +173,10 @@ def _filtered_msv(demo: Demonstration, params: LearningParameters) -> np.ndarray
     return msv(demo.t, average_positions(demo.positions, w), average_quaternions(demo.quaternions, w), params.eta)
 
 
-def msv_threshold_boundaries(demo: Demonstration, m: int, params: LearningParameters) -> list[float]:
+def msv_rest_gaps(demo: Demonstration, params: LearningParameters) -> list[tuple[float, float]]:
     """Eqs. 2-3/2-4: an episode begins where MSV rises above ζ and ends where it falls to ζ
-    (ζ = mean MSV, Lieberman's automatic choice). The rest gaps between episodes, the
-    longest m − 1 of them, give the subtask boundaries (their middles) in time order."""
+    (ζ = mean MSV, Lieberman's automatic choice). Returns the rest gaps between episodes as
+    (length s, middle s), longest first."""
     m_sv = _filtered_msv(demo, params)
     zeta = float(np.mean(m_sv))
     above = m_sv > zeta
@@ -118,13 +186,18 @@ def msv_threshold_boundaries(demo: Demonstration, m: int, params: LearningParame
     for e in ends:
         nxt = begins[begins > e]
         if len(nxt):
-            gaps.append((demo.t[nxt[0]] - demo.t[e], 0.5 * (demo.t[e] + demo.t[nxt[0]])))
-    chosen = sorted(g[1] for g in sorted(gaps, reverse=True)[: m - 1])
-    return chosen
+            gaps.append((float(demo.t[nxt[0]] - demo.t[e]), float(0.5 * (demo.t[e] + demo.t[nxt[0]]))))
+    return sorted(gaps, reverse=True)
 
 
-def ruptures_boundaries(demo: Demonstration, m: int, rate_hz: float = 10.0) -> list[float]:
-    """Change points of (position, speed, gripper), standardised, at ``rate_hz``."""
+def msv_threshold_boundaries(demo: Demonstration, m: int, params: LearningParameters) -> list[float]:
+    """The m − 1 longest rest gaps of eqs. 2-3/2-4 (their middles), in time order."""
+    return sorted(g[1] for g in msv_rest_gaps(demo, params)[: m - 1])
+
+
+def ruptures_change_points(demo: Demonstration, n_bkps: int, rate_hz: float = 10.0) -> list[float]:
+    """Change points of (position, speed, gripper), standardised, at ``rate_hz``, strongest first
+    (binary segmentation finds them in that order)."""
     import ruptures as rpt
 
     step = max(1, int(round(demo.rate_hz / rate_hz)))
@@ -134,11 +207,115 @@ def ruptures_boundaries(demo: Demonstration, m: int, rate_hz: float = 10.0) -> l
     signal = np.column_stack([pos, speed, demo.gripper[::step]]).astype(float)
     std = signal.std(axis=0)
     signal = (signal - signal.mean(axis=0)) / np.where(std > 0, std, 1.0)
+    n_bkps = min(n_bkps, len(t) - 2)
+    if n_bkps < 1:
+        return []
+    algo = rpt.Binseg(model="l2", min_size=2, jump=1).fit(signal)
+    order: list[float] = []
+    for k in range(1, n_bkps + 1):  # binary segmentation is greedy: each k adds one point
+        for b in algo.predict(n_bkps=k)[:-1]:
+            x = float(t[min(b, len(t) - 1)])
+            if x not in order:
+                order.append(x)
+    return order
+
+
+def ruptures_boundaries(demo: Demonstration, m: int, rate_hz: float = 10.0) -> list[float]:
+    """m − 1 change points, in time order."""
+    return sorted(ruptures_change_points(demo, m - 1, rate_hz)) if m >= 2 else []
+
+
+def gripper_events(demo: Demonstration) -> list[tuple[float, str]]:
+    """(time, "close"/"open") of every gripper change."""
+    g = demo.gripper
+    return [(float(demo.t[i + 1]), "close" if g[i + 1] == 1 else "open") for i in np.flatnonzero(np.diff(g) != 0)]
+
+
+def _event_owners(task: TaskStructure, demo: Demonstration) -> list[tuple[int, float]]:
+    """(primitive index, time) of the observed hand actions paired in order with the introduced ones."""
+    want = [(j, h) for j, p in enumerate(task.primitives) for h in p.hand_actions]
+    seen = gripper_events(demo)
+    out, k = [], 0
+    for t, kind in seen:
+        while k < len(want) and want[k][1] != kind:
+            k += 1
+        if k == len(want):
+            break
+        out.append((want[k][0], t))
+        k += 1
+    return out
+
+
+def with_gripper(demo: Demonstration, task: TaskStructure, candidates: list[float]) -> list[float]:
+    """m − 1 boundaries among ``candidates`` (strongest first) and the gripper instants such that
+    every primitive with a hand action contains its own; the strongest candidates are preferred
+    (each is worth 1/(rank + 1); a gripper instant used as a boundary is worth nothing)."""
+    m = len(task.primitives)
     if m < 2:
         return []
-    n_bkps = min(m - 1, len(t) - 2)
-    bkps = rpt.Binseg(model="l2", min_size=2, jump=1).fit(signal).predict(n_bkps=n_bkps)
-    return [float(t[min(b, len(t) - 1)]) for b in bkps[:-1]]
+    owners = _event_owners(task, demo)
+    lo = [-np.inf] * m  # boundary after primitive j must be ≥ its own last event
+    hi = [np.inf] * m  # … and before the first event of j + 1
+    for j, t in owners:
+        lo[j] = max(lo[j], t)
+        if j > 0:
+            hi[j - 1] = min(hi[j - 1], t - 1e-9)
+    pool: dict[float, float] = {}
+    for rank, c in enumerate(candidates):
+        pool.setdefault(float(c), 1.0 / (rank + 1))
+    for _, t in owners:
+        pool.setdefault(float(t), 0.0)
+    times = np.array(sorted(pool))
+    worth = np.array([pool[x] for x in times])
+    end = float(demo.t[-1])
+    inner = (times > float(demo.t[0])) & (times < end)
+    times, worth = times[inner], worth[inner]
+    n = len(times)
+    neg = -np.inf
+    best = np.full((m - 1, n), neg)  # best[j, k]: boundaries 0..j chosen, boundary j at candidate k
+    arg = np.zeros((m - 1, n), dtype=int)
+    for j in range(m - 1):
+        ok = (times >= lo[j]) & (times <= hi[j])
+        if j == 0:
+            best[0] = np.where(ok, worth, neg)
+            continue
+        run, idx = neg, 0
+        for k in range(n):
+            if ok[k] and run > neg:
+                best[j, k], arg[j, k] = run + worth[k], idx
+            if best[j - 1, k] > run:
+                run, idx = best[j - 1, k], k
+    if not n or np.max(best[m - 2]) == neg:
+        return naive_boundaries(demo, task)  # no feasible choice: the events alone
+    k = int(np.argmax(best[m - 2]))
+    out = [float(times[k])]
+    for j in range(m - 2, 0, -1):
+        k = int(arg[j, k])
+        out.append(float(times[k]))
+    return sorted(out)
+
+
+def naive_boundaries(demo: Demonstration, task: TaskStructure) -> list[float]:
+    """Primitives with hand actions end at their (last) gripper event; the others share evenly
+    the time between the neighbouring fixed ends (the demonstration's ends at the outside)."""
+    m = len(task.primitives)
+    fixed: dict[int, float] = {}
+    for j, t in _event_owners(task, demo):
+        fixed[j] = t
+    ends = [None] * m
+    ends[-1] = float(demo.t[-1])
+    for j, t in fixed.items():
+        if j < m - 1:
+            ends[j] = t
+    prev_j, prev_t = -1, float(demo.t[0])
+    for j in range(m):
+        if ends[j] is None:
+            continue
+        gap = j - prev_j
+        for k in range(prev_j + 1, j):
+            ends[k] = prev_t + (ends[j] - prev_t) * (k - prev_j) / gap
+        prev_j, prev_t = j, ends[j]
+    return [float(e) for e in ends[:-1]]
 
 
 # --------------------------------------------------------------------------- scoring
@@ -148,17 +325,40 @@ def _labels(ends: np.ndarray, times: np.ndarray) -> np.ndarray:
     return np.clip(np.searchsorted(ends, times, side="left"), 0, len(ends) - 1)
 
 
+def truth_zones(record: dict) -> list[tuple[float, float]]:
+    """The allowed zone of every inner boundary, from ``ground_truth.zones`` (``{"after": i,
+    "start", "end"}``, the zone of the boundary after primitive i); a boundary without a zone
+    has the zero-width zone at its ``end``."""
+    gt = record["ground_truth"]
+    prims = gt["primitives"]
+    zones = [(float(p["end"]), float(p["end"])) for p in prims[:-1]]
+    for z in gt.get("zones") or []:
+        i = int(z["after"])
+        if 0 <= i < len(zones):
+            a, b = float(z["start"]), float(z["end"])
+            zones[i] = (min(a, b, zones[i][0]), max(a, b, zones[i][1]))
+    return zones
+
+
 def score_partition(record: dict, demo: Demonstration, boundaries: list[float], claimed: bool) -> dict:
     """Accuracy, boundary errors and success of a partition given by its m − 1 inner boundaries."""
     truth = record["ground_truth"]["primitives"]
     m = len(truth)
-    true_ends = np.array([p["end"] for p in truth])
-    inner = sorted(boundaries)[: m - 1]
+    true_ends = np.array([float(p["end"]) for p in truth])
+    zones = truth_zones(record)
+    inner = sorted(float(b) for b in boundaries)[: m - 1]
     while len(inner) < m - 1:
         inner.append(float(demo.t[-1]))
     pred_ends = np.array(inner + [float(demo.t[-1])])
-    accuracy = float(np.mean(_labels(true_ends, demo.t) == _labels(pred_ends, demo.t)))
-    errors = [abs(a - b) for a, b in zip(pred_ends[:-1], true_ends[:-1])]
+    t = demo.t
+    true_l = _labels(true_ends, t)
+    pred_l = _labels(pred_ends, t)
+    right = true_l == pred_l
+    for i, (z0, z1) in enumerate(zones):
+        inside = (t >= z0) & (t <= z1)
+        right |= inside & ((pred_l == i) | (pred_l == i + 1))
+    accuracy = float(np.mean(right))
+    errors = [max(0.0, z0 - b, b - z1) for b, (z0, z1) in zip(pred_ends[:-1], zones)]
     hands_ok = True
     changes = np.flatnonzero(np.diff(demo.gripper) != 0) + 1
     for i in changes:
@@ -168,18 +368,108 @@ def score_partition(record: dict, demo: Demonstration, boundaries: list[float], 
     starts_t = np.concatenate([[demo.t[0]], true_ends[:-1]])
     starts_p = np.concatenate([[demo.t[0]], pred_ends[:-1]])
     overlap = np.minimum(true_ends, pred_ends) - np.maximum(starts_t, starts_p)
-    own_part = bool(np.all(overlap >= 0.5 * (true_ends - starts_t)))
+    own_part = bool(np.all(overlap >= 0.5 * (true_ends - starts_t) - 1e-9))
     return {"accuracy": accuracy, "errors": errors, "success": bool(claimed and hands_ok and own_part)}
 
 
-def _summary(rows: list[dict]) -> dict:
+def _summary(rows: list[dict], seconds: list[float]) -> dict:
     errors = [e for r in rows for e in r["errors"]]
     return {
         "success_rate": float(np.mean([r["success"] for r in rows])) if rows else 0.0,
         "accuracy": float(np.mean([r["accuracy"] for r in rows])) if rows else 0.0,
         "boundary_error_median_s": float(np.median(errors)) if errors else 0.0,
         "boundary_error_p90_s": float(np.percentile(errors, 90)) if errors else 0.0,
+        "learn_seconds_lay_out_table": float(np.median(seconds)) if seconds else 0.0,
+        "demonstrations": len(rows),
     }
+
+
+def run_methods(record: dict, task: TaskStructure, learner: Learner, params: LearningParameters) -> dict:
+    """Every method's scored partition of one record, and the seconds each took: {method: (row, s)}."""
+    demo = demonstration_from_dict(record)
+    m = len(task.primitives)
+    out = {}
+    result = learner.learn(demo, task)
+    out["teachbot"] = (score_partition(record, demo, [s.end for s in result.spans[:-1]], result.success),
+                       result.seconds)
+    t0 = time.perf_counter()
+    gaps = msv_rest_gaps(demo, params)
+    msv_b = sorted(g[1] for g in gaps[: m - 1])
+    out["msv_baseline"] = (score_partition(record, demo, msv_b, True), time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    msv_g = with_gripper(demo, task, [g[1] for g in gaps[: 2 * m]])
+    out["msv_gripper_baseline"] = (score_partition(record, demo, msv_g, True), time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    order = ruptures_change_points(demo, 2 * m)  # greedy: the first m − 1 are its answer for m − 1
+    rpt_b = sorted(order[: m - 1])
+    t1 = time.perf_counter()
+    out["ruptures_baseline"] = (score_partition(record, demo, rpt_b, True), t1 - t0)
+    out["ruptures_gripper_baseline"] = (score_partition(record, demo, with_gripper(demo, task, order), True),
+                                        time.perf_counter() - t1)
+    t0 = time.perf_counter()
+    out["naive_baseline"] = (score_partition(record, demo, naive_boundaries(demo, task), True),
+                             time.perf_counter() - t0)
+    return out
+
+
+def _measure_source(name: str, items, learner: Learner, params: LearningParameters) -> dict:
+    """Run every method on (label, task, record-maker) items; per-method summaries and per-task rows."""
+    rows = {k: [] for k in METHODS}
+    seconds = {k: [] for k in METHODS}
+    per_task: dict[str, list[dict]] = {}
+    covered: dict[str, dict] = {}
+    for label, task, make, info in items:
+        record = make()
+        got = run_methods(record, task, learner, params)
+        for k, (row, secs) in got.items():
+            rows[k].append(row)
+            if label == "lay_out_table":
+                seconds[k].append(secs)
+        per_task.setdefault(label, []).append(got["teachbot"][0])
+        entry = covered.setdefault(label, {"primitives": len(task.primitives), "demonstrations": []})
+        entry["demonstrations"].append(info)
+        row = got["teachbot"][0]
+        _log(f"{name} {label} {info}: teachbot {'ok' if row['success'] else 'FAIL'} accuracy {row['accuracy']:.3f} "
+             f"({got['teachbot'][1]:.2f} s); naive {got['naive_baseline'][0]['accuracy']:.3f}")
+    out = {k: _summary(rows[k], seconds[k]) for k in METHODS}
+    out["teachbot"]["per_task"] = {label: _summary(r, []) for label, r in per_task.items()}
+    return {"methods": out, "covered": covered}
+
+
+def generated_items(per_set: int, seed0: int = 1000):
+    from teachbot.bench.synthetic_demo import generate
+    from teachbot.hardware.scene import load_scene
+
+    items = []
+    for d_index, (label, task, scenes, count) in enumerate(datasets(per_set)):
+        for k in range(count):
+            seed = seed0 + 1000 * d_index + k
+            scene_name = scenes[k % len(scenes)]
+            cue_rate = CUE_RATES[k % len(CUE_RATES)]
+
+            def make(task=task, scene_name=scene_name, seed=seed, cue_rate=cue_rate):
+                return generate(task, load_scene(scene_name), seed, cue_rate=cue_rate, human_quirks=True)
+
+            items.append((label, task, make, {"scene": scene_name, "seed": seed, "cue_rate": cue_rate}))
+    return items
+
+
+def teleoperated_items(quick: bool):
+    """The independent source's items, or None when ``teachbot.bench.teleoperated_demo`` is absent."""
+    try:
+        from teachbot.bench.teleoperated_demo import record_teleoperated, teleoperated_corpus
+    except ImportError as exc:
+        _log(f"teleoperated source not available ({exc}); reporting it as unavailable")
+        return None
+    items = []
+    for label, structure, scene_name, seed in teleoperated_corpus(quick):
+        task = task_from_dict(structure, _NAMES, f"teleoperated corpus '{label}'")
+
+        def make(structure=structure, scene_name=scene_name, seed=seed):
+            return record_teleoperated(structure, scene_name, seed)
+
+        items.append((label, task, make, {"scene": scene_name, "seed": seed}))
+    return items
 
 
 def optimizer_timing(sizes=(7, 10, 20, 50), episodes_per_primitive: int = 4, seed: int = 0) -> list[dict]:
@@ -213,86 +503,73 @@ def optimizer_timing(sizes=(7, 10, 20, 50), episodes_per_primitive: int = 4, see
     return out
 
 
-def measure(args=None, per_set: int = 12, seed0: int = 1000) -> dict:
-    """Run the benchmark; progress goes to stderr."""
-    from teachbot.bench.synthetic_demo import generate
-    from teachbot.hardware.scene import load_scene
-
+def measure(args=None, per_set: int = 8, seed0: int = 1000) -> dict:
+    """Run the benchmark; progress goes to stderr. ``args.quick``: one demonstration per structure."""
+    quick = bool(getattr(args, "quick", False))
+    if quick:
+        per_set = 1
     params = LearningParameters()
     learner = Learner(params, generalize=True)
-    rows = {"teachbot": [], "msv_baseline": [], "ruptures_baseline": []}
-    per_task: dict[str, dict] = {}
-    lay_out_seconds = []
-    baseline_seconds: dict[str, list[float]] = {"msv_baseline": [], "ruptures_baseline": []}
-    warm = False
-    for d_index, (label, task, scenes) in enumerate(datasets(per_set)):
-        task_rows = []
-        for k in range(per_set):
-            seed = seed0 + 1000 * d_index + k
-            scene = load_scene(scenes[k % len(scenes)])
-            cue_rate = CUE_RATES[k % len(CUE_RATES)]
-            record = generate(task, scene, seed, cue_rate=cue_rate)
-            demo = demonstration_from_dict(record)
-            if not warm:
-                learner.learn(demo, task)  # first call pays for imports
-                warm = True
-            result = learner.learn(demo, task)
-            bounds = [s.end for s in result.spans[:-1]]
-            row = score_partition(record, demo, bounds, result.success)
-            rows["teachbot"].append(row)
-            task_rows.append(row)
-            if label == "lay_out_table":
-                lay_out_seconds.append(result.seconds)
-            m = len(task.primitives)
-            t0 = time.perf_counter()
-            msv_b = msv_threshold_boundaries(demo, m, params)
-            t1 = time.perf_counter()
-            rpt_b = ruptures_boundaries(demo, m)
-            t2 = time.perf_counter()
-            if label == "lay_out_table":
-                baseline_seconds["msv_baseline"].append(t1 - t0)
-                baseline_seconds["ruptures_baseline"].append(t2 - t1)
-            rows["msv_baseline"].append(score_partition(record, demo, msv_b, True))
-            rows["ruptures_baseline"].append(score_partition(record, demo, rpt_b, True))
-            _log(f"{label} {k + 1}/{per_set}: teachbot {'ok' if row['success'] else 'FAIL'} "
-                 f"accuracy {row['accuracy']:.3f}, {result.seconds:.2f} s (cues {cue_rate:.2f}, "
-                 f"{record['rate_hz']:g} Hz)")
-        per_task[label] = _summary(task_rows)
-    out = {name: _summary(r) for name, r in rows.items()}
-    lay = float(np.median(lay_out_seconds)) if lay_out_seconds else 0.0
-    out["teachbot"]["learn_seconds_lay_out_table"] = lay
-    for name, secs in baseline_seconds.items():
-        out[name]["learn_seconds_lay_out_table"] = float(np.median(secs)) if secs else 0.0
-    out["teachbot"]["per_task"] = per_task
-    out["demonstrations"] = len(rows["teachbot"])
-    _log("timing the optimizers …")
-    out["optimizer_timing"] = optimizer_timing()
+    gen_items = generated_items(per_set, seed0)
+    # the first call pays for imports
+    warm = gen_items[0]
+    from teachbot.learning.demonstration import demonstration_from_dict as _d
+
+    learner.learn(_d(warm[2]()), warm[1])
+    generated = _measure_source("generated", gen_items, learner, params)
+    tele_items = teleoperated_items(quick)
+    teleoperated = _measure_source("teleoperated", tele_items, learner, params) if tele_items else None
+    out: dict = {}
+    for k in METHODS:
+        g = generated["methods"][k]
+        block = {key: g[key] for key in SUMMARY_KEYS}
+        block["generated"] = dict(g)
+        block["teleoperated"] = dict(teleoperated["methods"][k]) if teleoperated else {"available": False}
+        out[k] = block
+    out["teachbot"]["per_task"] = generated["methods"]["teachbot"]["per_task"]
+    out["demonstrations"] = len(gen_items)
+    out["sources"] = {"generated": {"demonstrations": len(gen_items), "structures": generated["covered"]},
+                      "teleoperated": ({"demonstrations": len(tele_items), "structures": teleoperated["covered"]}
+                                       if teleoperated else {"available": False})}
+    out["unparsed_names"] = sorted(_NAMES.unparsed)
+    if not quick:
+        _log("timing the optimizers …")
+        out["optimizer_timing"] = optimizer_timing()
+    else:
+        out["optimizer_timing"] = optimizer_timing(sizes=(7,))
     out["reference"] = REFERENCE
     out["targets"] = TARGETS
     return out
 
 
 def report(result: dict) -> str:
+    lines = []
+    for source in ("generated", "teleoperated"):
+        info = result.get("sources", {}).get(source, {})
+        if info.get("available") is False:
+            lines.append(f"{source}: not available (teachbot.bench.teleoperated_demo is not installed)")
+            lines.append("")
+            continue
+        lines.append(f"{source}: {info.get('demonstrations', '?')} demonstrations")
+        lines.append(f"{'method':28s} {'success':>8s} {'accuracy':>9s} {'median err':>11s} {'p90 err':>9s} "
+                     f"{'time LoT':>9s}")
+        for name in METHODS:
+            r = result[name][source]
+            lines.append(f"{name:28s} {r['success_rate']:8.1%} {r['accuracy']:9.1%} "
+                         f"{r['boundary_error_median_s']:10.2f}s {r['boundary_error_p90_s']:8.2f}s "
+                         f"{r['learn_seconds_lay_out_table']:8.3f}s")
+        lines.append("")
     t = result["teachbot"]
-    lines = [f"Segmentation and assignment on {result.get('demonstrations', '?')} synthetic demonstrations",
-             "(Lay out Table, Pour Liquid, 10 and 20 primitives; vocal-cue rates 0–1)", ""]
-    head = f"{'method':20s} {'success':>8s} {'accuracy':>9s} {'median err':>11s} {'p90 err':>9s} {'time LoT':>9s}"
-    lines.append(head)
-    for name in ("teachbot", "msv_baseline", "ruptures_baseline"):
-        r = result[name]
-        lines.append(f"{name:20s} {r['success_rate']:8.1%} {r['accuracy']:9.1%} "
-                     f"{r['boundary_error_median_s']:10.2f}s {r['boundary_error_p90_s']:8.2f}s "
-                     f"{r['learn_seconds_lay_out_table']:8.3f}s")
-    lines.append("")
-    lines.append(f"success rate {t['success_rate']:.1%} (target ≥ 95 %; reference: {REFERENCE['success']}); "
-                 "success = claimed, hand actions in their subtasks, each subtask ≥ half its true span")
-    lines.append(f"accuracy {t['accuracy']:.1%} (target ≥ 95 %)")
-    lines.append(f"median boundary error {t['boundary_error_median_s']:.2f} s (target ≤ 0.3 s)")
-    lines.append(f"learning time, Lay out Table {t['learn_seconds_lay_out_table']:.2f} s "
-                 f"(target ≤ 0.5 s; reference: {REFERENCE['learning']})")
+    lines.append(f"targets: success ≥ 98 %, accuracy ≥ 95 %, median boundary error ≤ 0.3 s, p90 ≤ 1.0 s, "
+                 f"learning ≤ 0.5 s for Lay out Table (reference: {REFERENCE['learning']}; "
+                 f"{REFERENCE['success']})")
+    lines.append("success = claimed, hand actions in their subtasks, each subtask ≥ half its true span; a sample "
+                 "in a transition zone may go to either neighbour; boundary error = distance to the zone")
     for label, r in t.get("per_task", {}).items():
-        lines.append(f"  {label:14s} success {r['success_rate']:.0%}, accuracy {r['accuracy']:.1%}, "
-                     f"median error {r['boundary_error_median_s']:.2f} s")
+        lines.append(f"  {label:30s} success {r['success_rate']:.0%}, accuracy {r['accuracy']:.1%}, "
+                     f"median error {r['boundary_error_median_s']:.2f} s, p90 {r['boundary_error_p90_s']:.2f} s")
+    if result.get("unparsed_names"):
+        lines.append("names the grammar refused (learned without slots): " + ", ".join(result["unparsed_names"]))
     lines.append("")
     lines.append("optimizer timing (same J; coarse-to-fine = Table 3-1, dynamic program = exact):")
     for row in result.get("optimizer_timing", []):
