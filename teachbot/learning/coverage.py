@@ -181,6 +181,26 @@ def known(coverage: Sequence[Coverage]) -> bool:
     return any(c.kind != VerbKind.UNKNOWN for c in coverage)
 
 
+#: the order of the phases in a pick-and-place (a transport to a pour comes before the pour)
+PHASE_ORDER = {Phase.REACH: 0, Phase.FINE_GRASP: 1, Phase.LIFT: 2, (Phase.TRANSPORT, "pour"): 3, Phase.POUR: 4,
+               (Phase.TRANSPORT, "place"): 5, Phase.DESCENT: 6, Phase.FINE_PLACE: 7}
+
+
+def _heir(key, members: Sequence[int], coverage: Sequence[Coverage]) -> int | None:
+    """Who takes a phase no primitive of its pick-and-place claims: the primitive whose verb is
+    unknown, else the first one that claims a later phase (the contract's "before that … no
+    earlier primitive covered"), else the last one that claims an earlier phase."""
+    unknown = [j for j in members if coverage[j].kind == VerbKind.UNKNOWN]
+    if unknown:
+        return unknown[0] if len(unknown) == 1 else None
+    order = PHASE_ORDER.get(key, 0)
+    later = [j for j in members if any(PHASE_ORDER.get(c, -1) > order for c in coverage[j].claims)]
+    if later:
+        return later[0]
+    earlier = [j for j in members if any(PHASE_ORDER.get(c, 99) < order for c in coverage[j].claims)]
+    return earlier[-1] if earlier else None
+
+
 def _segment_key(seg) -> object:
     return (Phase.TRANSPORT, seg.leg or "place") if seg.phase == Phase.TRANSPORT else seg.phase
 
@@ -217,13 +237,12 @@ def compatibility(timeline: PhaseTimeline, coverage: Sequence[Coverage]) -> np.n
         cycle = min(seg.cycle, last_cycle)
         members = [j for j in range(m) if cycles[j] == cycle]
         claimed = [j for j in members if key in coverage[j].claims]
+        heir = None if claimed else _heir(key, members, coverage)
         for j in members:
-            if coverage[j].kind == VerbKind.UNKNOWN:
-                per_seg[k, j] = NEUTRAL
-            elif claimed:
-                per_seg[k, j] = 1.0 if j in claimed else LOW
+            if claimed:
+                per_seg[k, j] = 1.0 if j in claimed else NEUTRAL if coverage[j].kind == VerbKind.UNKNOWN else LOW
             else:
-                per_seg[k, j] = NEUTRAL
+                per_seg[k, j] = 1.0 if j == heir else NEUTRAL
     labels = timeline.labels()
     comp = per_seg[labels]
     for c in timeline.changes:

@@ -93,7 +93,19 @@ class PhaseModel:
         return float((self.cumulative[b, j] - self.cumulative[a, j]) / (b - a))
 
     def applies_to(self, j: int) -> bool:
-        return self.coverage[j].kind != VerbKind.UNKNOWN
+        """Whether P(S_j | E) comes from the phases: for every primitive once the contract applies
+        (a primitive whose verb is unknown fits the phases its neighbours leave, ``coverage``)."""
+        return True
+
+    def validate(self, episodes: list[Episode], events: list[KeyEvent]) -> None:
+        """An episode from one phase change (or hand action, or end) to the next is a whole
+        phase: valid (P(E) = 1, eq. 3-6), however short or still — a pour hardly moves the
+        hand, a fine adjustment hardly goes anywhere."""
+        last = self.timeline.n - 1
+        marks = set(self.points) | {e.index for e in events} | {0, last}
+        for e in episodes:
+            if e.start in marks and e.end in marks:
+                e.p_valid = 1.0
 
 
 def phase_model(votes: Votes, task: TaskStructure, params: LearningParameters) -> PhaseModel | None:
@@ -362,6 +374,8 @@ class Learner:
             episodes = build_episodes(votes, elim.points, events)
             for e, pv in zip(episodes, episode_validity(episodes, votes.mean_speed, p.eta)):
                 e.p_valid = float(pv)
+            if phases is not None:
+                phases.validate(episodes, events)
             problem = build_problem(votes, episodes, engagements, task, p, self.motion_table, expectations, phases)
             ends = list(stepwise_ends)
             if step_results and self.optimizer != "dp":

@@ -44,6 +44,10 @@ class PhaseParameters:
     rest_floor_factor: float = 1.5
     rest_fraction: float = 0.2
     rest_s: float = 0.15
+    #: a movement has stopped where its speed falls below this fraction of its peak (or to rest)
+    stop_fraction: float = 0.05
+    #: a creep toward the point where the hand acts gets this much closer (m) to count as moving
+    creep_min_m: float = 0.004
     #: a fine movement begins within this distance (m) of where the hand acts
     fine_reach_m: float = 0.16
     #: a movement lifts when it rises by at least this share of its path

@@ -205,6 +205,62 @@ def zone_between(speed: np.ndarray, a: Movement | None, b: Movement | None, lo: 
     return (z0 + i0, z0 + i1)
 
 
+def transition(speed: np.ndarray, a: Movement | None, b: Movement | None, lo: int, hi: int,
+               floor: float, rate: float, params: PhaseParameters) -> tuple[int, int]:
+    """The transition zone from movement ``a`` to the next movement ``b`` (None: the stretch's
+    ends lo/hi): from where ``a`` has come to a stop to where the hand leaves the rest that
+    follows. When the hand pauses, that is the pause; when it creeps on slowly at once (a
+    fine adjustment straight after a gross movement), it is the instant ``a`` stopped."""
+    start = lo
+    if a is not None:
+        stop = max(params.rest_floor_factor * floor, params.stop_fraction * a.peak)
+        after = np.flatnonzero(speed[a.top:hi + 1] <= stop)
+        start = a.top + int(after[0]) if len(after) else a.last
+    end = b.top if b is not None else hi
+    if end <= start:
+        return (min(start, end), min(start, end)) if b is not None else (start, start)
+    level = params.rest_floor_factor * floor
+    need = max(1, int(round(params.rest_s * rate)))
+    moving = speed[start:end + 1] > level
+    k = 0
+    run = 0
+    leave = end
+    for k, m in enumerate(moving):
+        run = run + 1 if m else 0
+        if run >= need:
+            leave = start + k - need + 1
+            break
+    return (start, max(start, leave))
+
+
+def progress_knee(t: np.ndarray, distance: np.ndarray, lo: int, hi: int, min_drop: float) -> int | None:
+    """Where the hand starts to close in on a point within lo..hi: the knee of a hinge fit
+    d(t) ≈ c − s · max(0, t − t_k) (s > 0) to the distance d, or None when the distance does
+    not fall by ``min_drop`` after the best knee (the hand rests). A slow creep toward the
+    object is told from a rest by its steady progress, not by its speed (both can be at the
+    level of the tracking noise)."""
+    if hi - lo < 4:
+        return None
+    tt = t[lo:hi + 1] - t[lo]
+    d = distance[lo:hi + 1]
+    knots = tt[:-2]
+    h = np.maximum(0.0, tt[None, :] - knots[:, None])  # (k, n) hinge basis per knee
+    n = len(tt)
+    sh, shh = h.sum(axis=1), (h * h).sum(axis=1)
+    sd, shd = d.sum(), (h * d[None, :]).sum(axis=1)
+    det = n * shh - sh * sh
+    ok = det > 1e-12
+    slope = np.where(ok, (n * shd - sh * sd) / np.where(ok, det, 1.0), 0.0)
+    icpt = (sd - slope * sh) / n
+    resid = ((d[None, :] - icpt[:, None] - slope[:, None] * h) ** 2).sum(axis=1)
+    resid = np.where(ok & (slope < 0), resid, np.inf)
+    if not np.isfinite(resid).any():
+        return None
+    k = int(np.argmin(resid))
+    drop = -slope[k] * (tt[-1] - knots[k])
+    return lo + k if drop >= min_drop else None
+
+
 def middle(zone: tuple[int, int]) -> int:
     return (zone[0] + zone[1]) // 2
 
@@ -307,6 +363,28 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
     while i > 0 and fine(moves[last[i - 1]]):
         i -= 1
     return last[i] if 0 < i < len(last) else len(moves)
+
+
+def _fine_start(t, pos, speed, gross: Movement, fine: Movement | None, lo: int, event: int, floor: float,
+                rate: float, params: PhaseParameters) -> tuple[int, int]:
+    """The zone where the fine adjustment before the hand action at ``event`` begins: from where
+    the last gross movement stopped to where the hand starts to close in on the point where it
+    acts (``progress_knee``), or to the first fine movement (or the hand action) when it rests."""
+    zone = transition(speed, gross, fine, lo, event, floor, rate, params)
+    end = onset(speed, fine) if fine is not None else event
+    if end > zone[0]:
+        d = np.linalg.norm(pos - pos[event], axis=1)
+        knee = progress_knee(t, d, zone[0], end, params.creep_min_m)
+        if knee is not None:
+            return (zone[0], max(zone[0], knee))
+    return zone
+
+
+def _fine_at(zone: tuple[int, int], fine: Movement | None) -> int:
+    """The change's instant in its zone: the middle of a pause before a fine movement; the start
+    of a rest that lasts until the hand acts (no fine movement of its own: the teacher stopped,
+    then acted)."""
+    return middle(zone) if fine is not None else zone[0]
 
 
 @dataclass
@@ -420,12 +498,11 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
         split = _fine_split(moves, pos, pos[g], speed, floor, rate, p)
         gross = moves[split - 1] if split > 0 else None
         fine = moves[split] if split < len(moves) else None
-        if fine is None:
-            # no fine adjustment of its own: the fine grasp is the rest before the close
-            zone = zone_between(speed, gross, None, lo, g, floor, p) if gross is not None else (g, g)
-            b.change(Phase.FINE_GRASP, zone)
+        if gross is None:
+            b.change(Phase.FINE_GRASP, (b.since, b.since), at=b.since)
         else:
-            b.change(Phase.FINE_GRASP, zone_between(speed, gross, fine, lo, g, floor, p))
+            zone = _fine_start(t, pos, speed, gross, fine, lo, g, floor, rate, p)
+            b.change(Phase.FINE_GRASP, zone, at=_fine_at(zone, fine))
         if r is None:
             break
         # --- holding: lift, transport legs, pours, descent, fine place
@@ -489,11 +566,11 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
         split = _fine_split(rest, pos, pos[r], speed, floor, rate, p)
         gross = rest[split - 1] if split > 0 else None
         fine = rest[split] if split < len(rest) else None
-        if fine is None:
-            place_zone = zone_between(speed, gross, None, legs_end, r, floor, p) if gross is not None else (r, r)
+        if gross is None:
+            place_zone = (b.since, b.since)
         else:
-            place_zone = zone_between(speed, gross, fine, legs_end, r, floor, p)
-        place_at = middle(place_zone)
+            place_zone = _fine_start(t, pos, speed, gross, fine, legs_end, r, floor, rate, p)
+        place_at = _fine_at(place_zone, fine)
         # descent: the gross movements before the fine place that go mostly down; else the last
         # part of the last one that falls more than it moves sideways
         fine_at = max(place_at, b.since)
