@@ -432,7 +432,8 @@ def _measure_source(name: str, items, learner: Learner, params: LearningParamete
         _log(f"{name} {label} {info}: teachbot {'ok' if row['success'] else 'FAIL'} accuracy {row['accuracy']:.3f} "
              f"({got['teachbot'][1]:.2f} s); naive {got['naive_baseline'][0]['accuracy']:.3f}")
     out = {k: _summary(rows[k], seconds[k]) for k in METHODS}
-    out["teachbot"]["per_task"] = {label: _summary(r, []) for label, r in per_task.items()}
+    out["teachbot"]["per_task"] = {label: {k: v for k, v in _summary(r, []).items()
+                                           if k != "learn_seconds_lay_out_table"} for label, r in per_task.items()}
     return {"methods": out, "covered": covered}
 
 

@@ -39,6 +39,9 @@ class PhaseParameters:
     zone_fraction: float = 0.2
     #: a fine movement peaks below this fraction of the fastest movement of its stretch …
     fine_fraction: float = 0.5
+    #: … and below this many times the last movement before the hand acts (the teacher's own
+    #: fine speed), so a quick correction after an undershoot stays with its reach
+    fine_speed_factor: float = 2.0
     #: a rest between two movements: the speed stays below max(factor · floor, fraction · lower
     #: peak) for at least ``rest_s``; movements without a rest between them form one burst
     rest_floor_factor: float = 1.5

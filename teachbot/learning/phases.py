@@ -334,12 +334,28 @@ def longest_run(mask: np.ndarray) -> int:
     return int(np.max(np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)))
 
 
+def fine_speed(speed: np.ndarray, positions: np.ndarray, events: list[int], floor: float,
+               params: PhaseParameters) -> float:
+    """This teacher's fine-adjustment speed: the median peak of the last movement before each
+    hand action (when it begins near where the hand acts), m/s; 0 when there is none."""
+    peaks = []
+    prev = 0
+    for e in sorted(events):
+        moves = movements(speed, prev, e, floor, params)
+        if moves and np.linalg.norm(positions[moves[-1].first] - positions[e]) <= params.fine_reach_m:
+            peaks.append(moves[-1].peak)
+        prev = e
+    return float(np.median(peaks)) if peaks else 0.0
+
+
 def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray, speed: np.ndarray,
-                floor: float, rate: float, params: PhaseParameters) -> int:
+                floor: float, rate: float, params: PhaseParameters, teacher_fine: float = 0.0) -> int:
     """Index into ``moves`` of the first fine movement (len(moves) when none is fine).
 
     The fine adjustment is the last run of bursts of motion before the hand acts that are
-    slow — each peaks below ``fine_fraction`` of the fastest movement of the stretch — and
+    slow — each peaks below ``fine_fraction`` of the fastest movement of the stretch and below
+    ``fine_speed_factor`` times the fine speed: the peak of the last movement before this hand
+    action, or the teacher's usual one (``fine_speed``) when that is higher — and
     begin within ``fine_reach_m`` of ``where`` (the position where the hand acts). A slow
     corrective sub-movement that joins a fast one without a rest stays with it (a reach, a
     transport). When no burst of its own is slow, the slow movements that end the last
@@ -348,10 +364,14 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
     if not moves:
         return 0
     top = max(m.peak for m in moves)
+    last = moves[-1]
+    own = last.peak if np.linalg.norm(positions[last.first] - where) <= params.fine_reach_m else 0.0
+    v_fine = max(own, teacher_fine) or np.inf
     groups = bursts(speed, moves, floor, rate, params)
 
     def fine(m: Movement) -> bool:
-        return m.peak <= params.fine_fraction * top and np.linalg.norm(positions[m.first] - where) <= params.fine_reach_m
+        return (m.peak <= min(params.fine_fraction * top, params.fine_speed_factor * v_fine)
+                and np.linalg.norm(positions[m.first] - where) <= params.fine_reach_m)
 
     k = len(groups)
     while k > 0 and all(fine(moves[i]) for i in groups[k - 1]):
@@ -471,6 +491,7 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
     floor = rest_floor(speed, p)
     b = _Builder(n)
     pours: list[tuple[int, int]] = []
+    v_fine = fine_speed(speed, pos, list(hands.grasps) + list(hands.releases), floor, p)
     start_moves = movements(speed, 0, hands.grasps[0], floor, p)
     first_motion = onset(speed, start_moves[0]) if start_moves else 0
     releases = list(hands.releases)
@@ -495,7 +516,7 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
                 b.change(Phase.REACH, (b.since, b.since), at=b.since, cycle=k)
         elif prev_release is not None:
             b.change(Phase.REACH, (b.since, b.since), at=b.since, cycle=k)
-        split = _fine_split(moves, pos, pos[g], speed, floor, rate, p)
+        split = _fine_split(moves, pos, pos[g], speed, floor, rate, p, v_fine)
         gross = moves[split - 1] if split > 0 else None
         fine = moves[split] if split < len(moves) else None
         if gross is None:
@@ -563,7 +584,7 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
             legs_end = b.since
             rest = after
         rest = [m for m in rest if m.top > legs_end]
-        split = _fine_split(rest, pos, pos[r], speed, floor, rate, p)
+        split = _fine_split(rest, pos, pos[r], speed, floor, rate, p, v_fine)
         gross = rest[split - 1] if split > 0 else None
         fine = rest[split] if split < len(rest) else None
         if gross is None:
