@@ -37,8 +37,8 @@ def cue_support(cues: Sequence[float], zones: Sequence[tuple[float, float]], tim
 
     ``zones[k]`` = (zone start, motion onset) of candidate boundary k, in seconds (equal
     for an instant). Each cue supports the fitting candidate nearest before it: the one
-    with the latest zone start not after the cue (plus ``lead_s``), else the earliest
-    fitting one. Cues before ``first_onset`` (the first movement) support nothing.
+    with the latest zone start not after the cue, else (a cue said just before the motion
+    begins) the earliest fitting one. Cues before ``first_onset`` (the first movement) support nothing.
     """
     out = np.zeros(len(zones))
     if not len(zones):
@@ -50,7 +50,7 @@ def cue_support(cues: Sequence[float], zones: Sequence[tuple[float, float]], tim
         ok = [k for k, (z0, on) in enumerate(zones) if fits(c, z0, on, timing)]
         if not ok:
             continue
-        before = [k for k in ok if starts[k] <= c + timing.lead_s]
+        before = [k for k in ok if starts[k] <= c]
         k = max(before, key=lambda i: starts[i]) if before else min(ok, key=lambda i: starts[i])
         out[k] = max(out[k], timing.weight)
     return out

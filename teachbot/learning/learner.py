@@ -410,7 +410,7 @@ class Learner:
         spans = _spans(task, final.episodes, final.result.assignment, demo)
         objects = infer_object_names(demo, engagements, final.episodes, list(final.result.assignment),
                                      task.primitives)
-        failure = object_problem(demo, task.primitives, objects) if check_objects else None
+        failure = object_problem(demo, task.primitives, objects) if check_objects and success else None
         if failure is not None:
             success = False
         skills = []

@@ -1,0 +1,212 @@
+"""The contract "What a primitive covers", on small hand-made recordings (one per verb kind).
+
+Each recording is scripted move by move (``learning_recordings``), so the instants where
+its phases change are known without the code under test; each test checks that the
+learner puts a boundary inside the right transition zone — the pause between the two
+phases — and not at the tempting wrong place the issue names.
+"""
+
+import numpy as np
+import pytest
+
+from learning_recordings import (Script, grasp_point, lift, reach_with_correction, release_point, retreat,
+                                 table_scene, transport_and_descend)
+from teachbot.learning.coverage import VerbKind, task_coverage, verb_kind
+from teachbot.learning.learner import Learner
+from teachbot.learning.phases import Phase
+from teachbot.learning.task import PrimitiveSubtask, Slots, task_from_primitives
+
+APPROACH = ("approach knife", Slots("approach", None, None, "knife"), ())
+GRASP = ("grasp knife", Slots("grasp", None, None, "knife"), ("close",))
+PICK_UP = ("pick up knife", Slots("pick up", None, None, "knife"), ("close",))
+MOVE_UP = ("move up knife", Slots("move", "up", None, "knife"), ())
+MOVE_DOWN = ("move knife down to placemat", Slots("move", "down to", None, "knife", None, "placemat"), ())
+CARRY = ("carry knife to placemat", Slots("carry", "to", None, "knife", None, "placemat"), ())
+PLACE = ("place knife onto placemat", Slots("place", "onto", None, "knife", None, "placemat"), ("open",))
+
+
+def lay_out_knife() -> Script:
+    """Reach (with a quick correction), pause, fine grasp, close, lift, transport with a pause
+    half-way, descent, pause, fine place, open, retreat."""
+    s = table_scene(Script())
+    reach_with_correction(s)
+    s.close()
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    return s
+
+
+@pytest.fixture(scope="module")
+def knife():
+    return lay_out_knife()
+
+
+def learn(script: Script, *prims):
+    result = Learner(generalize=False).learn(script.demo(), task_from_primitives("task", list(prims)))
+    assert result.success
+    assert result.phases is not None  # the contract applied
+    return result
+
+
+def ends(result) -> dict[str, float]:
+    return {s.primitive: s.end for s in result.spans}
+
+
+def test_approach_ends_where_the_slow_fine_adjustment_begins_not_after_the_fast_reach(knife):
+    """The reach stops 3 cm short and is corrected at once; the fine adjustment starts after a
+    pause. The boundary belongs in that pause, not between the reach and its correction."""
+    result = learn(knife, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = knife.marks
+    assert m["reach_end"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
+
+
+def test_grasp_ends_with_its_close_and_move_up_is_the_lift(knife):
+    result = learn(knife, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = knife.marks
+    assert m["close"] <= ends(result)["grasp knife"] <= m["lift_start"]
+    assert m["lift_end"] - 0.15 <= ends(result)["move up knife"] <= m["transport_start"] + 0.15
+
+
+def test_move_down_to_ends_where_the_fine_placing_begins_not_at_the_pause_half_way(knife):
+    result = learn(knife, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = knife.marks
+    end = ends(result)["move knife down to placemat"]
+    assert m["descent_end"] - 0.15 <= end <= m["place_start"] + 0.15
+    assert abs(end - m["transport_pause"]) > 2.0
+
+
+def test_pick_up_includes_lifting_the_object_clear(knife):
+    """"pick up knife" is not cut at the close: it ends after the lift."""
+    result = learn(knife, PICK_UP, PLACE)
+    m = knife.marks
+    assert m["lift_end"] - 0.15 <= ends(result)["pick up knife"] <= m["transport_start"] + 0.15
+
+
+def test_carry_to_before_a_release_covers_the_descent(knife):
+    result = learn(knife, PICK_UP, CARRY, PLACE)
+    m = knife.marks
+    assert m["descent_end"] - 0.15 <= ends(result)["carry knife to placemat"] <= m["place_start"] + 0.15
+
+
+def test_place_alone_takes_transport_and_descent_no_one_else_covered(knife):
+    """After "grasp knife" only "place knife onto placemat": it covers lift (nobody claims it),
+    transport, descent and the fine place; the grasp ends with its close."""
+    result = learn(knife, APPROACH, GRASP, PLACE)
+    m = knife.marks
+    assert m["close"] <= ends(result)["grasp knife"] <= m["lift_start"]
+
+
+def test_move_to_the_cup_covers_the_pour_and_place_takes_the_way_back():
+    s = Script()
+    s.add_object("table", "platform", 0.58, 0.0, 0.0)
+    s.add_object("bottle", "bottle", 0.60, 0.20, 0.0)
+    s.add_object("cup", "cup", 0.60, -0.20, 0.0)
+    g = np.array([0.60, 0.20, 0.12])
+    s.hold(1.0).move(g + [0, 0, 0.10], 3.0).hold(1.0).move(g, 3.0).hold(0.5).close()
+    s.hold(0.8).move(g + [0, 0, 0.12], 2.0).mark("lift_end").hold(0.8)
+    s.move([0.60, -0.12, 0.30], 4.0).mark("at_cup").hold(0.6)
+    s.say("start to pour to right", kind="command").hold(0.4).turn(100, 3.0).hold(2.0).turn(-100, 3.0)
+    s.mark("turned_back").hold(1.2).mark("leave_cup")
+    s.move(g + [0, 0, 0.12], 4.0).hold(0.8).move(g + [0, 0, 0.02], 2.0).hold(1.0).move(g, 2.5).hold(0.4).open()
+    s.hold(0.8).by(dz=0.1, seconds=2.0).hold(1.0)
+    prims = [("pick up bottle", Slots("pick up", None, None, "bottle"), ("close",)),
+             ("move this bottle to cup", Slots("move", "to", "this", "bottle", None, "cup"), ()),
+             ("place this bottle onto table", Slots("place", "onto", "this", "bottle", None, "table"), ("open",))]
+    result = learn(s, *prims)
+    m = s.marks
+    assert m["lift_end"] - 0.15 <= ends(result)["pick up bottle"] <= m["at_cup"]
+    assert m["turned_back"] - 0.15 <= ends(result)["move this bottle to cup"] <= m["leave_cup"] + 0.15
+    assert [p.phase for p in result.phases.timeline.segments].count(Phase.POUR) == 1
+
+
+def test_a_re_grasp_is_one_grasp(knife):
+    """Close, open, close again at the knife: one hand action, and the grasp holds all three."""
+    s = table_scene(Script())
+    reach_with_correction(s)
+    s.close().hold(0.6).open().hold(0.4).by(dy=0.004, seconds=0.8).hold(0.3).mark("regrasp").close()
+    lift(s)
+    transport_and_descend(s, pause_half_way=False)
+    s.open()
+    retreat(s)
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    assert [k.skill for k in result.skills] == ["close hand", "open hand"]
+    assert s.marks["regrasp"] <= ends(result)["grasp knife"] <= s.marks["lift_start"]
+
+
+def test_the_retreat_after_a_release_goes_to_either_neighbour():
+    s = lay_out_knife()
+    reach = np.array(grasp_point()) + [0.05, 0.0, 0.15]
+    s.hold(0.5).mark("next_reach").move(reach, 3.0).hold(1.0)
+    prims = [PICK_UP, PLACE, ("approach knife", Slots("approach", None, None, "knife"), ())]
+    result = learn(s, *prims)
+    end = ends(result)["place knife onto placemat"]
+    assert s.marks["open"] <= end <= s.marks["next_reach"] + 0.15
+
+
+def test_unknown_verbs_fall_back_on_gripper_events():
+    """'wiggle' is in no row of the table: the primitive with the close still holds its close."""
+    s = lay_out_knife()
+    prims = [("wiggle knife", Slots("wiggle", None, None, "knife"), ("close",)), PLACE]
+    result = Learner(generalize=False).learn(s.demo(), task_from_primitives("task", prims))
+    assert result.success
+    assert s.marks["close"] <= ends(result)["wiggle knife"] <= s.marks["open"]
+
+
+@pytest.mark.parametrize("slots, hands, holding, kind", [
+    (Slots("approach", None, None, "fork"), (), False, VerbKind.APPROACH),
+    (Slots("move", "to", None, "knife"), (), False, VerbKind.APPROACH),
+    (Slots("grab", None, None, "fork"), ("close",), False, VerbKind.GRASP),
+    (Slots("take", None, None, "knife"), ("close",), False, VerbKind.PICK_UP),
+    (Slots("lift", None, None, "knife"), ("close",), False, VerbKind.PICK_UP),
+    (Slots("lift", None, None, "knife"), (), True, VerbKind.MOVE_UP),
+    (Slots("move", "up", None, "knife"), (), True, VerbKind.MOVE_UP),
+    (Slots("bring", "to", None, "fork", None, "placemat"), (), True, VerbKind.CARRY),
+    (Slots("move", "down to", None, "fork", None, "placemat"), (), True, VerbKind.MOVE_DOWN),
+    (Slots("set", "on", None, "fork", None, "placemat"), ("open",), True, VerbKind.PLACE),
+    (Slots("pour", "into", None, "juice", None, "cup"), (), True, VerbKind.POUR),
+    (Slots("wiggle", None, None, "fork"), (), True, VerbKind.UNKNOWN),
+    (Slots(), ("close",), False, VerbKind.UNKNOWN),
+])
+def test_verb_kinds_follow_the_contracts_table(slots, hands, holding, kind):
+    assert verb_kind(PrimitiveSubtask("p", slots, hands), holding) == kind
+
+
+def test_coverage_reads_neighbours():
+    """"grasp" takes the reach when no approach comes before; "move … to" takes the lift after a
+    close and the descent before a release; "place" takes what nobody before it covered."""
+    def p(name, slots, hands=()):
+        return PrimitiveSubtask(name, slots, hands)
+
+    alone = task_coverage([p("grasp knife", Slots("grasp", None, None, "knife"), ("close",)),
+                           p("move knife to placemat", Slots("move", "to", None, "knife", None, "placemat")),
+                           p("place knife onto placemat", Slots("place", "onto", None, "knife", None, "placemat"),
+                             ("open",))])
+    assert alone[0].claims == {Phase.REACH, Phase.FINE_GRASP}
+    assert alone[1].claims == {Phase.LIFT, (Phase.TRANSPORT, "place"), Phase.DESCENT}
+    assert alone[2].claims == {Phase.FINE_PLACE}
+    short = task_coverage([p("pick up knife", Slots("pick up", None, None, "knife"), ("close",)),
+                           p("place knife onto placemat", Slots("place", "onto", None, "knife", None, "placemat"),
+                             ("open",))])
+    assert short[0].claims == {Phase.REACH, Phase.FINE_GRASP, Phase.LIFT}
+    assert short[1].claims == {(Phase.TRANSPORT, "place"), Phase.DESCENT, Phase.FINE_PLACE}
+
+
+def test_a_descent_running_straight_into_the_fine_place_ends_where_the_descent_stops():
+    """No pause between descent and fine place (the hand creeps on at once), and a long pause
+    half-way through the transport: the boundary is where the descent stops, not the pause."""
+    s = table_scene(Script())
+    g, r = grasp_point(), release_point()
+    s.hold(1.0).move(g + [0.0, -0.04, 0.14], 3.0).hold(0.3).move(g + [0.0, 0.0, 0.12], 0.7)
+    s.hold(1.5).move(g + [0.0, 0.0, 0.06], 2.5).hold(0.5).move(g, 2.5).hold(0.4).close()
+    lift(s)
+    here = np.array(s.pos[-1])
+    s.move(here + 0.5 * (np.array([r[0], r[1], here[2]]) - here), 2.5).mark("dip").hold(1.5)
+    s.move([r[0], r[1], here[2]], 2.5).move(r + [0, 0, 0.05], 2.0).mark("descent_end")
+    s.move(r + [0, 0, 0.02], 2.5).hold(0.5).move(r, 2.5).hold(0.4).open()
+    s.say("then", at=s.marks["descent_end"] + 0.5)
+    retreat(s)
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    end = ends(result)["move knife down to placemat"]
+    assert abs(end - s.marks["descent_end"]) <= 0.3

@@ -1,0 +1,91 @@
+"""Vocal cues as evidence with a timing model (``teachbot.learning.cues``, eq. 3-11)."""
+
+import numpy as np
+import pytest
+
+from learning_recordings import Script, lift, reach_with_correction, retreat, table_scene, transport_and_descend
+from teachbot.learning.cues import cue_support, fits
+from teachbot.learning.learner import Learner
+from teachbot.learning.parameters import CueTiming
+from teachbot.learning.task import Slots, task_from_primitives
+
+T = CueTiming()
+
+
+@pytest.mark.parametrize("cue, fitting", [
+    (10.0 - 0.5, True),  # 0.5 s before the motion begins
+    (10.0 + 1.5, True),  # 1.5 s after
+    (9.0, True),  # inside the pause before the motion
+    (10.0 + 1.5 + T.slack_s + 0.2, False),  # too late
+    (8.0 - T.lead_s - T.slack_s - 0.2, False),  # long before the pause
+])
+def test_a_cue_fits_from_half_a_second_before_to_a_second_and_a_half_after_the_motion(cue, fitting):
+    # a transition zone from 8 s (the hand stops) to 10 s (the next motion begins)
+    assert fits(cue, 8.0, 10.0, T) is fitting
+
+
+def test_a_cue_supports_the_change_nearest_before_it_never_a_later_one():
+    zones = [(4.0, 4.5), (10.0, 10.2), (11.0, 11.3)]
+    support = cue_support([11.2], zones, T)
+    assert support[2] == pytest.approx(T.weight) and support[0] == support[1] == 0.0
+    support = cue_support([10.9], zones, T)  # said 0.7 s after the second change, before the third
+    assert support[1] == pytest.approx(T.weight) and support[2] == 0.0
+
+
+def test_repeated_cues_support_once_and_spurious_ones_nothing():
+    zones = [(4.0, 4.5), (10.0, 10.2)]
+    support = cue_support([10.5, 11.0, 30.0], zones, T)
+    assert list(support) == [0.0, pytest.approx(T.weight)]
+
+
+def test_cues_before_the_first_movement_announce_the_start():
+    assert not cue_support([0.5], [(0.0, 1.0)], T, first_onset=2.0).any()
+
+
+def test_the_grammar_knows_the_contracts_cue_words():
+    from teachbot import intents as I
+    from teachbot.grammar import load_grammar
+
+    g = load_grammar()
+    for text in ("first step", "next step", "next subtask", "then", "now", "okay next", "and then"):
+        assert isinstance(g.parse(text, "demonstration"), I.SegmentationCue), text
+
+
+def _knife(cues):
+    s = table_scene(Script())
+    reach_with_correction(s)
+    s.close()
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    for at, text in cues(s.marks):
+        s.say(text, at=at)
+    return s
+
+
+PRIMS = [("approach knife", Slots("approach", None, None, "knife"), ()),
+         ("grasp knife", Slots("grasp", None, None, "knife"), ("close",)),
+         ("move up knife", Slots("move", "up", None, "knife"), ()),
+         ("move knife down to placemat", Slots("move", "down to", None, "knife", None, "placemat"), ()),
+         ("place knife onto placemat", Slots("place", "onto", None, "knife", None, "placemat"), ("open",))]
+
+
+def _ends(script):
+    r = Learner(generalize=False).learn(script.demo(), task_from_primitives("t", PRIMS))
+    assert r.success
+    return r, {s.primitive: s.end for s in r.spans}
+
+
+def test_a_spurious_cue_in_the_middle_of_the_transport_does_not_cut_it():
+    s = _knife(lambda m: [(m["transport_pause"] + 0.3, "okay next"), (m["transport_pause"] + 0.6, "now")])
+    _, ends = _ends(s)
+    assert s.marks["descent_end"] - 0.15 <= ends["move knife down to placemat"] <= s.marks["place_start"] + 0.15
+    assert s.marks["lift_end"] - 0.15 <= ends["move up knife"] <= s.marks["transport_start"] + 0.15
+
+
+def test_a_cue_is_counted_at_the_phase_change_before_it_not_at_its_own_instant():
+    s = _knife(lambda m: [(m["place_start"] + 1.2, "then")])
+    result, ends = _ends(s)
+    assert ends["move knife down to placemat"] < s.marks["place_start"] + 0.15
+    assert result.final.result.terms.phi == pytest.approx(T.weight)
