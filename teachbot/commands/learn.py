@@ -100,6 +100,10 @@ def describe_result(result) -> str:
     for s in result.spans:
         lines.append(f"  {s.start:7.2f} – {s.end:7.2f} s  {s.primitive}")
     if not result.success:
+        if getattr(result, "failure", None) is not None:
+            from teachbot.dialogue.wording import Wording
+
+            lines.append(Wording().render("learning_failure_reason", failure=result.failure))
         lines.append("Please help me: tell me where each subtask starts while I replay the demonstration.")
     return "\n".join(lines)
 
@@ -130,7 +134,8 @@ def run(args) -> int:
     except ValueError as exc:  # a step names a subtask the task does not have
         raise TeachbotError(f"{exc}.") from None
     if getattr(args, "plot", None):
-        for path in write_plots(result, args.plot):
+        truth = _ground_truth(args.demo)  # for the plot only: the learner never reads it
+        for path in write_plots(result, args.plot, truth):
             print(f"wrote {path}", file=sys.stderr)
     if args.json:
         sys.stdout.write(json.dumps(result.to_json()) + "\n")
@@ -143,7 +148,69 @@ def run(args) -> int:
 # PNG figures like the reference's Figs 6-2 (MSV), 6-3 (votes), 6-4 (trajectory with
 # subtask boundaries) and 6-5 (blending weights); matplotlib is imported only here.
 
-def write_plots(result, directory) -> list[Path]:
+def _ground_truth(path) -> dict | None:
+    """``ground_truth`` of a generated or independently recorded demonstration, if it has one."""
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    truth = data.get("ground_truth") if isinstance(data, dict) else None
+    return truth if isinstance(truth, dict) and isinstance(truth.get("primitives"), list) else None
+
+
+PHASE_COLOURS = {"reach": "#9ecae1", "fine grasp": "#3182bd", "lift": "#a1d99b", "transport": "#fdd0a2",
+                 "descent": "#fd8d3c", "fine place": "#e6550d", "retreat": "#d9d9d9", "pour": "#bcbddc"}
+
+
+def plot_phases(result, truth: dict | None, path: Path) -> Path:
+    """Speed and gripper with the contract's phases (bands), the learned boundaries (solid) and,
+    when the record has them, the true boundaries (dashed) and their transition zones (hatched)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    demo = result.demo
+    t = demo.t
+    phases = getattr(result, "phases", None)
+    speed = phases.timeline.speed if phases is not None else np.sqrt(result.votes.context.msv)
+    fig, ax = plt.subplots(figsize=(13, 4.2))
+    handles = []
+    if phases is not None:
+        for seg in phases.timeline.segments:
+            a, b = t[seg.start], t[min(seg.end, demo.n - 1)]
+            ax.axvspan(a, b, color=PHASE_COLOURS[seg.phase.value], alpha=0.55, lw=0)
+        seen = list(dict.fromkeys(seg.phase.value for seg in phases.timeline.segments))
+        handles += [Patch(color=PHASE_COLOURS[k], alpha=0.55, label=k) for k in seen]
+    ax.plot(t, speed * 1000, color="k", lw=0.8)
+    ax.set_ylabel("speed (mm/s)")
+    ax.set_xlabel("t (s)")
+    top = float(np.max(speed) * 1000) if len(speed) else 1.0
+    g = ax.twinx()
+    g.step(t, demo.gripper, where="post", color="C3", lw=1.0)
+    g.set_ylim(-0.1, 3.0)
+    g.set_yticks([0, 1])
+    g.set_yticklabels(["open", "closed"])
+    for s in result.spans[:-1]:
+        ax.axvline(s.end, color="k", lw=1.4)
+    for s in result.spans:
+        ax.text(0.5 * (s.start + s.end), top * 1.02, s.primitive, fontsize=6, rotation=25, ha="center",
+                va="bottom")
+    handles.append(plt.Line2D([], [], color="k", lw=1.4, label="learned boundary"))
+    if truth:
+        for z in truth.get("zones") or []:
+            ax.axvspan(float(z["start"]), float(z["end"]), facecolor="none", edgecolor="C3", hatch="///", lw=0)
+        for p in truth["primitives"][:-1]:
+            ax.axvline(float(p["end"]), color="C3", ls="--", lw=1.0)
+        handles.append(plt.Line2D([], [], color="C3", ls="--", label="true boundary (hatched: zone)"))
+    for e in demo.events_of("cue"):
+        ax.plot([e.t], [0], "D", color="C2", ms=5)
+    handles.append(plt.Line2D([], [], marker="D", color="C2", ls="", label="vocal cue"))
+    ax.set_ylim(0, top * 1.25)
+    ax.set_title("Phases of the demonstration (contract), learned and true boundaries")
+    ax.legend(handles=handles, loc="upper right", fontsize=6, ncol=3)
+    return _save(fig, path)
+
+
+def write_plots(result, directory, truth: dict | None = None) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -154,7 +221,7 @@ def write_plots(result, directory) -> list[Path]:
     demo = result.demo
     t = demo.t
     votes = result.votes
-    written = []
+    written = [plot_phases(result, truth, out_dir / "phases.png")]
     events = [(demo.t[k.index], s.kind) for s in votes.signals if s.kind in ("gripper", "pour") for k in s.candidates]
     cues = [e.t for e in demo.events_of("cue")]
 

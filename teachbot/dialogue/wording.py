@@ -115,6 +115,37 @@ def _review(name, steps, hand, kind) -> str:
     return f"This {kind} is {name}; {detail}. Is this right?"
 
 
+def _a(name: str) -> str:
+    return f"{'an' if name[:1].lower() in 'aeiou' else 'a'} {name}"
+
+
+def _times(n: int) -> str:
+    return {0: "never", 1: "once", 2: "twice"}.get(n, f"{number(n)} times")
+
+
+def _failure_reason(failure) -> str:
+    """Why the learning failed (``teachbot.learning.failure.LearningFailure``), in the teacher's words."""
+    cause = getattr(failure.cause, "value", failure.cause)
+    obj, prim, hand = failure.object, failure.primitive, failure.hand_action
+    verb = {"close": "closes", "open": "opens"}.get(hand or "", "acts")
+    if cause == "object not seen":
+        return (f"I could not see {_a(obj)} when I explored my workspace, so the demonstration cannot show "
+                f"{prim}. Please put the {obj} in my workspace, say 'it is ready' and demonstrate the task again.")
+    if cause == "object not engaged":
+        return (f"In the demonstration the gripper never closes near the {obj}, so it does not show {prim}. "
+                f"Please demonstrate again and grasp the {obj}.")
+    if cause == "hand action not shown":
+        return (f"You told me that {prim} needs the hand action {hand} gripper, but in the demonstration the "
+                f"gripper {verb} {_times(failure.shown)}, and the task needs it {_times(failure.introduced)}.")
+    if cause == "hand action not introduced":
+        return (f"In the demonstration the gripper {verb} {_times(failure.shown)}, but the subtasks you introduced "
+                f"{hand} it {_times(failure.introduced)}.")
+    if cause == "too few segments":
+        return f"I could not find a segment of the demonstration of its own for {prim}."
+    return f"I am least sure where {prim} happens in the demonstration." if prim else \
+        "The demonstration does not match the subtasks well enough."
+
+
 TEMPLATES: dict[str, str | Callable[..., str]] = {
     # greeting and start
     "greeting": "Hi, what can I do for you?",
@@ -253,6 +284,9 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         f"You have taught part of {parent}, but not {listing(missing)}; its steps must all be taught, in order. "
         "Teach them, or say 'go to the next teaching and learning stage' again to leave anyway."),
     "demonstration_kept": "Thank you. I have kept this demonstration.",
+    "objects_not_seen": lambda names: (
+        f"I cannot see {listing([_a(n) for n in names])}; please put {'it' if len(names) == 1 else 'them'} in my "
+        "workspace and say 'it is ready'."),
     "demonstrate_again": "All right. Please demonstrate again: say 'teleoperation system follow me' when you start.",
     "demonstration_what_next": "Say 'teleoperation system follow me' to start the demonstration.",
     "stepwise_entered": ("We are now in the teach task step by step stage. Tell me which subtask you will show, "
@@ -275,6 +309,7 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         f"I have learned the task in {seconds:.2f} seconds. The demonstration has {plural(segments, 'segment')}."
         + (" The hand skills are " + listing([f"{s} at {t:.1f} seconds" for s, t in skills]) + "." if skills else "")
         + (" I engaged " + listing([f"{n} at {t:.1f} seconds" for n, t in objects]) + "." if objects else "")),
+    "learning_failure_reason": _failure_reason,
     "learning_needs_help": lambda primitives: (
         "I could not match the demonstration to the subtasks you introduced. Please help me: I will go through "
         f"the {plural(primitives, 'subtask')} one by one. Say 'yes' if a segment is right, 'the next segment "

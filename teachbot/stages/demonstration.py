@@ -31,7 +31,27 @@ class _TeleoperatedStage(Stage):
         named = [o.name for o in report.objects if o.name]
         ctx.say("exploration_report", count=len(report.objects), named=named,
                 unnamed=len(report.objects) - len(named))
+        unseen = self._unseen_objects(ctx, named, len(report.objects) - len(named))
+        ctx.memory["objects_unseen"] = unseen
+        if unseen:
+            ctx.say("objects_not_seen", names=unseen)
         return True
+
+    @staticmethod
+    def _unseen_objects(ctx: StageContext, named: list[str], unnamed: int) -> list[str]:
+        """Objects the task grasps or puts something onto that the exploration did not find,
+        when more are missing than objects it found but cannot name yet (those may be them)."""
+        if ctx.task_id is None:
+            return []
+        wanted: list[str] = []
+        for node in ctx.kb.task(ctx.task_id).root.primitives():
+            slots, hands = node.slots or {}, node.hand_actions or []
+            if hands and slots.get("object"):
+                wanted.append(slots["object"])
+            if "open" in hands and slots.get("target"):
+                wanted.append(slots["target"])
+        missing = [n for n in dict.fromkeys(wanted) if n not in named]
+        return missing if len(missing) > unnamed else []
 
     def _handle_teleoperation(self, intent: I.Intent, ctx: StageContext) -> bool:
         """Follow/stop/cue/pour handling; True if the intent was one of those."""
@@ -46,8 +66,13 @@ class _TeleoperatedStage(Stage):
             return True
         teleop = side.teleoperation
         if isinstance(intent, I.FollowMe):
-            if "exploration" not in ctx.memory:
+            explored_now = "exploration" not in ctx.memory
+            if explored_now:
                 self._explore(ctx)
+            if ctx.memory.get("objects_unseen"):  # not demonstrated as if they were there
+                if not explored_now:
+                    ctx.say("objects_not_seen", names=ctx.memory["objects_unseen"])
+                return True
             resume = ctx.memory.pop("continue_demonstration", False)
             verdict = side.follow(resume=resume)
             ctx.say("following" if verdict else "cannot_follow", reason=getattr(verdict, "reason", ""))

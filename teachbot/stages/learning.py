@@ -120,6 +120,8 @@ class LearningStage(Stage):
             if self._next_proposal(ctx, review) == "next":
                 ctx.memory["learning_done"] = True  # nothing to confirm: go on right away (see poll)
         else:
+            if result.failure is not None:  # why, in the teacher's words (``learning.failure``)
+                ctx.say("learning_failure_reason", failure=result.failure)
             ctx.say("learning_needs_help", primitives=len(review.spans))
             review.position = 0
             self._announce(ctx, review)
