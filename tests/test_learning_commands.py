@@ -35,7 +35,8 @@ def test_learn_plots_and_plain_words(tmp_path, capsys):
     assert main(["learn", str(demo), "--task", "pour liquid", "--plot", str(plots)]) == 0
     text = capsys.readouterr().out
     assert "pour" in text and "move this bottle to cup" in text
-    assert sorted(p.name for p in plots.iterdir()) == ["blending.png", "msv.png", "trajectory.png", "votes.png"]
+    assert sorted(p.name for p in plots.iterdir()) == ["blending.png", "msv.png", "phases.png", "trajectory.png",
+                                                      "votes.png"]
 
 
 def test_learn_reports_a_broken_record_by_key(tmp_path, capsys):

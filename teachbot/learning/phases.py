@@ -16,12 +16,18 @@ uses). A change of phase is placed at a valley, never inside a movement, except 
 a rising movement turns into a level one (lift → transport) or a level one into a
 falling one (transport → descent) without slowing down.
 
-Fine adjustments are told from gross movements by speed alone: among the movements
-after the fastest one of a reach (or of a transport), the later, slower ones form the
-fine class when their log peak speeds separate from the earlier ones by more than
-``fine_gap_ratio`` (a time-ordered two-class split, least within-class variance).
-A corrective sub-movement after an undershoot is thus part of the reach when it is
-clearly faster than the fine adjustment that follows it.
+Fine adjustments are told from gross movements by speed and place: the last run of
+bursts of motion (movements with no rest between them) before a hand action that are
+slow — below half the stretch's fastest movement and below twice the teacher's fine
+speed (the last movement before each hand action) — and begin near where the hand
+acts. A quick corrective sub-movement after an undershoot thus stays with its reach.
+A fine adjustment that creeps on at the level of the tracking noise is found by its
+progress toward where the hand acts (``progress_knee``), not by its speed.
+
+After a hand action the change is the action's own instant (the reference segments at
+gripper events, §3.3.1.1, and the execution keeps each hand action at the end of its
+subtask); its zone runs on to where the next motion starts (through the retreat's
+start after a release). Everywhere else the change is the middle of its zone.
 """
 
 from __future__ import annotations
