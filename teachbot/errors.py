@@ -16,6 +16,15 @@ class FormatError(TeachbotError):
         super().__init__(f"{self.path}: the key '{key}' {problem}.")
 
 
+class UnreadableFile(FormatError):
+    """A data file that cannot be read at all (not text, not JSON, too big, nested too deeply)."""
+
+    def __init__(self, path, problem: str) -> None:
+        self.path = str(path)
+        self.key = ""
+        TeachbotError.__init__(self, problem)
+
+
 class NotAvailableYet(TeachbotError):
     """A part of teachbot that has not been built yet."""
 

@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from teachbot.errors import TeachbotError
+from teachbot.errors import UnreadableFile
 
 MAX_BYTES = 100 * 1024 * 1024  # far above an hour of demonstration at 50 Hz
 
@@ -21,26 +21,26 @@ def _refuse_constant(name: str) -> Any:
 
 
 def read_json_file(path: str | Path, what: str = "file") -> Any:
-    """The JSON value in ``path``; :class:`TeachbotError` naming the file (and the ``what``) otherwise."""
+    """The JSON value in ``path``; :class:`UnreadableFile` naming the file (and the ``what``) otherwise."""
     path = Path(path)
     try:
         if path.is_dir():
-            raise TeachbotError(f"{path} is a folder, not a {what}.")
+            raise UnreadableFile(path, f"{path} is a folder, not a {what}.")
         size = path.stat().st_size
         if size > MAX_BYTES:
-            raise TeachbotError(f"{path} is too big for a {what} ({size / 1e6:.0f} MB; at most "
-                                f"{MAX_BYTES / 1e6:.0f} MB).")
+            raise UnreadableFile(path, f"{path} is too big for a {what} ({size / 1e6:.0f} MB; at most "
+                                       f"{MAX_BYTES / 1e6:.0f} MB).")
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise TeachbotError(f"cannot find the {what} {path}.") from None
+        raise UnreadableFile(path, f"cannot find the {what} {path}.") from None
     except PermissionError:
-        raise TeachbotError(f"not allowed to read the {what} {path}.") from None
+        raise UnreadableFile(path, f"not allowed to read the {what} {path}.") from None
     except OSError as exc:
-        raise TeachbotError(f"cannot read the {what} {path} ({exc.strerror}).") from None
+        raise UnreadableFile(path, f"cannot read the {what} {path} ({exc.strerror}).") from None
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
-        raise TeachbotError(f"{path} is not a UTF-8 text file, so it cannot be a {what}.") from None
+        raise UnreadableFile(path, f"{path} is not UTF-8 text, so it cannot be a {what}.") from None
     return parse_json_text(text, str(path), what)
 
 
@@ -49,9 +49,9 @@ def parse_json_text(text: str, where: str, what: str = "file") -> Any:
     try:
         return json.loads(text, parse_constant=_refuse_constant)
     except json.JSONDecodeError as exc:
-        raise TeachbotError(f"{where} is not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}), "
-                            f"so it cannot be a {what}.") from None
+        raise UnreadableFile(where, f"{where} is not valid JSON (line {exc.lineno}, column {exc.colno}: "
+                                    f"{exc.msg}), so it cannot be a {what}.") from None
     except RecursionError:
-        raise TeachbotError(f"{where} is nested too deeply to be a {what}.") from None
+        raise UnreadableFile(where, f"{where} is nested too deeply to be a {what}.") from None
     except ValueError as exc:  # NaN, Infinity, -Infinity
-        raise TeachbotError(f"{where} holds {exc}, which is not a number a {what} may hold.") from None
+        raise UnreadableFile(where, f"{where} holds {exc}, which is not a number a {what} may hold.") from None

@@ -67,7 +67,7 @@ def test_a_bad_scene_file_is_refused_naming_the_key(tmp_path, case):
 
 
 @pytest.mark.parametrize("content, problem", [
-    (b"\xff\xfe\x00 not text", "not a UTF-8 text file"),
+    (b"\xff\xfe\x00 not text", "not UTF-8 text"),
     (b"[" * 100_000, "nested too deeply"),
     (b'{"format": "teachbot-scene/1", "objects": [], "robot_start": [NaN, 0, 0, 0, 0, 0, 1]}', "NaN"),
     (b"{ this is not json", "not valid JSON"),
@@ -289,5 +289,5 @@ def test_a_hand_pose_file_that_is_not_text_says_so(tmp_path):
 
     path = tmp_path / "stream.csv"
     path.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00")
-    with pytest.raises(TeachbotError, match="not a UTF-8 text file"):
+    with pytest.raises(TeachbotError, match="not UTF-8 text"):
         RecordedHandStream.from_file(path)

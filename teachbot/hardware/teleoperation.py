@@ -133,7 +133,7 @@ class RecordedHandStream:
                 raise TeachbotError(f"{path} is too big for a hand-pose stream.")
             text = path.read_bytes().decode("utf-8-sig")
         except UnicodeDecodeError:
-            raise TeachbotError(f"{path} is not a UTF-8 text file, so it cannot be a hand-pose stream.") from None
+            raise TeachbotError(f"{path} is not UTF-8 text, so it cannot be a hand-pose stream.") from None
         except IsADirectoryError:
             raise TeachbotError(f"{path} is a folder, not a hand-pose stream.") from None
         except FileNotFoundError:
