@@ -17,9 +17,10 @@ STAGE_ORDER: tuple[str, ...] = ("greeting", "background", "introduction", "stepw
 
 @dataclass(frozen=True)
 class Subject:
-    """Who a question or a teaching is about: the current one ("it", "the object") or a named one."""
+    """Who a question or a teaching is about: the current one ("it", "the object"), the one under the
+    gripper ("this object", kind "this"), or a named one."""
 
-    kind: Literal["object", "task", "subtask", "it"] | None = None
+    kind: Literal["object", "task", "subtask", "it", "this"] | None = None
     name: str | None = None
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 log = logging.getLogger("teachbot.robot")
+RECOVERY_SUPPORT_N = 0.3  # N: the support carries the object (as the performer's guarded put-down)
 
 DEFAULT_SCENE = "lay_out_table_demo"
 
@@ -180,6 +181,7 @@ class RobotSide:
         """"it is ready": the exploration route, then the objects found are handed to teleoperation."""
         if self.sim.teleop.following:
             self.sim.teleop.stop_following()
+        self.sim.arm.reset_stop()  # "it is ready" is a new, explicit command after an emergency stop
         report = self.sim.vision.explore(known)
         self.sim.teleop.set_objects(report.objects)
         self.performer.set_objects(report.objects)
@@ -338,8 +340,51 @@ class RobotSide:
             self._performer.pause()
 
     def resume_task(self) -> None:
+        """"continue" after "stop here" or "stop": the run goes on from where it stood."""
         if self._performer is not None:
+            self.sim.arm.reset_stop()
             self._performer.resume()
+
+    def task_paused(self) -> bool:
+        return self._performer is not None and self._performer.running and self._performer.paused
+
+    def recover(self) -> list[str]:
+        """After a run was stopped half-way: put down what the hand holds (lowered until something
+        supports it), open, rise and go back to the scene's start pose, every motion through the
+        safety unit. Returns what the robot did, for the teacher."""
+        from teachbot.hardware.interfaces import GripperState
+        from teachbot.hardware.safety import start_configuration
+
+        sim = self.sim
+        arm, cell = sim.arm, sim.workcell
+        self.abort_task()
+        arm.reset_stop()
+        done: list[str] = []
+        if not arm.acquire("recovery"):
+            return done
+        try:
+            held = cell.held_body()
+            if held is not None:
+                pose = list(arm.pose())
+                for _ in range(30):  # 5 mm at a time, 150 mm at most
+                    if cell.support_force(held) > RECOVERY_SUPPORT_N:
+                        break
+                    pose[2] -= 0.005
+                    if not arm.move_to("recovery", pose, speed_scale=0.3):
+                        break
+                done.append(f"put_down:{held.scene_object.name or held.spec.model}")
+            if arm.gripper == GripperState.CLOSED:
+                arm.set_gripper("recovery", GripperState.OPEN)
+                cell.advance(0.8)
+            up = list(arm.pose())
+            up[2] += 0.10
+            arm.move_to("recovery", up, speed_scale=0.5)
+            joints, verdict = start_configuration(cell.scene.robot_start)
+            if joints is not None and arm.move_joints_to("recovery", joints, speed_scale=0.5):
+                done.append("start_pose")
+        finally:
+            arm.release("recovery")
+        return done
 
     def abort_task(self) -> None:
         if self._performer is not None and self._performer.running:
@@ -366,9 +411,10 @@ class RobotSide:
             sim.advance(float(what))
 
     def stop(self) -> None:
-        """Emergency stop: halts motion within one control period."""
+        """Emergency stop: halts motion within one control period. A run of a learned task is held
+        where it is (paused), so "continue" can go on from there and "it is ready" can start afresh."""
         self._follow_requested = False
-        self.abort_task()
+        self.pause_task()
         if self._sim is not None:
             if self._sim.teleop.following:
                 self._sim.teleop.stop_following()

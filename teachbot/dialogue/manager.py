@@ -204,6 +204,7 @@ class DialogueManager:
             if self.robot is not None:
                 self.robot.stop()
             self._say("stopped")
+            stage.on_stop(self.ctx)
             return
         if isinstance(intent, I.Quit):
             self._say("goodbye" if self.kb.saves else "goodbye_unsaved")

@@ -374,6 +374,12 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "not_running": "I am not following a task path right now.",
     "paused": "I have paused here. Say 'continue' when I may go on.",
     "resumed": "Going on.",
+    "run_stopped": ("I am holding still where I stopped. Say 'continue' and I will go on from here, or set the "
+                    "objects up and say 'it is ready' and I will start the task again."),
+    "starting_afresh": lambda put_down, home: (
+        (f"I put the {listing(put_down)} down where I was" + (", and " if home else ". ") if put_down else "")
+        + (("went" if put_down else "I went") + " back to my start pose. " if home else "")
+        + "I will look at the setup again."),
     "run_refused": lambda reason: f"I had to stop: {reason}.",
     "run_interrupted": lambda corrections: (
         "The run was interrupted." + (f" I kept your {plural(corrections, 'correction')}." if corrections else "")

@@ -260,7 +260,7 @@ def _free(tree: Tree | None) -> str:
     return _words(sub) if sub is not None else ""
 
 
-_SUBJECTS = ("subj_it", "subj_object", "subj_task", "subj_subtask", "subj_named")
+_SUBJECTS = ("subj_it", "subj_object", "subj_this", "subj_task", "subj_subtask", "subj_named")
 
 
 def _subject(tree: Tree | None) -> I.Subject:
@@ -269,7 +269,8 @@ def _subject(tree: Tree | None) -> I.Subject:
     sub = _find(tree, *_SUBJECTS)
     if sub is None:
         return I.Subject()
-    kinds = {"subj_it": "it", "subj_object": "object", "subj_task": "task", "subj_subtask": "subtask"}
+    kinds = {"subj_it": "it", "subj_object": "object", "subj_this": "this", "subj_task": "task",
+             "subj_subtask": "subtask"}
     if sub.data in kinds:
         return I.Subject(kind=kinds[sub.data])
     return I.Subject(name=_strip_article(_free(sub)))
@@ -287,7 +288,8 @@ def _number(tree: Tree, vocab: Vocabulary) -> int:
     return int(word) if word.isdigit() else vocab.numbers[word]
 
 
-_POSSESSIVE = {"poss_it": "it", "poss_object": "object", "poss_task": "task", "poss_subtask": "subtask",
+_POSSESSIVE = {"poss_it": "it", "poss_object": "object", "poss_this": "this", "poss_task": "task",
+               "poss_subtask": "subtask",
                "poss_current": None}
 _ATTRIBUTES = {"a_name": "name", "a_color": "color", "a_roles": "roles", "a_places": "places",
                "a_docking_pose": "docking_pose", "a_grasping_pose": "grasping_pose", "a_goal": "goal",
@@ -413,6 +415,7 @@ _BUILDERS: dict[str, Callable[[Tree, str, Vocabulary], I.Intent]] = {
         text=n, attribute="steps" if _find(t, "count_question") is not None else (_alias(t, _ATTRIBUTES) or "name"),
         subject=_attribute_subject(t)),
     "where_find": lambda t, n, v: I.AskAttribute(text=n, attribute="places", subject=_subject(t)),
+    "ask_this_name": lambda t, n, v: I.AskAttribute(text=n, attribute="name", subject=I.Subject(kind="this")),
     "i_set_attribute": lambda t, n, v: I.SetAttribute(
         text=n, attribute=_alias(t, _ATTRIBUTES) or "color", value=_free(t),
         subject=I.Subject(kind=_POSSESSIVE[_find(t, *_POSSESSIVE).data])),

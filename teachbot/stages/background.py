@@ -98,6 +98,7 @@ class BackgroundStage(Stage):
             ctx.say("no_teleoperation_yet")
             return
         side = ctx.robot_side()
+        ctx.memory["pointing"] = True  # "its name" now means the object under the gripper
         if isinstance(intent, I.FollowMe):
             verdict = side.follow()
             ctx.say("following" if verdict else "cannot_follow", reason=getattr(verdict, "reason", ""))
@@ -108,7 +109,7 @@ class BackgroundStage(Stage):
     # ---------------------------------------------------------------- subjects
     def _subject_kind(self, subject: I.Subject, ctx: StageContext) -> str:
         """"object" or "task": explicit kind, a known name, else the current focus."""
-        if subject.kind in ("object",):
+        if subject.kind in ("object", "this"):
             return "object"
         if subject.kind in ("task", "subtask"):
             return "task"
@@ -120,6 +121,14 @@ class BackgroundStage(Stage):
         return "objects" == ctx.memory.get("focus", "objects") and "object" or "task"
 
     def _resolve_object(self, subject: I.Subject, ctx: StageContext) -> ObjectRecord | None:
+        if subject.kind == "this":  # "the colour of this object": the one under the gripper
+            seen = self._look_under_gripper(ctx)
+            if seen is None:
+                return None
+            if not getattr(seen, "name", None):
+                ctx.say("cannot_recognize")
+                return None
+            subject = I.Subject(name=seen.name)
         name = subject.name or ctx.memory.get("last_object")
         if name is None:
             ctx.say("which_object")
@@ -129,6 +138,8 @@ class BackgroundStage(Stage):
             ctx.say("unknown_object", name=name)
             return None
         ctx.memory["last_object"] = record.name
+        if subject.name:
+            ctx.memory["pointing"] = False  # talking about a named object again
         return record
 
     def _resolve_node(self, subject: I.Subject, ctx: StageContext) -> tuple[TaskRecord, NodeRecord] | None:
@@ -164,15 +175,22 @@ class BackgroundStage(Stage):
             if found:
                 self._describe_node(*found, ctx)
 
-    def _pointed_object(self, ctx: StageContext) -> None:
-        """"tell me the name of this object": ask the vision agent what is under the gripper."""
+    def _look_under_gripper(self, ctx: StageContext):
+        """What the vision agent sees under the gripper (None, after saying why, when nothing)."""
         if ctx.robot_side is None:
             ctx.say("cannot_see_yet")
-            return
+            return None
         seen = ctx.robot_side().object_under_gripper(ctx.known_features())
         if seen is None:
             ctx.say("nothing_under_gripper")
-        elif getattr(seen, "name", None):
+        return seen
+
+    def _pointed_object(self, ctx: StageContext) -> None:
+        """"tell me the name of this object": ask the vision agent what is under the gripper."""
+        seen = self._look_under_gripper(ctx)
+        if seen is None:
+            return
+        if getattr(seen, "name", None):
             ctx.memory["last_object"] = seen.name
             ctx.memory["pointed"] = seen
             ctx.say("object_name", name=seen.name)
@@ -180,10 +198,22 @@ class BackgroundStage(Stage):
             ctx.memory["pointed"] = seen
             ctx.say("cannot_recognize")
 
+    @staticmethod
+    def _means_pointed(subject: I.Subject, ctx: StageContext) -> bool:
+        """Whether the question is about the object under the gripper: "this object" always; "it" or
+        "the object" when the teacher has moved the gripper since an object was last talked about,
+        or when no object was talked about yet."""
+        if subject.name:
+            return False
+        if subject.kind == "this":
+            return True
+        return subject.kind in ("it", "object", None) and (ctx.memory.get("pointing", False)
+                                                           or ctx.memory.get("last_object") is None)
+
     def _ask_attribute(self, intent: I.AskAttribute, ctx: StageContext) -> None:
         subject = intent.subject
-        if intent.attribute == "name" and subject.kind in ("object", None, "it") and not subject.name \
-                and "this object" in intent.text:
+        if intent.attribute == "name" and self._means_pointed(subject, ctx) and \
+                (subject.kind == "this" or ctx.memory.get("focus", "objects") == "objects"):
             self._pointed_object(ctx)
             return
         kind = "task" if intent.attribute in _TASK_ATTRIBUTES else self._subject_kind(subject, ctx)

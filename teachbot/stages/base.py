@@ -106,6 +106,10 @@ class Stage:
     def leave(self, ctx: StageContext) -> None:
         return None
 
+    def on_stop(self, ctx: StageContext) -> None:
+        """The teacher said "stop": the robot has already stopped; the stage may say what comes next."""
+        return None
+
     def may_leave(self, ctx: StageContext) -> bool:
         """False (after saying why) when leaving now would leave the stage's work inconsistent."""
         return True

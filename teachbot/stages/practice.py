@@ -25,7 +25,7 @@ HALF_SPEED, FULL_SPEED = 0.5, 1.0
 
 @dataclass
 class _State:
-    phase: str = "setup"  # setup | running | paused | acceptable | finished
+    phase: str = "setup"  # setup | running | paused | stopped | acceptable | finished
     speed: float = HALF_SPEED
     runs: int = 0
     run: Run | None = None
@@ -59,9 +59,19 @@ class PracticeStage(Stage):
 
     def leave(self, ctx: StageContext) -> None:
         state = self.state(ctx)
-        if state.phase in ("running", "paused") and ctx.robot_side is not None:
+        if state.phase in ("running", "paused", "stopped") and ctx.robot_side is not None:
             ctx.robot_side().abort_task()
+            if state.run is not None:
+                self.execution.finish(ctx, state.run)  # the corrections given so far are kept
         ctx.memory.pop(self.memory_key, None)
+
+    def on_stop(self, ctx: StageContext) -> None:
+        """"stop" during a run: the arm holds where it is; "continue" goes on from there, "it is ready"
+        starts the task afresh on the setup as it is then (objects a half-done run moved included)."""
+        state = self.state(ctx)
+        if state.run is not None and state.phase in ("running", "paused"):
+            state.phase = "stopped"
+            ctx.say("run_stopped")
 
     def status(self, ctx: StageContext) -> str:
         state = self.state(ctx)
@@ -73,7 +83,7 @@ class PracticeStage(Stage):
         if isinstance(intent, I.Ready):
             return self._ready(ctx, state)
         if isinstance(intent, (I.Feedback, I.SpeedChange)):
-            if state.phase not in ("running", "paused") or state.run is None:
+            if state.phase not in ("running", "paused", "stopped") or state.run is None:
                 ctx.say("feedback_needs_run")
                 return None
             self.execution.correct(ctx, state.run, intent)
@@ -132,7 +142,20 @@ class PracticeStage(Stage):
         return None
 
     # ------------------------------------------------------------------ teacher turns
+    def _restart_after_stop(self, ctx: StageContext, state: _State) -> None:
+        """"it is ready" after "stop": the stopped run ends (its corrections kept), the hand puts down
+        what it holds and goes back to its start pose, and a new run is prepared below."""
+        run, state.run = state.run, None
+        if run is not None:
+            self.execution.finish(ctx, run)
+        done = ctx.robot_side().recover()
+        put_down = [d.split(":", 1)[1] for d in done if d.startswith("put_down:")]
+        ctx.say("starting_afresh", put_down=put_down, home="start_pose" in done)
+        state.phase = "setup"
+
     def _ready(self, ctx: StageContext, state: _State) -> str | None:
+        if state.phase == "stopped":
+            self._restart_after_stop(ctx, state)
         if state.phase in ("running", "paused"):
             ctx.say("already_running")
             return None
@@ -149,7 +172,7 @@ class PracticeStage(Stage):
         return None
 
     def _yes(self, ctx: StageContext, state: _State) -> str | None:
-        if state.phase == "paused":
+        if state.phase in ("paused", "stopped"):
             ctx.robot_side().resume_task()
             state.phase = "running"
             ctx.say("resumed")
@@ -218,6 +241,8 @@ class PerformStage(PracticeStage):
         ctx.memory[self.memory_key] = _State(speed=FULL_SPEED)  # the manager has asked for the setup
 
     def _ready(self, ctx: StageContext, state: _State) -> str | None:
+        if state.phase == "stopped":
+            self._restart_after_stop(ctx, state)
         if state.phase in ("running", "paused"):
             ctx.say("already_running")
             return None
@@ -240,7 +265,7 @@ class PerformStage(PracticeStage):
         return "greeting" if completed else None
 
     def _yes(self, ctx: StageContext, state: _State) -> str | None:
-        if state.phase == "paused":
+        if state.phase in ("paused", "stopped"):
             return super()._yes(ctx, state)
         ctx.say("set_up_objects", again=True)
         return None

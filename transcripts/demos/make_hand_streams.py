@@ -87,6 +87,17 @@ def pour_liquid() -> None:
           "end", round(float(starts[-1]), 1))
 
 
+def point_at_spatula() -> None:
+    """Stage 1 pointing: the gripper brought 100 mm above the spatula (no name yet) in the
+    ``workcell`` scene, looking down on it, and held there."""
+    scene = load_scene("workcell")
+    spatula = next(o.pose for o in scene.objects if o.model == "spatula")
+    over = offset(block_grasp_pose(spatula, tilt_deg=80), dz=0.10)
+    samples = waypoint_stream(scene.robot_start, [Waypoint(over, 3.0), hold(over, 1.0, 0)])
+    write_csv(HERE / "point_at_spatula.csv", samples)
+
+
 if __name__ == "__main__":
     lay_out_table()
     pour_liquid()
+    point_at_spatula()
