@@ -19,7 +19,7 @@ def test_seeded_with_the_reference_initial_knowledge(tmp_path):
     assert {n for n, o in objects.items() if o.identifiable} == {"table", "knife", "fork", "placemat", "bottle", "cup"}
     assert {"spoon", "spatula", "teapot", "banana"} <= {n for n, o in objects.items() if not o.identifiable}
     tasks = {t.name: t for t in kb.tasks()}
-    assert set(tasks) == {"set the table", "pour juice"} and all(t.learned for t in tasks.values())
+    assert set(tasks) == {"set the table", "pour juice"} and not any(t.learned for t in tasks.values())  # no motion
     pour = tasks["pour juice"].root
     assert [c.name for c in pour.children] == ["pick up bottle", "move bottle to cup", "place bottle onto table"]
     assert pour.children[1].slots["target"] == "cup"

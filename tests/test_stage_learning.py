@@ -85,13 +85,31 @@ def test_teacher_corrects_the_segmentation(tmp_path, lay_out_demo):
     assert "now starts at" in reply.utterances[0]
     assert review.spans[1][1] == pytest.approx(before[1][1] + 0.5)
     assert review.spans[0][2] == review.spans[1][1]
+    # the segments are the learner's episodes: the one after "place knife onto placemat" (shown now)
+    # goes to it, and the boundary moves by that one episode
     third_start = review.spans[2][1]
-    reply = manager.handle_text("the next segment should belong to place this fork onto placemat")
-    assert "belongs to place this fork onto placemat now" in reply.utterances[0]
-    assert review.spans[3][1] == pytest.approx(third_start)  # the later primitive takes the segment over
-    assert review.spans[2][1] == review.spans[2][2] == pytest.approx(third_start)
+    reply = manager.handle_text("the next segment should belong to " + review.spans[1][0])
+    assert "belongs to " + review.spans[1][0] + " now" in reply.utterances[0]
+    cut = min(c for c in review.cuts if c > third_start + 1e-6)
+    assert review.spans[1][2] == review.spans[2][1] == pytest.approx(cut)
+    assert review.spans[2][2] - review.spans[2][1] > 0.2
+    # ... and back: its last segment belongs to the subtask after it
+    reply = manager.handle_text("the last segment should belong to " + review.spans[2][0])
+    assert review.spans[2][1] == pytest.approx(third_start)
+    assert review.position == 2  # the subtask that took the segment is shown
     assert "already belongs" in manager.handle_text(
-        "the last segment should belong to place this fork onto placemat").utterances[0]
+        "the next segment should belong to " + review.spans[3][0]).utterances[0]
+    # a segment between two subtasks never goes to a third, and no subtask is ever left empty
+    before = [list(s) for s in review.spans]
+    reply = manager.handle_text("the next segment should belong to " + review.spans[0][0])
+    assert "can belong only to one of them" in reply.utterances[0] and review.spans == before
+    for _ in range(60):
+        reply = manager.handle_text("the next segment should belong to " + review.spans[review.position][0])
+        if "would have no part of the demonstration left" in reply.utterances[0]:
+            break
+    else:
+        pytest.fail("the next subtask was emptied")
+    assert all(end - start >= 0.2 for _, start, end in review.spans)
     assert stage.name == "learning"
     reply = manager.handle_text("the last segment should belong to juggle")
     assert "not one of the primitive subtasks" in reply.utterances[0]

@@ -36,12 +36,17 @@ def _slots_from_dict(raw: dict | None) -> Slots | None:
 
 
 def _task_from_knowledge_base(name: str, db) -> TaskStructure | None:
-    """The task called ``name`` in the knowledge base, with the slots stored there."""
-    try:
-        from teachbot.app import open_knowledge_base
-    except ImportError:
+    """The task called ``name`` in the knowledge base (read only, never created), with its slots."""
+    from teachbot.app import default_db_path, open_knowledge_base
+    from teachbot.knowledge.base import KnowledgeBaseError
+
+    path = Path(db) if db else default_db_path()
+    if not path.is_file():
         return None
-    kb = open_knowledge_base(db)
+    try:
+        kb = open_knowledge_base(path, mode="read")
+    except KnowledgeBaseError:
+        return None
     try:
         record = kb.find_task(name)
         if record is None:
@@ -61,22 +66,30 @@ def _task_from_knowledge_base(name: str, db) -> TaskStructure | None:
 
 
 def load_task(spec: str, db=None) -> TaskStructure:
-    """A task from a `teachbot-task/1` file, a bundled task structure, or the knowledge base."""
-    path = Path(spec)
-    if not path.is_file():
-        key = "_".join(spec.lower().split())
-        candidate = _TASKS_DIR / f"{key.removesuffix('.json')}.json"
-        if not candidate.is_file():
-            task = _task_from_knowledge_base(" ".join(spec.split()), db) if not spec.endswith(".json") else None
-            if task is not None:
-                return task
-            known = ", ".join(sorted(p.stem.replace("_", " ") for p in _TASKS_DIR.glob("*.json")))
-            raise TeachbotError(f"cannot find the task '{spec}': give a teachbot-task/1 file, a task of the "
-                                f"knowledge base or one of: {known}.")
-        path = candidate
+    """A task from a `teachbot-task/1` file, the knowledge base, or a bundled task structure."""
+    return load_task_with_source(spec, db)[0]
+
+
+def load_task_with_source(spec: str, db=None) -> tuple[TaskStructure, str]:
+    """(the task, which definition it is): a file given by its path; else the task of that name the
+    knowledge base holds (what the teacher taught); else the bundled example of that name."""
     from teachbot.jsonfile import read_json_file
 
-    return task_from_dict(read_json_file(path, "task structure"), slots_from_name, path)
+    path = Path(spec)
+    if path.is_file():
+        return task_from_dict(read_json_file(path, "task structure"), slots_from_name, path), f"the file {path}"
+    name = " ".join(spec.split())
+    if not spec.endswith(".json"):
+        task = _task_from_knowledge_base(name, db)
+        if task is not None:
+            return task, f"the task '{name}' of the knowledge base {db or 'in your data directory'}"
+    candidate = _TASKS_DIR / f"{'_'.join(spec.lower().split()).removesuffix('.json')}.json"
+    if candidate.is_file():
+        return (task_from_dict(read_json_file(candidate, "task structure"), slots_from_name, candidate),
+                f"the bundled example '{candidate.stem.replace('_', ' ')}'")
+    known = ", ".join(sorted(p.stem.replace("_", " ") for p in _TASKS_DIR.glob("*.json")))
+    raise TeachbotError(f"cannot find the task '{spec}': give a teachbot-task/1 file, a task of the "
+                        f"knowledge base or one of: {known}.")
 
 
 def describe_result(result) -> str:
@@ -122,7 +135,8 @@ def run(args) -> int:
     from teachbot.learning.learner import Learner
 
     demo = load_demonstration(args.demo)
-    task = load_task(args.task, getattr(args, "db", None))
+    task, source = load_task_with_source(args.task, getattr(args, "db", None))
+    print(f"learning {task.name} as {source}", file=sys.stderr)
     steps = step_recordings(getattr(args, "step", None) or ())
     try:
         result = Learner().learn(demo, task, steps=steps)

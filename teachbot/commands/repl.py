@@ -35,7 +35,7 @@ def _completer(manager):
 
         def get_completions(self, document, complete_event):
             text = document.text_before_cursor.lower()
-            for example in manager.stage.examples:
+            for example in manager.stage.examples_for(manager.ctx):
                 if example.lower().startswith(text) and example.lower() != text:
                     yield Completion(example, start_position=-len(document.text_before_cursor))
             word = document.get_word_before_cursor().lower()

@@ -200,6 +200,13 @@ class DialogueManager:
 
     def _route(self, intent: I.Intent) -> None:
         stage = self.stage
+        offer = self.ctx.memory.pop("perform_offer", None)
+        if offer is not None and isinstance(intent, (I.Yes, I.No)):  # "perform X" asked in a teaching
+            if isinstance(intent, I.Yes):
+                self._start_perform(*offer)
+            else:
+                self._say("teaching_goes_on")
+            return
         if isinstance(intent, I.Stop):
             if self.robot is not None:
                 self.robot.stop()
@@ -211,7 +218,7 @@ class DialogueManager:
             self._reply.quit = True
             return
         if isinstance(intent, I.Help):
-            examples = list(stage.examples) or ["go to the next teaching and learning stage"]
+            examples = list(stage.examples_for(self.ctx)) or ["go to the next teaching and learning stage"]
             self._say("help", title=STAGE_TITLES.get(self.current, self.current), examples=examples)
             return
         if isinstance(intent, I.ShowStructure):
@@ -242,7 +249,7 @@ class DialogueManager:
             else:
                 self._say("not_understood")
             return
-        self._say("cant_now", examples=list(stage.examples))
+        self._say("cant_now", examples=list(stage.examples_for(self.ctx)))
 
     def _perform(self, name: str) -> None:
         """"please perform the task X for me" (§4.2.6): a learned task on the current setup, outside teaching."""
@@ -256,9 +263,18 @@ class DialogueManager:
         if self.robot is None:
             self._say("no_workcell")
             return
+        teaching = self.ctx.session is not None and self.current not in ("greeting", "perform")
+        if teaching:  # leaving a teaching is the teacher's choice, not a side effect
+            self.ctx.memory["perform_offer"] = (task.id, name)
+            taught = self.kb.task(self.ctx.session.task_id).name
+            self._say("perform_leaves_teaching", name=name, teaching=taught or "this task")
+            return
+        self._start_perform(task.id, name)
+
+    def _start_perform(self, task_id: int, name: str) -> None:
         if self.current != "perform" and not self.stage.may_leave(self.ctx):
             return
-        self.ctx.memory["perform_task_id"], self.ctx.memory["perform_task_name"] = task.id, name
+        self.ctx.memory["perform_task_id"], self.ctx.memory["perform_task_name"] = task_id, name
         self._say("perform_set_up", name=name)
         self._leave_to("perform")
 

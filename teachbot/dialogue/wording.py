@@ -137,6 +137,12 @@ def _failure_reason(failure) -> str:
     if cause == "hand action not shown":
         return (f"You told me that {prim} needs the hand action {hand} gripper, but in the demonstration the "
                 f"gripper {verb} {_times(failure.shown)}, and the task needs it {_times(failure.introduced)}.")
+    if cause == "hand action against verb":
+        meant = "close" if hand == "open" else "open"
+        return (f"You told me that {prim} needs the hand action {hand} gripper, but {prim} sounds as if it "
+                f"should {meant} the gripper, and the demonstration does not show the hand actions you gave. "
+                f"Perhaps its hand action should be {meant} gripper; you can change it in the overall task "
+                "introduction stage.")
     if cause == "hand action not introduced":
         return (f"In the demonstration the gripper {verb} {_times(failure.shown)}, but the subtasks you introduced "
                 f"{hand} it {_times(failure.introduced)}.")
@@ -208,8 +214,9 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "object_learned": lambda name, existed: (f"Thank you. I will recognise this object as {name} from now on."),
     "name_taken": lambda name: f"I already know an object called {name}.",
     "tasks_known": lambda count, names, unfinished: (
-        f"I have learned {plural(count, 'task')}: {listing(names)}."
-        + (f" I have also started to learn {listing(unfinished)}." if unfinished else "")),
+        (f"I have learned {plural(count, 'task')}: {listing(names)}." if count else "I have not learned any task yet.")
+        + (f" I also know the structure of {listing(unfinished)}, but I have not learned how to do "
+           f"{'it' if len(unfinished) == 1 else 'them'} yet." if unfinished else "")),
     "task_summary": _task_summary,
     "task_steps": lambda count, children: (f"It has {plural(count, 'subtask')}: {listing(children)}." if count
                                            else "It is a primitive subtask; it has no steps."),
@@ -329,16 +336,23 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "unknown_primitive": lambda name, names: (f"{name} is not one of the primitive subtasks; they are "
                                               f"{listing(names)}."),
     "segment_already": lambda name: f"That segment already belongs to {name}.",
+    "segment_would_empty": lambda name, taker: (
+        f"Then {name} would have no part of the demonstration left, and every subtask needs a segment of its "
+        f"own; I keep the boundary where it is. Say 'yes' if the segment is right, or choose another change."),
+    "segment_not_neighbour": lambda name, left, right: (
+        f"That segment lies between {left} and {right}; it can belong only to one of them, not to {name}, "
+        "because the subtasks keep their order."),
+    "no_segment_there": lambda name: (f"{name} is the last subtask: its segments can only be its own. To move "
+                                      "where it starts, say 'segmentation move forward' or 'backward'."),
     "segment_reassigned": lambda name: f"All right, that segment belongs to {name} now.",
     "first_segment_fixed": "The first segment starts with the demonstration; it cannot move.",
     "boundary_moved": lambda name, start: f"{name} now starts at {start:.1f} seconds. Is this right?",
     "partition_confirmed": "Thank you. I have learned the task from the segmentation you confirmed and saved it.",
     "partition_saved_motion_kept": ("Thank you. I have saved the corrected segmentation. I keep the motion I "
-                                    "learned before, because every subtask needs a segment of its own to learn "
-                                    "the motion from."),
+                                    "learned before, because I could not learn it again from the corrected one."),
     "partition_saved_unlearned": ("Thank you. I have saved the corrected segmentation, but I could not learn the "
-                                  "motion from it: every subtask needs a segment of its own. You can demonstrate "
-                                  "the task again."),
+                                  "motion from it, so there is nothing I can practise yet. Please show me the task "
+                                  "again: say 'go to the demonstrate task in whole stage'."),
     "propose_relationship": lambda name, relationship: (
         f"I think the steps of {name} can be done " + ("in any order" if relationship == "any_order"
                                                      else "optionally") + ". Is this right?"),
@@ -401,6 +415,10 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         "I have finished the task." + (f" I kept your {plural(corrections, 'correction')}." if corrections else "")),
     "perform_not_learned": lambda name: (f"I know {name}, but I have not learned how to do it yet. Would you "
                                          "like to teach it to me? Say 'I would like to teach you a task'."),
+    "perform_leaves_teaching": lambda name, teaching: (
+        f"We are in the middle of teaching {teaching}. Everything you confirmed is saved. Shall I leave the "
+        f"teaching now and perform {name}? You can come back to it later with 'I would like to teach you a task'."),
+    "teaching_goes_on": "All right, we go on with the teaching.",
     "perform_set_up": lambda name: (f"I will perform {name}. Please put its objects in my workspace and say "
                                     "'it is ready'."),
     # dialogue manager

@@ -30,6 +30,8 @@ class FailureCause(str, Enum):
     HAND_ACTION_NOT_SHOWN = "hand action not shown"
     #: the demonstration shows a hand action no subtask was introduced with
     HAND_ACTION_NOT_INTRODUCED = "hand action not introduced"
+    #: a subtask was introduced with the hand action its verb undoes ("pick up" with open gripper)
+    HAND_ACTION_AGAINST_VERB = "hand action against verb"
     #: more subtasks than the demonstration has segments (Ω of eq. 3-9)
     TOO_FEW_SEGMENTS = "too few segments"
     #: the assignment scored too low for another reason
@@ -79,9 +81,39 @@ def object_problem(demo: Demonstration, primitives: Sequence[PrimitiveSubtask],
     return None
 
 
+def verb_hand_action(primitive: PrimitiveSubtask) -> str | None:
+    """The hand action the primitive's verb itself means (the brief's table: grasp, pick up → close;
+    place, put, release → open), or None when the verb says nothing about the hand."""
+    from teachbot.learning.coverage import GRASP_VERBS, PICK_UP_VERBS, PLACE_VERBS, RAISE_VERBS
+
+    action = " ".join((primitive.slots.action or "").lower().split())
+    prep = " ".join((primitive.slots.dir_prep or "").lower().split())
+    if action in PLACE_VERBS or action.split()[:1] and action.split()[0] in PLACE_VERBS:
+        return "open"
+    if action in GRASP_VERBS or (action in PICK_UP_VERBS and action not in RAISE_VERBS) or \
+            (prep == "up" and action in GRASP_VERBS):
+        return "close"
+    return None
+
+
 def hand_action_problem(primitives: Sequence[PrimitiveSubtask], shown: Sequence[str]) -> LearningFailure | None:
-    """The first introduced hand action the demonstration does not show (in order), or one it
-    shows that no subtask has."""
+    """What is wrong with the hand actions, when the demonstration does not show the introduced ones
+    (in order) or shows more: most likely a subtask introduced with the hand action its verb undoes;
+    otherwise the first introduced hand action the demonstration does not show, or one it shows that
+    no subtask has."""
+    problem = _hand_action_mismatch(primitives, shown)
+    if problem is None:
+        return None
+    for p in primitives:
+        meant = verb_hand_action(p)
+        wrong = [h for h in p.hand_actions if h in HAND_ACTIONS and meant is not None and h != meant]
+        if wrong:
+            return LearningFailure(FailureCause.HAND_ACTION_AGAINST_VERB, primitive=p.name, hand_action=wrong[0],
+                                   introduced=problem.introduced, shown=problem.shown)
+    return problem
+
+
+def _hand_action_mismatch(primitives: Sequence[PrimitiveSubtask], shown: Sequence[str]) -> LearningFailure | None:
     want = [(h, p.name) for p in primitives for h in p.hand_actions if h in HAND_ACTIONS]
     seen = [h for h in shown if h in HAND_ACTIONS]
     k = 0

@@ -106,6 +106,10 @@ class Stage:
     def leave(self, ctx: StageContext) -> None:
         return None
 
+    def examples_for(self, ctx: StageContext) -> tuple[str, ...]:
+        """The utterances to suggest now (``examples`` unless what is known changes them)."""
+        return self.examples
+
     def on_stop(self, ctx: StageContext) -> None:
         """The teacher said "stop": the robot has already stopped; the stage may say what comes next."""
         return None

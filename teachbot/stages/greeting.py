@@ -12,10 +12,18 @@ class GreetingStage(Stage):
     name = "greeting"
     title = "greeting"
     accepts = frozenset({"greeting", "teach", "yes", "no"})
-    examples = ("hi robot", "I would like to teach you a task", "please perform the task pour juice for me")
+    examples = ("hi robot", "I would like to teach you a task")
 
     def enter(self, ctx: StageContext) -> None:
         ctx.memory.pop("resume_offer", None)
+
+    def examples_for(self, ctx: StageContext) -> tuple[str, ...]:
+        """Performing is suggested only with a task the robot can perform (one whose motion it learned)."""
+        performable = [t.name for t in reversed(ctx.kb.tasks()) if t.learned
+                       and ctx.kb.load_array_with_meta(t.id, "learned_task") is not None]
+        if not performable:
+            return self.examples
+        return (*self.examples, f"please perform the task {performable[0]} for me")
 
     def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
         offer = ctx.memory.get("resume_offer")

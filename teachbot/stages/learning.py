@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from teachbot.learning.task import TaskStructure
 
 SEGMENT_SHIFT_S = 0.5  # "segmentation move forward/backward" moves the boundary by this much
+MIN_SEGMENT_S = 0.2  # every subtask keeps at least this much of the demonstration
 
 
 def task_structure(root: NodeRecord) -> "TaskStructure":
@@ -57,6 +58,7 @@ class _Review:
     """The partition the teacher is going through: primitive names and their (start, end) times."""
 
     spans: list[list] = field(default_factory=list)  # [name, start, end]
+    cuts: list[float] = field(default_factory=list)  # times between the learner's episodes (the segments)
     position: int = 0  # the segment the robot announced last
     proposals: list[tuple[str, str]] = field(default_factory=list)  # (node name, relationship) to confirm
 
@@ -105,7 +107,8 @@ class LearningStage(Stage):
 
             ctx.say("learning_failed_input", problem=describe(exc))
             return
-        review = _Review(spans=[[s.primitive, s.start, s.end] for s in result.spans])
+        review = _Review(spans=[[s.primitive, s.start, s.end] for s in result.spans],
+                         cuts=sorted({float(e.t_end) for e in result.episodes[:-1]}))
         ctx.memory["learning"] = review
         ctx.memory["learning_record"] = entries[-1]
         ctx.show(_segments_table(result))
@@ -164,6 +167,7 @@ class LearningStage(Stage):
                 ctx.say("partition_saved_motion_kept")
             else:
                 ctx.say("partition_saved_unlearned")
+                return None  # nothing to practise: the teacher demonstrates again (or changes the structure)
             return "next"
         if isinstance(intent, I.No):
             ctx.say("how_to_correct", name=review.spans[review.position][0])
@@ -186,27 +190,45 @@ class LearningStage(Stage):
         ctx.say("segment_belongs", index=review.position + 1, name=name, start=start, end=end)
 
     def _reassign(self, intent: I.AssignSegment, ctx: StageContext, review: _Review) -> str | None:
+        """"the next segment should belong to X" / "the last segment should belong to X" (§7.1.1.4).
+
+        The segments are the learner's episodes. While subtask j is shown, the next segment is the
+        episode right after its end, and the last segment its final episode; either can only go to
+        one of the two subtasks on each side of that boundary (the subtasks keep their order, eq.
+        3-8a), and the boundary moves by that one episode. A subtask is never left without a
+        segment of its own: the teacher is told why, and the partition stays as it was."""
         names = [s[0] for s in review.spans]
         if intent.primitive not in names:
             ctx.say("unknown_primitive", name=intent.primitive, names=names)
             return None
-        target = names.index(intent.primitive)
-        here = review.position + (1 if intent.which == "next" else 0)
-        here = min(here, len(names) - 1)
-        if target == here:
+        j, target = review.position, names.index(intent.primitive)
+        if j + 1 >= len(names):  # the last subtask: no boundary after it
+            if target == j:
+                ctx.say("segment_already", name=intent.primitive)
+            else:
+                ctx.say("no_segment_there", name=names[j])
+            return None
+        left, right = j, j + 1
+        if target not in (left, right):
+            ctx.say("segment_not_neighbour", name=intent.primitive, left=names[left], right=names[right])
+            return None
+        boundary = review.spans[left][2]
+        if intent.which == "next":
+            moved = next((c for c in review.cuts if c > boundary + 1e-6), review.spans[right][2])
+            giver, taker = right, left
+        else:
+            moved = next((c for c in reversed(review.cuts) if c < boundary - 1e-6), review.spans[left][1])
+            giver, taker = left, right
+        if target != taker:
             ctx.say("segment_already", name=intent.primitive)
             return None
-        # Primitive order is fixed (eq. 3-8a): assigning segment `here` to `target` moves the boundary
-        # between them, giving the neighbours' time to the named primitive.
-        if target < here:
-            review.spans[target][2] = review.spans[here][2]
-            for k in range(target + 1, here + 1):
-                review.spans[k][1] = review.spans[k][2] = review.spans[target][2]
-        else:
-            review.spans[target][1] = review.spans[here][1]
-            for k in range(here, target):
-                review.spans[k][1] = review.spans[k][2] = review.spans[target][1]
-        review.position = target
+        start, end = review.spans[giver][1], review.spans[giver][2]
+        rest = (end - moved) if giver == right else (moved - start)
+        if rest < MIN_SEGMENT_S:
+            ctx.say("segment_would_empty", name=names[giver], taker=intent.primitive)
+            return None
+        review.spans[left][2] = review.spans[right][1] = moved
+        review.position = taker
         ctx.say("segment_reassigned", name=intent.primitive)
         self._announce(ctx, review)
         return None
@@ -219,7 +241,10 @@ class LearningStage(Stage):
             return None
         delta = SEGMENT_SHIFT_S if direction == "forward" else -SEGMENT_SHIFT_S
         prev, cur = review.spans[j - 1], review.spans[j]
-        boundary = min(max(cur[1] + delta, prev[1]), cur[2])
+        boundary = cur[1] + delta
+        if boundary - prev[1] < MIN_SEGMENT_S or cur[2] - boundary < MIN_SEGMENT_S:
+            ctx.say("segment_would_empty", name=prev[0] if delta < 0 else cur[0], taker=cur[0] if delta < 0 else prev[0])
+            return None
         prev[2] = cur[1] = boundary
         ctx.say("boundary_moved", name=cur[0], start=boundary)
         return None
@@ -267,4 +292,5 @@ class LearningStage(Stage):
             from teachbot.stages.execution import save_learned
 
             save_learned(ctx, ctx.task_id, learned_task_from_result(result, spans=review.spans))
-        ctx.kb.set_learned(ctx.task_id, True)
+        if ctx.kb.load_array_with_meta(ctx.task_id, "learned_task") is not None:
+            ctx.kb.set_learned(ctx.task_id, True)  # learned means: its motion can be performed
