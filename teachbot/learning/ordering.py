@@ -338,8 +338,13 @@ def shortest_order(gen: GeneralizedTrajectory, objects: Mapping, robot_pose, blo
                    names: Sequence[str | None] | None = None, scheme: str = "II",
                    engagement_samples: Sequence[int] | None = None, max_permutations: int = 720,
                    rotation_weight: float = ROTATION_WEIGHT_M_PER_RAD,
-                   params: LearningParameters | None = None) -> tuple[int, ...]:
+                   params: LearningParameters | None = None, margin_m: float = 0.0,
+                   margin_fraction: float = 0.0) -> tuple[int, ...]:
     """The order of ``blocks`` (as for ``adapt_in_order``) whose adapted path is shortest.
+
+    The taught order stays unless another is shorter by at least ``margin_m`` and
+    ``margin_fraction`` of the taught order's cost (a teacher would not want the order changed
+    for a few centimetres, and a moved block meets the setup in a state it was not taught in).
 
     The cost is ``path_cost`` of the whole path (prefix and suffix included): its length
     plus ``rotation_weight`` metres per radian of rotation. Every order is tried when
@@ -380,13 +385,21 @@ def shortest_order(gen: GeneralizedTrajectory, objects: Mapping, robot_pose, blo
         return cost
 
     taught = tuple(range(m))
-    best, best_cost = taught, total(taught)
+    taught_cost = total(taught)
+    best, best_cost = taught, taught_cost
+
+    def worth(order: tuple[int, ...], cost: float) -> tuple[int, ...]:
+        saving = taught_cost - cost
+        if saving > _TIE * max(abs(taught_cost), 1.0) and saving >= margin_m and saving >= margin_fraction * taught_cost:
+            return order
+        return taught
+
     if math.factorial(m) <= max_permutations:
         for order in itertools.permutations(range(m)):
             c = total(order)
             if c < best_cost - _TIE * max(abs(best_cost), 1.0):
                 best, best_cost = tuple(order), c
-        return best
+        return worth(best, best_cost)
     order: list[int] = []
     y, first = head_end, prefix is None
     left = list(range(m))
@@ -398,72 +411,7 @@ def shortest_order(gen: GeneralizedTrajectory, objects: Mapping, robot_pose, blo
         order.append(i)
         left.remove(i)
         y, first = step(blocks[i], y, first)[1], False
-    c = total(order)
-    return tuple(order) if c < best_cost - _TIE * max(abs(best_cost), 1.0) else best
-
-
-def travel_order(gen: GeneralizedTrajectory, objects: Mapping, robot_pose, blocks: Sequence[tuple[int, int]], *,
-                 names: Sequence[str | None] | None = None, engagement_samples: Sequence[int] | None = None,
-                 max_permutations: int = 720, margin_m: float = 0.05, margin_fraction: float = 0.10) -> tuple[int, ...]:
-    """The order of ``blocks`` with the least travel between them in this setup.
-
-    A block's own motion goes from its first engaged object to its last (e.g. knife →
-    placemat) in any order; what the order changes is the travel from the robot, or from
-    the previous block's last object, to the next block's first object, counted here as
-    straight-line distances between the objects' current positions. (The adapted path's
-    length is a poorer guide: a block moved in the order keeps its taught approach shape,
-    so ``shortest_order`` often prefers the taught order where a person would not.) The
-    taught order stays unless another saves at least ``margin_m`` and ``margin_fraction`` of
-    its travel (a teacher would not want the order changed for a few centimetres); beyond
-    ``max_permutations`` orders, nearest-next greedily.
-    """
-    frames = list(gen.object_frames)
-    samples = list(engagement_samples) if engagement_samples is not None else [ix.h for ix in gen.indices]
-
-    def position(k: int) -> np.ndarray | None:
-        idx = frames[k].object_index
-        name = names[idx] if names is not None and idx is not None and idx < len(names) else None
-        for key in (name, idx):
-            if key is not None and key in objects:
-                return _as_pose(objects[key])[:3]
-        return None
-
-    ends = []
-    for a, b in blocks:
-        inside = [position(k) for k, h in enumerate(samples[:len(frames)]) if a <= h < b]
-        inside = [p for p in inside if p is not None]
-        ends.append((inside[0], inside[-1]) if inside else None)
-    start = _as_pose(robot_pose)[:3]
-    m = len(blocks)
-
-    def travel(order: Sequence[int]) -> float:
-        here, cost = start, 0.0
-        for i in order:
-            if ends[i] is None:
-                continue
-            cost += float(np.linalg.norm(ends[i][0][:2] - here[:2]))
-            here = ends[i][1]
-        return cost
-
-    taught = tuple(range(m))
-    taught_cost = travel(taught)
-    best, best_cost = taught, taught_cost
-    if math.factorial(m) <= max_permutations:
-        for order in itertools.permutations(range(m)):
-            c = travel(order)
-            if c < best_cost - 1e-6:
-                best, best_cost = tuple(order), c
-    else:
-        order, left, here = [], list(range(m)), start
-        while left:
-            i = min(left, key=lambda j: (np.inf if ends[j] is None
-                                         else float(np.linalg.norm(ends[j][0][:2] - here[:2])), j))
-            order.append(i)
-            left.remove(i)
-            here = ends[i][1] if ends[i] is not None else here
-        best, best_cost = tuple(order), travel(order)
-    saving = taught_cost - best_cost
-    return best if saving >= margin_m and saving >= margin_fraction * taught_cost else taught
+    return worth(tuple(order), total(order))
 
 
 # ---------------------------------------------------------------- blocks from the task structure

@@ -153,18 +153,23 @@ class TaskExecution:
         spans = [SimpleNamespace(start=float(p.start), end=float(p.end)) for p in task.primitives]
         return any_order_blocks(relationships, spans, np.arange(task.n, dtype=float), task_structure(root))
 
-    @staticmethod
-    def _path(task, objects: dict, robot_pose, groups: list | None = None, scheme: str = "II"):
-        """The task path for this setup (§3.3.4); the children of an any-order subtask go in the order that
-        needs the least travel between them here (beyond the reference, which kept the taught order, §4.2.6)."""
+    #: another order of any-order subtasks must shorten the whole path by this much to be chosen
+    REORDER_MARGIN_M, REORDER_MARGIN_FRACTION = 0.05, 0.05
+
+    @classmethod
+    def _path(cls, task, objects: dict, robot_pose, groups: list | None = None, scheme: str = "II"):
+        """The task path for this setup (§3.3.4); the children of an any-order subtask go in the order
+        whose whole adapted path is shortest here (its length, the measure ``bench adaptation``
+        reports), if that saves at least 5 cm and 5 %; otherwise in the taught order (the reference
+        kept the taught order, §4.2.6)."""
         from teachbot.learning.adaptation import adapt
-        from teachbot.learning.ordering import adapt_in_order, travel_order
+        from teachbot.learning.ordering import adapt_in_order, shortest_order
 
         g = task.generalization
         kw = dict(names=task.object_names, scheme=scheme, engagement_samples=task.engagement_samples)
         blocks = groups[0] if groups else None  # one any-order group is reordered (the outermost)
-        order = (travel_order(g, objects, robot_pose, blocks, names=task.object_names,
-                              engagement_samples=task.engagement_samples) if blocks else None)
+        order = (shortest_order(g, objects, robot_pose, blocks, rotation_weight=0.0, margin_m=cls.REORDER_MARGIN_M,
+                                margin_fraction=cls.REORDER_MARGIN_FRACTION, **kw) if blocks else None)
         if order is not None and tuple(order) != tuple(range(len(blocks))):
             path = adapt_in_order(g, objects, robot_pose, blocks, order, **kw)
         else:
@@ -196,13 +201,16 @@ class TaskExecution:
                                    resume_index=resume))
         return out
 
-    def _primitives(self, task, path) -> list[tuple[int, str]]:
-        out = []
-        for p in task.primitives:
-            at = self._path_index(path, p.start)
-            if at is not None:
-                out.append((at, p.name))
-        return sorted(out)
+    @staticmethod
+    def _primitives(task, path) -> list[tuple[int, str]]:
+        """(path index, name) where each primitive subtask starts on ``path``: every point is the
+        primitive whose taught samples hold its source sample, and a primitive starts wherever that
+        changes, so a reordered path names its subtasks in the order it does them."""
+        source = np.asarray(path.source, dtype=int)
+        starts = np.array([p.start for p in task.primitives], dtype=int)
+        owner = np.clip(np.searchsorted(starts, source, side="right") - 1, 0, len(starts) - 1)
+        changes = [0] + [int(i) for i in np.nonzero(np.diff(owner))[0] + 1]
+        return [(i, task.primitives[int(owner[i])].name) for i in changes]
 
     @staticmethod
     def _objects_of(task, path, engagements: list[int]) -> list[str]:
