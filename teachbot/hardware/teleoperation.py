@@ -43,6 +43,7 @@ from teachbot.hardware.interfaces import (
     Verdict,
 )
 from teachbot.hardware.pour import PourSkill
+from teachbot.jsonfile import MAX_BYTES, parse_json_text
 
 DEMONSTRATION_FORMAT = "teachbot-demonstration/1"
 CSV_COLUMNS = ("t", "x", "y", "z", "qx", "qy", "qz", "qw", "grip")
@@ -125,8 +126,6 @@ class RecordedHandStream:
     @classmethod
     def from_file(cls, path: str | Path) -> RecordedHandStream:
         """A CSV hand-pose stream or a ``teachbot-demonstration/1`` record."""
-        from teachbot.jsonfile import MAX_BYTES, parse_json_text
-
         path = Path(path)
         try:
             if path.stat().st_size > MAX_BYTES:
@@ -314,12 +313,13 @@ class TeleoperationAgent:
         duration = self.source.duration()
         return duration is not None and self.stream_time() > duration
 
-    def add_event(self, kind: str, text: str, t: float | None = None) -> None:
-        """A cue ("next step") or command ("start to pour to right") at the present record time."""
+    def add_event(self, kind: str, text: str, t: float | None = None, **command: str) -> None:
+        """A cue ("next step") or command ("start to pour to right") at the present record time; a
+        command also records what it commands (``skill``, ``action``, ``direction``) as values."""
         if self._record is None:
             return
         when = self.elapsed() if t is None else float(t)
-        self._record["events"].append({"t": round(when, 4), "kind": kind, "text": text})
+        self._record["events"].append({"t": round(when, 4), "kind": kind, "text": text, **command})
 
     def start_pour(self, direction: str) -> Verdict:
         """"start to pour to right/left" (§5.2.2); records the command event."""
@@ -329,12 +329,12 @@ class TeleoperationAgent:
             return Verdict(False, str(exc))
         word = "right" if sign > 0 else "left"
         self.pour.start(word, Rotation.from_quat(self.arm.commanded_pose()[3:]))
-        self.add_event("command", f"start to pour to {word}")
+        self.add_event("command", f"start to pour to {word}", skill="pour", action="start", direction=word)
         return Verdict(True)
 
     def stop_pour(self) -> None:
         self.pour.stop()
-        self.add_event("command", "stop pouring")
+        self.add_event("command", "stop pouring", skill="pour", action="stop")
 
     def recording(self) -> dict[str, Any] | None:
         """The present (or last) ``teachbot-demonstration/1`` record."""

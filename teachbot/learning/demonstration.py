@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from teachbot.errors import FormatError
+from teachbot.jsonfile import read_json_file
 
 FORMAT = "teachbot-demonstration/1"
 
@@ -33,11 +34,38 @@ class DemoObject:
 
 @dataclass(frozen=True)
 class DemoEvent:
-    """A timed utterance: ``kind`` is "cue" (segmentation cue) or "command" (e.g. pour)."""
+    """A timed utterance: ``kind`` is "cue" (segmentation cue) or "command" (e.g. pour).
+
+    A command says what it commands as structured values: ``skill`` ("pour"), ``action``
+    ("start" | "stop") and, for a start, ``direction`` ("left" | "right"); the teleoperation
+    records them with the words, and a record without them gets them from its words here,
+    in this one place (:func:`command_of`)."""
 
     t: float
     kind: str
     text: str
+    skill: str | None = None
+    action: str | None = None
+    direction: str | None = None
+
+    @property
+    def pour_start(self) -> bool:
+        return self.kind == "command" and self.skill == "pour" and self.action == "start"
+
+    @property
+    def pour_stop(self) -> bool:
+        return self.kind == "command" and self.skill == "pour" and self.action == "stop"
+
+
+def command_of(text: str) -> tuple[str | None, str | None, str | None]:
+    """(skill, action, direction) of a command's words, for records that do not carry them:
+    "start to pour to left" → ("pour", "start", "left"), "stop pouring" → ("pour", "stop", None)."""
+    words = text.lower().split()
+    if not any(w.startswith("pour") for w in words):
+        return None, None, None
+    if words and words[0] == "stop":
+        return "pour", "stop", None
+    return "pour", "start", "left" if "left" in words else "right"
 
 
 @dataclass
@@ -208,7 +236,14 @@ def demonstration_from_dict(data: dict, path="<memory>") -> Demonstration:
         et = _number(ev["t"], path, f"events[{k}].t")
         if not isinstance(ev["text"], str):
             raise FormatError(path, f"events[{k}].text", "is not a text")
-        events.append(DemoEvent(t=et, kind=str(ev["kind"]), text=ev["text"]))
+        skill, action, direction = ev.get("skill"), ev.get("action"), ev.get("direction")
+        if str(ev["kind"]) == "command" and skill is None:
+            skill, action, direction = command_of(ev["text"])
+        if skill is not None and (skill != "pour" or action not in ("start", "stop")
+                                  or action == "start" and direction not in ("left", "right")):
+            raise FormatError(path, f"events[{k}]", "is a command that is not a pour start (left or right) or stop")
+        events.append(DemoEvent(t=et, kind=str(ev["kind"]), text=ev["text"], skill=skill, action=action,
+                                direction=direction if action == "start" else None))
     events.sort(key=lambda e: e.t)
     return Demonstration(rate_hz=rate, robot_start=robot_start, objects=objects, t=t, pose=pose,
                          gripper=grip.astype(int), events=events, source=str(path))
@@ -216,8 +251,6 @@ def demonstration_from_dict(data: dict, path="<memory>") -> Demonstration:
 
 def load_demonstration(path) -> Demonstration:
     """Read a `teachbot-demonstration/1` JSON file."""
-    from teachbot.jsonfile import read_json_file
-
     path = Path(path)
     data = read_json_file(path, "demonstration record")
     if not isinstance(data, dict):
@@ -233,5 +266,7 @@ def demonstration_to_dict(demo: Demonstration) -> dict:
         "robot_start": list(demo.robot_start),
         "objects": [{"name": o.name, "model": o.model, "pose": list(o.pose)} for o in demo.objects],
         "samples": {"t": demo.t.tolist(), "pose": demo.pose.tolist(), "gripper": demo.gripper.tolist()},
-        "events": [{"t": e.t, "kind": e.kind, "text": e.text} for e in demo.events],
+        "events": [{"t": e.t, "kind": e.kind, "text": e.text,
+                    **({"skill": e.skill, "action": e.action} if e.skill else {}),
+                    **({"direction": e.direction} if e.direction else {})} for e in demo.events],
     }

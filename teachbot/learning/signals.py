@@ -208,7 +208,7 @@ class PourCommand:
 
     def candidates(self, context: SignalContext) -> list[Candidate]:
         d = context.demo
-        starts = [e for e in d.events_of("command", "pour") if not e.text.lower().startswith("stop")]
+        starts = [e for e in d.events if e.pour_start]
         idx = sorted({d.index_at(e.t) for e in starts if d.t[0] <= e.t <= d.t[-1]})
         return [Candidate(i) for i in idx]
 

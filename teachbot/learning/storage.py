@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from teachbot.errors import TeachbotError
 from teachbot.learning.generalization import (
@@ -98,18 +99,14 @@ def _pour_steps(demo, pour_index: int, next_index: int | None) -> SkillStep:
     From the record's command events when it has them ("start to pour to right", "stop
     pouring"); a missing "stop pouring" is read from the poses: the pour holds while the
     tool stays rolled near its largest angle."""
-    from scipy.spatial.transform import Rotation
-
     t = np.asarray(demo.t, dtype=float)
     t_cmd = float(t[pour_index])
     direction, t_stop = "right", None
-    for ev in demo.events:
-        text = ev.text.lower()
-        if ev.kind == "command" and "pour" in text:
-            if text.startswith("start") and abs(ev.t - t_cmd) < 1.0:
-                direction = "left" if "left" in text else "right"
-            elif "stop" in text and ev.t >= t_cmd and t_stop is None:
-                t_stop = float(ev.t)
+    for ev in demo.events:  # the structured commands (``DemoEvent.skill/action/direction``)
+        if ev.pour_start and abs(ev.t - t_cmd) < 1.0:
+            direction = ev.direction or "right"
+        elif ev.pour_stop and ev.t >= t_cmd and t_stop is None:
+            t_stop = float(ev.t)
     last = len(t) - 1 if next_index is None else int(next_index)
     base = Rotation.from_quat(demo.pose[pour_index, 3:])
     span = np.arange(pour_index, last + 1)
