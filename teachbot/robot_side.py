@@ -247,6 +247,21 @@ class RobotSide:
 
         return tilt(self.sim.workcell, obj)
 
+    def add_cue(self, text: str) -> None:
+        """A segmentation cue ("next step") in the demonstration being recorded, at the present time."""
+        self.sim.teleop.add_event("cue", text)
+
+    def start_pour(self, direction: str):
+        """"start to pour to right/left" while following (§5.2.2): recorded as a structured command."""
+        return self.sim.teleop.start_pour(direction)
+
+    def stop_pour(self) -> None:
+        self.sim.teleop.stop_pour()
+
+    def recording(self) -> dict | None:
+        """The demonstration being (or last) recorded, ``teachbot-demonstration/1``."""
+        return self.sim.teleop.recording() if self._sim is not None else None
+
     def dropped_hand_poses(self) -> int:
         """Datagrams that were not hand poses since following began (UDP only)."""
         return self._udp.malformed if self._udp is not None else 0
@@ -298,7 +313,7 @@ class RobotSide:
     @property
     def performer(self):
         if self._performer is None:
-            from teachbot.hardware.performer import TaskPerformer
+            from teachbot.execution.performer import TaskPerformer
 
             self._performer = TaskPerformer(self.sim.arm)
         return self._performer
@@ -316,7 +331,7 @@ class RobotSide:
         return self.performer.check(path, self.sim.arm.commanded_joints(), skills)
 
     def start_task(self, path, skills, primitives, speed_scale: float, reachability=None):
-        from teachbot.learning.adaptation import FollowerSettings
+        from teachbot.execution.following import FollowerSettings
 
         if self.sim.teleop.following:
             self.sim.teleop.stop_following()

@@ -8,19 +8,18 @@ import numpy as np
 import pytest
 
 from teachbot.bench import adaptation as bench
-from teachbot.commands.learn import load_task
+from teachbot.tasks import load_task
+from teachbot.execution.following import FollowerSettings
+from teachbot.execution.performer import TaskPerformer, count_flips
+from teachbot.execution.plan import object_frames, plan_run
 from teachbot.hardware.interfaces import GripperState
 from teachbot.hardware.models import PLACEMAT_SIZE
-from teachbot.hardware.performer import (
-    TaskPerformer,
-    count_flips,
-    primitives_from_learning,
-    skills_from_learning,
-)
 from teachbot.hardware.scene import load_scene
 from teachbot.hardware.simulation import Simulation
 from teachbot.hardware.vision import seed_features
-from teachbot.learning.adaptation import FollowerSettings, adapt_learned
+from teachbot.learning.demonstration import demonstration_from_dict
+from teachbot.learning.learner import Learner
+from teachbot.learning.storage import learned_task_from_result
 
 KNIFE_TASK = {"format": "teachbot-task/1", "name": "lay out knife", "children": [
     {"name": "pick up knife", "hand_actions": ["close"]},
@@ -33,21 +32,24 @@ def taught(tmp_path_factory):
     path.write_text(json.dumps(KNIFE_TASK))
     sim = Simulation.start("lay_out_table_demo", beads=0, vision_noise=False)
     known = seed_features()
-    learned = bench.learn_demonstration(sim, "lay_out_table", known, load_task(str(path)), items=("knife",))
+    record = bench.record_demonstration(sim, "lay_out_table", known, items=("knife",))
+    result = Learner().learn(demonstration_from_dict(record), load_task(str(path)))
+    assert result.success
+    learned = learned_task_from_result(result)  # as the learning stage keeps it
     performer = TaskPerformer(sim.arm)
     yield sim, known, learned, performer
     sim.close()
 
 
+SYMMETRY = {"placemat": "half_turn"}
+
+
 def _setup(sim, known, learned, name):
     sim.load(load_scene(name))
     report = sim.vision.explore(known)
-    objects = {o.name: tuple(o.pose) for o in report.objects if o.name}
-    objects["placemat"] = bench.nearest_symmetric(objects["placemat"], bench._yaw(learned.demo_objects["placemat"]),
-                                                  np.pi)
-    path = adapt_learned(learned.result, objects, sim.arm.commanded_pose())
+    plan = plan_run(learned, object_frames(learned, report.objects, SYMMETRY), sim.arm.commanded_pose())
     sim.last_report = report
-    return path, skills_from_learning(learned.result, path), primitives_from_learning(learned.result, path)
+    return plan.path, plan.skills, plan.primitives
 
 
 def _perform(taught, setup: str, lift_release: float = 0.0) -> dict:
@@ -167,11 +169,11 @@ def test_a_release_taught_above_the_support_is_a_guarded_put_down(taught):
 def test_an_unreachable_critical_episode_is_refused_with_its_engagement(taught):
     sim, _, learned, performer = taught
     sim.load(load_scene("lay_out_table_demo"))
-    objects = dict(learned.demo_objects)
+    objects = dict(learned.demonstration_poses())
     k = objects["knife"]
     objects["knife"] = (k[0] + 0.30, k[1] + 0.10, *k[2:])  # beyond the arm's reach
-    path = adapt_learned(learned.result, objects, sim.arm.commanded_pose())
-    skills = skills_from_learning(learned.result, path)
+    plan = plan_run(learned, objects, sim.arm.commanded_pose())
+    path, skills = plan.path, plan.skills
     reach = performer.check(path, sim.arm.commanded_joints(), skills)
     assert not reach.ok and reach.unreachable_critical == [0]  # the knife's grasp
     performer.drain_events()
@@ -241,7 +243,7 @@ def test_feedback_given_after_the_check_moves_a_re_planned_point_in_the_tool_fra
     from scipy.spatial.transform import Rotation
 
     from teachbot.hardware import kinematics as kin
-    from teachbot.hardware.performer import Reachability
+    from teachbot.execution.performer import Reachability
 
     performer = taught[3]
     rot = Rotation.from_euler("zy", [0.3, np.radians(50)])

@@ -5,17 +5,16 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from teachbot.bench.synthetic_demo import generate
-from teachbot.commands.learn import load_task
+from teachbot.tasks import load_task
+from adapting import adapt_result
+
+from teachbot.execution.following import FollowerSettings, PathFollower, follow
 from teachbot.hardware.scene import load_scene
 from teachbot.learning.adaptation import (
     AdaptationError,
-    FollowerSettings,
     MissingObjectError,
-    PathFollower,
     TaskPath,
     adapt,
-    adapt_learned,
-    follow,
     nearest_symmetric,
     round_frame,
 )
@@ -65,14 +64,14 @@ def quat_angle(a, b):
 def test_demonstration_setup_gives_gamma_w_back(learned, setups, scheme):
     objects, start, _, _ = setups
     g = learned.generalization
-    path = adapt_learned(learned, objects, start, scheme=scheme)
+    path = adapt_result(learned, objects, start, scheme=scheme)
     assert path.positions == pytest.approx(g.positions, abs=1e-9)
     assert quat_angle(path.quaternions, g.quaternions).max() < 1e-6
 
 
 def test_weights_meet_their_boundary_conditions(learned, setups):
     objects, start, _, _ = setups
-    path = adapt_learned(learned, objects, start)
+    path = adapt_result(learned, objects, start)
     g = learned.generalization
     assert np.all((path.lambda1 >= 0) & (path.lambda1 <= 1)) and np.all((path.lambda2 >= 0) & (path.lambda2 <= 1))
     for b, h in g.critical:  # eq. 3-17: λ1 = 1 throughout every critical episode
@@ -92,7 +91,7 @@ def test_weights_meet_their_boundary_conditions(learned, setups):
 def test_critical_episodes_move_exactly_with_their_objects(learned, setups, scheme):
     _, _, objects, start = setups
     g = learned.generalization
-    path = adapt_learned(learned, objects, start, scheme=scheme)
+    path = adapt_result(learned, objects, start, scheme=scheme)
     names = [o.name for o in learned.demo.objects]
     checked = {"knife": 0, "placemat": 0, "fork": 0}
     for dock in g.docking:
@@ -110,7 +109,7 @@ def test_critical_episodes_move_exactly_with_their_objects(learned, setups, sche
 def test_path_starts_at_the_robot_and_is_continuous(learned, setups, scheme):
     _, _, objects, start = setups
     g = learned.generalization
-    path = adapt_learned(learned, objects, start, scheme=scheme)
+    path = adapt_result(learned, objects, start, scheme=scheme)
     assert path.positions[0] == pytest.approx(np.asarray(start[:3]), abs=1e-12)
     assert quat_angle(path.quaternions[:1], np.asarray([start[3:]]))[0] < 1e-9
     taught = np.linalg.norm(np.diff(g.positions, axis=0), axis=1).max()
@@ -122,8 +121,8 @@ def test_path_starts_at_the_robot_and_is_continuous(learned, setups, scheme):
 
 def test_schemes_differ_outside_critical_episodes_only(learned, setups):
     _, _, objects, start = setups
-    one = adapt_learned(learned, objects, start, scheme="I")
-    two = adapt_learned(learned, objects, start, scheme="II")
+    one = adapt_result(learned, objects, start, scheme="I")
+    two = adapt_result(learned, objects, start, scheme="II")
     crit = one.critical
     assert np.abs(one.positions[crit] - two.positions[crit]).max() < 1e-9
     assert np.abs(one.positions[~crit] - two.positions[~crit]).max() > 1e-3
@@ -135,9 +134,9 @@ def test_missing_object_and_bad_scheme_are_clear_errors(learned, setups):
     objects, start, _, _ = setups
     without = {k: v for k, v in objects.items() if k != "fork"}
     with pytest.raises(MissingObjectError, match="fork"):
-        adapt_learned(learned, without, start)
+        adapt_result(learned, without, start)
     with pytest.raises(AdaptationError):
-        adapt_learned(learned, objects, start, scheme="III")
+        adapt_result(learned, objects, start, scheme="III")
     g = learned.generalization
     by_index = {i: p for i, p in enumerate(o.pose for o in learned.demo.objects)}
     path = adapt(g, by_index, start)  # objects may be keyed by index as well
@@ -147,7 +146,7 @@ def test_missing_object_and_bad_scheme_are_clear_errors(learned, setups):
 @pytest.fixture(scope="module")
 def followed(learned, setups):
     _, _, objects, start = setups
-    path = adapt_learned(learned, objects, start)
+    path = adapt_result(learned, objects, start)
     return path, {s: follow(path, settings=FollowerSettings(speed_scale=s)) for s in (0.5, 1.0)}
 
 
@@ -183,7 +182,7 @@ def test_follower_stops_at_every_engagement_and_at_the_end(followed):
 
 def test_follower_keeps_the_taught_speed_in_critical_episodes(learned, setups):
     objects, start, _, _ = setups
-    path = adapt_learned(learned, objects, start)
+    path = adapt_result(learned, objects, start)
     run = follow(path)
     lin = np.linalg.norm(np.diff(run.positions, axis=0), axis=1) / run.period_s
     s = run.progress[:-1]
@@ -267,7 +266,7 @@ def test_pour_liquid_keeps_grasp_and_pour_poses_relative_to_bottle_and_cup():
     objects["bottle"] = moved(objects["bottle"], PLACEMAT_MOVE)
     objects["cup"] = moved(objects["cup"], KNIFE_MOVE)
     start = tuple(np.concatenate([g.positions[0] + [0.0, -0.04, 0.03], g.quaternions[0]]))
-    path = adapt_learned(result, objects, start)  # Scheme II
+    path = adapt_result(result, objects, start)  # Scheme II
     grasp, pour, release = path.engagements
     b = next(b for b, h in g.critical if h == grasp)
     assert path.positions[b:grasp + 1] == pytest.approx(apply(PLACEMAT_MOVE, g.positions[b:grasp + 1]), abs=1e-9)

@@ -5,7 +5,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from teachbot.bench.synthetic_demo import generate
-from teachbot.commands.learn import load_task
+from teachbot.tasks import load_task
 from teachbot.hardware.scene import load_scene
 from teachbot.learning.adaptation import adapt
 from teachbot.learning.demonstration import demonstration_from_dict

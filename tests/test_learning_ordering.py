@@ -7,7 +7,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from teachbot.learning.adaptation import AdaptationError, TaskPath, adapt, adapt_learned, follow
+from adapting import adapt_result
+
+from teachbot.execution.following import follow
+from teachbot.learning.adaptation import AdaptationError, TaskPath, adapt
 from teachbot.learning.learner import PrimitiveSpan
 from teachbot.learning.ordering import (
     adapt_in_order,
@@ -118,7 +121,7 @@ def test_whole_slice_adapts_exactly_like_gamma_w(learned, ctx):
     objects, start = new_setup(ctx)
     whole = slice_generalized(g, 0, len(g.t), engagement_samples=ctx["samples"])
     assert len(whole.indices) == len(whole.object_frames) == len(whole.oriented_frames) == 4
-    assert_same_path(adapt(whole, objects, start, names=ctx["names"]), adapt_learned(learned, objects, start))
+    assert_same_path(adapt(whole, objects, start, names=ctx["names"]), adapt_result(learned, objects, start))
 
 
 def test_slice_rebases_indices_frames_and_weights(ctx):
@@ -155,7 +158,7 @@ def test_taught_order_with_one_block_is_adapt(learned, ctx):
     n = len(ctx["g"].t)
     for scheme in ("I", "II"):
         path = run(ctx, objects, [0], blocks=[(0, n)], start=start, scheme=scheme)
-        assert_same_path(path, adapt_learned(learned, objects, start, scheme=scheme))
+        assert_same_path(path, adapt_result(learned, objects, start, scheme=scheme))
         assert np.array_equal(path.source, np.arange(n))
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from teachbot.app import build_manager, open_knowledge_base
 from teachbot.bench.synthetic_demo import generate
-from teachbot.commands.learn import load_task
+from teachbot.tasks import load_task
 from teachbot.grammar import parse_name
 from teachbot.hardware.scene import load_scene
 
@@ -77,7 +77,7 @@ def test_teacher_corrects_the_segmentation(tmp_path, lay_out_demo):
     manager = build_manager(kb)
     _resume(manager)
     stage = manager.stage
-    review = manager.ctx.memory["learning"]
+    review = manager.ctx.memory.learning
     review.proposals.clear()
     review.position = 1
     before = [list(s) for s in review.spans]
@@ -129,7 +129,7 @@ def test_step_by_step_recordings_reach_the_learner(tmp_path, lay_out_demo):
     manager = build_manager(kb)
     said = " ".join(_resume(manager).utterances)
     assert "I have learned the task" in said
-    result = manager.ctx.memory["learning_result"]
+    result = manager.ctx.memory.learning_result
     assert [s.recording.subtask for s in result.steps] == ["pick up knife"]
     names = [p.name for p in kb.task(task.id).root.primitives()]
     assert names[result.steps[0].first] == "pick up knife"
@@ -163,7 +163,7 @@ def test_failed_learning_replays_each_segment_in_the_simulator_and_asks(tmp_path
     manager = build_manager(kb, {"scene": "lay_out_table_demo", "vision_noise": "off"})
     said = " ".join(_resume(manager).utterances)
     assert "Please help me" in said and "Segment 1" in said
-    review = manager.ctx.memory["learning"]
+    review = manager.ctx.memory.learning
     first_end = review.spans[0][2]
     t = lay_out_demo["samples"]["t"]
     last = max(i for i, v in enumerate(t) if v <= first_end)
@@ -177,12 +177,12 @@ def test_failed_learning_replays_each_segment_in_the_simulator_and_asks(tmp_path
 
 
 def test_a_corrected_segmentation_is_learned_and_can_be_practised(tmp_path, lay_out_demo):
-    from teachbot.stages.execution import load_learned
+    from teachbot.execution.learned import load_learned
 
     kb, task = _kb_at_learning(tmp_path, "lay_out_table_training_video.json", "lay_out_table_demo", lay_out_demo)
     manager = build_manager(kb)
     _resume(manager)
-    review = manager.ctx.memory["learning"]
+    review = manager.ctx.memory.learning
     review.proposals.clear()
     review.position = 1
     manager.handle_text("segmentation move forward")
@@ -191,8 +191,8 @@ def test_a_corrected_segmentation_is_learned_and_can_be_practised(tmp_path, lay_
     for _ in range(len(review.spans) - 1):
         said += manager.handle_text("yes").utterances
     assert any("learned the task from the segmentation you confirmed" in u for u in said)
-    assert load_learned(manager.ctx, task.id) is not None  # saved whole: the practice can use it
-    result = manager.ctx.memory["learning_result"]
+    assert load_learned(manager.kb, task.id) is not None  # saved whole: the practice can use it
+    result = manager.ctx.memory.learning_result
     assert result.final.result.method == "teacher" and result.generalization is not None
     assert result.spans[1].start == pytest.approx(moved, abs=0.05)
     assert manager.stage.name != "learning"

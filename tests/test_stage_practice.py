@@ -11,7 +11,9 @@ from scipy.spatial.transform import Rotation
 from teachbot.app import build_manager, open_knowledge_base
 from teachbot.dialogue.transcript import play_teacher_side
 from teachbot.learning.storage import from_arrays
-from teachbot.stages.execution import LEARNED_KIND, TaskExecution, load_learned
+from teachbot.execution.learned import LEARNED_KIND, load_learned
+from teachbot.execution.plan import any_order_groups, plan_run
+from teachbot.stages.structure import task_structure
 
 ROOT = Path(__file__).resolve().parents[1]
 TRANSCRIPT = ROOT / "transcripts" / "demonstration_lay_out_table.transcript"
@@ -72,15 +74,17 @@ def test_feedback_refines_the_running_path_and_survives_a_restart(learned_db, tm
     said = say(manager, "the next segment should belong to pick up knife")
     assert said == "All right, that segment belongs to pick up knife now."
     said = say(manager, "stop")
-    assert said.startswith("Stopped.") and "kept your four corrections" in said
+    assert said.startswith("Stopped.") and "holding still" in said
     q = np.array(robot.sim.arm.commanded_joints())
     robot.sim.workcell.step_period()
     assert np.allclose(robot.sim.arm.commanded_joints(), q)  # standing still from the next period on
     assert robot.sim.arm.violations == []
+    said = say(manager, "it is ready")  # start afresh: the stopped run ends, its corrections saved whole
+    assert "kept your four corrections" in said and "look at the setup again" in said
     task_id = manager.ctx.task_id
     manager.close()
 
-    # a new process: the three corrections were saved with the knowledge when the run stopped
+    # a new process: the three corrections were saved with the knowledge when the stopped run ended
     original_kb = open_knowledge_base(learned_db)
     base = from_arrays(*original_kb.load_array_with_meta(task_id, LEARNED_KIND))
     original_kb.close()
@@ -99,7 +103,7 @@ def test_feedback_refines_the_running_path_and_survives_a_restart(learned_db, tm
     run_path = manager.robot.performer.path
     k0 = run_path.engagements[0]
     found = {o["name"]: o["pose"] for o in manager.robot.performer.objects if o["name"]}
-    plain = TaskExecution()._path(base, found, run_path.positions[0].tolist() + run_path.quaternions[0].tolist())
+    plain = plan_run(base, found, run_path.positions[0].tolist() + run_path.quaternions[0].tolist()).path
     moved = run_path.positions[k0] - plain.positions[plain.engagements[0]]
     assert np.linalg.norm(moved) == pytest.approx(0.0075, abs=0.0015)
     manager.wait("3")
@@ -108,7 +112,7 @@ def test_feedback_refines_the_running_path_and_survives_a_restart(learned_db, tm
 
     manager = resumed(learned_db, tmp_path)
     assert from_arrays(*manager.kb.load_array_with_meta(task_id, LEARNED_KIND)).refinements == stored.refinements
-    assert load_learned(manager.ctx, task_id).refinements == stored.refinements + 1  # the confirmed correction
+    assert load_learned(manager.kb, task_id).refinements == stored.refinements + 1  # the confirmed correction
     manager.close()
 
 
@@ -132,19 +136,29 @@ def test_a_missing_object_is_named_and_the_robot_waits_for_the_setup(learned_db,
 
 def test_any_order_children_go_in_the_order_the_setup_favours(learned_db, tmp_path):
     manager = resumed(learned_db, tmp_path)
-    task = load_learned(manager.ctx, manager.ctx.task_id)
-    ex = TaskExecution()
-    groups = ex._any_order_groups(manager.ctx, manager.ctx.task_id, task)
+    task = load_learned(manager.kb, manager.ctx.task_id)
+    root = manager.kb.task(manager.ctx.task_id).root
+    relationships = {n.name: n.relationship for n in root.walk() if not n.is_primitive}
+    groups = any_order_groups(task, relationships, task_structure(root))
     assert len(groups) == 1 and len(groups[0]) == 2  # lay out knife, lay out fork
     record = manager.kb.demonstrations(manager.ctx.task_id)[-1]
     demo = {o["name"]: o["pose"] for o in record["objects"] if o["name"]}
     start = record["robot_start"]
-    taught = ex._path(task, demo, start, groups)
+    taught = plan_run(task, demo, start, groups=groups).path
     assert list(taught.source) == list(range(task.n))  # the demonstration setup keeps the taught order
+    far = dict(demo)
+    far["fork"] = [0.45, 0.05, 0.109, 0, 0, 0, 1]  # the fork right by the robot
+    far["knife"] = [0.45, -0.60, 0.109, 0, 0, 0, 1]  # the knife beyond the placemat: no shorter either way
+    assert plan_run(task, far, start, groups=groups).order is None
     swapped = dict(demo)
-    swapped["fork"] = [0.45, 0.05, 0.109, 0, 0, 0, 1]  # the fork right by the robot
-    swapped["knife"] = [0.45, -0.60, 0.109, 0, 0, 0, 1]  # the knife beyond the placemat
-    path = ex._path(task, swapped, start, groups)
+    swapped["fork"] = [0.45, 0.25, 0.109, 0, 0, 0, 1]  # the fork near the robot's start
+    swapped["knife"] = [0.56, -0.12, 0.109, 0, 0, 0, 1]  # the knife next to the placemat
+    reordered = plan_run(task, swapped, start, groups=groups)
+    assert reordered.order == (1, 0)
+    assert reordered.length_m < plan_run(task, swapped, start).length_m - 0.05  # shorter than the taught order
+    assert [name for _, name in reordered.primitives] == ["pick up fork", "place fork onto placemat",
+                                                           "pick up knife", "place knife onto placemat"]
+    path = reordered.path
     engaged = [task.object_names[task.generalization.object_frames[task.engagement_samples.index(int(path.source[h]))]
                                  .object_index] for h in path.engagements]
     assert engaged[:2] == ["fork", "placemat"] and engaged[2] == "knife"  # the fork is laid out first

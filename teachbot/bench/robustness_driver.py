@@ -16,6 +16,8 @@ from pathlib import Path
 
 
 def state(kb) -> list:
+    from teachbot.execution.learned import has_learned_motion
+
     """What the latest teaching has stored, as a sorted list of facts: each answered field of each
     node of its task tree (by the node's path of positions), whether its motion is learned, how many
     demonstrations it kept."""
@@ -36,7 +38,7 @@ def state(kb) -> list:
             walk(child, path + [child.position])
 
     walk(task.root, [])
-    if kb.load_array_with_meta(task.id, "learned_task") is not None:
+    if has_learned_motion(kb, task.id):
         facts.append(["learned_motion"])
     facts.append(["demonstrations", len(kb.demonstrations(task.id))])
     return sorted(facts, key=json.dumps)

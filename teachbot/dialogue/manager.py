@@ -17,6 +17,8 @@ from teachbot import intents as I
 from teachbot.dialogue.confirmation import ConfirmationPolicy
 from teachbot.dialogue.tree_view import task_tree
 from teachbot.dialogue.wording import STAGE_TITLES, Wording
+from teachbot.execution.learned import has_learned_motion
+from teachbot.errors import describe
 from teachbot.grammar import Grammar, Vocabulary
 from teachbot.knowledge.base import KnowledgeBase
 from teachbot.stages.base import Options, StageContext
@@ -187,8 +189,6 @@ class DialogueManager:
         try:
             yield
         except Exception as exc:
-            from teachbot.errors import describe
-
             log.exception("a turn failed (stage %s, utterance %r)", self.current, str(text)[:200])
             self._reply.utterances.append(self.wording.render("internal_error", problem=describe(exc).rstrip(".")))
 
@@ -200,7 +200,7 @@ class DialogueManager:
 
     def _route(self, intent: I.Intent) -> None:
         stage = self.stage
-        offer = self.ctx.memory.pop("perform_offer", None)
+        offer, self.ctx.memory.perform_offer = self.ctx.memory.perform_offer, None
         if offer is not None and isinstance(intent, (I.Yes, I.No)):  # "perform X" asked in a teaching
             if isinstance(intent, I.Yes):
                 self._start_perform(*offer)
@@ -257,7 +257,7 @@ class DialogueManager:
         if task is None:
             self._say("unknown_task", name=name)
             return
-        if self.kb.load_array_with_meta(task.id, "learned_task") is None:
+        if not has_learned_motion(self.kb, task.id):
             self._say("perform_not_learned", name=name)
             return
         if self.robot is None:
@@ -265,7 +265,7 @@ class DialogueManager:
             return
         teaching = self.ctx.session is not None and self.current not in ("greeting", "perform")
         if teaching:  # leaving a teaching is the teacher's choice, not a side effect
-            self.ctx.memory["perform_offer"] = (task.id, name)
+            self.ctx.memory.perform_offer = (task.id, name)
             taught = self.kb.task(self.ctx.session.task_id).name
             self._say("perform_leaves_teaching", name=name, teaching=taught or "this task")
             return
@@ -274,7 +274,7 @@ class DialogueManager:
     def _start_perform(self, task_id: int, name: str) -> None:
         if self.current != "perform" and not self.stage.may_leave(self.ctx):
             return
-        self.ctx.memory["perform_task_id"], self.ctx.memory["perform_task_name"] = task_id, name
+        self.ctx.memory.perform_task_id, self.ctx.memory.perform_task_name = task_id, name
         self._say("perform_set_up", name=name)
         self._leave_to("perform")
 
@@ -338,5 +338,5 @@ class DialogueManager:
     def status(self) -> dict[str, str]:
         """What the REPL's toolbar shows."""
         return {"stage": STAGE_TITLES.get(self.current, self.current),
-                "focus": self.ctx.memory.get("focus", "objects") if self.current == "background" else "",
+                "focus": self.ctx.memory.focus if self.current == "background" else "",
                 "node": self.stage.status(self.ctx)}

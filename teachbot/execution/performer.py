@@ -1,7 +1,7 @@
 """The Task-Performing Agent (§4.2.6): executes an adapted task path on the simulated arm.
 
 A workcell controller, like the Teleoperation Agent: once per control period it asks the
-progress-driven :class:`~teachbot.learning.adaptation.PathFollower` for the next pose,
+progress-driven :class:`~teachbot.execution.following.PathFollower` for the next pose,
 turns it into joints (closed-form IK nearest to the joints it commanded last) and commands
 them through the arm, whose safety unit checks every configuration before it is sent.
 
@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from enum import Enum
 from typing import Any
 
 import numpy as np
@@ -41,7 +42,8 @@ from teachbot.hardware.arm import SimulatedArm
 from teachbot.hardware.interfaces import GripperState, Verdict
 from teachbot.hardware.pour import PourSkill
 from teachbot.hardware.teleoperation import empty_record
-from teachbot.learning.adaptation import FollowerSettings, PathFollower, TaskPath
+from teachbot.execution.following import FollowerSettings, PathFollower
+from teachbot.learning.adaptation import TaskPath
 
 #: joints whose jump between neighbouring path points counts as a flip: elbow, forearm roll, wrist roll
 FLIP_JOINTS = (2, 3, 5)
@@ -66,17 +68,32 @@ class PerformerEvent:
     text: str = ""
 
 
+class ReachProblem(str, Enum):
+    """Why (part of) a path cannot be performed."""
+
+    CRITICAL_UNREACHABLE = "critical stretch unreachable"  # an engagement's critical stretch
+    NO_ROOM_TO_JOIN = "no room to join"  # no safe joint-space join before a critical stretch
+    STRETCH_UNSAFE = "stretch cannot be re-planned"  # a non-critical stretch has no safe re-plan
+    POUR_BLOCKED = "pour cannot roll"  # the pour cannot reach its full angle
+
+
 @dataclass
 class Reachability:
+    """The check of a path before a run: ``ok`` (a verdict field, not words) and why not."""
+
     ok: bool
     unreachable_critical: list[int]  # engagement numbers k (0-based, as in TaskPath.engagements)
     replanned: list[tuple[int, int]]  # path index ranges [a, b] followed in joint space
     joints: np.ndarray  # (n, 6) planned joints per path point (nan where unreachable)
     flips: int  # flips found along the path as generated (before re-planning)
-    reasons: list[str] = field(default_factory=list)
+    problems: list[tuple[ReachProblem, str]] = field(default_factory=list)  # (what, in words)
     joint_mode: np.ndarray | None = None  # bool per path point: commanded from ``joints``
     #: (n, 7) the path's poses as checked: feedback given later is carried into ``joints``
     checked_poses: np.ndarray | None = None
+
+    @property
+    def reasons(self) -> list[str]:
+        return [text for _, text in self.problems]
 
 
 def _jump(a: np.ndarray, b: np.ndarray) -> float:
@@ -258,7 +275,7 @@ class TaskPerformer:
         q_start = np.asarray(start_joints if start_joints is not None else self.arm.commanded_joints(), float)
         joints = np.full((n, 6), np.nan)
         joint_mode = np.zeros(n, dtype=bool)
-        reasons: list[str] = []
+        problems: list[tuple[ReachProblem, str]] = []
         bad_critical: list[int] = []
         replanned: list[tuple[int, int]] = []
         # samples a pour skill covers are not followed: the skill's own roll is checked instead
@@ -329,7 +346,8 @@ class TaskPerformer:
                 k = min(k, len(path.engagements) - 1)
                 if k not in bad_critical:
                     bad_critical.append(k)
-                reasons.append(f"the critical stretch {b}..{e} of engagement {k} cannot be followed")
+                problems.append((ReachProblem.CRITICAL_UNREACHABLE,
+                                 f"the critical stretch {b}..{e} of engagement {k} cannot be followed"))
         # 2. the stretches in between, from anchor to anchor
         ok_runs = used_runs
         gaps = []
@@ -342,7 +360,8 @@ class TaskPerformer:
             if a > z:
                 if qb is not None and a < n and _jump(qa, qb) > self.flip_threshold:
                     # two anchors meet without a stretch between: cannot join in joint space
-                    reasons.append(f"no room to join the configurations before sample {a}")
+                    problems.append((ReachProblem.NO_ROOM_TO_JOIN,
+                                     f"no room to join the configurations before sample {a}"))
                 continue
             idx = np.arange(a, z + 1)
             follow_idx = idx[~covered[idx]]
@@ -402,7 +421,8 @@ class TaskPerformer:
                 # via the start configuration (known to be safe) when the straight joint line is not
                 half = span // 2 or 1
                 if not (self._interpolation_safe(q_lo, q_start, half) and self._interpolation_safe(q_start, q_hi, half)):
-                    reasons.append(f"the stretch {follow_idx[lo]}..{follow_idx[hi]} cannot be re-planned safely")
+                    problems.append((ReachProblem.STRETCH_UNSAFE,
+                                     f"the stretch {follow_idx[lo]}..{follow_idx[hi]} cannot be re-planned safely"))
                     k = min(int(path.segment[follow_idx[hi]]), len(path.engagements) - 1)
                     if k not in bad_critical:
                         bad_critical.append(k)
@@ -431,15 +451,16 @@ class TaskPerformer:
                     k = path.engagements.index(sk.index) if sk.index in path.engagements else 0
                     if k not in bad_critical:
                         bad_critical.append(k)
-                    reasons.append(f"the pour at sample {sk.index} cannot roll to its full angle")
+                    problems.append((ReachProblem.POUR_BLOCKED,
+                                     f"the pour at sample {sk.index} cannot roll to its full angle"))
                     break
                 prev = q
         for i in np.flatnonzero(covered):
             if not np.all(np.isfinite(joints[i])):
                 joints[i] = joints[max(0, i - 1)]
-        result = Reachability(ok=not bad_critical and not any("cannot" in r or "no room" in r for r in reasons),
+        result = Reachability(ok=not bad_critical and not problems,
                               unreachable_critical=sorted(bad_critical), replanned=replanned, joints=joints,
-                              flips=flips, reasons=reasons, joint_mode=joint_mode, checked_poses=poses.copy())
+                              flips=flips, problems=problems, joint_mode=joint_mode, checked_poses=poses.copy())
         return result
 
     # ------------------------------------------------------------------ commands
@@ -668,7 +689,7 @@ class TaskPerformer:
             self._action["pose"] = pose
             self.pour.start(skill.direction, Rotation.from_quat(pose[3:]))
             word = "right" if self.pour.direction > 0 else "left"
-            self._add_event("command", f"start to pour to {word}")
+            self._add_event("command", f"start to pour to {word}", skill="pour", action="start", direction=word)
 
     def _run_action(self) -> None:
         act = self._action
@@ -699,7 +720,7 @@ class TaskPerformer:
         self._command_pose((*pose[:3], *rot.as_quat()), -1)
         if act["phase"] == "start" and self.pour.holding and now - act["t0"] >= skill.hold_s:
             self.pour.stop()
-            self._add_event("command", "stop pouring")
+            self._add_event("command", "stop pouring", skill="pour", action="stop")
             act["phase"] = "back"
         elif act["phase"] == "back" and not self.pour.active:
             self._action = None
@@ -724,9 +745,9 @@ class TaskPerformer:
             return
         act["lowered"] = lowered
 
-    def _add_event(self, kind: str, text: str) -> None:
+    def _add_event(self, kind: str, text: str, **command: str) -> None:
         if self._record is not None:
-            self._record["events"].append({"t": round(self._elapsed(), 4), "kind": kind, "text": text})
+            self._record["events"].append({"t": round(self._elapsed(), 4), "kind": kind, "text": text, **command})
 
     def _record_sample(self) -> None:
         q = np.asarray(self.arm.joints())
@@ -754,56 +775,6 @@ def path_index(path: TaskPath, sample: int) -> int:
     return int(hits[0]) if len(hits) else path.n - 1
 
 
-def skills_from_learning(result, path: TaskPath) -> list[SkillAction]:
-    """The primitive skills of a LearningResult as SkillActions on ``path`` (pour timing from the
-    demonstration: the command, "stop pouring", and where the recorded roll had turned back)."""
-    demo = result.demo
-    out: list[SkillAction] = []
-    gen = result.generalization
-    times = np.asarray(gen.t, float)
-    quats = np.asarray(gen.quaternions, float)
-    events = list(getattr(demo, "events", []) or [])
-    for sk in result.skills:
-        kind = {"close hand": "close", "open hand": "open", "pour": "pour"}.get(sk.skill)
-        if kind is None:
-            continue
-        index = path_index(path, sk.index)
-        if kind != "pour":
-            out.append(SkillAction(index, kind))
-            continue
-        direction = "right"
-        stop_t = None
-        for ev in events:
-            text = (ev.text if hasattr(ev, "text") else ev.get("text", "")).lower()
-            t = float(ev.t if hasattr(ev, "t") else ev.get("t", 0.0))
-            if text.startswith("start to pour") and abs(t - sk.t) < 1.0:
-                direction = "left" if text.endswith("left") else "right"
-            if text.startswith("stop pour") and t > sk.t and stop_t is None:
-                stop_t = t
-        hold = (stop_t - sk.t) if stop_t is not None else PourSkill().angle_target / PourSkill().speed + 2.0
-        # where the recorded roll had come back: after "stop pouring", the orientation nearest the start's
-        base = Rotation.from_quat(quats[sk.index])
-        lo = int(np.searchsorted(times, stop_t if stop_t is not None else sk.t + hold))
-        resume = None
-        if lo < len(times):
-            ang = (base.inv() * Rotation.from_quat(quats[lo:])).magnitude()
-            back = np.flatnonzero(ang < math.radians(2.0))
-            resume = lo + int(back[0]) if len(back) else lo + int(np.argmin(ang))
-        out.append(SkillAction(index, "pour", direction, float(hold),
-                               path_index(path, resume) if resume is not None else None))
-    return out
-
-
-def primitives_from_learning(result, path: TaskPath) -> list[tuple[int, str]]:
-    """(path index, name) where each primitive subtask starts."""
-    times = np.asarray(result.generalization.t, float)
-    out = []
-    for span in result.spans:
-        sample = int(np.searchsorted(times, span.start - 1e-9))
-        out.append((path_index(path, sample), span.primitive))
-    return out
-
-
 __all__ = [
     "PerformerEvent",
     "Reachability",
@@ -811,6 +782,5 @@ __all__ = [
     "TaskPerformer",
     "count_flips",
     "path_index",
-    "primitives_from_learning",
-    "skills_from_learning",
+    "ReachProblem",
 ]

@@ -41,6 +41,7 @@ from teachbot.learning.adaptation import (
     AdaptationError,
     TaskPath,
     adapt,
+    as_pose,
     frame_pairs,
     oriented_frame,
     taught_speeds,
@@ -150,14 +151,6 @@ def slice_generalized(gen: GeneralizedTrajectory, start: int, end: int, *,
 
 
 # ---------------------------------------------------------------- adapting pieces
-
-def _as_pose(value) -> np.ndarray:
-    p = np.asarray(value, dtype=float).reshape(-1)
-    if p.shape != (7,) or not np.all(np.isfinite(p)) or np.linalg.norm(p[3:]) < 1e-9:
-        raise AdaptationError(f"a pose must be 7 finite numbers (x, y, z, qx, qy, qz, qw), got {value!r}.")
-    p[3:] /= np.linalg.norm(p[3:])
-    return p
-
 
 def _carried(sub: GeneralizedTrajectory, y: np.ndarray, scheme: str) -> TaskPath:
     """A piece that engages nothing: the taught motion carried to start at ``y`` (translation
@@ -311,7 +304,7 @@ def adapt_in_order(gen: GeneralizedTrajectory, objects: Mapping, robot_pose, blo
     (``AdaptationError``). With one block covering all of Γ_W the result is ``adapt``'s path.
     """
     pieces = _Pieces(gen, objects, names, scheme, engagement_samples, params)
-    y = _as_pose(robot_pose)
+    y = as_pose(robot_pose)
     parts = []
     for i, (a, b) in enumerate(_plan(gen, blocks, order)):
         part = pieces.piece(a, b, y, first=(i == 0))
@@ -357,7 +350,7 @@ def shortest_order(gen: GeneralizedTrajectory, objects: Mapping, robot_pose, blo
     m = len(blocks)
     _plan(gen, blocks, range(m))  # validates the blocks
     pieces = _Pieces(gen, objects, names, scheme, engagement_samples, params)
-    y0 = _as_pose(robot_pose)
+    y0 = as_pose(robot_pose)
     blocks = [(int(a), int(b)) for a, b in blocks]
     prefix = (0, blocks[0][0]) if blocks[0][0] > 0 else None
     suffix = (blocks[-1][1], n) if blocks[-1][1] < n else None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from teachbot import intents as I
+from teachbot.execution.learned import has_learned_motion
 from teachbot.stages.base import Stage, StageContext
 
 
@@ -15,18 +16,17 @@ class GreetingStage(Stage):
     examples = ("hi robot", "I would like to teach you a task")
 
     def enter(self, ctx: StageContext) -> None:
-        ctx.memory.pop("resume_offer", None)
+        ctx.memory.resume_offer = None
 
     def examples_for(self, ctx: StageContext) -> tuple[str, ...]:
         """Performing is suggested only with a task the robot can perform (one whose motion it learned)."""
-        performable = [t.name for t in reversed(ctx.kb.tasks()) if t.learned
-                       and ctx.kb.load_array_with_meta(t.id, "learned_task") is not None]
+        performable = [t.name for t in reversed(ctx.kb.tasks()) if t.learned and has_learned_motion(ctx.kb, t.id)]
         if not performable:
             return self.examples
         return (*self.examples, f"please perform the task {performable[0]} for me")
 
     def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
-        offer = ctx.memory.get("resume_offer")
+        offer = ctx.memory.resume_offer
         if isinstance(intent, I.Greeting):
             daytime = next((w for w in ("morning", "afternoon", "evening") if w in intent.text.split()), None)
             ctx.say("greeting_daytime" if daytime else "greeting", daytime=daytime)
@@ -34,12 +34,12 @@ class GreetingStage(Stage):
         if isinstance(intent, I.TeachTask):
             return self._teach(ctx)
         if offer is not None and isinstance(intent, I.Yes):
-            ctx.memory.pop("resume_offer")
+            ctx.memory.resume_offer = None
             ctx.session = ctx.kb.session(offer)
             ctx.say("resuming", stage=ctx.session.stage)
             return ctx.session.stage
         if offer is not None and isinstance(intent, I.No):
-            ctx.memory.pop("resume_offer")
+            ctx.memory.resume_offer = None
             return self._start_new(ctx)
         if isinstance(intent, (I.Yes, I.No)):
             ctx.say("what_can_i_do")
@@ -52,7 +52,7 @@ class GreetingStage(Stage):
         if unfinished is not None:
             task = ctx.kb.task(unfinished.task_id)
             if task.name:
-                ctx.memory["resume_offer"] = unfinished.id
+                ctx.memory.resume_offer = unfinished.id
                 ctx.say("resume_offer", task=task.name)
                 return None
             ctx.session = unfinished  # nothing was confirmed in it yet: carry on with it
@@ -82,7 +82,7 @@ class ExplorationStage(Stage):
                 ctx.say("no_vision_exploration")
             else:
                 report = ctx.robot_side().explore(ctx.known_features())
-                ctx.memory["exploration"] = report
+                ctx.memory.exploration = report
                 named = [o.name for o in report.objects if o.name]
                 ctx.say("exploration_report", count=len(report.objects), named=named,
                         unnamed=len(report.objects) - len(named))

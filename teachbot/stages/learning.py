@@ -12,31 +12,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from teachbot import intents as I
-from teachbot.knowledge.base import NodeRecord
+from teachbot.execution.learned import has_learned_motion, save_learned
 from teachbot.stages.base import Stage, StageContext
-
-if TYPE_CHECKING:
-    from teachbot.learning.task import TaskStructure
+from teachbot.stages.structure import task_structure
 
 SEGMENT_SHIFT_S = 0.5  # "segmentation move forward/backward" moves the boundary by this much
 MIN_SEGMENT_S = 0.2  # every subtask keeps at least this much of the demonstration
-
-
-def task_structure(root: NodeRecord) -> "TaskStructure":
-    """The learner's view of a task tree from the knowledge base (slots as stored at introduction)."""
-    from teachbot.learning.task import Slots, TaskNode, task_from_tree
-
-    def convert(node: NodeRecord) -> TaskNode:
-        raw = node.slots or {}
-        slots = Slots(**{k: raw.get(k) for k in ("action", "dir_prep", "modifier", "object", "source", "target")})
-        if node.is_primitive:
-            return TaskNode(name=node.name, slots=slots, hand_actions=tuple(node.hand_actions or ()), primitive=True)
-        return TaskNode(name=node.name, slots=slots, children=[convert(c) for c in node.children])
-
-    return task_from_tree(convert(root))
 
 
 def _segments_table(result):
@@ -82,7 +66,7 @@ class LearningStage(Stage):
         return self._learner
 
     def enter(self, ctx: StageContext) -> None:
-        ctx.memory.pop("learning", None)
+        ctx.memory.learning = None
         ctx.say("learning_entered")
         all_entries = ctx.kb.demonstration_entries(ctx.task_id)
         entries = [rec for node, rec in all_entries if node is None]
@@ -109,10 +93,10 @@ class LearningStage(Stage):
             return
         review = _Review(spans=[[s.primitive, s.start, s.end] for s in result.spans],
                          cuts=sorted({float(e.t_end) for e in result.episodes[:-1]}))
-        ctx.memory["learning"] = review
-        ctx.memory["learning_record"] = entries[-1]
+        ctx.memory.learning = review
+        ctx.memory.learning_record = entries[-1]
         ctx.show(_segments_table(result))
-        ctx.memory["learning_result"] = result
+        ctx.memory.learning_result = result
         if result.success:
             ctx.say("learned_report", segments=len(result.episodes), seconds=result.seconds,
                     skills=[(s.skill, s.t) for s in result.skills],
@@ -122,7 +106,7 @@ class LearningStage(Stage):
             if result.structure is not None:
                 review.proposals = [(n, r) for n, r in result.structure.relationships.items() if r != "sequential"]
             if self._next_proposal(ctx, review) == "next":
-                ctx.memory["learning_done"] = True  # nothing to confirm: go on right away (see poll)
+                ctx.memory.learning_done = True  # nothing to confirm: go on right away (see poll)
         else:
             if result.failure is not None:  # why, in the teacher's words (``learning.failure``)
                 ctx.say("learning_failure_reason", failure=result.failure)
@@ -132,11 +116,12 @@ class LearningStage(Stage):
 
     def poll(self, ctx: StageContext) -> str | None:
         """Entering can finish the stage (learned, nothing to confirm): then the teaching moves on."""
-        return "next" if ctx.memory.pop("learning_done", False) else None
+        done, ctx.memory.learning_done = ctx.memory.learning_done, False
+        return "next" if done else None
 
     # ---------------------------------------------------------------- dialogue
     def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
-        review: _Review | None = ctx.memory.get("learning")
+        review: _Review | None = ctx.memory.learning
         if review is None:
             ctx.say("no_demonstration")
             return None
@@ -158,7 +143,7 @@ class LearningStage(Stage):
                 review.position += 1
                 self._announce(ctx, review)
                 return None
-            result, redone = self._with_partition(ctx, review, ctx.memory.get("learning_result"))
+            result, redone = self._with_partition(ctx, review, ctx.memory.learning_result)
             with ctx.kb.transaction():
                 self._save(ctx, review, result)
             if redone:
@@ -185,8 +170,8 @@ class LearningStage(Stage):
     def _announce(self, ctx: StageContext, review: _Review) -> None:
         """Replay the segment in the simulator (when there is one), then say whose it is."""
         name, start, end = review.spans[review.position]
-        if ctx.robot_side is not None and ctx.memory.get("learning_record"):
-            ctx.robot_side().replay(ctx.memory["learning_record"], start, end)
+        if ctx.robot_side is not None and ctx.memory.learning_record:
+            ctx.robot_side().replay(ctx.memory.learning_record, start, end)
         ctx.say("segment_belongs", index=review.position + 1, name=name, start=start, end=end)
 
     def _reassign(self, intent: I.AssignSegment, ctx: StageContext, review: _Review) -> str | None:
@@ -264,7 +249,7 @@ class LearningStage(Stage):
             redone = self.learner.learn_partition(result, spans)
         except Exception:  # noqa: BLE001 - a partition that cannot be generalized keeps what there is
             return result, False
-        ctx.memory["learning_result"] = redone
+        ctx.memory.learning_result = redone
         return redone, True
 
     def _save(self, ctx: StageContext, review: _Review, result) -> None:
@@ -289,8 +274,7 @@ class LearningStage(Stage):
                 "relationships": dict(structure.relationships)})
         if gamma is not None and getattr(result, "success", False):
             from teachbot.learning.storage import learned_task_from_result
-            from teachbot.stages.execution import save_learned
 
-            save_learned(ctx, ctx.task_id, learned_task_from_result(result, spans=review.spans))
-        if ctx.kb.load_array_with_meta(ctx.task_id, "learned_task") is not None:
+            save_learned(ctx.kb, ctx.task_id, learned_task_from_result(result, spans=review.spans))
+        if has_learned_motion(ctx.kb, ctx.task_id):
             ctx.kb.set_learned(ctx.task_id, True)  # learned means: its motion can be performed

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 from teachbot import intents as I
 from teachbot.stages.base import Stage, StageContext
+from teachbot.execution.learned import has_learned_motion
+from teachbot.learning.storage import PrimitiveStretch
 from teachbot.stages.execution import Run, TaskExecution
 
 HALF_SPEED, FULL_SPEED = 0.5, 1.0
@@ -37,22 +39,23 @@ class PracticeStage(Stage):
     accepts = frozenset({"ready", "yes", "no", "feedback", "speed", "pause", "assign_segment"})
     examples = ("it is ready", "move more left", "turn more up", "move faster", "stop",
                 "go to the previous teaching and learning stage")
-    memory_key = "practice"
+    memory_key = "practice"  # its field of StageMemory
 
     def __init__(self, execution: TaskExecution | None = None) -> None:
         self.execution = execution or TaskExecution()
 
     def state(self, ctx: StageContext) -> _State:
-        state = ctx.memory.get(self.memory_key)
+        state = getattr(ctx.memory, self.memory_key)
         if state is None:
-            state = ctx.memory[self.memory_key] = _State()
+            state = _State()
+            setattr(ctx.memory, self.memory_key, state)
         return state
 
     # ------------------------------------------------------------------ stage interface
     def enter(self, ctx: StageContext) -> None:
-        ctx.memory[self.memory_key] = _State()
+        setattr(ctx.memory, self.memory_key, _State())
         ctx.say("practice_entered")
-        if ctx.task_id is None or ctx.kb.load_array_with_meta(ctx.task_id, "learned_task") is None:
+        if ctx.task_id is None or not has_learned_motion(ctx.kb, ctx.task_id):
             ctx.say("not_learned_yet")
             return
         ctx.say("set_up_objects", again=False)
@@ -63,7 +66,7 @@ class PracticeStage(Stage):
             ctx.robot_side().abort_task()
             if state.run is not None:
                 self.execution.finish(ctx, state.run)  # the corrections given so far are kept
-        ctx.memory.pop(self.memory_key, None)
+        setattr(ctx.memory, self.memory_key, None)
 
     def on_stop(self, ctx: StageContext) -> None:
         """"stop" during a run: the arm holds where it is; "continue" goes on from there, "it is ready"
@@ -150,7 +153,8 @@ class PracticeStage(Stage):
             self.execution.finish(ctx, run)
         done = ctx.robot_side().recover()
         put_down = [d.split(":", 1)[1] for d in done if d.startswith("put_down:")]
-        ctx.say("starting_afresh", put_down=put_down, home="start_pose" in done)
+        ctx.say("starting_afresh", put_down=put_down, home="start_pose" in done,
+                corrections=run.corrections if run is not None else 0)
         state.phase = "setup"
 
     def _ready(self, ctx: StageContext, state: _State) -> str | None:
@@ -206,8 +210,6 @@ class PracticeStage(Stage):
 
     def _assign(self, intent: I.AssignSegment, ctx: StageContext, state: _State) -> str | None:
         """"the last/next segment should belong to X" while practising: re-label that stretch of the task."""
-        from teachbot.learning.storage import PrimitiveStretch
-
         run = state.run
         if run is None:
             ctx.say("feedback_needs_run")
@@ -238,7 +240,7 @@ class PerformStage(PracticeStage):
     memory_key = "perform"
 
     def enter(self, ctx: StageContext) -> None:
-        ctx.memory[self.memory_key] = _State(speed=FULL_SPEED)  # the manager has asked for the setup
+        setattr(ctx.memory, self.memory_key, _State(speed=FULL_SPEED))  # the manager has asked for the setup
 
     def _ready(self, ctx: StageContext, state: _State) -> str | None:
         if state.phase == "stopped":
@@ -246,14 +248,14 @@ class PerformStage(PracticeStage):
         if state.phase in ("running", "paused"):
             ctx.say("already_running")
             return None
-        task_id = ctx.memory.get("perform_task_id")
+        task_id = ctx.memory.perform_task_id
         if task_id is None:
             return "greeting"
         run = self.execution.prepare(ctx, task_id, FULL_SPEED, announce=False)
         if run is None:
             return None
         state.run, state.phase = run, "running"
-        ctx.say("performing", name=ctx.memory.get("perform_task_name", "the task"))
+        ctx.say("performing", name=ctx.memory.perform_task_name or "the task")
         return None
 
     def _ended(self, ctx: StageContext, state: _State, completed: bool) -> str | None:
