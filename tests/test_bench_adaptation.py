@@ -18,7 +18,7 @@ def test_the_json_keys_are_the_brief_contract(result):
     json.dumps(result)  # one JSON object
     lay, pour = result["lay_out_table"], result["pour_liquid"]
     for key in ("setups", "successes", "mean_abs_mm", "mean_abs_deg", "per_setup"):
-        assert key in lay
+        assert key in lay and key in result["lay_out_table_any_order"]
     for key in ("setups", "successes", "grasp_mm", "grasp_deg", "pour_mm", "pour_deg", "beads_in_cup_fraction",
                 "per_setup"):
         assert key in pour
@@ -26,18 +26,28 @@ def test_the_json_keys_are_the_brief_contract(result):
     assert adaptation.report(result).count("reference") >= 3
 
 
-def test_success_is_what_the_objects_did(result):
-    lay = result["lay_out_table"]["per_setup"][0]
-    # the verdict follows from the measured outcome, not from the run merely finishing
-    assert lay["success"] == (lay["finished"] and lay["on_placemat"] and all(
-        abs(d[0]) < 20 and abs(d[1]) < 20 and abs(d[2]) < 5 for d in lay["differences"].values()))
-    assert result["lay_out_table"]["successes"] == int(lay["success"])
-    assert lay["violations"] == 0
-    pour = result["pour_liquid"]["per_setup"][0]
-    assert pour["success"] == (pour["finished"] and pour["beads_in_cup"] >= 0.8 * pour["beads"]
-                               and pour["bottle_upright_on_table"])
-    assert 0.0 <= result["pour_liquid"]["beads_in_cup_fraction"] <= 1.0
-    assert result["pour_liquid"]["beads_in_cup_fraction"] == pour["beads_in_cup"] / pour["beads"]
+def test_the_program_lays_the_table_it_was_taught_through_the_dialogue(result):
+    for key in ("lay_out_table", "lay_out_table_any_order"):
+        run = result[key]["per_setup"][0]
+        assert run["success"] and run["on_placemat"], run  # both blocks rest on the placemat
+        assert run["violations"] == 0 and run["executed_flips"] == 0 and run["refusals"] == []
+        assert all(abs(d[0]) < 20 and abs(d[1]) < 20 for d in run["differences"].values())
+        # the program's own planner named the subtasks as they were introduced
+        assert run["primitives_announced"][0] == "approach knife"
+
+
+def test_the_program_pours_what_it_was_taught(result):
+    run = result["pour_liquid"]["per_setup"][0]
+    assert run["success"] and run["bottle_upright_on_table"], run
+    assert run["beads_in_cup"] >= 0.8 * run["beads"]
+    assert result["pour_liquid"]["beads_in_cup_fraction"] == run["beads_in_cup"] / run["beads"]
+
+
+def test_full_speed_is_the_taught_speed_on_the_demonstration_setup(result):
+    for key in ("lay_out_table", "pour_liquid"):
+        own = result[key]["demonstration_setup"]
+        assert own["success"], own
+        assert result[key]["demonstration_setup_time_ratio"] <= 1.2
 
 
 def test_alignment_matches_fig_5_4_on_a_constructed_placement():

@@ -1,49 +1,54 @@
-"""`teachbot bench adaptation`: a learned task performed in the reference's test setups (§5.2.4, §6.2).
+"""`teachbot bench adaptation`: a learned task performed in the reference's test setups (§5.2.4, §6.2),
+taught and performed through the program's own path.
 
-For each task, ONE demonstration is recorded in the simulator: a scripted hand stream
-teleoperates the arm in the demonstration scene (after the vision agent explored it), so
-the record holds what the robot physically did, with vocal cues and, for Pour Liquid, the
-pour commands. The record is learned, then in every setup of Table 5-1 (Lay out Table) or
-Table 5-2 (Pour Liquid): the scene is laid out, explored by the vision agent with its pose
-noise on, the learned task adapted (Scheme II; Scheme I too on the setups the reference
-tested it on), checked for reachability and performed at full speed by the Task-Performing
-Agent. Measured against the simulator's ground truth:
+For each task a teaching is held with the dialogue, as at the terminal: the structure is
+introduced by the scripted teacher of ``bench dialogue`` from the task file; ONE
+demonstration is teleoperated in the demonstration scene (after the robot explored it) by
+a scripted hand stream fed to the teleoperation agent as a file, with the vocal cues and,
+for Pour Liquid, the pour commands said when they are due; the robot learns it and the
+teacher answers its proposal that the steps may be done in any order ("no"; the any-order
+row: "yes"). Then for every setup of Table 5-1 (Lay out Table) or Table 5-2 (Pour Liquid):
+the scene is laid out and the teacher says "please perform the task … for me" and "it is
+ready": the program explores (vision noise on), plans the run (``execution.plan``), checks
+and performs it at full speed, Scheme II (Scheme I too on the setups the reference tested
+it on). The scripted teacher's hand and the ground truth (the simulator's) are the only
+parts that are not the program's. Measured against the simulator's ground truth:
 
 * Lay out Table: success (knife and fork rest on the placemat), their alignment
   (Fig 5-4: (x, y) of the fork block's left bottom corner in a frame on the placemat's left
   bottom corner, of the knife block's right bottom corner in one on its right bottom
   corner; θ from the placemat's short edge to the block's long side) minus what the
-  demonstration achieved; execution time; agreement of executed and taught speeds in the
-  critical episodes; flips of the forearm/wrist.
-* Pour Liquid: success (at least 80 % of the beads in the cup, bottle released standing on the table), the tool
-  pose at the grasp relative to the bottle and at the pour relative to the cup vs the
-  demonstration's, beads in the cup.
+  demonstration achieved; execution time against the demonstration's and the path length;
+  agreement of executed and taught speeds in the critical episodes; flips of the forearm/wrist.
+* Pour Liquid: success (at least 80 % of the beads in the cup, bottle released standing on the
+  table), the tool pose at the grasp relative to the bottle and at the pour relative to the
+  cup vs the demonstration's, beads in the cup.
+* A full-speed run on the demonstration's own setup: its time against the demonstration's.
 
 The placemat is symmetric: its frame is taken in the orientation (of the two the vision
 may report) nearest the demonstrated one, and its "left" and "right" corners follow that
 frame. ``args.quick`` runs one setup per task (for tests); ``args.setups`` or the environment
-variable ``TEACHBOT_ADAPTATION_SETUPS`` ("1,3,7") choose setups; the two tasks run in two
+variable ``TEACHBOT_ADAPTATION_SETUPS`` ("1,3,7") choose setups; the tasks run in two
 processes unless ``args.serial``.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from teachbot.hardware.models import ROUND_MODELS, YAW_PERIOD
 from teachbot.learning.adaptation import nearest_symmetric, round_frame
 
 REFERENCE = {"lay_out_table": {"successes": "10/10", "mean_abs_mm": 4.4, "mean_abs_deg": 1.25},
              "pour_liquid": {"successes": "10/10", "pose_mm": 0.26, "pose_deg": 0.05}}
 TARGETS = {"mean_abs_mm": 2.0, "mean_abs_deg": 0.5, "beads": 0.8}
-SYMMETRIC = YAW_PERIOD  # yaw period of symmetric objects
-ROUND = ROUND_MODELS  # round objects: the vision reports no yaw for them
 #: Fig 5-4 alignment the scripted teacher aims for (mm, mm, deg): the fork's is the reference's;
 #: the knife goes 110 mm nearer the mat's middle than the reference's (-40, 11.5), so that its
 #: place stays within the simulated arm's reach in every setup (with the reference's aim, even
@@ -244,7 +249,8 @@ def _pour_liquid_plan(scene):
 
 
 def record_demonstration(sim, task: str, known, items=("knife", "fork")) -> dict:
-    """Explore the demonstration scene, then teleoperate the task with the scripted hand."""
+    """Explore the demonstration scene, then teleoperate the task with the scripted hand (directly on
+    the simulation's agents: for tests of the performer; the benchmark teaches through the dialogue)."""
     from teachbot.hardware.scene import load_scene
     from teachbot.hardware.teleoperation import RecordedHandStream
     from teachbot.hardware.trajectories import waypoint_stream
@@ -254,18 +260,10 @@ def record_demonstration(sim, task: str, known, items=("knife", "fork")) -> dict
     report = sim.vision.explore(known)
     teleop = sim.teleop
     teleop.set_objects(report.objects)
-    if task == "lay_out_table":
-        plan, cues, commands = _lay_out_table_plan(scene, items)
-    else:
-        plan, cues, commands = _pour_liquid_plan(scene)
-    stream = RecordedHandStream(waypoint_stream(scene.robot_start, plan), f"{task}-hand")
-    if not teleop.follow(stream):
+    plan, cues, commands = _lay_out_table_plan(scene, items) if task == "lay_out_table" else _pour_liquid_plan(scene)
+    if not teleop.follow(RecordedHandStream(waypoint_stream(scene.robot_start, plan), f"{task}-hand")):
         raise RuntimeError("the teleoperation did not start")
     pending = sorted([(t, "cue", text) for t, text in cues] + [(t, "pour", what) for t, what in commands])
-    engaged: dict = {}
-    from teachbot.hardware.interfaces import GripperState
-
-    closed = False
     while not teleop.stream_finished():
         while pending and teleop.elapsed() >= pending[0][0]:
             _, kind, text = pending.pop(0)
@@ -273,65 +271,124 @@ def record_demonstration(sim, task: str, known, items=("knife", "fork")) -> dict
                 teleop.add_event("cue", text)
             elif text == "start":
                 teleop.start_pour("right")
-                if task == "pour_liquid":
-                    engaged.setdefault("pour", (sim.arm.pose(), _body_pose(sim, "cup")))
             else:
                 teleop.stop_pour()
+        sim.workcell.step_period()
+    sim.workcell.advance(0.4)
+    teleop.stop_following()
+    return teleop.recording()
+
+
+# --------------------------------------------------------------------------- teaching through the program
+
+
+@dataclass
+class Taught:
+    """A task taught to the program as a teacher would, ready to be performed on new setups."""
+
+    task: str
+    name: str  # the task's name in the knowledge base
+    manager: object  # the DialogueManager
+    robot: object  # its RobotSide (its simulation is the examiner's ground truth)
+    learned: object  # the LearnedTask the knowledge base holds
+    record: dict  # the kept demonstration
+    demo_truth: dict  # ground truth measured after the demonstration
+    demo_objects: dict  # name -> pose the demonstration's exploration estimated
+    any_order: bool = False
+
+
+def _say(manager, text: str) -> list[str]:
+    return list(manager.handle_text(text).utterances)
+
+
+def teach(task: str, seed: int, workdir: Path, *, any_order: bool = False) -> Taught:
+    """Teach ``task`` through the dialogue, the way a teacher at the terminal would: the introduction
+    answered by the scripted teacher of ``bench dialogue`` from the task's structure file, the
+    demonstration teleoperated by a scripted hand stream fed to the teleoperation agent as a file
+    (``@teleop``) with its cues and pour commands said when they are due (``T@``), learning, and
+    "yes" (or "no") to the robot's proposal that the steps may be done in any order."""
+    from teachbot.app import build_manager, open_knowledge_base
+    from teachbot.bench.dialogue import DATA, ScriptedTeacher
+    from teachbot.execution.learned import load_learned
+    from teachbot.hardware.interfaces import GripperState
+    from teachbot.hardware.scene import load_scene
+    from teachbot.hardware.teleoperation import write_csv
+    from teachbot.hardware.trajectories import waypoint_stream
+    from teachbot.robot_side import RobotSide
+
+    structure = json.loads((DATA / f"{task}.json").read_text(encoding="utf-8"))
+    robot = RobotSide(f"{task}_demo", vision_noise=True, seed=seed, beads=100 if task == "pour_liquid" else 0)
+    manager = build_manager(open_knowledge_base(workdir / "kb.sqlite"), {}, robot=robot)
+    for line in ("hi robot", "I would like to teach you a task", "it is ready", "no"):
+        reply = _say(manager, line)
+    teacher = ScriptedTeacher(structure)
+    for _ in range(400):
+        if manager.current != "introduction":
+            break
+        reply = _say(manager, teacher.answer(reply))
+    for _ in range(3):
+        if manager.current == "demonstration":
+            break
+        _say(manager, "go to the next teaching and learning stage")
+    if manager.current != "demonstration":
+        raise RuntimeError(f"the introduction did not lead to the demonstration ({manager.current})")
+    scene = load_scene(f"{task}_demo")
+    _say(manager, "it is ready")
+    plan, cues, commands = _lay_out_table_plan(scene) if task == "lay_out_table" else _pour_liquid_plan(scene)
+    hand = workdir / f"{task}_hand.csv"
+    write_csv(hand, waypoint_stream(scene.robot_start, plan))
+    said = _say(manager, "teleoperation system follow me")
+    said += manager.teleop(hand)
+    sim = robot.sim
+    teleop = sim.teleop
+    if not teleop.following:
+        raise RuntimeError(f"the teleoperation did not start: {said}")
+    words = {"start": "start to pour to right", "stop": "stop pouring"}
+    pending = sorted([(t, text) for t, text in cues] + [(t, words[what]) for t, what in commands])
+    engaged: dict = {}
+    closed = False
+
+    def period() -> None:
+        nonlocal closed
         sim.workcell.step_period()
         now_closed = sim.arm.gripper == GripperState.CLOSED
         if now_closed and not closed and task == "pour_liquid":
             engaged.setdefault("grasp", (sim.arm.pose(), _body_pose(sim, "bottle")))
         closed = now_closed
+
+    for t, text in pending:
+        while teleop.stream_time() < t:
+            period()
+        _say(manager, text)
+        if text.startswith("start to pour") and task == "pour_liquid":
+            engaged.setdefault("pour", (sim.arm.pose(), _body_pose(sim, "cup")))
+    while not teleop.stream_finished():
+        period()
     sim.workcell.advance(0.4)
-    teleop.stop_following()
+    said = _say(manager, "teleoperation system stop following me")
     record = teleop.recording()
-    record["_engaged"] = engaged
-    return record
-
-
-# --------------------------------------------------------------------------- one setup
-
-
-@dataclass
-class Learned:
-    task: str
-    structure: object
-    result: object
-    record: dict
-    demo_truth: dict  # ground truth measured after the demonstration
-    demo_objects: dict  # name -> pose the demonstration's exploration estimated
-
-
-def learn_demonstration(sim, task: str, known, structure=None, items=("knife", "fork")) -> Learned:
-    from teachbot.commands.learn import load_task
-    from teachbot.learning.demonstration import demonstration_from_dict
-    from teachbot.learning.learner import Learner
-
-    structure = structure or load_task(task)
-    record = record_demonstration(sim, task, known, items)
-    engaged = record.pop("_engaged", {})
     truth = _truth_after_demo(sim, task, record)
-    result = Learner().learn(demonstration_from_dict(record), structure)
-    if not result.success:
-        raise RuntimeError(f"learning the {task} demonstration failed")
-    est = {o["name"]: o["pose"] for o in record["objects"] if o.get("name")}
-    # the learned engagement poses: the generalized trajectory Γ_W at the sample the learner
-    # engaged the object at (the close and the pour command), relative to the object's true and
-    # estimated pose in the demonstration
-    at: dict = {}
-    for sk in result.skills:
-        at.setdefault(sk.skill, sk.index)
-    gen = result.generalization
-    for key, obj, skill in (("grasp", "bottle", "close hand"), ("pour", "cup", "pour")):
-        if key in engaged and skill in at:
+    said = _say(manager, "yes I am")
+    for _ in range(5):  # the robot's proposals: the steps may be done in any order
+        if manager.current != "learning":
+            break
+        said = _say(manager, "yes" if any_order else "no")
+    if manager.current != "practice":
+        raise RuntimeError(f"learning the {task} demonstration failed: {' | '.join(said)}")
+    task_id = manager.ctx.task_id
+    learned = load_learned(manager.kb, task_id)
+    est = {o["name"]: tuple(o["pose"]) for o in record["objects"] if o.get("name")}
+    gen = learned.generalization
+    for key, obj, kind in (("grasp", "bottle", "close"), ("pour", "cup", "pour")):
+        skill = next((sk for sk in learned.skills if sk.kind == kind), None)
+        if key in engaged and skill is not None:
             _, gt = engaged[key]
-            h = min(at[skill], len(gen.t) - 1)
+            h = min(skill.index, len(gen.t) - 1)
             tool = (*map(float, gen.positions[h]), *map(float, gen.quaternions[h]))
             truth[f"{obj}_pose"] = gt
             truth[f"{key}_rel"] = relative(gt, tool)
             truth[f"{key}_rel_est"] = relative(est[obj], tool)
-    objects = {o["name"]: tuple(o["pose"]) for o in record["objects"] if o.get("name")}
-    return Learned(task, structure, result, record, truth, objects)
+    return Taught(task, structure["name"], manager, robot, learned, record, truth, est, any_order)
 
 
 def _body_pose(sim, name):
@@ -369,80 +426,68 @@ def _critical_speed_agreement(path, record: dict) -> dict:
             "samples": int(mask.sum())}
 
 
-def run_setup(sim, learned: Learned, setup: int, scheme: str, known) -> dict:
-    """Lay out a setup, explore it, adapt, check and perform the task; measure the outcome."""
-    from teachbot.hardware.performer import (
-        TaskPerformer,
-        primitives_from_learning,
-        skills_from_learning,
-    )
-    from teachbot.hardware.scene import load_scene
-    from teachbot.learning.adaptation import (
-        AdaptationError,
-        FollowerSettings,
-        adapt_learned,
-    )
+def run_setup(taught: Taught, setup: int | None, scheme: str = "II") -> dict:
+    """Lay out a setup (``None``: the demonstration's own) and ask the program to perform the task
+    there ("please perform the task … for me", "it is ready"): it explores, plans, checks and
+    performs at full speed by its own path; the outcome is measured on the simulator."""
 
-    task = learned.task
-    sim.load(load_scene(f"{task}_setup_{setup}"))
-    report = sim.vision.explore(known)
-    objects = {o.name: tuple(o.pose) for o in report.objects if o.name}
-    for name, period in SYMMETRIC.items():
-        if name in objects and name in learned.demo_objects:
-            objects[name] = nearest_symmetric(objects[name], _yaw(learned.demo_objects[name]), period)
-    for name in ROUND:
-        if name in objects and name in learned.demo_objects:
-            objects[name] = round_frame(objects[name], learned.demo_objects[name])
-    out: dict = {"setup": setup, "scheme": scheme, "success": False}
-    performer = getattr(sim, "_bench_performer", None)
-    if performer is None:
-        performer = TaskPerformer(sim.arm)
-        sim._bench_performer = performer
-    performer.set_objects(report.objects)
-    try:
-        path = adapt_learned(learned.result, objects, sim.arm.commanded_pose(), scheme=scheme)
-    except AdaptationError as exc:
-        out["problem"] = str(exc)
+    task, manager, sim = taught.task, taught.manager, taught.robot.sim
+    scene_name = f"{task}_demo" if setup is None else f"{task}_setup_{setup}"
+    manager.set_option("scheme", scheme)
+    manager.set_option("scene", scene_name)
+    out: dict = {"setup": setup if setup is not None else "demonstration", "scheme": scheme, "success": False}
+    said = _say(manager, f"please perform the task {taught.name} for me")
+    if manager.current != "perform" and any("shall i leave" in u.lower() for u in said):
+        said = _say(manager, "yes")
+    if manager.current != "perform":
+        out["problem"] = " | ".join(said)
         return out
-    skills = skills_from_learning(learned.result, path)
-    prims = primitives_from_learning(learned.result, path)
-    wall = time.perf_counter()
-    reach = performer.check(path, sim.arm.commanded_joints(), skills)
-    out.update({"check_s": round(time.perf_counter() - wall, 2), "replanned": len(reach.replanned), "path_flips": reach.flips,
-                "unreachable_critical": reach.unreachable_critical})
-    performer.drain_events()
-    verdict = performer.start(path, skills, prims, FollowerSettings(speed_scale=1.0), reachability=reach)
-    if not verdict:
-        out["problem"] = verdict.reason
+    performer = taught.robot.performer
+    said = _say(manager, "it is ready")
+    state = manager.ctx.memory.perform
+    run = getattr(state, "run", None)
+    if run is None or not performer.running:
+        out["problem"] = " | ".join(said)
+        _say(manager, "no")  # back to the greeting
         return out
-    engaged = {}
+    plan = run.plan
+    at_start = {o: _body_pose(sim, o) for o in ("bottle", "cup") if sim.workcell.body(o) is not None}
+    reach = performer.reachability
+    out.update({"replanned": len(reach.replanned), "path_flips": reach.flips,
+                "unreachable_critical": reach.unreachable_critical, "path_length_m": round(plan.length_m, 3),
+                "order": list(plan.order) if plan.order else None,
+                "primitives_announced": [name for _, name in plan.primitives]})
+    kinds = {s.index: s.kind for s in plan.skills}
     t_start = sim.workcell.time
-    while performer.running and sim.workcell.time - t_start < 400:
-        sim.workcell.step_period()
-        for ev in performer.drain_events():
-            if ev.kind == "skill" and task == "pour_liquid":
-                key, obj = {"close": ("grasp", "bottle"), "pour": ("pour", "cup")}.get(ev.text, (None, None))
-                if key is not None and key not in engaged:
-                    gt = round_frame(_body_pose(sim, obj), learned.demo_truth[f"{obj}_pose"])
-                    engaged[key] = (performer.engaged_poses.get(ev.index, sim.arm.pose()), gt, objects[obj])
-            if ev.kind in ("refused", "stopped"):
-                out["problem"] = ev.text
+    sim.run_until(lambda: not performer.running, timeout=400)
+    out["execution_s"] = round(sim.workcell.time - t_start, 2)
     sim.workcell.advance(1.0)
+    ended = manager.poll().utterances  # the perform stage takes the end of the run
+    if not any("finished the task" in u for u in ended):
+        out["problem"] = " | ".join(ended)
+    engaged = {}
+    objects = {o["name"]: tuple(o["pose"]) for o in performer.objects if o.get("name")}
+    for index, tool in performer.engaged_poses.items():
+        key, obj = {"close": ("grasp", "bottle"), "pour": ("pour", "cup")}.get(kinds.get(index), (None, None))
+        if task == "pour_liquid" and key is not None and key not in engaged and obj in objects:
+            gt = round_frame(at_start[obj], taught.demo_truth[f"{obj}_pose"])  # it stood still until engaged
+            est = round_frame(objects[obj], taught.demo_objects[obj])
+            engaged[key] = (tool, gt, est)
     record = performer.recording()
-    out["execution_s"] = round(sim.workcell.time - t_start - 1.0, 2)
     out["executed_flips"] = performer.executed_flips
     out["violations"] = len(sim.arm.violations)
     out["refusals"] = list(performer.refusals)
-    out["speed_agreement"] = _critical_speed_agreement(path, record)
+    out["speed_agreement"] = _critical_speed_agreement(plan.path, record)
     out["finished"] = out.get("problem") is None
     if task == "lay_out_table":
+        from teachbot.hardware.models import PLACEMAT_SIZE
+
         mat = nearest_symmetric(_body_pose(sim, "placemat"), _yaw(objects["placemat"]), math.pi)
         diffs, on_mat = {}, True
-        from teachbot.hardware.models import PLACEMAT_SIZE
         for name, side in (("knife", "right"), ("fork", "left")):
             pose = _body_pose(sim, name)
             a = alignment(pose, mat, side)
-            d = [a[i] - learned.demo_truth[name][i] for i in range(3)]
+            d = [a[i] - taught.demo_truth[name][i] for i in range(3)]
             diffs[name] = [round(v, 3) for v in d]
             local = relative(mat, pose)
             on_mat &= (abs(local[0]) < PLACEMAT_SIZE[0] / 2 and abs(local[1]) < PLACEMAT_SIZE[1] / 2
@@ -453,13 +498,13 @@ def run_setup(sim, learned: Learned, setup: int, scheme: str, known) -> dict:
         close = all(abs(diffs[n][0]) < 20 and abs(diffs[n][1]) < 20 and abs(diffs[n][2]) < 5 for n in diffs)
         out["success"] = bool(on_mat and close and out["finished"])
     else:
-        out.update(_pour_outcome(sim, learned, engaged))
+        out.update(_pour_outcome(sim, taught, engaged))
         out["success"] = bool(out["finished"] and out["beads_in_cup_fraction"] >= TARGETS["beads"]
                               and out["bottle_upright_on_table"])
     return out
 
 
-def _pour_outcome(sim, learned: Learned, engaged: dict) -> dict:
+def _pour_outcome(sim, taught: Taught, engaged: dict) -> dict:
     from teachbot.hardware.scene import PLATFORM_TOP_Z
 
     cell = sim.workcell
@@ -469,12 +514,12 @@ def _pour_outcome(sim, learned: Learned, engaged: dict) -> dict:
            "bottle_upright_on_table": bool(up[2] > 0.98 and abs(bottle[2] - PLATFORM_TOP_Z) < 0.01)}
     out["beads_in_cup_fraction"] = out["beads_in_cup"] / max(1, out["beads"])
     for key in ("grasp", "pour"):
-        if key not in engaged or f"{key}_rel" not in learned.demo_truth:
+        if key not in engaged or f"{key}_rel" not in taught.demo_truth:
             continue
         tool, gt, est = engaged[key]
-        mm, deg = pose_difference(relative(gt, tool), learned.demo_truth[f"{key}_rel"])
+        mm, deg = pose_difference(relative(gt, tool), taught.demo_truth[f"{key}_rel"])
         out[f"{key}_mm"], out[f"{key}_deg"] = round(mm, 3), round(deg, 3)
-        mm, deg = pose_difference(relative(est, tool), learned.demo_truth[f"{key}_rel_est"])
+        mm, deg = pose_difference(relative(est, tool), taught.demo_truth[f"{key}_rel_est"])
         out[f"{key}_mm_vs_estimate"], out[f"{key}_deg_vs_estimate"] = round(mm, 3), round(deg, 3)
     return out
 
@@ -508,71 +553,80 @@ def _mean(values) -> float | None:
     return float(np.mean(values)) if values else None
 
 
-def _task_bench(task: str, setups: list[int], scheme_one: int, known, seed: int) -> dict:
-    from teachbot.hardware.simulation import Simulation
+def _task_bench(task: str, setups: list[int], scheme_one: int, seed: int, any_order: bool = False) -> dict:
+    import tempfile
 
     started = time.perf_counter()
-    print(f"adaptation: {task}: recording and learning the demonstration ...", file=sys.stderr)
-    beads = 100 if task == "pour_liquid" else 0
-    with Simulation.start(f"{task}_demo", beads=beads, vision_noise=True, seed=seed) as sim:
-        learned = learn_demonstration(sim, task, known)
-        runs = []
-        for setup in setups:
-            t0 = time.perf_counter()
-            run = run_setup(sim, learned, setup, "II", known)
-            run["wall_s"] = round(time.perf_counter() - t0, 1)
-            print(f"adaptation: {task} setup {setup}: {'success' if run['success'] else 'FAILED'} "
-                  f"({run.get('problem', '')}) {run['wall_s']} s", file=sys.stderr)
-            runs.append(run)
-        scheme_runs = []
-        if scheme_one in setups:
-            run = run_setup(sim, learned, scheme_one, "I", known)
-            print(f"adaptation: {task} setup {scheme_one}, Scheme I: {'success' if run['success'] else 'FAILED'}",
-                  file=sys.stderr)
-            scheme_runs.append(run)
+    label = f"{task}{' (any order)' if any_order else ''}"
+    print(f"adaptation: {label}: teaching it through the dialogue ...", file=sys.stderr)
+    with tempfile.TemporaryDirectory(prefix="teachbot-adaptation-") as tmp:
+        taught = teach(task, seed, Path(tmp), any_order=any_order)
+        try:
+            own = run_setup(taught, None)  # the demonstration's own setup: full speed is the taught speed
+            runs = []
+            for setup in setups:
+                t0 = time.perf_counter()
+                run = run_setup(taught, setup, "II")
+                run["wall_s"] = round(time.perf_counter() - t0, 1)
+                print(f"adaptation: {label} setup {setup}: {'success' if run['success'] else 'FAILED'} "
+                      f"({run.get('problem', '')}) {run['wall_s']} s", file=sys.stderr)
+                runs.append(run)
+            scheme_runs = []
+            if scheme_one in setups and not any_order:
+                run = run_setup(taught, scheme_one, "I")
+                print(f"adaptation: {label} setup {scheme_one}, Scheme I: "
+                      f"{'success' if run['success'] else 'FAILED'}", file=sys.stderr)
+                scheme_runs.append(run)
+        finally:
+            taught.manager.close()
+    demo_s = taught.record["samples"]["t"][-1]
     out = {"setups": len(runs), "successes": sum(1 for r in runs if r["success"]),
            "executed_flips": sum(int(r.get("executed_flips") or 0) for r in runs),
            "path_flips_replanned": sum(int(r.get("path_flips") or 0) for r in runs),
            "mean_execution_s": _mean([r.get("execution_s") for r in runs]),
+           "mean_path_length_m": _mean([r.get("path_length_m") for r in runs]),
            "critical_speed_correlation": _mean([(r.get("speed_agreement") or {}).get("correlation") for r in runs]),
            "critical_speed_relative_error": _mean([(r.get("speed_agreement") or {}).get("mean_relative_error")
                                                    for r in runs]),
-           "demonstration_s": learned.record["samples"]["t"][-1],
+           "demonstration_s": demo_s,
+           "demonstration_setup": {k: own.get(k) for k in ("success", "execution_s", "path_length_m", "problem")},
+           "demonstration_setup_time_ratio": (own["execution_s"] / demo_s) if own.get("execution_s") else None,
+           "reordered_setups": [r["setup"] for r in runs if r.get("order")],
            "per_setup": runs, "scheme_I": scheme_runs, "seconds": round(time.perf_counter() - started, 1)}
     if task == "lay_out_table":
         mm = [abs(v) for r in runs if "differences" in r for d in r["differences"].values() for v in d[:2]]
         deg = [abs(d[2]) for r in runs if "differences" in r for d in r["differences"].values()]
         out["mean_abs_mm"] = _mean(mm)
         out["mean_abs_deg"] = _mean(deg)
-        out["taught_alignment"] = {k: [round(v, 2) for v in learned.demo_truth[k]] for k in ("knife", "fork")}
+        out["taught_alignment"] = {k: [round(v, 2) for v in taught.demo_truth[k]] for k in ("knife", "fork")}
     else:
         for key in ("grasp_mm", "grasp_deg", "pour_mm", "pour_deg", "grasp_mm_vs_estimate", "grasp_deg_vs_estimate",
                     "pour_mm_vs_estimate", "pour_deg_vs_estimate"):
             out[key] = _mean([r.get(key) for r in runs])
         total = sum(int(r.get("beads") or 0) for r in runs)
         out["beads_in_cup_fraction"] = (sum(int(r.get("beads_in_cup") or 0) for r in runs) / total) if total else 0.0
-        out["demonstration_beads_in_cup_fraction"] = (learned.demo_truth["beads_in_cup"]
-                                                      / max(1, learned.demo_truth["beads"]))
+        out["demonstration_beads_in_cup_fraction"] = (taught.demo_truth["beads_in_cup"]
+                                                      / max(1, taught.demo_truth["beads"]))
     return out
 
 
 def measure(args) -> dict:
-    from teachbot.hardware.vision import seed_features
-
     setups = _setups_wanted(args)
-    known = seed_features()
     seed = int(getattr(args, "seed", 0) or 0)
-    jobs = [("lay_out_table", setups, 7, known, seed), ("pour_liquid", setups, 8, known, seed)]
+    jobs = [("lay_out_table", setups, 7, seed, False), ("pour_liquid", setups, 8, seed, False),
+            ("lay_out_table", setups, 7, seed, True)]
     if getattr(args, "serial", False):
         results = [_task_bench(*job) for job in jobs]
-    else:  # the two tasks in two processes (one simulator each): the machine has two cores
+    else:  # the tasks in two processes (one simulator each): the machine has two cores
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as pool:
             results = list(pool.map(_task_bench_job, jobs))
-    return {"lay_out_table": results[0], "pour_liquid": results[1], "vision_noise": True,
-            "setups_run": setups}
+    return {"lay_out_table": results[0], "pour_liquid": results[1], "lay_out_table_any_order": results[2],
+            "vision_noise": True, "setups_run": setups,
+            "path": "taught and performed through the dialogue: introduction, teleoperated demonstration, learning, "
+                    "'please perform the task … for me' on each setup"}
 
 
 def _task_bench_job(job) -> dict:
@@ -592,7 +646,9 @@ def report(result: dict) -> str:
         f"   (reference 4.4 mm, 1.25 deg; target <= 2 mm, <= 0.5 deg)"),
         f"    taught alignment (knife, fork) {lay.get('taught_alignment')}",
         (f"    flips executed {lay['executed_flips']} (target 0), mean execution {_fmt(lay['mean_execution_s'], '.1f')} s"
-        f" (demonstration {_fmt(lay['demonstration_s'], '.1f')} s)"),
+        f" (demonstration {_fmt(lay['demonstration_s'], '.1f')} s), mean path {_fmt(lay['mean_path_length_m'])} m"),
+        (f"    on the demonstration's own setup: {_fmt(lay['demonstration_setup']['execution_s'], '.1f')} s, "
+         f"{_fmt(lay['demonstration_setup_time_ratio'])} x the demonstration (target <= 1.2)"),
         (f"    critical-episode speed vs taught: correlation {_fmt(lay['critical_speed_correlation'])}, "
         f"median relative error {_fmt(lay['critical_speed_relative_error'])}"),
     ]
@@ -600,6 +656,13 @@ def report(result: dict) -> str:
         d = r.get("differences", {})
         lines.append(f"    setup {r['setup']}: {'ok  ' if r['success'] else 'FAIL'} knife {d.get('knife')} fork "
                      f"{d.get('fork')} flips {r.get('executed_flips')} {r.get('problem') or ''}")
+    anyo = result.get("lay_out_table_any_order")
+    if anyo:
+        lines += [
+            (f"  Lay out Table, steps confirmed doable in any order: {anyo['successes']}/{anyo['setups']}, "
+             f"{_fmt(anyo['mean_abs_mm'])} mm, {_fmt(anyo['mean_abs_deg'])} deg, mean path "
+             f"{_fmt(anyo['mean_path_length_m'])} m, reordered in setups {anyo['reordered_setups']} "
+             "(target: as the taught order)")]
     lines += [
         f"  Pour Liquid: {pour['successes']}/{pour['setups']} setups succeeded            (reference 10/10; target 10/10)",
         (f"    grasp pose vs learned {_fmt(pour['grasp_mm'])} mm, {_fmt(pour['grasp_deg'])} deg; pour pose "
@@ -610,6 +673,8 @@ def report(result: dict) -> str:
         (f"    beads in the cup {pour['beads_in_cup_fraction'] * 100:.0f} %   (demonstration "
         f"{pour['demonstration_beads_in_cup_fraction'] * 100:.0f} %; reference: some beads; target >= 80 %)"),
         f"    flips executed {pour['executed_flips']} (reference: forearm flips in setups 7 and 10; target 0)",
+        (f"    mean execution {_fmt(pour['mean_execution_s'], '.1f')} s (demonstration {_fmt(pour['demonstration_s'], '.1f')}"
+         f" s); on the demonstration's own setup {_fmt(pour['demonstration_setup_time_ratio'])} x (target <= 1.2)"),
     ]
     for r in pour["per_setup"] + [dict(r, setup=f"{r['setup']} (Scheme I)") for r in pour["scheme_I"]]:
         lines.append(f"    setup {r['setup']}: {'ok  ' if r['success'] else 'FAIL'} beads {r.get('beads_in_cup')}"
