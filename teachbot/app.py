@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
+from teachbot.errors import FormatError
 from teachbot.grammar import Vocabulary, load_grammar
 from teachbot.grammar.vocabulary import DEFAULT_VOCAB_DIR
 from teachbot.knowledge.base import KnowledgeBase
@@ -17,10 +19,6 @@ SEED_FEATURES = Path(__file__).resolve().parent / "hardware" / "seed_features.js
 
 def seed_visual_features(kb: KnowledgeBase, path: Path = SEED_FEATURES) -> None:
     """What the vision agent sees of the initially identifiable objects, so it can name them (§6.2.1)."""
-    import json
-
-    from teachbot.errors import FormatError
-
     data = json.loads(path.read_text(encoding="utf-8"))
     if data.get("format") != "teachbot-visual-features/1" or not isinstance(data.get("objects"), dict):
         raise FormatError(path, "objects")
@@ -78,19 +76,6 @@ def build_manager(kb: KnowledgeBase, options: dict[str, str] | None = None, *, v
     for key, value in (options or {}).items():
         manager.set_option(key, value)
     return manager
-
-
-def stage_grammar(kb: KnowledgeBase | None = None, vocab_dir: Path | None = None):
-    """The grammar with the knowledge base's learned words and every stage's accepted families."""
-    from teachbot import intents
-    from teachbot.stages.machine import build_stages
-
-    vocabulary = Vocabulary.load(vocab_dir)
-    if kb is not None:
-        vocabulary = vocabulary.with_words(kb.learned_words())
-    grammar = load_grammar(vocabulary)
-    grammar.stage_families = {name: stage.accepts | intents.ALWAYS_ACCEPTED for name, stage in build_stages().items()}
-    return grammar
 
 
 def make_replayer(observer=None):

@@ -10,9 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import ClassVar, Literal
 
-StageName = Literal["greeting", "background", "introduction", "stepwise", "demonstration", "learning", "practice"]
-STAGE_ORDER: tuple[str, ...] = ("greeting", "background", "introduction", "stepwise", "demonstration", "learning",
-                                "practice")
 
 
 @dataclass(frozen=True)

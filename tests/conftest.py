@@ -7,7 +7,7 @@ import pytest
 def learned_lay_out_table():
     """Lay out Table learned from a generated demonstration in the demonstration setup (seed 5)."""
     from teachbot.bench.synthetic_demo import generate
-    from teachbot.commands.learn import load_task
+    from teachbot.tasks import load_task
     from teachbot.hardware.scene import load_scene
     from teachbot.learning.demonstration import demonstration_from_dict
     from teachbot.learning.learner import Learner

@@ -14,7 +14,7 @@ Table, its training-video version, Pour Liquid), two pick-and-places of five pri
 each (10), the reference subjects' "make table" of Fig 6-16 with a third object (11), a
 "set the table" with other verbs (12) and four pick-and-places (20); the thesis'
 demonstration and test setups, vocal-cue rates 0 to 1. Subtask names get their slots
-from the grammar (``teachbot.commands.learn.slots_from_name``); names the grammar
+from the grammar (``teachbot.tasks.slots_from_name``); names the grammar
 refuses are listed under ``unparsed_names`` and reach the learner without slots.
 
 Methods, each partitioning a demonstration into the introduced primitive subtasks:
@@ -91,7 +91,7 @@ class _Names:
         self.unparsed: set[str] = set()
 
     def __call__(self, name: str) -> Slots | None:
-        from teachbot.commands.learn import slots_from_name
+        from teachbot.tasks import slots_from_name
 
         slots = slots_from_name(name)
         if slots is None:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 def run(args) -> int:
     from teachbot.bench.synthetic_demo import generate
-    from teachbot.commands.learn import load_task
+    from teachbot.tasks import load_task
     from teachbot.errors import TeachbotError
     from teachbot.hardware.scene import load_scene
 

@@ -5,11 +5,14 @@ from __future__ import annotations
 import re
 import shutil
 import tempfile
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, TextIO
 
-from teachbot.errors import TeachbotError
+from teachbot.dialogue.expectations import parse_expectation
+from teachbot.errors import TeachbotError, describe
+from teachbot.stages.base import Options
 
 _LINE = re.compile(r"^(?P<kind>T|R|R~|R!)(?:@(?P<time>[0-9]+(?:\.[0-9]*)?))?(?P<sep>:|\s)\s?(?P<text>.*)$")
 
@@ -138,8 +141,6 @@ class Replayer:
         try:
             items = parse_transcript(path)
         except (OSError, TranscriptError) as exc:
-            from teachbot.errors import describe
-
             return Outcome(name, False, getattr(exc, "line", 0), "a readable transcript", [describe(exc)])
         self._current = None
         with tempfile.TemporaryDirectory(prefix="teachbot-replay-") as tmp:
@@ -148,8 +149,6 @@ class Replayer:
             except _Mismatch as m:
                 return Outcome(name, False, m.item.line, m.expected, m.got)
             except Exception as exc:  # a replay always ends in a PASS or FAIL line
-                from teachbot.errors import describe
-
                 line = self._current.line if self._current is not None else 0
                 return Outcome(name, False, line, "the replay to go on", [describe(exc)])
         return Outcome(name, True)
@@ -242,16 +241,12 @@ class Replayer:
                     try:
                         self.check_scene(scene)
                     except Exception as exc:
-                        from teachbot.errors import describe
-
                         raise _Mismatch(item, "a scene that can be laid out", [describe(exc)]) from None
                     options["scene"] = scene
                     if manager is not None:
                         try:
                             manager.set_option("scene", scene)
                         except Exception as exc:
-                            from teachbot.errors import describe
-
                             raise _Mismatch(item, "a scene that can be laid out", [describe(exc)]) from None
                 elif item.kind == "@wait":
                     try:
@@ -269,13 +264,9 @@ class Replayer:
                     try:
                         said, cursor = list(ensure_manager().audio(path.parent / item.text)), 0
                     except Exception as exc:
-                        from teachbot.errors import describe
-
                         raise _Mismatch(item, "a recognizable WAV clip", [describe(exc)]) from None
                     self.observer("T", f"(clip {item.text})")
                 elif item.kind == "@expect":
-                    from teachbot.dialogue.expectations import parse_expectation
-
                     try:
                         expectation = parse_expectation(item.text)
                     except TeachbotError as exc:
@@ -290,8 +281,6 @@ class Replayer:
                     try:
                         said.extend(feed(path.parent / item.text))
                     except Exception as exc:
-                        from teachbot.errors import describe
-
                         raise _Mismatch(item, f"a usable {item.kind} file", [describe(exc)]) from None
                 else:
                     raise _Mismatch(item, "a known directive (@scene @teleop @wait @audio @db @restart @option "
@@ -304,8 +293,6 @@ class Replayer:
 
 
 def _check_option(key: str, value: str) -> None:
-    from teachbot.stages.base import Options
-
     Options().set(key, value)  # a scratch copy: only the check matters here
 
 
@@ -319,8 +306,6 @@ def _regex(item: Item) -> re.Pattern:
 def one_line(text: str) -> str:
     """``text`` with line and paragraph separators and control characters turned into spaces, so a
     recorded line stays one line when it is read back (``str.splitlines`` splits on several of them)."""
-    import unicodedata
-
     return "".join(" " if unicodedata.category(c)[0] in "CZ" and c != " " else c for c in str(text))
 
 

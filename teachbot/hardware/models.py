@@ -29,6 +29,10 @@ YAW_PERIOD = {"placemat": math.pi}
 ROUND_MODELS = ("bottle", "cup")
 BLOCK_SIZE = (0.160, 0.050, 0.110)
 PLATFORM_SIZE = (0.70, 1.50)
+#: Height of the platform's top surface above the robot table (Table 5-2: 109 mm).
+PLATFORM_TOP_Z = 0.109
+#: Platform position in x, y (Table 5-2: the table at (580, 0) mm, pre-set).
+PLATFORM_XY = (0.580, 0.0)
 PLATFORM_CENTRE_X_OFFSET = 0.0
 PLACEMAT_SIZE = (0.400, 0.280, 0.004)
 BOTTLE_RADIUS, BOTTLE_HEIGHT, BOTTLE_WALL = 0.0285, 0.160, 0.003
@@ -189,8 +193,6 @@ def model_spec(model: str) -> ModelSpec:
         return ModelSpec(model, tuple(parts), 0.30, CUP_HEIGHT, (2 * CUP_RADIUS,) * 2, centre_of_mass=(0.0, 0.0, 0.03))
     if model == "platform":
         sx, sy = PLATFORM_SIZE
-        from teachbot.hardware.scene import PLATFORM_TOP_Z
-
         parts = (_box(sx / 2, sy / 2, PLATFORM_TOP_Z / 2, 0.0, 0.0, PLATFORM_TOP_Z / 2, PLATFORM_RGBA),)
         return ModelSpec(model, parts, 0.0, PLATFORM_TOP_Z, (sx, sy), fixed=True)
     raise ValueError(f"unknown model '{model}'")

@@ -50,16 +50,13 @@ from typing import Any
 from scipy.spatial.transform import Rotation
 
 from teachbot.errors import FormatError, TeachbotError
+from teachbot.hardware.models import PLATFORM_TOP_Z, PLATFORM_XY, known_models
 
 Pose = tuple[float, float, float, float, float, float, float]
 
 SCENE_FORMAT = "teachbot-scene/1"
 SETUPS_FORMAT = "teachbot-thesis-setups/1"
 
-#: Height of the platform's top surface above the robot table (Table 5-2: 109 mm).
-PLATFORM_TOP_Z = 0.109
-#: Platform position in x, y (Table 5-2: the table at (580, 0) mm, pre-set).
-PLATFORM_XY = (0.580, 0.0)
 #: A setup's dz at or above this is a raised support, below it measurement scatter.
 RAISED_SUPPORT_MIN_DZ = 0.020
 
@@ -144,8 +141,6 @@ def scene_from_dict(data: Any, path: str = "<scene>", name: str = "") -> Scene:
     if len(raw_objects) > MAX_SCENE_OBJECTS:
         raise FormatError(path, "objects", f"holds {len(raw_objects)} objects; a scene may hold at most "
                                            f"{MAX_SCENE_OBJECTS}")
-    from teachbot.hardware.models import known_models
-
     models = known_models()
     objects: list[SceneObject] = []
     names: set[str] = set()

@@ -23,7 +23,7 @@ from teachbot.errors import TeachbotError
 from teachbot.hardware import a465, models
 from teachbot.hardware.quiet import import_pybullet, silenced_fds
 from teachbot.hardware.safety import start_configuration
-from teachbot.hardware.scene import PLATFORM_TOP_Z, Scene, SceneObject
+from teachbot.hardware.scene import PLATFORM_TOP_Z, Scene, SceneObject, platform_object
 
 Controller = Callable[[float], None]
 
@@ -115,8 +115,6 @@ class Workcell:
         has_platform = any(o.model == "platform" for o in scene.objects)
         objects = list(scene.objects)
         if not has_platform:
-            from teachbot.hardware.scene import platform_object
-
             objects.insert(0, platform_object())
         for obj in objects:
             try:

@@ -16,33 +16,16 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 import peewee
+import numpy as np
 from peewee import SqliteDatabase
 
-from teachbot.errors import TeachbotError
 from teachbot.knowledge import files, migrations
+from teachbot.knowledge.errors import KnowledgeBaseError, KnowledgeBaseInUse, KnowledgeBaseReadOnly
 from teachbot.knowledge.models import (MODELS, Artefact, Demonstration, ObjectKnowledge, SchemaInfo, Task,
                                        TaskNode, TeachingSession, Word)
 
 SlotFunction = Callable[[str], "dict[str, str | None] | None"]
 SEEDED_KEY = "seeded"  # schema_info row written in the transaction that seeded the base
-
-
-class KnowledgeBaseError(TeachbotError):
-    """The knowledge base file cannot be used; the message says why and that nothing was changed."""
-
-
-class KnowledgeBaseReadOnly(KnowledgeBaseError):
-    """The file (or its folder) cannot be written: it can be read, or copied and taught on without saving."""
-
-
-class KnowledgeBaseInUse(KnowledgeBaseError):
-    """Another teachbot process is teaching on this knowledge base."""
-
-    def __init__(self, path: Path, pid: int | None) -> None:
-        self.pid = pid
-        who = f"another teachbot (pid {pid})" if pid else "another teachbot"
-        super().__init__(f"the knowledge base {path} is in use by {who}. Finish that session first, "
-                         "or use --db to teach on another file; `teachbot knowledge` can still read it.")
 
 
 @dataclass
@@ -91,12 +74,21 @@ class NodeRecord:
     def parent_of(self, node_id: int) -> "NodeRecord | None":
         return next((n for n in self.walk() if any(c.id == node_id for c in n.children)), None)
 
+    @property
+    def complete(self) -> bool:
+        """Everything the introduction asks about this node (not its children) has been answered."""
+        if self.name is None or self.child_count is None:
+            return False
+        return not self.is_primitive or self.hand_actions is not None
+
     def to_structure(self, with_slots: bool = False) -> dict:
-        """The node as ``teachbot-task/1`` (plus slots/relationship in the knowledge-command shape)."""
+        """The node as ``teachbot-task/1`` (plus slots/relationship in the knowledge-command shape; there a
+        node still being introduced says ``"complete": false``, the only case where ``name`` may be null)."""
         out: dict[str, Any] = {"name": self.name}
         if with_slots:
             keys = ("action", "dir_prep", "modifier", "object", "source", "target")
             out["slots"] = {k: (self.slots or {}).get(k) for k in keys}
+            out["complete"] = self.complete
         if self.child_count == 0:
             out["hand_actions"] = list(self.hand_actions or [])
         else:
@@ -503,16 +495,12 @@ class KnowledgeBase:
         return None if row is None else row.meta
 
     def save_array(self, task_id: int, kind: str, array, node_id: int | None = None, meta: dict | None = None) -> None:
-        import numpy as np
-
         buf = io.BytesIO()
         np.save(buf, np.asarray(array), allow_pickle=False)
         with self._tx():
             Artefact.create(task=task_id, node=node_id, kind=kind, data=buf.getvalue(), meta=meta, created=_now())
 
     def load_array(self, task_id: int, kind: str):
-        import numpy as np
-
         with self.bound():
             row = (Artefact.select().where((Artefact.task == task_id) & (Artefact.kind == kind))
                    .order_by(Artefact.id.desc()).first())
@@ -520,8 +508,6 @@ class KnowledgeBase:
 
     def load_array_with_meta(self, task_id: int, kind: str):
         """(array, meta) of the newest artefact of ``kind``, or None."""
-        import numpy as np
-
         with self.bound():
             row = (Artefact.select().where((Artefact.task == task_id) & (Artefact.kind == kind))
                    .order_by(Artefact.id.desc()).first())

@@ -17,14 +17,14 @@ import tempfile
 from pathlib import Path
 from urllib.parse import quote
 
+from teachbot.knowledge.errors import KnowledgeBaseError
+
 SQLITE_HEADER = b"SQLite format 3\x00"
 _BUILD_MARK = ".building-"
 
 
 def check_sqlite_header(path: Path) -> None:
     """Refuse a file that is not an SQLite database at all (read 16 bytes, write none)."""
-    from teachbot.knowledge.base import KnowledgeBaseError
-
     try:
         with open(path, "rb") as f:
             head = f.read(len(SQLITE_HEADER))

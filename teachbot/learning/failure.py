@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Sequence
 
+from teachbot.learning.coverage import GRASP_VERBS, PICK_UP_VERBS, PLACE_VERBS, RAISE_VERBS
 from teachbot.learning.demonstration import Demonstration
 from teachbot.learning.engagement import EngagedObject
 from teachbot.learning.task import PrimitiveSubtask
@@ -84,8 +85,6 @@ def object_problem(demo: Demonstration, primitives: Sequence[PrimitiveSubtask],
 def verb_hand_action(primitive: PrimitiveSubtask) -> str | None:
     """The hand action the primitive's verb itself means (the brief's table: grasp, pick up → close;
     place, put, release → open), or None when the verb says nothing about the hand."""
-    from teachbot.learning.coverage import GRASP_VERBS, PICK_UP_VERBS, PLACE_VERBS, RAISE_VERBS
-
     action = " ".join((primitive.slots.action or "").lower().split())
     prep = " ".join((primitive.slots.dir_prep or "").lower().split())
     if action in PLACE_VERBS or action.split()[:1] and action.split()[0] in PLACE_VERBS:

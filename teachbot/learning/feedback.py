@@ -22,6 +22,7 @@ motion is honoured like any other.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,8 +169,6 @@ def refine_learned(task, weights: np.ndarray, correction: Correction | None = No
     recomputed from the refined Γ_W. A speed change multiplies the taught speeds by
     ``speed_factor ** w`` over the weighted samples.
     """
-    import dataclasses
-
     g = task.generalization
     w = np.asarray(weights, dtype=float)
     if correction is not None:

@@ -100,7 +100,6 @@ MOTION_TABLE: Mapping[str, MotionExpectation] = {
 }
 
 HAND_EVENTS = ("close", "open")
-KEY_EVENTS = ("close", "open", "pour")
 
 
 def expectation_for(primitive: PrimitiveSubtask,

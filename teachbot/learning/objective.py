@@ -84,11 +84,3 @@ def evaluate(problem: AssignmentProblem, assignment: Sequence[int]) -> JTerms:
     h = int(sum(problem.named[i, a[i]] for i in range(n)))
     total = match - k1 * omega - k2 * psi_sum + k3 * phi + k4 * h
     return JTerms(match, omega, psi_sum, phi, h, total)
-
-
-def contiguous_groups(assignment: Sequence[int], m: int) -> list[tuple[int, int] | None]:
-    """For each primitive, the (first, last) episode assigned to it, or None."""
-    out: list[tuple[int, int] | None] = [None] * m
-    for i, j in enumerate(assignment):
-        out[j] = (out[j][0], i) if out[j] else (i, i)
-    return out

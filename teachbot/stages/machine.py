@@ -14,9 +14,9 @@ from teachbot.stages.introduction import IntroductionStage
 from teachbot.stages.learning import LearningStage
 from teachbot.stages.practice import PerformStage, PracticeStage
 
+from teachbot.stages.names import TEACHING_ORDER
+
 FINISHED = "finished"
-TEACHING_ORDER: tuple[str, ...] = ("exploration", "background", "introduction", "stepwise", "demonstration",
-                                   "learning", "practice")
 NEXT: dict[str, str] = {"greeting": "exploration", **{a: b for a, b in zip(TEACHING_ORDER, TEACHING_ORDER[1:])},
                         "practice": FINISHED}
 PREVIOUS: dict[str, str] = {b: a for a, b in zip(TEACHING_ORDER[1:], TEACHING_ORDER[2:])}
