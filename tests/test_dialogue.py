@@ -127,7 +127,7 @@ def test_teaching_an_object_name_by_pointing_in_the_workcell(tmp_path):
         manager.handle_text(line)
     said = " ".join(manager.handle_text("it is ready").utterances)
     assert "I cannot name yet" in said
-    report = manager.ctx.memory["exploration"]
+    report = manager.ctx.memory.exploration
     spatula = next(o for o in report.objects if o.model == "spatula")
     manager.handle_text("yes")
     arm = manager.robot.sim.arm  # the teacher's hand, here commanded directly instead of teleoperated

@@ -43,23 +43,23 @@ class BackgroundStage(Stage):
                 "switch to tasks", "go to the next teaching and learning stage")
 
     def enter(self, ctx: StageContext) -> None:
-        ctx.memory.setdefault("focus", "objects")
-        ctx.memory["background_offer"] = True
+        ctx.memory.background_offer = True
         ctx.say("background_offer")
 
     # ---------------------------------------------------------------- dispatch
     def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
-        if ctx.memory.pop("background_offer", False) and isinstance(intent, (I.Yes, I.No)):
+        offered, ctx.memory.background_offer = ctx.memory.background_offer, False
+        if offered and isinstance(intent, (I.Yes, I.No)):
             if isinstance(intent, I.No):
                 return "next"
             ctx.say("background_instructions")
-            ctx.say("focus_now", focus=ctx.memory["focus"], other=_other(ctx.memory["focus"]))
+            ctx.say("focus_now", focus=ctx.memory.focus, other=_other(ctx.memory.focus))
             return None
         if isinstance(intent, (I.Yes, I.No)):
             ctx.say("background_what_next")
             return None
         if isinstance(intent, I.SwitchFocus):
-            ctx.memory["focus"] = intent.focus
+            ctx.memory.focus = intent.focus
             ctx.say("focus_now", focus=intent.focus, other=_other(intent.focus))
             return None
         if isinstance(intent, I.ListObjects):
@@ -98,7 +98,7 @@ class BackgroundStage(Stage):
             ctx.say("no_teleoperation_yet")
             return
         side = ctx.robot_side()
-        ctx.memory["pointing"] = True  # "its name" now means the object under the gripper
+        ctx.memory.pointing = True  # "its name" now means the object under the gripper
         if isinstance(intent, I.FollowMe):
             verdict = side.follow()
             ctx.say("following" if verdict else "cannot_follow", reason=getattr(verdict, "reason", ""))
@@ -118,7 +118,7 @@ class BackgroundStage(Stage):
                 return "object"
             if ctx.kb.find_node(subject.name) is not None:
                 return "task"
-        return "objects" == ctx.memory.get("focus", "objects") and "object" or "task"
+        return "objects" == ctx.memory.focus and "object" or "task"
 
     def _resolve_object(self, subject: I.Subject, ctx: StageContext) -> ObjectRecord | None:
         if subject.kind == "this":  # "the colour of this object": the one under the gripper
@@ -129,7 +129,7 @@ class BackgroundStage(Stage):
                 ctx.say("cannot_recognize")
                 return None
             subject = I.Subject(name=seen.name)
-        name = subject.name or ctx.memory.get("last_object")
+        name = subject.name or ctx.memory.last_object
         if name is None:
             ctx.say("which_object")
             return None
@@ -137,13 +137,13 @@ class BackgroundStage(Stage):
         if record is None:
             ctx.say("unknown_object", name=name)
             return None
-        ctx.memory["last_object"] = record.name
+        ctx.memory.last_object = record.name
         if subject.name:
-            ctx.memory["pointing"] = False  # talking about a named object again
+            ctx.memory.pointing = False  # talking about a named object again
         return record
 
     def _resolve_node(self, subject: I.Subject, ctx: StageContext) -> tuple[TaskRecord, NodeRecord] | None:
-        name = subject.name or ctx.memory.get("last_task")
+        name = subject.name or ctx.memory.last_task
         if name is None:
             ctx.say("which_task")
             return None
@@ -151,7 +151,7 @@ class BackgroundStage(Stage):
         if found is None:
             ctx.say("unknown_task", name=name)
             return None
-        ctx.memory["last_task"] = found[1].name
+        ctx.memory.last_task = found[1].name
         return found
 
     # ---------------------------------------------------------------- objects
@@ -191,11 +191,11 @@ class BackgroundStage(Stage):
         if seen is None:
             return
         if getattr(seen, "name", None):
-            ctx.memory["last_object"] = seen.name
-            ctx.memory["pointed"] = seen
+            ctx.memory.last_object = seen.name
+            ctx.memory.pointed = seen
             ctx.say("object_name", name=seen.name)
         else:
-            ctx.memory["pointed"] = seen
+            ctx.memory.pointed = seen
             ctx.say("cannot_recognize")
 
     @staticmethod
@@ -207,13 +207,13 @@ class BackgroundStage(Stage):
             return False
         if subject.kind == "this":
             return True
-        return subject.kind in ("it", "object", None) and (ctx.memory.get("pointing", False)
-                                                           or ctx.memory.get("last_object") is None)
+        return subject.kind in ("it", "object", None) and (ctx.memory.pointing
+                                                           or ctx.memory.last_object is None)
 
     def _ask_attribute(self, intent: I.AskAttribute, ctx: StageContext) -> None:
         subject = intent.subject
         if intent.attribute == "name" and self._means_pointed(subject, ctx) and \
-                (subject.kind == "this" or ctx.memory.get("focus", "objects") == "objects"):
+                (subject.kind == "this" or ctx.memory.focus == "objects"):
             self._pointed_object(ctx)
             return
         kind = "task" if intent.attribute in _TASK_ATTRIBUTES else self._subject_kind(subject, ctx)
@@ -255,8 +255,8 @@ class BackgroundStage(Stage):
         ctx.say("object_attribute_changed", attribute=intent.attribute, old=old, new=value)
 
     def _teach_name(self, intent: I.NameIs, ctx: StageContext) -> None:
-        pointed = ctx.memory.pop("pointed", None)
-        focus_tasks = ctx.memory.get("focus") == "tasks"
+        pointed, ctx.memory.pointed = ctx.memory.pointed, None
+        focus_tasks = ctx.memory.focus == "tasks"
         if intent.kind in ("task", "subtask") or (intent.kind is None and focus_tasks and pointed is None):
             found = self._resolve_node(I.Subject(), ctx)
             if found:
@@ -266,7 +266,7 @@ class BackgroundStage(Stage):
                     ctx.say("name_syntax_help", name=intent.name)
                     return
                 ctx.kb.set_node_name(node.id, intent.name, slots)
-                ctx.memory["last_task"] = intent.name
+                ctx.memory.last_task = intent.name
                 ctx.say("task_name_changed", old=node.name, new=intent.name)
             return
         if pointed is not None:
@@ -277,7 +277,7 @@ class BackgroundStage(Stage):
             ctx.kb.set_object_attribute(intent.name, "features", features)
             ctx.kb.set_object_attribute(intent.name, "identifiable", True)
             ctx.learn_word(intent.name, "object")
-            ctx.memory["last_object"] = intent.name
+            ctx.memory.last_object = intent.name
             ctx.say("object_learned", name=intent.name, existed=existed)
             return
         obj = self._resolve_object(I.Subject(), ctx)
@@ -288,7 +288,7 @@ class BackgroundStage(Stage):
             return
         ctx.kb.rename_object(obj.name, intent.name)
         ctx.learn_word(intent.name, "object")
-        ctx.memory["last_object"] = intent.name
+        ctx.memory.last_object = intent.name
         ctx.say("object_attribute_changed", attribute="name", old=obj.name, new=intent.name)
 
     # ---------------------------------------------------------------- tasks
@@ -353,7 +353,7 @@ class BackgroundStage(Stage):
             ctx.say("name_syntax_help", name=new_name)
             return
         ctx.kb.set_node_name(node.id, new_name, new_slots)
-        ctx.memory["last_task"] = new_name
+        ctx.memory.last_task = new_name
         ctx.say("task_name_changed", old=node.name, new=new_name)
 
 

@@ -7,6 +7,7 @@ from typing import Any, Callable
 
 from teachbot.intents import Intent
 from teachbot.knowledge.base import KnowledgeBase, SessionRecord
+from teachbot.stages.robot import Robot
 
 
 @dataclass
@@ -50,6 +51,43 @@ class Options:
 
 
 @dataclass
+class StageMemory:
+    """What the stages share in memory during a session; everything confirmed is in the knowledge
+    base as well, so losing this (a restart) loses no answer."""
+
+    # check background knowledge
+    focus: str = "objects"  # objects | tasks
+    background_offer: bool = False  # "do you want to test my background knowledge?" asked
+    last_object: str | None = None  # the object talked about last ("its colour")
+    last_task: str | None = None
+    pointing: bool = False  # the gripper moved since an object was talked about: "its name" is the one under it
+    pointed: Any = None  # the object seen under the gripper, waiting for its name
+    # greeting, exploration, demonstrations
+    resume_offer: int | None = None  # the unfinished teaching offered to be continued (a session id)
+    exploration: Any = None  # the latest exploration's report
+    objects_unseen: list[str] = field(default_factory=list)  # the task's objects that exploration did not find
+    last_recording: dict | None = None  # the demonstration just recorded
+    satisfaction: bool = False  # "are you satisfied with the demonstration?" asked
+    continue_offer: bool = False  # "do you want to continue the demonstration?" asked
+    continue_demonstration: bool = False  # the next following continues the last recording
+    step_subtask: int | None = None  # the node taught step by step
+    stepwise_warned: bool = False
+    # each stage's own state (the stage's class says its type)
+    introduction: Any = None
+    introduction_result: dict | None = None
+    learning: Any = None
+    learning_record: dict | None = None
+    learning_result: Any = None
+    learning_done: bool = False  # learned and nothing to confirm: the stage moves on by itself
+    practice: Any = None
+    perform: Any = None
+    # performing a task on request
+    perform_task_id: int | None = None
+    perform_task_name: str | None = None
+    perform_offer: tuple[int, str] | None = None  # "perform X" said in a teaching: asked whether to leave
+
+
+@dataclass
 class StageContext:
     """Everything a stage may use; built by the dialogue manager and handed to each call."""
 
@@ -62,8 +100,8 @@ class StageContext:
     learn_word: Callable[[str, str], None]  # learn_word(word, category): stored and added to the grammar
     confirmation: Any = None  # the confirmation policy of the introduction (dialogue.confirmation)
     session: SessionRecord | None = None
-    robot_side: Callable[[], Any] | None = None  # the simulated workcell (arm, vision, teleoperation), made on demand
-    memory: dict[str, Any] = field(default_factory=dict)  # in-memory state shared by stages (focus, last object)
+    robot_side: Callable[[], Robot] | None = None  # the robot (the simulated workcell), made on demand
+    memory: StageMemory = field(default_factory=StageMemory)  # in-memory state shared by the stages
 
     def known_features(self) -> dict[str, list[dict]]:
         """Visual features of the objects the robot can identify, for the vision agent (§4.2.4)."""

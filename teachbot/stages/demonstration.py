@@ -27,12 +27,12 @@ class _TeleoperatedStage(Stage):
             ctx.say("needs_workcell", title=self.title)
             return False
         report = side.explore(ctx.known_features())
-        ctx.memory["exploration"] = report
+        ctx.memory.exploration = report
         named = [o.name for o in report.objects if o.name]
         ctx.say("exploration_report", count=len(report.objects), named=named,
                 unnamed=len(report.objects) - len(named))
         unseen = self._unseen_objects(ctx, named, len(report.objects) - len(named))
-        ctx.memory["objects_unseen"] = unseen
+        ctx.memory.objects_unseen = unseen
         if unseen:
             ctx.say("objects_not_seen", names=unseen)
         return True
@@ -64,33 +64,32 @@ class _TeleoperatedStage(Stage):
         if side is None:
             ctx.say("needs_workcell", title=self.title)
             return True
-        teleop = side.teleoperation
         if isinstance(intent, I.FollowMe):
-            explored_now = "exploration" not in ctx.memory
+            explored_now = ctx.memory.exploration is None
             if explored_now:
                 self._explore(ctx)
-            if ctx.memory.get("objects_unseen"):  # not demonstrated as if they were there
+            if ctx.memory.objects_unseen:  # not demonstrated as if they were there
                 if not explored_now:
-                    ctx.say("objects_not_seen", names=ctx.memory["objects_unseen"])
+                    ctx.say("objects_not_seen", names=ctx.memory.objects_unseen)
                 return True
-            resume = ctx.memory.pop("continue_demonstration", False)
+            resume, ctx.memory.continue_demonstration = ctx.memory.continue_demonstration, False
             verdict = side.follow(resume=resume)
             ctx.say("following" if verdict else "cannot_follow", reason=getattr(verdict, "reason", ""))
         elif isinstance(intent, I.SegmentationCue):
             if not side.following():
                 ctx.say("not_following")
             else:
-                teleop.add_event("cue", intent.text)
+                side.add_cue(intent.text)
                 ctx.say("cue_heard")
         elif isinstance(intent, I.StartPour):
             if not side.following():
                 ctx.say("not_following")
             else:
-                verdict = teleop.start_pour(intent.direction)
+                verdict = side.start_pour(intent.direction)
                 ctx.say("pouring" if verdict else "cannot_pour", direction=intent.direction,
                         reason=getattr(verdict, "reason", ""))
         elif isinstance(intent, I.StopPour):
-            teleop.stop_pour()
+            side.stop_pour()
             ctx.say("pour_stopped")
         elif isinstance(intent, I.StopFollowing):
             if not side.following():
@@ -100,30 +99,32 @@ class _TeleoperatedStage(Stage):
             dropped = side.dropped_hand_poses()
             if dropped:
                 ctx.say("hand_poses_dropped", count=dropped)
-            record = teleop.recording()
+            record = side.recording()
             if not record or not record["samples"]["t"]:
                 ctx.say("nothing_recorded")
                 return True
             self._keep(record, ctx)
-            ctx.memory["satisfaction"] = True
+            ctx.memory.satisfaction = True
             ctx.say("ask_satisfied", seconds=record["samples"]["t"][-1], events=len(record["events"]))
         return True
 
     def _keep(self, record: dict[str, Any], ctx: StageContext) -> None:
-        ctx.memory["last_recording"] = record
+        ctx.memory.last_recording = record
 
     def _satisfaction(self, intent: I.Intent, ctx: StageContext) -> bool | None:
         """The answers after a demonstration: True = keep it, False = not (yet), None = not such an answer."""
         if not isinstance(intent, (I.Yes, I.No)):
             return None
-        if ctx.memory.pop("satisfaction", False):
+        asked, ctx.memory.satisfaction = ctx.memory.satisfaction, False
+        if asked:
             if isinstance(intent, I.Yes):
                 return True
-            ctx.memory["continue_offer"] = True
+            ctx.memory.continue_offer = True
             ctx.say("offer_continue")
             return False
-        if ctx.memory.pop("continue_offer", False):
-            ctx.memory["continue_demonstration"] = isinstance(intent, I.Yes)
+        offered, ctx.memory.continue_offer = ctx.memory.continue_offer, False
+        if offered:
+            ctx.memory.continue_demonstration = isinstance(intent, I.Yes)
             ctx.say("continue_from_stop" if isinstance(intent, I.Yes) else "demonstrate_again")
             return False
         return None
@@ -139,8 +140,7 @@ class DemonstrationStage(_TeleoperatedStage):
                 "start to pour to right", "stop pouring", "teleoperation system stop following me")
 
     def enter(self, ctx: StageContext) -> None:
-        ctx.memory.pop("exploration", None)
-        ctx.memory.pop("satisfaction", None)
+        ctx.memory.exploration, ctx.memory.satisfaction = None, False
         ctx.say("demonstration_entered")
         if ctx.robot_side is None:
             ctx.say("needs_workcell", title=self.title)
@@ -150,7 +150,7 @@ class DemonstrationStage(_TeleoperatedStage):
     def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
         answer = self._satisfaction(intent, ctx)
         if answer is True:
-            ctx.kb.add_demonstration(ctx.task_id, ctx.memory["last_recording"])
+            ctx.kb.add_demonstration(ctx.task_id, ctx.memory.last_recording)
             ctx.say("demonstration_kept")
             return "next"
         if answer is False:
@@ -172,8 +172,7 @@ class StepwiseStage(_TeleoperatedStage):
                 "teleoperation system stop following me", "go to the next teaching and learning stage")
 
     def enter(self, ctx: StageContext) -> None:
-        ctx.memory.pop("exploration", None)
-        ctx.memory.pop("step_subtask", None)
+        ctx.memory.exploration, ctx.memory.step_subtask = None, None
         ctx.say("stepwise_entered")
         if ctx.robot_side is None:
             ctx.say("needs_workcell", title=self.title)
@@ -189,14 +188,14 @@ class StepwiseStage(_TeleoperatedStage):
             if earlier is not None:
                 ctx.say("teach_in_order", name=node.name, first=earlier.name)
                 return None
-            ctx.memory["step_subtask"] = node.id
+            ctx.memory.step_subtask = node.id
             ctx.say("step_subtask_known", name=node.name, primitive=node.is_primitive,
                     children=[c.name for c in node.children], hand_actions=node.hand_actions or [])
             ctx.say("step_demonstrate", name=node.name)
             return None
         answer = self._satisfaction(intent, ctx)
         if answer is True:
-            ctx.kb.add_demonstration(ctx.task_id, ctx.memory["last_recording"], node_id=ctx.memory.get("step_subtask"))
+            ctx.kb.add_demonstration(ctx.task_id, ctx.memory.last_recording, node_id=ctx.memory.step_subtask)
             ctx.say("step_kept")
             return None
         if answer is False:
@@ -204,7 +203,7 @@ class StepwiseStage(_TeleoperatedStage):
         if isinstance(intent, (I.Yes, I.No)):
             ctx.say("stepwise_what_next")
             return None
-        if isinstance(intent, I.FollowMe) and "step_subtask" not in ctx.memory:
+        if isinstance(intent, I.FollowMe) and ctx.memory.step_subtask is None:
             ctx.say("which_subtask_first")
             return None
         if self._handle_teleoperation(intent, ctx):
@@ -230,7 +229,8 @@ class StepwiseStage(_TeleoperatedStage):
         return None
 
     def may_leave(self, ctx: StageContext) -> bool:
-        if ctx.task_id is None or ctx.memory.pop("stepwise_warned", False):
+        warned, ctx.memory.stepwise_warned = ctx.memory.stepwise_warned, False
+        if ctx.task_id is None or warned:
             return True
         root = ctx.kb.task(ctx.task_id).root
         taught = self._taught(ctx)
@@ -240,7 +240,7 @@ class StepwiseStage(_TeleoperatedStage):
             done = [c for c in parent.children if c.id in taught]
             missing = [c.name for c in parent.children if c.id not in taught]
             if done and missing:
-                ctx.memory["stepwise_warned"] = True
+                ctx.memory.stepwise_warned = True
                 ctx.say("siblings_missing", parent=parent.name, missing=missing)
                 return False
         return True

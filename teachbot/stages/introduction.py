@@ -78,7 +78,9 @@ class IntroductionStage(Stage):
 
     # ---------------------------------------------------------------- helpers
     def _state(self, ctx: StageContext) -> _IntroState:
-        return ctx.memory.setdefault("introduction", _IntroState())
+        if ctx.memory.introduction is None:
+            ctx.memory.introduction = _IntroState()
+        return ctx.memory.introduction
 
     def _tree(self, ctx: StageContext) -> NodeRecord:
         return ctx.kb.task(ctx.task_id).root
@@ -95,7 +97,7 @@ class IntroductionStage(Stage):
 
     # ---------------------------------------------------------------- stage interface
     def enter(self, ctx: StageContext) -> None:
-        ctx.memory["introduction"] = _IntroState()
+        ctx.memory.introduction = _IntroState()
         ctx.say("introduction_entered")
         self._ask(ctx)
 
@@ -365,7 +367,7 @@ class IntroductionStage(Stage):
     def _finish(self, root: NodeRecord, ctx: StageContext) -> str:
         responses = self._responses(ctx)
         minimum = reference_minimum(root)
-        ctx.memory["introduction_result"] = {"responses": responses, "reference_minimum": minimum}
+        ctx.memory.introduction_result = {"responses": responses, "reference_minimum": minimum}
         ctx.say("introduction_done", name=root.name, responses=responses, minimum=minimum,
                 efficiency=minimum / responses if responses else 0.0)
         return "next"
