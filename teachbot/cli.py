@@ -9,44 +9,50 @@ from __future__ import annotations
 import argparse
 import sys
 
-STAGE_NAMES = ("greeting", "background", "introduction", "stepwise", "demonstration", "learning", "practice")
+from teachbot.stages.names import NAMED_STAGES as STAGE_NAMES
+
 BENCH_NAMES = ("dialogue", "segmentation", "adaptation", "asr", "sim", "vision", "latency", "robustness")
 
 
-def _common_options(parser: argparse.ArgumentParser, *, suppress: bool) -> None:
-    """Options accepted both before and after the subcommand.
+#: the options a subcommand uses, accepted after it as well as before it (brief, "Command line")
+_SHARED = {
+    "db": (("--db",), dict(metavar="PATH", default=None,
+                           help="knowledge base file (default: teachbot.sqlite in your data directory)")),
+    "json": (("--json",), dict(action="store_true", default=False,
+                               help="print machine-readable JSON on stdout (errors too, as {\"error\": …})")),
+    "text_only": (("--text-only",), dict(action="store_true", default=False, help="print replies only, never speak them")),
+    "speak": (("--speak",), dict(action="store_true", default=False, help="speak the robot's lines aloud")),
+    "confirm": (("--confirm",), dict(choices=("always", "adaptive"), default="adaptive",
+                                     help="confirmation policy in the task introduction (default: adaptive)")),
+    "debug": (("--debug",), dict(action="store_true", default=False,
+                                 help="print what went wrong in full (tracebacks) on stderr")),
+    "vosk_model": (("--vosk-model",), dict(metavar="DIR", default=None,
+                                          help="recognize speech with this Vosk model folder instead of PocketSphinx "
+                                               "(also TEACHBOT_VOSK_MODEL)")),
+}
 
-    Sub-parsers use ``SUPPRESS`` defaults so a value given before the subcommand
-    is not overwritten by the sub-parser's default.
-    """
 
-    def default(value):
-        return argparse.SUPPRESS if suppress else value
-
-    parser.add_argument("--db", metavar="PATH", default=default(None),
-                        help="knowledge base file (default: teachbot.sqlite in your data directory)")
-    parser.add_argument("--json", action="store_true", default=default(False),
-                        help="print machine-readable JSON (knowledge, learn, bench)")
-    parser.add_argument("--text-only", action="store_true", default=default(False),
-                        help="print replies only, never speak them")
-    parser.add_argument("--speak", action="store_true", default=default(False),
-                        help="speak replies aloud in replay, learn, bench and knowledge")
-    parser.add_argument("--confirm", choices=("always", "adaptive"), default=default("adaptive"),
-                        help="confirmation policy in the task introduction (default: adaptive)")
-    parser.add_argument("--debug", action="store_true", default=default(False),
-                        help="print what went wrong in full (tracebacks) on stderr")
-    parser.add_argument("--vosk-model", metavar="DIR", default=default(None),
-                        help="recognize speech with this Vosk model folder instead of PocketSphinx "
-                             "(also TEACHBOT_VOSK_MODEL)")
+def _options(parser: argparse.ArgumentParser, names: tuple[str, ...], *, suppress: bool) -> None:
+    """Add the shared options ``names``. Sub-parsers use ``SUPPRESS`` defaults so a value given before
+    the subcommand is not overwritten by the sub-parser's default."""
+    for name in names:
+        flags, kwargs = _SHARED[name]
+        kwargs = dict(kwargs)
+        if suppress:
+            kwargs["default"] = argparse.SUPPRESS
+        parser.add_argument(*flags, **kwargs)
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from teachbot import __version__
+
     parser = argparse.ArgumentParser(
         prog="teachbot",
         description="Teach a simulated robot arm object-manipulation tasks by talking to it and showing it once. "
                     "Without a subcommand, starts the interactive teaching session (type what you would say).",
     )
-    _common_options(parser, suppress=False)
+    parser.add_argument("--version", action="version", version=f"teachbot {__version__}")
+    _options(parser, tuple(_SHARED), suppress=False)
     parser.add_argument("--voice", action="store_true", help="listen to the microphone as well as the keyboard")
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window of the simulated arm")
     parser.add_argument("--record", metavar="FILE", help="write this session as a replayable transcript")
@@ -59,45 +65,51 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--scene", metavar="SCENE", default="lay_out_table_demo",
                         help="the workcell to lay out: a scene name (e.g. pour_liquid_demo, lay_out_table_setup_3) "
                              "or a teachbot-scene/1 file (default: lay_out_table_demo)")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="subcommands")
 
-    def add(name: str, help_text: str) -> argparse.ArgumentParser:
+    def add(name: str, help_text: str, options: tuple[str, ...]) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text, description=help_text)
-        _common_options(p, suppress=True)
+        _options(p, (*options, "debug"), suppress=True)
         return p
 
-    add("demo", "a narrated end-to-end teaching of Lay out Table from a bundled transcript")
+    add("demo", "a narrated end-to-end teaching of Lay out Table from a bundled transcript", ("text_only",))
 
-    p = add("replay", "replay transcripts as tests: one PASS/FAIL line per file, then 'N passed, N failed'")
+    p = add("replay", "replay transcripts as tests: one PASS/FAIL line per file, then 'N passed, N failed' "
+                      "(each on a fresh knowledge base of its own)", ("speak",))
     p.add_argument("files", nargs="+", metavar="FILE", help="transcript files")
 
-    p = add("learn", "learn a task offline from a recorded demonstration")
+    p = add("learn", "learn a task offline from a recorded demonstration", ("db", "json"))
     p.add_argument("demo", metavar="DEMO", help="teachbot-demonstration/1 JSON file")
-    p.add_argument("--task", required=True, metavar="TASK", help="task structure file (teachbot-task/1) or a task name in the knowledge base")
+    p.add_argument("--task", required=True, metavar="TASK",
+                   help="a teachbot-task/1 file, or a task's name: the knowledge base's task of that name "
+                        "first, else the bundled example")
     p.add_argument("--plot", metavar="DIR", help="write plots of the learning result into DIR")
     p.add_argument("--step", action="append", default=[], metavar="SUBTASK=FILE",
                    help="a step-by-step recording of one subtask (repeatable)")
 
-    p = add("demo-gen", "generate a synthetic human-like demonstration with ground truth")
-    p.add_argument("--task", required=True, metavar="TASK")
-    p.add_argument("--scene", required=True, metavar="SCENE")
-    p.add_argument("--seed", type=int, default=0, metavar="N")
-    p.add_argument("-o", "--output", required=True, metavar="DEMO")
+    p = add("demo-gen", "generate a synthetic human-like demonstration with ground truth", ())
+    p.add_argument("--task", required=True, metavar="TASK", help="a teachbot-task/1 file or a bundled task name")
+    p.add_argument("--scene", required=True, metavar="SCENE", help="a scene name or a teachbot-scene/1 file")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="the teacher's random seed (default 0)")
+    p.add_argument("-o", "--output", required=True, metavar="DEMO", help="the demonstration record to write")
 
-    p = add("knowledge", "inspect the knowledge base")
-    p.add_argument("what", choices=("objects", "tasks", "task", "demonstration"))
-    p.add_argument("name", nargs="*", metavar="NAME", help="task name (for 'task' and 'demonstration')")
+    p = add("knowledge", "inspect the knowledge base (never changes it)", ("db", "json"))
+    p.add_argument("what", choices=("objects", "tasks", "task", "demonstration"), metavar="WHAT",
+                   help="objects | tasks | task NAME | demonstration NAME")
+    p.add_argument("name", nargs="*", default=[], metavar="NAME", help="the task's name (for 'task' and 'demonstration')")
     p.add_argument("-o", "--output", metavar="FILE",
                    help="for 'demonstration': write the task's latest demonstration record to FILE")
 
-    p = add("listen", "recognize a WAV clip through a stage's grammar: words on line 1, intent on line 2")
+    p = add("listen", "recognize a WAV clip through a stage's grammar: words on line 1, intent on line 2",
+            ("vosk_model",))
     p.add_argument("wav", metavar="FILE.wav")
-    p.add_argument("--stage", choices=STAGE_NAMES, default="greeting")
+    p.add_argument("--stage", choices=STAGE_NAMES, default="greeting", metavar="STAGE",
+                   help=f"the stage whose grammar hears it: {', '.join(STAGE_NAMES)} (default: greeting)")
 
-    p = add("bench", "run a benchmark and print what it measured beside the reference's figure")
+    p = add("bench", "run a benchmark and print what it measured beside the reference's figure", ("json",))
     p.add_argument("name", choices=BENCH_NAMES, metavar="NAME", help=", ".join(BENCH_NAMES))
     p.add_argument("--setups", metavar="LIST", help="adaptation: only these setups, e.g. 1,3,7 (default: all ten)")
-    p.add_argument("--quick", action="store_true", help="adaptation, robustness: a short run with the same keys (for tests)")
+    p.add_argument("--quick", action="store_true", help="a short run with the same keys (the test suite runs it)")
     return parser
 
 
@@ -121,7 +133,12 @@ def main(argv: list[str] | None = None) -> int:
         from teachbot.errors import describe
 
         logging.getLogger("teachbot").debug("the command failed", exc_info=True)
-        print(f"teachbot: {describe(exc)}", file=sys.stderr)
+        if getattr(args, "json", False):
+            import json
+
+            print(json.dumps({"error": describe(exc)}))
+        else:
+            print(f"teachbot: {describe(exc)}", file=sys.stderr)
         return 2
 
 

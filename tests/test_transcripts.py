@@ -89,7 +89,7 @@ def test_knowledge_task_json_has_the_brief_shape(tmp_path):
                           "--db", str(tmp_path / "kb.sqlite")], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     tree = json.loads(out.stdout)
-    assert tree["format"] == "teachbot-task/1" and tree["learned"] is True
+    assert tree["format"] == "teachbot-task/1" and tree["learned"] is False  # a seeded structure, no motion
     assert tree["relationship"] == "sequential"
     move = tree["children"][1]
     assert move["slots"] == {"action": "move", "dir_prep": "to", "modifier": None, "object": "bottle",

@@ -86,7 +86,7 @@ def count_responses(structure: dict, confirm: str) -> dict:
         if turns > 500:
             raise TeachbotError("the introduction did not finish within 500 teacher turns")
         reply = manager.handle_text(teacher.answer(reply.utterances))
-    result = dict(manager.ctx.memory.get("introduction_result", {}))
+    result = dict(manager.ctx.memory.introduction_result or {})
     built = kb.task(manager.ctx.session.task_id if manager.ctx.session else kb.tasks()[-1].id)
     result["structure_matches"] = _strip(built.root.to_structure()) == _strip(structure)
     kb.close()
@@ -103,6 +103,7 @@ def _strip(node: dict) -> dict:
 
 
 def measure(args) -> dict:
+    """Both tasks, both policies (a few seconds: ``--quick`` is the whole benchmark)."""
     result = {}
     for task, minimum in TASKS.items():
         structure = json.loads((DATA / f"{task}.json").read_text(encoding="utf-8"))

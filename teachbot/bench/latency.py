@@ -71,9 +71,11 @@ def _feedback_latency() -> dict:
 def measure(args) -> dict:
     from teachbot.app import build_manager, open_knowledge_base
 
+    quick = bool(getattr(args, "quick", False))  # a few seconds: one round of typed turns, no practice run
+    rounds = 1 if quick else 5
     times: list[float] = []
-    for round_ in range(5):
-        print(f"latency: round {round_ + 1} of 5", file=sys.stderr)
+    for round_ in range(rounds):
+        print(f"latency: round {round_ + 1} of {rounds}", file=sys.stderr)
         kb = open_knowledge_base(":memory:")
         manager = build_manager(kb)
         for line in ["hi robot", "i would like to teach you a task", "it is ready", "yes"] + BACKGROUND + INTRODUCTION:
@@ -83,7 +85,7 @@ def measure(args) -> dict:
             assert reply.utterances
         kb.close()
     times.sort()
-    fb = _feedback_latency()
+    fb = {} if quick else _feedback_latency()
     periods = fb.get("periods") or []
     return {
         "reply_ms": round(statistics.median(times), 2),

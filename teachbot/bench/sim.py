@@ -64,7 +64,8 @@ def pour_trial(beads: int = BEADS) -> dict:
 
     z = PLATFORM_TOP_Z
     scene = Scene([platform_object(), SceneObject("bottle", "bottle", (0.70, 0.12, z, 0, 0, 0, 1)),
-                   SceneObject("cup", "cup", (0.70, -0.12, z, 0, 0, 0, 1))], (0.55, 0.0, 0.40, 0, 0, 0, 1), "pour")
+                   SceneObject("cup", "cup", (0.70, -0.12, z, 0, 0, 0, 1))],
+                  (0.575, 0.0, 0.609, 0, 0, 0, 1), "pour")  # the Pour Liquid demonstration's start pose
     with Workcell(WorkcellConfig(beads=beads), scene) as cell:
         teleop = TeleoperationAgent(SimulatedArm(cell), pour=PourSkill(speed=math.radians(30)))
         level = (0.0, 0.0, 0.0, 1.0)
@@ -88,10 +89,17 @@ def pour_trial(beads: int = BEADS) -> dict:
 
 
 def measure(args) -> dict:
+    quick = bool(getattr(args, "quick", False))  # a few seconds: shorter runs, no pour
+    seconds = SIM_SECONDS / 4 if quick else SIM_SECONDS
     print("sim: workcell without beads ...", file=sys.stderr)
-    plain = _moving_run(0, SIM_SECONDS)
+    plain = _moving_run(0, seconds)
     print("sim: workcell with the bottle's beads ...", file=sys.stderr)
-    beads = _moving_run(BEADS, SIM_SECONDS / 2)
+    beads = _moving_run(BEADS, seconds / 2)
+    if quick:
+        return {"steps_per_s": plain["steps"] / plain["wall_s"], "real_time_factor": plain["sim_s"] / plain["wall_s"],
+                "real_time_factor_beads": beads["sim_s"] / beads["wall_s"],
+                "steps_per_s_beads": beads["steps"] / beads["wall_s"], "real_time_factor_pouring": None,
+                "beads_in_cup_fraction": None, "timestep_s": 1.0 / 250.0, "beads": BEADS, "quick": True}
     print("sim: a teleoperated pour ...", file=sys.stderr)
     pour = pour_trial(BEADS)
     return {
@@ -113,6 +121,7 @@ def report(result: dict) -> str:
         "   (measured here before: ~11,000 steps/s, ~46x)",
         f"  with {result['beads']} beads           {result['steps_per_s_beads']:8.0f} steps/s   "
         f"{result['real_time_factor_beads']:5.1f}x real time   (before: ~1x at 50 solver iterations, ~1.3x at 15)",
-        f"  pouring (beads flowing)                  {result['real_time_factor_pouring']:5.1f}x real time, "
-        f"{result['beads_in_cup_fraction'] * 100:.0f} % of the beads in the cup (reference: some beads, 10 of 10)",
+        ("  pouring: not run (--quick)" if result.get("real_time_factor_pouring") is None else
+         f"  pouring (beads flowing)                  {result['real_time_factor_pouring']:5.1f}x real time, "
+         f"{result['beads_in_cup_fraction'] * 100:.0f} % of the beads in the cup (reference: some beads, 10 of 10)"),
     ])

@@ -252,7 +252,10 @@ def run(args) -> int:
                     if not line:
                         break
                     text = line.rstrip("\n")
-            except EOFError:
+            except EOFError:  # Ctrl-D: leave, saying what is kept and how to go on
+                console.print("Bye. " + ("Everything you confirmed is saved; to go on, start teachbot again and say "
+                                         "'I would like to teach you a task'." if kb.saves else
+                                         "As agreed, nothing of this session was saved."))
                 break
             except KeyboardInterrupt:
                 text = "stop"  # Ctrl-C stops the robot, it does not kill the teaching

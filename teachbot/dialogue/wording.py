@@ -267,8 +267,8 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "no_such_node": lambda where: f"There is no {where} subtask from here.",
     "review_node": _review,
     "introduction_done": lambda name, responses, minimum, efficiency: (
-        f"Thank you. The structure of {name} is complete. You needed {responses} responses; the reference dialogue "
-        f"needs at least {minimum}, an efficiency of {efficiency:.2f}. "
+        f"Thank you. The structure of {name} is complete. You needed {responses} responses for it; the "
+        f"reference's dialogue needs at least {minimum} for the same structure. "
         "We are going to the next teaching and learning stage."),
     # stages 3 and 4
     "exploration_report": lambda count, named, unnamed: (
@@ -390,8 +390,9 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "resumed": "Going on.",
     "run_stopped": ("I am holding still where I stopped. Say 'continue' and I will go on from here, or set the "
                     "objects up and say 'it is ready' and I will start the task again."),
-    "starting_afresh": lambda put_down, home: (
-        (f"I put the {listing(put_down)} down where I was" + (", and " if home else ". ") if put_down else "")
+    "starting_afresh": lambda put_down, home, corrections: (
+        (f"I kept your {plural(corrections, 'correction')}. " if corrections else "")
+        + (f"I put the {listing(put_down)} down where I was" + (", and " if home else ". ") if put_down else "")
         + (("went" if put_down else "I went") + " back to my start pose. " if home else "")
         + "I will look at the setup again."),
     "run_refused": lambda reason: f"I had to stop: {reason}.",

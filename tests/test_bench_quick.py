@@ -1,0 +1,32 @@
+"""Every benchmark's --quick mode runs and prints one JSON object with the brief's keys, so a broken
+benchmark cannot land (adaptation, robustness and segmentation have their own tests of it)."""
+
+import json
+
+import pytest
+
+from teachbot.cli import main
+
+BRIEF_KEYS = {
+    "dialogue": {"lay_out_table": ("reference_minimum", "always", "adaptive"),
+                 "pour_liquid": ("reference_minimum", "always", "adaptive")},
+    "sim": {"": ("steps_per_s", "real_time_factor", "real_time_factor_beads")},
+    "latency": {"": ("reply_ms", "feedback_control_periods")},
+}
+
+
+@pytest.mark.parametrize("name", sorted(BRIEF_KEYS))
+def test_quick_mode_prints_the_briefs_keys(name, capsys):
+    assert main(["bench", name, "--quick", "--json"]) == 0
+    out = capsys.readouterr().out
+    result = json.loads(out)  # exactly one JSON object on stdout
+    assert out.count("\n") == 1
+    for block, keys in BRIEF_KEYS[name].items():
+        entry = result[block] if block else result
+        assert set(keys) <= set(entry), (name, block, sorted(entry))
+    if name == "dialogue":
+        assert result["lay_out_table"]["adaptive"] < result["lay_out_table"]["always"]
+    if name == "sim":
+        assert result["steps_per_s"] > 0 and result["real_time_factor_beads"] > 0
+    if name == "latency":
+        assert result["reply_ms"] > 0 and result["utterances"] > 20
