@@ -530,7 +530,10 @@ class Operator:
         yield from self.transition(previous, (k, "reach"))
         tip, frame = grasp_now()
         approach = frame.apply([1.0, 0.0, 0.0])
-        dock = tip - approach * p.dock_distance + np.array([0, 0, 0.004])
+        # the docking pose: back along the approach and a little above it, so that neither the
+        # primary stroke's overshoot nor its scatter brings a finger down on the object
+        above = self.rng.uniform(0.03, 0.05) if is_block else self.rng.uniform(0.0, 0.015)
+        dock = tip - approach * p.dock_distance + np.array([0, 0, above])
         yield from self.move(dock, frame, tol=0.012, tol_rot=math.radians(3.0))
 
         # fine grasp: creep in, close (sometimes again)
@@ -555,7 +558,7 @@ class Operator:
         self._plan_stroke(pos + [0, 0, 0.025], rot, p.fine_speed * 2.0, 0.004, 1.0, 0.01, 0.0)
         yield from self.wait_for_hand(slack=0.15)
         yield from self.move(pos + [0, 0, rise], rot, tol=0.015, tol_rot=math.radians(4.0), gain_mean=1.0)
-        self._check_held(e)
+        self._check_held(e, "in the lift")
 
         # transport (to the pour, then on), descent, fine place, release, retreat
         hand_in_obj = self._hand_in_object(e)
@@ -567,7 +570,7 @@ class Operator:
             last = (k, "transport2")
         place, hover = self._place_poses(e, hand_in_obj, rise)
         yield from self.transport(hover, place[1])
-        self._check_held(e)
+        self._check_held(e, "in the transport")
         yield from self.transition(last, (k, "descent"))
         pre = (place[0] + [0, 0, self.rng.uniform(0.02, 0.045)], place[1])
         yield from self.move(*pre, tol=0.008, tol_rot=math.radians(2.5), careful=True, speed=p.reach_speed * 0.7)
@@ -638,9 +641,11 @@ class Operator:
         left, right = self.cell.touching(body)
         return left and right
 
-    def _check_held(self, e: Engagement) -> None:
+    def _check_held(self, e: Engagement, when: str) -> None:
         if not self._held_body_name(e):
-            raise DemonstrationFailed(f"the {e.obj} slipped out of the gripper")
+            left, right = self.cell.touching(self.cell.body(e.obj))
+            raise DemonstrationFailed(f"the {e.obj} slipped out of the gripper {when} (t = {self.now:.1f} s, "
+                                      f"fingers touching: {left}, {right})")
 
     def _hand_in_object(self, e: Engagement) -> tuple[np.ndarray, Rotation]:
         obj = _split(self.object_pose(e.obj))
@@ -662,57 +667,76 @@ class Operator:
         need = self._obstacle_top(e) + 0.03 - z
         return float(max(self.p.lift_height, need) + self.rng.uniform(0.0, 0.02))
 
+    def _place_candidates(self, e: Engagement, target, tpos, trot) -> list[tuple[np.ndarray, float]]:
+        """Where on the target the operator would put the object, most preferred first:
+        (object position on the target's top, yaw)."""
+        rng = self.rng
+        if target.spec.model == "placemat":
+            # cutlery beside each other across the mat, long side along the mat's short edge
+            # (as a place setting); the first piece goes on a side of the operator's choosing
+            used = getattr(self, "_mat_spots", [])
+            side = -np.sign(used[0]) if used else rng.choice([-1.0, 1.0])
+            u0 = side * rng.uniform(0.07, 0.10)
+            mat_yaw = trot.as_euler("xyz")[2]
+            scored = []
+            for u in np.arange(-0.14, 0.1401, 0.02):
+                if any(abs(u - v) < 0.075 for v in used):
+                    continue
+                for v in (0.0, 0.03, -0.03, 0.06, -0.06):
+                    for yaw_off, penalty in ((math.pi / 2, 0.0), (-math.pi / 2, 0.0), (0.0, 0.25), (math.pi, 0.25)):
+                        cost = abs(u - u0) + 2.0 * abs(v) + penalty + rng.uniform(0.0, 0.02)
+                        local = np.array([u + rng.normal(0.0, 0.004), v + rng.normal(0.0, 0.004), 0.0])
+                        yaw = mat_yaw + yaw_off + math.radians(rng.normal(0.0, 2.0))
+                        scored.append((cost, tpos + trot.apply(local), yaw, u))
+            scored.sort(key=lambda c: c[0])
+            return [(spot, yaw, u) for _, spot, yaw, u in scored]
+        # the table: back where it stood, or somewhere on the way from the cup to there
+        body = self.cell.body(e.obj)
+        start = np.asarray(body.scene_object.pose[:3])
+        cup = self.cell.body(e.pour_into) if e.pour_into is not None else None
+        cup_pos = np.asarray(self.cell.object_pose(cup)[:3]) if cup is not None else start
+        yaw = Rotation.from_quat(self.object_pose(e.obj)[3:]).as_euler("xyz")[2]
+        out = []
+        for f in rng.permutation([0.0, 0.25, 0.45]).tolist() + [0.6, 0.7]:
+            spot = start + f * (cup_pos - start)
+            spot[:2] += rng.normal(0.0, 0.01, 2)
+            if np.linalg.norm(spot[:2] - cup_pos[:2]) > 0.15 or cup is None:
+                out.append((spot, yaw, None))
+        return out
+
     def _place_poses(self, e: Engagement, hand_in_obj, rise: float):
-        """The tool pose that puts the object on its target, and the hover above it."""
+        """The tool pose that puts the object on its target, and the hover above it, at the
+        first reachable spot of :meth:`_place_candidates`."""
         target = self.cell.body(e.place_on)
         if target is None:
             raise DemonstrationFailed(f"there is no {e.place_on} to put the {e.obj} on")
         tpos, trot = _split(self.cell.object_pose(target))
         top = tpos[2] + target.spec.height
-        body = self.cell.body(e.obj)
-        pos_now, rot_now = self.hand.final_pose()
-        travel_z = pos_now[2]
-        candidates = []
-        if target.spec.model == "placemat":
-            used = [u for u in getattr(self, "_mat_spots", [])]
-            for u in (0.09, -0.09, 0.06, -0.06, 0.12, -0.12, 0.03, -0.03):
-                if any(abs(u - v) < 0.075 for v in used):
-                    continue
-                for flip in (0.0, math.pi):
-                    local = np.array([u + self.rng.normal(0.0, 0.008), self.rng.normal(0.0, 0.01), 0.0])
-                    yaw = trot.as_euler("xyz")[2] + math.pi / 2 + flip + math.radians(self.rng.normal(0.0, 2.0))
-                    candidates.append((tpos + trot.apply(local), yaw, u))
-        else:  # the table: a free spot on the way back from the cup
-            start = np.asarray(body.scene_object.pose[:3])
-            for f in (0.0, 0.3, 0.5, 0.7):
-                spot = start.copy()
-                if e.pour_into is not None and self.cell.body(e.pour_into) is not None:
-                    cup = np.asarray(self.cell.object_pose(self.cell.body(e.pour_into))[:3])
-                    spot = start + f * (cup - start)
-                spot[:2] += self.rng.normal(0.0, 0.01, 2)
-                yaw = Rotation.from_quat(self.object_pose(e.obj)[3:]).as_euler("xyz")[2]
-                candidates.append((spot, yaw, None))
+        travel_z = self.hand.final_pose()[0][2]
         lift_clear = float(self.rng.uniform(0.0015, 0.003))
-        best = None
-        for spot, yaw, u in candidates:
+
+        def reachable(pos, rot) -> bool:
+            return bool(self.arm.is_reachable(_pose(pos, rot)))
+
+        for spot, yaw, u in self._place_candidates(e, target, tpos, trot):
             obj_pos = np.array([spot[0], spot[1], top + lift_clear])
-            obj_rot = Rotation.from_euler("z", yaw)
-            tool_pos, tool_rot = _compose(obj_pos, obj_rot, *hand_in_obj)
+            tool_pos, tool_rot = _compose(obj_pos, Rotation.from_euler("z", yaw), *hand_in_obj)
             heading = tool_rot.apply([1.0, 0.0, 0.0])[:2]
             radial = tool_pos[:2] / max(np.linalg.norm(tool_pos[:2]), 1e-6)
-            if heading @ radial < 0.2:
+            if heading @ radial < 0.0:
                 continue
-            hover = (np.array([tool_pos[0], tool_pos[1], max(travel_z, tool_pos[2] + 0.06)]), tool_rot)
             back = tool_pos - tool_rot.apply([1.0, 0.0, 0.0]) * 0.10 + np.array([0, 0, 0.05])
-            poses = [(tool_pos, tool_rot), (tool_pos + [0, 0, 0.045], tool_rot), hover, (back, tool_rot)]
-            if all(self.arm.is_reachable(_pose(*q)) for q in poses):
-                best = ((tool_pos, tool_rot), hover, u)
-                break
-        if best is None:
-            raise DemonstrationFailed(f"no reachable place for the {e.obj} on the {e.place_on}")
-        if best[2] is not None:
-            self._mat_spots = [*getattr(self, "_mat_spots", []), best[2]]
-        return best[0], best[1]
+            if not (reachable(tool_pos, tool_rot) and reachable(tool_pos + [0, 0, 0.045], tool_rot)
+                    and reachable(back, tool_rot)):
+                continue
+            # the hover: at the travel height if the arm can, lower otherwise
+            for z in (travel_z, travel_z - 0.04):
+                hover = np.array([tool_pos[0], tool_pos[1], max(z, tool_pos[2] + 0.06)])
+                if reachable(hover, tool_rot):
+                    if u is not None:
+                        self._mat_spots = [*getattr(self, "_mat_spots", []), u]
+                    return (tool_pos, tool_rot), (hover, tool_rot)
+        raise DemonstrationFailed(f"no reachable place for the {e.obj} on the {e.place_on}")
 
     # ------------------------------------------------------------------ run
 

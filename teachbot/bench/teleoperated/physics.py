@@ -16,10 +16,13 @@ phase change              transition zone [start, end] (the boundary is ``end``:
                           instant the next phase's motion physically begins)
 ========================  ===========================================================
 reach → fine grasp        from the instant the tool turns slow for good before the
-                          first close (speed < ``V_FINE`` until the close) until it
-                          has moved ``MOVED`` from there (the pause at the docking pose)
+                          first close (speed < ``V_FINE`` until the close) to the end of
+                          its last stand-still (< ``V_STILL`` for ``STILL_MIN``) before
+                          it has covered ``PROGRESS`` of its way to where it closes:
+                          slow corrections and the pause at the docking pose
 fine grasp → lift         from both fingers gripping the object until it leaves its
-                          support (no support contact for ``SUSTAIN`` periods)
+                          support for good (its last support contact before it is
+                          ``CLEAR`` above where it stood)
 lift → transport          between the object being ``CLEAR`` above its support and its
                           horizontal travel beginning (``TRAVEL`` from where it left)
 transport → pour          from the object arriving within ``ABOVE`` of where it pours
@@ -29,18 +32,21 @@ pour → transport          from the object being upright again until it moves `
 transport → descent       between the object arriving within ``ABOVE`` (horizontally)
                           of where it comes to rest and its last instant within
                           ``DESCENT`` of its highest point before touching down
-descent → fine place      as reach → fine grasp, before the open
+descent → fine place      as reach → fine grasp, before the open (toward where it opens)
 fine place → next reach   from the fingers leaving the object (no finger contact for
-                          ``SUSTAIN`` periods) until the tool heads for the next object
-                          (its distance to the next grasp has fallen ``HEADING`` below
-                          its largest value since the release): the retreat, which may
+                          ``SUSTAIN`` periods) to the end of the last stand-still (else
+                          the slowest instant) after the hand is ``NEAR`` away and before
+                          it moves fast (≥ ``V_FINE``) toward the next grasp (within
+                          acos(``HEADING``) of its direction): the retreat, which may
                           belong to either neighbour
 ========================  ===========================================================
 
-The thresholds are physical sizes of the workcell, not tuned to any learner: ``CLEAR``
-20 mm (lifted clear of the support), ``TRAVEL`` 15 mm, ``ABOVE`` 30 mm, ``DESCENT`` 15 mm,
-``MOVED`` 3 mm, ``V_FINE`` 50 mm/s (speed of the tool point with the rotation's
-contribution at the finger length, 70 mm), ``TILT_START`` 5°, ``TILT_POUR`` 30°.
+The thresholds are physical sizes of the workcell and of the tracker's noise, not tuned to
+any learner: ``CLEAR`` 20 mm (lifted clear of the support), ``TRAVEL`` 15 mm, ``ABOVE``
+30 mm, ``DESCENT`` 15 mm, ``NEAR`` 20 mm, ``V_FINE`` 50 mm/s and ``V_STILL`` 8 mm/s (speed
+of the tool point with the rotation's contribution at the finger length, 70 mm, over
+±3 samples), ``STILL_MIN`` 0.1 s, ``PROGRESS`` 25 %, ``TILT_START`` 5°, ``TILT_POUR`` 30°,
+``HEADING`` cos 37°.
 """
 
 from __future__ import annotations
@@ -63,13 +69,12 @@ CLEAR = 0.020
 TRAVEL = 0.015
 ABOVE = 0.030
 DESCENT = 0.015
-MOVED = 0.003
 V_FINE = 0.050
 LEVER = 0.070
-HEADING = 0.020
+HEADING = 0.8  # cosine of the largest angle between the tool's velocity and the way to the next grasp
 V_STILL = 0.008  # m/s: the tool stands still (the tracker's noise stays below it)
 STILL_MIN = 0.10  # s a stand-still must last
-STILL_WITHIN = 1.5  # s: a pause that begins this soon after the motion ends belongs to the transition
+PROGRESS = 0.25  # the fine motion has begun once the tool has covered this share of the way in
 TILT_START = math.radians(5.0)
 TILT_POUR = math.radians(30.0)
 
@@ -203,14 +208,29 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.02
     still_n = max(1, int(round(STILL_MIN / dt)))
 
-    def pause_end(i0: int, limit: int) -> int:
-        """End of the first stand-still that begins within STILL_WITHIN s after ``i0`` (and
-        before ``limit``): the instant the next motion starts; ``i0`` if there is none."""
-        i_still = _sustained_true(still[:limit], i0, still_n)
-        if i_still is None or t[i_still] - t[i0] > STILL_WITHIN:
-            return i0
-        i_move = _first(~still, i_still, limit)
-        return limit if i_move is None else i_move
+    # samples inside a stand-still of at least STILL_MIN
+    runs = np.zeros(len(t), bool)
+    i = 0
+    while i < len(t):
+        if still[i]:
+            j = i
+            while j < len(t) and still[j]:
+                j += 1
+            if j - i >= still_n:
+                runs[i:j] = True
+            i = j
+        else:
+            i += 1
+
+    def fine_onset(i0: int, limit: int, goal) -> int:
+        """Where the final slow approach to ``goal`` starts: the end of the last stand-still
+        before the tool has covered PROGRESS of its distance to ``goal`` at ``i0`` (slow
+        corrections and the pause before belong to the transition); ``i0`` if the tool never
+        stood still."""
+        dist = np.linalg.norm(tool[:, :3] - goal, axis=1)
+        i_prog = _or(_first(dist <= (1.0 - PROGRESS) * dist[i0], i0, limit), limit)
+        idx = np.flatnonzero(runs[i0:i_prog])
+        return i0 if not len(idx) else int(i0 + idx[-1] + 1)
     events: list[dict[str, Any]] = []
 
     def ev(i: int, kind: str, obj: str | None) -> None:
@@ -264,7 +284,15 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
             raise GroundTruthError(f"no close of the gripper before the {e.obj} was gripped")
         i_close = int(closes[0])
         i_travel = _or(_first(np.linalg.norm(pos[:, :2] - pos[i_lo, :2], axis=1) >= TRAVEL, i_lo), i_lo)
-        i_td = _sustained_true(supported, i_lo)
+        # touch-down: it comes to rest on its target (a brush against something on the way
+        # is no touch-down)
+        target = by_name.get(e.place_on) if e.place_on else None
+        target_uid = target.uid if target is not None else next(
+            (uid for uid, n in w.names.items() if n == e.place_on), None)
+        on_target = np.array([target_uid in s for s in log.supports])
+        i_td = _sustained_true(on_target, i_lo)
+        if i_td is None:
+            i_td = _sustained_true(supported, max(i_lo, i_travel))
         if i_td is None:
             raise GroundTruthError(f"the {e.obj} never came to rest again")
         opens = np.flatnonzero(np.diff(closed[i_lo:]) < 0) + i_lo + 1
@@ -282,7 +310,7 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
         # reach → fine grasp: slow for good before the first close, and the pause there
         i_fg = _last(~slow, start, i_close)
         i_fg = start if i_fg is None else i_fg + 1
-        zones[("reach", "fine_grasp")] = (i_fg, pause_end(i_fg, i_close))
+        zones[("reach", "fine_grasp")] = (i_fg, fine_onset(i_fg, i_close, tool[i_close, :3]))
         zones[("fine_grasp", "lift")] = (i_grip, i_lo)
         zones[("lift", "transport")] = _zone(i_clear, i_travel)
         leg_start = i_travel
@@ -307,7 +335,7 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
         # descent → fine place: slow for good before the open, and the pause there
         i_fp = _last(~slow, leg_start, i_open)
         i_fp = leg_start if i_fp is None else i_fp + 1
-        zones[("descent", "fine_place")] = (i_fp, pause_end(i_fp, i_open))
+        zones[("descent", "fine_place")] = (i_fp, fine_onset(i_fp, i_open, tool[i_open, :3]))
         inst.update({"above": i_above, "descent": i_desc, "fine_grasp": i_fg, "fine_place": i_fp})
         for kind in ("clear", "travel", "above", "descent"):
             ev(inst[kind], {"clear": "clear", "travel": "travel_begins", "above": "above_target",
@@ -318,37 +346,34 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
         if e.pour_into is not None:
             ev(inst["tilt_begin"], "tilt_begin", log.name)
             ev(inst["tilt_end"], "tilt_end", log.name)
-        target = by_name.get(e.place_on) if e.place_on else None
-        target_uid = target.uid if target is not None else next(
-            (uid for uid, n in w.names.items() if n == e.place_on), None)
-        if target_uid is not None:
-            on = np.array([target_uid in s for s in log.supports])
-            i_on = _first(on, i_lo)
-            if i_on is not None:
-                ev(i_on, "on_target", log.name)
-                inst["on_target"] = i_on
+        i_on = _first(on_target, i_lo)
+        if i_on is not None:
+            ev(i_on, "on_target", log.name)
+            inst["on_target"] = i_on
         out.append(Episode(e.obj, tool[i_grip, :3].copy(), {k: float(t[v]) for k, v in inst.items()},
                            {k: (float(t[a]), float(t[b])) for k, (a, b) in zones.items()}))
         out[-1].instants["_i_release"] = i_rel  # indices, for the next engagement's reach
         out[-1].instants["_i_hand_clear"] = i_clear_hand
         start = i_clear_hand
-    # fine place → the next reach: the retreat, until the hand stops (and starts again), or
-    # else until it heads for the next object
+    # fine place → the next reach: the retreat, until the hand heads for the next object: the
+    # end of the last stand-still (else the slowest instant) before the tool moves fast
+    # (≥ V_FINE) toward the next grasp (within acos(HEADING) of its direction)
+    n = len(t)
+    lo, hi = np.clip(np.arange(n) - 3, 0, n - 1), np.clip(np.arange(n) + 3, 0, n - 1)
+    velocity = (tool[hi, :3] - tool[lo, :3]) / np.maximum(t[hi] - t[lo], 1e-9)[:, None]
     for k in range(len(out) - 1):
         i_rel = int(out[k].instants.pop("_i_release"))
         i_away = int(out[k].instants.pop("_i_hand_clear"))
-        i_next = int(np.searchsorted(t, out[k + 1].instants["fine_grasp"]))
-        i_still = _sustained_true(still[:i_next], i_away, still_n)
-        if i_still is not None:
-            i_end = _or(_first(~still, i_still, i_next), i_next)
+        i_next = max(i_away + 1, int(np.searchsorted(t, out[k + 1].instants["fine_grasp"])))
+        to_goal = out[k + 1].grasp_pos - tool[:, :3]
+        to_goal /= np.maximum(np.linalg.norm(to_goal, axis=1), 1e-9)[:, None]
+        heading = (np.sum(velocity * to_goal, axis=1) > HEADING * np.linalg.norm(velocity, axis=1)) & ~slow
+        i_head = _or(_sustained_true(heading[:i_next], i_away, still_n), i_next - 1)
+        idx = np.flatnonzero(runs[i_away:i_head])
+        if len(idx):
+            i_end = int(i_away + idx[-1] + 1)
         else:
-            dist = np.linalg.norm(tool[:, :3] - out[k + 1].grasp_pos, axis=1)
-            i_end, best = i_away, dist[i_away]
-            for i in range(i_away, i_next):
-                best = max(best, dist[i])
-                if dist[i] <= best - HEADING:
-                    i_end = i
-                    break
+            i_end = int(i_away + np.argmin(speed[i_away:i_head + 1]))
         out[k].zones[("fine_place", "next")] = (float(t[i_rel]), float(t[i_end]))
     if out:
         out[-1].instants.pop("_i_release", None)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import copy
 import json
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -87,7 +87,8 @@ def _cross_check(gt: dict, operator: Operator, readings) -> dict[str, Any]:
 
 def record_teleoperated(task: dict, scene: str, seed: int, *, rate_hz: float = 50.0, beads: int = 0,
                         overrides: Mapping[str, Any] | None = None, hear_through_grammar: bool = False,
-                        gui: bool = False) -> dict:
+                        gui: bool = False, on_ready: Callable[[Any], None] | None = None,
+                        on_done: Callable[[Any], None] | None = None) -> dict:
     """A ``teachbot-demonstration/1`` record of ``task`` (a ``teachbot-task/1`` dict) demonstrated
     by the scripted operator in ``scene`` (a scene name or file), with physical ground truth.
 
@@ -97,7 +98,9 @@ def record_teleoperated(task: dict, scene: str, seed: int, *, rate_hz: float = 5
     physical pour is the same motion). ``overrides`` replaces drawn parameters, e.g.
     ``{"regrasp_prob": 1.0}``. With ``hear_through_grammar`` a cue the demonstration stage's
     grammar does not hear as a cue ("now", "okay next" today) is dropped, as a real teaching
-    would drop it; by default every cue the teacher says is recorded.
+    would drop it; by default every cue the teacher says is recorded. ``on_ready(sim)`` runs
+    after the exploration, before "follow me", and ``on_done(sim)`` after "stop following me",
+    before the simulator closes (tests use them to measure the world independently).
 
     Raises ValueError when the structure cannot be demonstrated in the scene (an object or
     target missing, names that do not describe a pick-and-place sequence), and
@@ -127,10 +130,14 @@ def record_teleoperated(task: dict, scene: str, seed: int, *, rate_hz: float = 5
         sim.teleop.rate_hz = float(rate_hz)
         report = sim.vision.explore(seed_features())  # "it is ready"
         sim.teleop.set_objects(report.objects)
+        if on_ready is not None:
+            on_ready(sim)
         watcher = PhysicsWatcher(sim)
         operator = Operator(sim, claims, params, np.random.default_rng(streams[1]), watcher,
                             cue_filter=_grammar_filter() if hear_through_grammar else None)
         operator.run()
+        if on_done is not None:
+            on_done(sim)
         record = copy.deepcopy(sim.teleop.recording())
         if not record or len(record["samples"]["t"]) < 3:
             raise DemonstrationFailed("nothing was recorded")
