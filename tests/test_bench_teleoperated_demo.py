@@ -15,8 +15,18 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from teachbot.bench.teleoperated.names import Kind, claim_phases, primitives_of, read_name
-from teachbot.bench.teleoperated.operator import CUE_WORDS, FIRST_CUE, Operator, OperatorParams
+from teachbot.bench.teleoperated.names import (
+    Kind,
+    claim_phases,
+    primitives_of,
+    read_name,
+)
+from teachbot.bench.teleoperated.operator import (
+    CUE_WORDS,
+    FIRST_CUE,
+    Operator,
+    OperatorParams,
+)
 from teachbot.bench.teleoperated_demo import record_teleoperated, teleoperated_corpus
 from teachbot.hardware.models import BLOCK_SIZE, PLACEMAT_SIZE
 
@@ -161,7 +171,7 @@ def test_the_knife_ends_on_the_placemat(demo):
 
 
 def test_cues_follow_the_contracts_timing(demo):
-    record, probe = demo
+    record, _ = demo
     cues = [e for e in record["events"] if e["kind"] == "cue"]
     assert cues[0]["text"] == FIRST_CUE and all(c["text"] in CUE_WORDS for c in cues[1:])
     # "first step": from 0.5 s before to 1.5 s after the tool starts to move

@@ -214,4 +214,4 @@ class TrackedHand:
         return None
 
 
-__all__ = ["Hand", "Submovement", "Tremor", "TrackedHand", "peak_factor", "stroke", "stroke_duration"]
+__all__ = ["Hand", "Submovement", "TrackedHand", "Tremor", "peak_factor", "stroke", "stroke_duration"]

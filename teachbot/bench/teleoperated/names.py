@@ -21,6 +21,7 @@ to the place primitive or to the next one").
 
 from __future__ import annotations
 
+import itertools
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -152,7 +153,7 @@ def primitives_of(task: dict) -> list[tuple[str, tuple[str, ...]]]:
     def walk(node) -> None:
         if not isinstance(node, dict) or not isinstance(node.get("name"), str):
             raise ValueError("every node of the task structure needs a name")
-        if "children" in node and node["children"]:
+        if node.get("children"):
             for child in node["children"]:
                 walk(child)
         else:
@@ -315,7 +316,7 @@ def claim_phases(readings: Sequence[Reading]) -> Claims:
         else:
             raise ValueError(f"no primitive covers the {key[1]} of '{engagements[key[0]].obj}'")
     sequence = [owner[q] for q in order]
-    if any(b < a for a, b in zip(sequence, sequence[1:])):
+    if any(b < a for a, b in itertools.pairwise(sequence)):
         raise ValueError("the names would cover the motion out of order")
     missing = [readings[i].name for i in range(n) if i not in sequence]
     if missing:

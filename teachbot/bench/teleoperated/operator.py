@@ -33,7 +33,13 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from teachbot.bench.teleoperated.motion import Hand, TrackedHand, Tremor, stroke, stroke_duration
+from teachbot.bench.teleoperated.motion import (
+    Hand,
+    TrackedHand,
+    Tremor,
+    stroke,
+    stroke_duration,
+)
 from teachbot.bench.teleoperated.names import Claims, Engagement, PhaseKey
 
 # ----------------------------------------------------------------------------- parameters
@@ -41,67 +47,75 @@ from teachbot.bench.teleoperated.names import Claims, Engagement, PhaseKey
 
 @dataclass(frozen=True)
 class OperatorParams:
-    """One teacher's habits, drawn once per demonstration from a seeded RNG (:meth:`draw`).
+    """One teacher's habits, drawn once per demonstration from a seeded RNG (:meth:`draw`;
+    the ranges below are its uniform ranges).
 
     Pace and fine adjustment
-      * ``reach_speed`` 0.10–0.20 m/s peak hand speed of reaches and transports, and
-        ``pace`` 0.8–1.3 (a multiplier on every duration): chosen so that Lay out Table's
-        seven primitives take 1.5–3 minutes, as the thesis' demonstration of it did (its
-        Figs 6-4/6-7/6-8 run to t ≈ 175 s; Table 6-2: the demonstration stage took its
-        subjects 4.3–11.4 min including the exploration and their hesitations).
-      * ``fine_speed`` 0.010–0.022 m/s, ``fine_step`` 6–14 mm, ``fine_dwell`` 0.2–0.7 s:
-        stop-and-go steps, so that the fine adjustment before a grasp or a release takes
-        about 4–10 s — the thesis: "the teacher made fine adjustments before an object was
-        grasped or placed (t = 136 s to 145 s)" (§6.2.1), and "the teacher usually would
-        slow down their motion in the part of the trajectory between an object's docking
-        pose and its grasping pose" (§7.1.2).
-      * ``dock_distance`` 0.09–0.13 m: the docking pose lies this far back along the
-        approach; the thesis' learner requires at least δ_A = 70 mm (the gripper's length)
-        between docking and grasping pose (§5.2.3), so its teachers docked farther out.
+      * ``reach_speed`` 0.14–0.24 m/s peak hand speed of reaches and transports (the arm's
+        limit is 0.25 m/s), ``rotation_rate`` 0.4–0.8 rad/s, and ``pace`` 0.8–1.3 (a
+        multiplier on every stroke's duration). With the pauses below, Lay out Table's seven
+        primitives take 70–120 s. The thesis' own demonstration of it ran to t ≈ 175 s (its
+        Figs 6-4, 6-7, 6-8) and its subjects spent 4.3–11.4 min in the demonstration stage
+        (Table 6-2, with the exploration and their difficulties with a vision tracker that
+        confined the hand, §7.2); ours are faster, which also keeps the corpus affordable.
+      * ``fine_speed`` 0.020–0.035 m/s peak, ``fine_step`` 12–20 mm, steps that often overlap
+        and stop to look with ``fine_stop_prob`` 0.25–0.6 for ``fine_dwell`` (0.15–0.3 to
+        0.4–0.7 s): the fine adjustment before a grasp or a release takes about 5–12 s — the
+        thesis: "the teacher made fine adjustments before an object was grasped or placed
+        (t = 136 s to 145 s)" (§6.2.1), and "the teacher usually would slow down their motion
+        in the part of the trajectory between an object's docking pose and its grasping pose"
+        (§7.1.2).
+      * ``dock_distance`` 0.075–0.10 m back along the approach (30–50 mm above it for a foam
+        block): the thesis' learner requires at least δ_A = 70 mm (the gripper's length)
+        between docking and grasping pose (§5.2.3), so its teachers docked at least that far.
       * ``fitts_a`` 0.25–0.45 s, ``fitts_b`` 0.12–0.22 s/bit, ``sigma`` 0.22–0.32: stroke
         durations by Fitts' law and the lognormal's shape — human motor-control figures
         (Fitts 1954; MacKenzie 1992; Plamondon 1995), not from the thesis.
     Errors and corrections (motor-control figures, not from the thesis)
-      * ``overshoot`` 0.00–0.10: the mean of (primary stroke amplitude / distance) − 1; a
-        teleoperated robot lags the hand, and operators overshoot; ``gain_sd`` 0.04–0.07,
-        ``lateral_sd`` 0.015–0.035 (endpoint scatter proportional to distance, Meyer et al.
-        1988; Harris & Wolpert 1998).
+      * ``overshoot`` 0.00–0.10: the mean of (primary stroke amplitude / distance) − 1 (a
+        teleoperated robot lags the hand, and operators overshoot; strokes toward a surface
+        undershoot instead), ``gain_sd`` 0.04–0.07, ``lateral_sd`` 0.015–0.035: endpoint
+        scatter proportional to distance (Meyer et al. 1988; Harris & Wolpert 1998).
       * ``reaction`` 0.22–0.35 s mean delay before acting on what was seen, ``visual_delay``
         0.08–0.12 s (visual feedback loop, Woodworth 1899; Keele & Posner 1968).
-    Pauses (thesis §2.3/§3.3.1 and §7.1.1.3: "human beings slow down their motions in the
-    transition periods of action episodes"; subjects helped the robot "implicitly by
+    Pauses (thesis §3.3.1 and §7.1.1.3: "human beings slow down their motions in the
+    transition periods of action episodes"; its subjects helped the robot "implicitly by
     naturally slowing down at the transitions, or explicitly by giving ... cues")
       * ``boundary_pause_prob`` 0.55–0.95 and ``boundary_pause`` 0.5–1.4 s median
-        (log-normal spread ×/÷ 1.6): a pause where the teacher's own subtasks change.
+        (log-normal spread ×/÷ 1.6, 0.25–3.5 s): a pause where the teacher's own subtasks
+        change.
       * ``hesitation_prob`` 0.10–0.30: a short pause (0.2–0.7 s) at a change of motion phase
         that is not a subtask boundary.
-      * ``mid_transport_pause_prob`` 0.20–0.60, 0.4–1.6 s: the teacher stops midway in a
-        transport to look (the thesis' subjects could not see the workspace well, §7.2).
+      * ``mid_transport_pause_prob`` 0.2–0.6: a stop of 0.4–1.6 s 35–70 % of the way through
+        a transport, to look (the thesis' subjects lacked a good view of the workspace, §7.2).
     Cues (thesis Tables 6-4/6-5: subjects gave 0–3 segmentation cues per Lay out Table
-    demonstration — mean 1.75 for 7 primitives — and 0–2 for Pour Liquid's 3; the brief's
-    contract: said from about 0.5 s before to 1.5 s after the new primitive's motion
-    begins; some boundaries get none, some cues are spurious or repeated)
+    demonstration — mean 1.75 for its 7 primitives — and 0–2 for Pour Liquid's 3; the brief's
+    contract: said from about 0.5 s before to 1.5 s after the new primitive's motion begins;
+    some boundaries get none, some cues are spurious or repeated)
       * ``cue_prob`` 0.15–0.85: the chance a boundary gets a cue (the thesis' subjects were
         at the low end, 0.25–0.35); ``first_cue_prob`` 0.3–0.9 for "first step".
-      * the cue's offset from the new primitive's motion onset: −0.5 s + 2.0 s × Beta(2, 3)
-        (mode +0.17 s, all within [−0.5, 1.5] s).
-      * ``repeat_prob`` 0.05–0.20 (said again 0.4–1.0 s later), ``spurious_prob`` 0.03–0.15
-        per phase change that is no boundary.
+      * the cue's offset from the new primitive's motion onset (as the operator starts it):
+        −0.5 s + 2.0 s × Beta(2, 3) (mode +0.17 s, mean +0.3 s, all within [−0.5, 1.5] s).
+      * ``repeat_prob`` 0.05–0.20 (said again 0.4–1.0 s later, still within the window),
+        ``spurious_prob`` 0.03–0.15 per phase change that is no boundary and per stop in a
+        transport.
       * ``favourite_cue``: one of the contract's words, used 60 % of the time.
     Grasps
       * ``regrasp_prob`` 0.05–0.25 per grasp: close, open, adjust, close again (the thesis
         reports no rate; its subjects found the teleoperation hard, §7.2).
       * ``lift_height`` 0.12–0.18 m above the support, and at least 30 mm over anything
         standing on the way (the thesis' lifts clear the other foam blocks, Figs 5-2, 6-4).
-      * ``grasp_depth`` 0.035–0.045 m below a block's top, ``tilt_deg`` 48–52° (the thesis'
-        start pose is tilted 50°, Table 5-1; blocks are grasped across their 50 mm).
+      * ``grasp_depth`` 32–40 mm below a block's top, ``tilt_deg`` 48–52° (the thesis' start
+        pose is tilted 50°, Table 5-1; blocks are grasped across their 50 mm); the bottle
+        90 mm up, 10 mm beyond its axis, level (the grasp ``bench/adaptation`` found to hold).
     Pour (§5.2.2: the robot rolls 95° slowly on "start to pour to right", holds until "stop
     pouring", and turns back)
-      * ``pour_hold`` 1.5–4.0 s after the roll has finished, before "stop pouring".
-    Tracker (§4.2.2: a stereo-vision hand tracker; rate and latency not given)
+      * ``pour_hold`` 1.5–4.0 s after the roll has finished, before "stop pouring"; the pour
+        pose beside the cup is ``bench/adaptation``'s (110 mm aside, 15 mm out, 230 mm up).
+    Tracker (§4.2.2: a stereo-vision hand tracker; its rate and latency are not given)
       * ``tracker_hz`` one of 30, 40, 50, 60 (the brief: 30–60 Hz), ``tracker_latency``
-        0.03–0.08 s, ``tracker_noise`` 0.2–0.5 mm, ``tremor`` 0.1–0.3 mm at 8–12 Hz and
-        ``drift`` 0.3–1.0 mm below 1 Hz (physiological tremor and postural sway: motor-
+        0.03–0.08 s, ``tracker_noise`` 0.05–0.15 mm, ``tremor`` 0.05–0.15 mm at 8–12 Hz and
+        ``drift`` 0.2–0.6 mm below 1 Hz (physiological tremor and postural sway: motor-
         control figures, not from the thesis).
     """
 
@@ -157,7 +171,7 @@ class OperatorParams:
             mid_transport_pause_prob=u(0.2, 0.6),
             cue_prob=u(0.15, 0.85), first_cue_prob=u(0.3, 0.9), repeat_prob=u(0.05, 0.20),
             spurious_prob=u(0.03, 0.15), favourite_cue=str(rng.choice(CUE_WORDS)),
-            regrasp_prob=u(0.05, 0.25), lift_height=u(0.12, 0.18), grasp_depth=u(0.035, 0.045),
+            regrasp_prob=u(0.05, 0.25), lift_height=u(0.12, 0.18), grasp_depth=u(0.032, 0.040),
             tilt_deg=u(48.0, 52.0), pour_hold=u(1.5, 4.0),
             tracker_hz=float(rng.choice([30.0, 40.0, 50.0, 60.0])), tracker_latency=u(0.03, 0.08),
             tracker_noise=u(0.00005, 0.00015), tremor=u(0.00005, 0.00015), drift=u(0.0002, 0.0006),
@@ -523,7 +537,7 @@ class Operator:
         def grasp_now():
             pose = self.object_pose(e.obj)
             if is_block:
-                return block_grasp(pose, p.tilt_deg, p.grasp_depth, along=self.rng.normal(0.0, 0.006))
+                return block_grasp(pose, p.tilt_deg, p.grasp_depth, along=self.rng.normal(0.0, 0.004))
             return bottle_grasp(pose)
 
         # reach: to the docking pose, back along the approach
@@ -546,7 +560,7 @@ class Operator:
             self.notes.append(f"re-grasp of {e.obj}")
             yield from self.grip(False)
             tip, frame = grasp_now()
-            nudge = approach * self.rng.uniform(-0.006, 0.004)
+            nudge = -approach * self.rng.uniform(0.002, 0.006)  # a little farther out
             yield from self.fine_move(tip + nudge, frame, approach, tol=0.0025)
             yield from self.grip(True)
         yield from self.wait(self.rng.uniform(0.2, 0.6))
@@ -608,7 +622,7 @@ class Operator:
         if cup is None:
             raise DemonstrationFailed(f"there is no {e.pour_into} to pour into")
         cup_pos, _ = _split(self.cell.object_pose(cup))
-        pos, rot = self.hand.final_pose()
+        _, rot = self.hand.final_pose()
         x = rot.apply([1.0, 0.0, 0.0])
         flat = np.array([-x[1], x[0], 0.0]) / np.linalg.norm(x[:2])
         out = np.array([x[0], x[1], 0.0]) / np.linalg.norm(x[:2])

@@ -18,20 +18,24 @@ phase change              transition zone [start, end] (the boundary is ``end``:
 reach → fine grasp        from the instant the tool turns slow for good before the
                           first close (speed < ``V_FINE`` until the close) to the end of
                           its last stand-still (< ``V_STILL`` for ``STILL_MIN``) before
-                          it has covered ``PROGRESS`` of its way to where it closes:
-                          slow corrections and the pause at the docking pose
+                          it has covered ``PROGRESS`` of the way from its first stand-
+                          still to where it closes: slow corrections and the pause at
+                          the docking pose
 fine grasp → lift         from both fingers gripping the object until it leaves its
                           support for good (its last support contact before it is
-                          ``CLEAR`` above where it stood)
+                          ``CLEAR`` above where it stood) or, if the squeeze lifted it
+                          off, until the rise begins (the end of the last stand-still
+                          before it is clear)
 lift → transport          between the object being ``CLEAR`` above its support and its
                           horizontal travel beginning (``TRAVEL`` from where it left)
 transport → pour          from the object arriving within ``ABOVE`` of where it pours
                           until it tilts (``TILT_START`` from vertical, on the way to a
                           tilt of ``TILT_POUR``)
 pour → transport          from the object being upright again until it moves ``TRAVEL``
-transport → descent       between the object arriving within ``ABOVE`` (horizontally)
-                          of where it comes to rest and its last instant within
-                          ``DESCENT`` of its highest point before touching down
+transport → descent       from the object arriving within ``ABOVE`` (horizontally) of
+                          where it comes to rest to the end of the last stand-still (else
+                          the slowest instant) before the tool turns slow for the fine
+                          place (the hover)
 descent → fine place      as reach → fine grasp, before the open (toward where it opens)
 fine place → next reach   from the fingers leaving the object (no finger contact for
                           ``SUSTAIN`` periods) to the end of the last stand-still (else
@@ -51,6 +55,7 @@ of the tool point with the rotation's contribution at the finger length, 70 mm, 
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -59,7 +64,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from teachbot.bench.teleoperated.names import Claims, PhaseKey
+from teachbot.bench.teleoperated.names import Claims
 from teachbot.hardware.interfaces import GripperState
 
 CONTACT = 0.001  # m: a contact point this close counts as touching
@@ -206,7 +211,7 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
     slow = speed < V_FINE
     still = speed < V_STILL
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.02
-    still_n = max(1, int(round(STILL_MIN / dt)))
+    still_n = max(1, round(STILL_MIN / dt))
 
     # samples inside a stand-still of at least STILL_MIN
     runs = np.zeros(len(t), bool)
@@ -223,14 +228,28 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
             i += 1
 
     def fine_onset(i0: int, limit: int, goal) -> int:
-        """Where the final slow approach to ``goal`` starts: the end of the last stand-still
-        before the tool has covered PROGRESS of its distance to ``goal`` at ``i0`` (slow
-        corrections and the pause before belong to the transition); ``i0`` if the tool never
-        stood still."""
+        """Where the final slow approach to ``goal`` starts: from the first stand-still after
+        ``i0``, the end of the last stand-still before the tool has covered PROGRESS of its
+        distance to ``goal`` (slow corrections and the pause before it belong to the
+        transition); ``i0`` if the tool never stood still."""
+        idx = np.flatnonzero(runs[i0:limit])
+        if not len(idx):
+            return i0
+        i_s = int(i0 + idx[0])
         dist = np.linalg.norm(tool[:, :3] - goal, axis=1)
-        i_prog = _or(_first(dist <= (1.0 - PROGRESS) * dist[i0], i0, limit), limit)
-        idx = np.flatnonzero(runs[i0:i_prog])
-        return i0 if not len(idx) else int(i0 + idx[-1] + 1)
+        i_prog = _or(_first(dist <= (1.0 - PROGRESS) * dist[i_s], i_s, limit), limit)
+        idx = np.flatnonzero(runs[i_s:i_prog])
+        return int(i_s + idx[-1] + 1)
+
+    def last_pause_end(i0: int, limit: int) -> int:
+        """The end of the last stand-still in [i0, limit), else the slowest instant there."""
+        if limit <= i0:
+            return i0
+        idx = np.flatnonzero(runs[i0:limit])
+        if len(idx):
+            return int(i0 + idx[-1] + 1)
+        return int(i0 + np.argmin(speed[i0:limit]))
+
     events: list[dict[str, Any]] = []
 
     def ev(i: int, kind: str, obj: str | None) -> None:
@@ -261,6 +280,7 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
         pose = np.asarray(log.pose, float)
         orientation = Rotation.from_quat(pose[:, 3:])
         pos = pose[:, :3] - orientation.apply(log.com)  # the object's frame: its bottom centre
+        com = pose[:, :3]  # its centre of mass: "clear" is measured on it (a block tipped on an edge is not clear)
         fl, fr = np.asarray(log.left), np.asarray(log.right)
         grip = fl & fr
         touch = fl | fr
@@ -272,8 +292,8 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
         gripped = _sustained_true(grip, start)
         if gripped is None:
             raise GroundTruthError(f"the fingers never gripped the {e.obj}")
-        z_rest = pos[gripped, 2]
-        i_clear = _first((pos[:, 2] >= z_rest + CLEAR) & grip, gripped)
+        z_rest = com[start, 2]
+        i_clear = _first((com[:, 2] >= z_rest + CLEAR) & grip, gripped)
         if i_clear is None:
             raise GroundTruthError(f"the {e.obj} was never lifted clear of its support")
         i_lo = _or(_last(supported, gripped, i_clear), gripped - 1) + 1
@@ -311,7 +331,10 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
         i_fg = _last(~slow, start, i_close)
         i_fg = start if i_fg is None else i_fg + 1
         zones[("reach", "fine_grasp")] = (i_fg, fine_onset(i_fg, i_close, tool[i_close, :3]))
-        zones[("fine_grasp", "lift")] = (i_grip, i_lo)
+        # fine grasp → lift: from the grip until the object leaves its support — or, when the
+        # squeeze alone lifted it off, until the rise starts (the end of the last stand-still
+        # before it is clear)
+        zones[("fine_grasp", "lift")] = (i_grip, max(i_lo, last_pause_end(i_grip, i_clear)))
         zones[("lift", "transport")] = _zone(i_clear, i_travel)
         leg_start = i_travel
         if e.pour_into is not None:
@@ -327,15 +350,19 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
             zones[("pour", "transport2")] = (i_te, i_dep)
             inst.update({"tilt_begin": i_tb, "tilt_end": i_te})
             leg_start = i_dep
+        leg_start = min(leg_start, i_td)
         i_above = _or(_first(np.linalg.norm(pos[:, :2] - rest[:2], axis=1) <= ABOVE, leg_start, i_td + 1), i_td)
         z_top = pos[leg_start:i_td + 1, 2].max()
         i_desc = _or(_last(pos[:, 2] >= z_top - DESCENT, leg_start, i_td + 1), leg_start)
-        leg = "transport2" if e.pour_into is not None else "transport"
-        zones[(leg, "descent")] = _zone(i_above, i_desc)
         # descent → fine place: slow for good before the open, and the pause there
         i_fp = _last(~slow, leg_start, i_open)
         i_fp = leg_start if i_fp is None else i_fp + 1
         zones[("descent", "fine_place")] = (i_fp, fine_onset(i_fp, i_open, tool[i_open, :3]))
+        # transport → descent: from arriving above the spot to the end of the last pause (else
+        # the slowest instant) before the descent turns slow for the fine place
+        i_above = min(i_above, i_fp)
+        leg = "transport2" if e.pour_into is not None else "transport"
+        zones[(leg, "descent")] = (i_above, last_pause_end(i_above, i_fp))
         inst.update({"above": i_above, "descent": i_desc, "fine_grasp": i_fg, "fine_place": i_fp})
         for kind in ("clear", "travel", "above", "descent"):
             ev(inst[kind], {"clear": "clear", "travel": "travel_begins", "above": "above_target",
@@ -396,7 +423,7 @@ def ground_truth(w: PhysicsWatcher, claims: Claims, t_first: float, t_last: floa
             z = eps[k].zones[(phase, phase2)]
         zones.append({"after": i, "start": round(z[0], 3), "end": round(z[1], 3)})
     # zones in time order; a later one never starts before an earlier one ends
-    for a, b in zip(zones, zones[1:]):
+    for a, b in itertools.pairwise(zones):
         if b["start"] < a["end"]:
             raise GroundTruthError(f"the transition after primitive {a['after']} ends after the next one begins")
     names = [r.name for r in claims.readings]

@@ -7,9 +7,21 @@ teacher says "teleoperation system follow me", demonstrates with cues and pour c
 (``teleop.add_event``, ``teleop.start_pour``/``stop_pour``, as
 :mod:`teachbot.stages.demonstration`) and says "teleoperation system stop following me";
 the record is the Teleoperation Agent's own ``teachbot-demonstration/1`` recording.
-Added to it, for benchmarks only: ``ground_truth`` (from physics, :mod:`.physics`) and
-``operator`` (the operator's parameters and plan, and how the plan compares with the
-physical truth — an audit, never truth).
+Added to it, for benchmarks only (the learner must read neither)::
+
+    "ground_truth": {
+      "source": "teleoperated",
+      "primitives": [{"name", "start", "end"}, ...],   # in task order, contiguous, covering
+                                                       # the record (first start = t[0], last end = t[-1])
+      "zones": [{"after": i, "start": t0, "end": t1}, ...],  # one per boundary i | i+1; the
+                                                       # boundary primitives[i]["end"] is the zone's end
+      "physics_events": [{"t", "kind", "object"}, ...],  # contacts and derived instants (audit)
+      "episodes": [{"object", "instants": {...}, "zones": {"phase->phase": [t0, t1]}}, ...]
+    }
+    "operator": {"params", "plan", "cross_check", "notes", "refusals", ...}   # audit only
+
+Ground truth comes from physics (:mod:`.physics`), never from the operator's plan; the
+``operator`` entry holds the plan and how it compares with the physical truth.
 """
 
 from __future__ import annotations
@@ -22,8 +34,17 @@ from typing import Any
 
 import numpy as np
 
-from teachbot.bench.teleoperated.names import Kind, claim_phases, primitives_of, read_name
-from teachbot.bench.teleoperated.operator import DemonstrationFailed, Operator, OperatorParams
+from teachbot.bench.teleoperated.names import (
+    Kind,
+    claim_phases,
+    primitives_of,
+    read_name,
+)
+from teachbot.bench.teleoperated.operator import (
+    DemonstrationFailed,
+    Operator,
+    OperatorParams,
+)
 from teachbot.bench.teleoperated.physics import PhysicsWatcher, ground_truth
 
 CUE_WINDOW = (-0.5, 1.5)  # s around the new primitive's motion onset (the brief's contract)
@@ -250,5 +271,12 @@ def teleoperated_corpus(quick: bool = False) -> list[tuple[str, dict, str, int]]
     return out
 
 
-__all__ = ["Kind", "make_table", "layout_table_fine", "record_teleoperated", "serve_juice", "set_the_table",
-           "teleoperated_corpus"]
+__all__ = [
+    "Kind",
+    "layout_table_fine",
+    "make_table",
+    "record_teleoperated",
+    "serve_juice",
+    "set_the_table",
+    "teleoperated_corpus",
+]
