@@ -429,6 +429,7 @@ class Operator:
             # a correction starts when the eye has seen where the last stroke is going
             yield from self.wait_for_hand(slack=float(self.rng.uniform(0.0, 0.12)))
             yield from self.wait(self.react() * 0.8)
+            yield from self.catch_up()
             # where the tool is seen, plus what is left of the strokes under way: where it will end
             ends, ends_rot = self._predicted_end()
             hand_pos, hand_rot = self.hand.final_pose()
@@ -442,6 +443,20 @@ class Operator:
             self._plan_stroke(target, target_rot, speed * 0.5, tol, float(self.rng.normal(1.0, 0.06)),
                               p.lateral_sd * 0.6, math.radians(0.3))
         yield from self.wait_for_hand()
+
+    def catch_up(self) -> Iterator[None]:
+        """When the robot has stopped following (it refused a pose beyond its reach), bring the
+        hand back to where the robot is, as a teacher does who sees the arm stand still."""
+        if self.hand.busy(self.now):
+            return
+        seen, seen_rot = self.seen_tool()
+        hand_pos, hand_rot = self.hand.pose_at(self.now)
+        if np.linalg.norm(hand_pos - seen) <= 0.01 and (hand_rot * seen_rot.inv()).magnitude() <= math.radians(3.0):
+            return
+        self.notes.append(f"brought the hand back to the arm at {self.now:.1f} s")
+        self._plan_stroke(seen, seen_rot, self.p.reach_speed * 0.5, 0.005, 1.0, 0.0, 0.0)
+        yield from self.wait_for_hand()
+        yield from self.wait(self.react())
 
     def _predicted_end(self) -> tuple[np.ndarray, Rotation]:
         """Where the tool will be once the strokes under way are done: where it is seen, plus
@@ -460,6 +475,7 @@ class Operator:
         p = self.p
         approach = np.asarray(approach, float) / np.linalg.norm(approach)
         for _ in range(max_steps):
+            yield from self.catch_up()
             ends, ends_rot = self._predicted_end()
             err = np.asarray(goal_pos) - ends
             err_rot = (goal_rot * ends_rot.inv()).magnitude()

@@ -26,12 +26,15 @@ fine grasp → lift         from both fingers gripping the object until it leave
                           ``CLEAR`` above where it stood) or, if the squeeze lifted it
                           off, until the rise begins (the end of the last stand-still
                           before it is clear)
-lift → transport          between the object being ``CLEAR`` above its support and its
-                          horizontal travel beginning (``TRAVEL`` from where it left)
+lift → transport          from the object being ``CLEAR`` above its support to the end
+                          of the last stand-still (else the slowest instant) before it has
+                          covered ``PROGRESS`` of its horizontal way to where it goes
 transport → pour          from the object arriving within ``ABOVE`` of where it pours
                           until it tilts (``TILT_START`` from vertical, on the way to a
                           tilt of ``TILT_POUR``)
-pour → transport          from the object being upright again until it moves ``TRAVEL``
+pour → transport          from the object being upright again to the end of the last
+                          stand-still (else the slowest instant) before it has covered
+                          ``PROGRESS`` of its way to where it is put down
 transport → descent       from the object arriving within ``ABOVE`` (horizontally) of
                           where it comes to rest to the end of the last stand-still (else
                           the slowest instant) before the tool turns slow for the fine
@@ -241,6 +244,12 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
         idx = np.flatnonzero(runs[i_s:i_prog])
         return int(i_s + idx[-1] + 1)
 
+    def way_in(xy: np.ndarray, i0: int, limit: int, goal_xy) -> int:
+        """First index from ``i0`` at which ``xy`` (n, 2) has covered PROGRESS of its way to
+        ``goal_xy`` (``limit`` if it never does)."""
+        d = np.linalg.norm(xy - goal_xy, axis=1)
+        return _or(_first(d <= (1.0 - PROGRESS) * d[i0], i0, limit), limit)
+
     def last_pause_end(i0: int, limit: int) -> int:
         """The end of the last stand-still in [i0, limit), else the slowest instant there."""
         if limit <= i0:
@@ -335,8 +344,8 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
         # squeeze alone lifted it off, until the rise starts (the end of the last stand-still
         # before it is clear)
         zones[("fine_grasp", "lift")] = (i_grip, max(i_lo, last_pause_end(i_grip, i_clear)))
-        zones[("lift", "transport")] = _zone(i_clear, i_travel)
         leg_start = i_travel
+        first_goal = rest[:2]
         if e.pour_into is not None:
             peak = _first(tilt >= TILT_POUR, i_lo, i_td)
             if peak is None:
@@ -347,9 +356,21 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
             i_arr = _or(_first(np.linalg.norm(pos[:, :2] - pos[i_tb, :2], axis=1) <= ABOVE, i_travel, i_tb + 1), i_tb)
             i_dep = _or(_first(np.linalg.norm(pos - pos[i_te], axis=1) >= TRAVEL, i_te), i_te)
             zones[("transport", "pour")] = (i_arr, i_tb)
-            zones[("pour", "transport2")] = (i_te, i_dep)
+            # pour → transport: from upright again to the end of the last pause (else the
+            # slowest instant) before it has covered PROGRESS of its way to where it is put down
+            i_far2 = way_in(pos[:, :2], i_te, i_td, rest[:2])
+            zones[("pour", "transport2")] = (i_te, max(i_te, last_pause_end(i_te, i_far2)))
             inst.update({"tilt_begin": i_tb, "tilt_end": i_te})
             leg_start = i_dep
+            first_goal = pos[i_tb, :2]
+        # lift → transport: from clear to the end of the last pause (else the slowest instant)
+        # before it has covered PROGRESS of its way to where it goes (a lift that drifts aside
+        # and is corrected is no transport)
+        i_far = way_in(pos[:, :2], i_lo, i_td, first_goal)
+        if i_far <= i_clear:
+            zones[("lift", "transport")] = (i_far, i_clear)
+        else:
+            zones[("lift", "transport")] = (i_clear, last_pause_end(i_clear, i_far))
         leg_start = min(leg_start, i_td)
         i_above = _or(_first(np.linalg.norm(pos[:, :2] - rest[:2], axis=1) <= ABOVE, leg_start, i_td + 1), i_td)
         z_top = pos[leg_start:i_td + 1, 2].max()
