@@ -453,6 +453,9 @@ class Operator:
         hand_pos, hand_rot = self.hand.pose_at(self.now)
         if np.linalg.norm(hand_pos - seen) <= 0.01 and (hand_rot * seen_rot.inv()).magnitude() <= math.radians(3.0):
             return
+        before = [q for t, q in self._seen if t <= self.now - self.p.visual_delay - 0.25]
+        if not before or np.linalg.norm(np.asarray(before[-1][:3]) - seen) > 0.002:
+            return  # the arm is still on its way: it lags, it has not stopped
         self.notes.append(f"brought the hand back to the arm at {self.now:.1f} s")
         self._plan_stroke(seen, seen_rot, self.p.reach_speed * 0.5, 0.005, 1.0, 0.0, 0.0)
         yield from self.wait_for_hand()
