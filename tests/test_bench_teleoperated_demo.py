@@ -27,14 +27,10 @@ from teachbot.bench.teleoperated.operator import (
     Operator,
     OperatorParams,
 )
+from teachbot.bench.teleoperated.record import lay_out_knife
 from teachbot.bench.teleoperated_demo import record_teleoperated, teleoperated_corpus
 from teachbot.hardware.models import BLOCK_SIZE, PLACEMAT_SIZE
 
-LAY_OUT_KNIFE = {
-    "format": "teachbot-task/1", "name": "lay out knife",
-    "children": [{"name": "pick up knife", "hand_actions": ["close"]},
-                 {"name": "place knife onto placemat", "hand_actions": ["open"]}],
-}
 FORCED = {"regrasp_prob": 1.0, "cue_prob": 1.0, "first_cue_prob": 1.0, "spurious_prob": 0.0,
           "repeat_prob": 0.0, "pace": 0.8, "reach_speed": 0.22, "mid_transport_pause_prob": 0.0}
 
@@ -73,7 +69,7 @@ class Probe:
 @pytest.fixture(scope="module")
 def demo():
     probe = Probe()
-    record = record_teleoperated(LAY_OUT_KNIFE, "lay_out_table_demo", 7, overrides=FORCED,
+    record = record_teleoperated(lay_out_knife(), "lay_out_table_demo", 7, overrides=FORCED,
                                  on_ready=probe.ready, on_done=probe.done)
     return record, probe
 

@@ -18,7 +18,7 @@ from teachbot.bench.teleoperated import record as rec
 from teachbot.bench.teleoperated.operator import DemonstrationFailed
 
 OWN = {"make_table": rec.make_table, "layout_table_fine": rec.layout_table_fine,
-       "set_the_table": rec.set_the_table, "serve_juice": rec.serve_juice}
+       "set_the_table": rec.set_the_table, "serve_juice": rec.serve_juice, "lay_out_knife": rec.lay_out_knife}
 
 
 def _task(spec: str) -> dict:

@@ -18,9 +18,9 @@ phase change              transition zone [start, end] (the boundary is ``end``:
 reach → fine grasp        from the instant the tool turns slow for good before the
                           first close (speed < ``V_FINE`` until the close) to the end of
                           its last stand-still (< ``V_STILL`` for ``STILL_MIN``) before
-                          it has covered ``PROGRESS`` of the way from its first stand-
-                          still to where it closes: slow corrections and the pause at
-                          the docking pose
+                          it has covered ``PROGRESS`` (and ``PROGRESS_MIN``) of the way
+                          from its first stand-still to where it closes: slow
+                          corrections and the pause at the docking pose
 fine grasp → lift         from both fingers gripping the object until it leaves its
                           support for good (its last support contact before it is
                           ``CLEAR`` above where it stood) or, if the squeeze lifted it
@@ -52,7 +52,7 @@ The thresholds are physical sizes of the workcell and of the tracker's noise, no
 any learner: ``CLEAR`` 20 mm (lifted clear of the support), ``TRAVEL`` 15 mm, ``ABOVE``
 30 mm, ``DESCENT`` 15 mm, ``NEAR`` 20 mm, ``V_FINE`` 50 mm/s and ``V_STILL`` 8 mm/s (speed
 of the tool point with the rotation's contribution at the finger length, 70 mm, over
-±3 samples), ``STILL_MIN`` 0.1 s, ``PROGRESS`` 25 %, ``TILT_START`` 5°, ``TILT_POUR`` 30°,
+±3 samples), ``STILL_MIN`` 0.1 s, ``PROGRESS`` 25 % and ``PROGRESS_MIN`` 10 mm, ``TILT_START`` 5°, ``TILT_POUR`` 30°,
 ``HEADING`` cos 37°.
 """
 
@@ -83,6 +83,7 @@ HEADING = 0.8  # cosine of the largest angle between the tool's velocity and the
 V_STILL = 0.008  # m/s: the tool stands still (the tracker's noise stays below it)
 STILL_MIN = 0.10  # s a stand-still must last
 PROGRESS = 0.25  # the fine motion has begun once the tool has covered this share of the way in
+PROGRESS_MIN = 0.010  # m, and at least this much of it (a correction at a low hover is no fine place)
 TILT_START = math.radians(5.0)
 TILT_POUR = math.radians(30.0)
 
@@ -240,7 +241,7 @@ def episodes(w: PhysicsWatcher, claims: Claims) -> tuple[list[Episode], list[dic
             return i0
         i_s = int(i0 + idx[0])
         dist = np.linalg.norm(tool[:, :3] - goal, axis=1)
-        i_prog = _or(_first(dist <= (1.0 - PROGRESS) * dist[i_s], i_s, limit), limit)
+        i_prog = _or(_first(dist <= min((1.0 - PROGRESS) * dist[i_s], dist[i_s] - PROGRESS_MIN), i_s, limit), limit)
         idx = np.flatnonzero(runs[i_s:i_prog])
         return int(i_s + idx[-1] + 1)
 

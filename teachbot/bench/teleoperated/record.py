@@ -195,6 +195,14 @@ def _tree(name: str, groups) -> dict:
                          for g, ps in groups]}
 
 
+def lay_out_knife() -> dict:
+    """The first half of the training video's Lay out Table (Appendix A.2): 2 primitives, the
+    shortest demonstration (for ``--quick``)."""
+    return {"format": "teachbot-task/1", "name": "lay out knife",
+            "children": [{"name": "pick up knife", "hand_actions": ["close"]},
+                         {"name": "place knife onto placemat", "hand_actions": ["open"]}]}
+
+
 def make_table() -> dict:
     """Fig 6-16 of the reference: Subject 2's "Make Table" (6 primitives)."""
     return _tree("make table", [
@@ -249,15 +257,15 @@ def teleoperated_corpus(quick: bool = False) -> list[tuple[str, dict, str, int]]
     ``teachbot/data/tasks`` (the same files as ``shared/data/tasks``), Subject 2's "Make
     Table" (Fig 6-16) and three structures of our own with 8–11 primitives, each in its
     demonstration setup (two seeds) and five thesis setups: 49 demonstrations. ``quick``:
-    two short ones."""
+    two short ones (the knife half of Lay out Table, and Pour Liquid)."""
     lay_out = [("lay_out_table", _bundled("lay_out_table")),
                ("lay_out_table_training_video", _bundled("lay_out_table_training_video")),
                ("make_table", make_table()), ("layout_table_fine", layout_table_fine()),
                ("set_the_table", set_the_table())]
     pour = [("pour_liquid", _bundled("pour_liquid")), ("serve_juice", serve_juice())]
     if quick:
-        return [("pour_liquid@pour_liquid_demo#1", pour[0][1], "pour_liquid_demo", 1),
-                ("lay_out_table_training_video@lay_out_table_demo#1", lay_out[1][1], "lay_out_table_demo", 1)]
+        return [("lay_out_knife@lay_out_table_demo#1", lay_out_knife(), "lay_out_table_demo", 1),
+                ("pour_liquid@pour_liquid_demo#1", pour[0][1], "pour_liquid_demo", 1)]
     out = []
     seed = 100
     for label, tree in lay_out:
@@ -273,6 +281,7 @@ def teleoperated_corpus(quick: bool = False) -> list[tuple[str, dict, str, int]]
 
 __all__ = [
     "Kind",
+    "lay_out_knife",
     "layout_table_fine",
     "make_table",
     "record_teleoperated",
