@@ -10,6 +10,11 @@ point the segmentation benchmark calls::
         truth = record["ground_truth"]   # {"primitives", "zones", "source": "teleoperated", ...}
 """
 
-from teachbot.bench.teleoperated import DemonstrationFailed, OperatorParams, record_teleoperated, teleoperated_corpus
+from teachbot.bench.teleoperated import (
+    DemonstrationFailed,
+    OperatorParams,
+    record_teleoperated,
+    teleoperated_corpus,
+)
 
 __all__ = ["DemonstrationFailed", "OperatorParams", "record_teleoperated", "teleoperated_corpus"]
