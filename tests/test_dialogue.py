@@ -1,6 +1,7 @@
 """The dialogue: stage machine, introduction policies, resume after a kill, fuzzing whole sessions."""
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -128,7 +129,13 @@ def test_teaching_an_object_name_by_pointing_in_the_workcell(tmp_path):
     said = " ".join(manager.handle_text("it is ready").utterances)
     assert "I cannot name yet" in said
     report = manager.ctx.memory["exploration"]
-    spatula = next(o for o in report.objects if o.model == "spatula")
+    cell = manager.robot.sim.workcell  # the simulator's ground truth, to know which detection is which
+
+    def nearest(objects, model):
+        truth = cell.object_pose(cell.body(model))
+        return min(objects, key=lambda o: math.dist(o.pose[:2], truth[:2]))
+
+    spatula = nearest(report.objects, "spatula")
     manager.handle_text("yes")
     arm = manager.robot.sim.arm  # the teacher's hand, here commanded directly instead of teleoperated
     assert arm.acquire("teacher")
@@ -139,8 +146,7 @@ def test_teaching_an_object_name_by_pointing_in_the_workcell(tmp_path):
     stored = manager.kb.get_object("spatula")
     assert stored.identifiable and stored.features and "extent" in stored.features[0]
     again = manager.robot.explore(manager.ctx.known_features())
-    names = {o.model: o.name for o in again.objects}
-    assert names["spatula"] == "spatula" and names["spoon"] is None
+    assert nearest(again.objects, "spatula").name == "spatula" and nearest(again.objects, "spoon").name is None
     manager.close()
 
 

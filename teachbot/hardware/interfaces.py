@@ -155,22 +155,21 @@ class VisualFeatures:
 class DetectedObject:
     """One object the exploration found.
 
-    ``name`` is None when no known object's features match; ``model`` is the
-    vision's best guess of the kind of object (the nearest known features, or
-    None). ``pose`` is estimated from the images (§4.2.4.1 items 7–8), ``height`` the
-    top of the object above its support.
+    ``name`` is None when no known object's features match. ``pose`` is estimated from
+    the images (§4.2.4.1 items 7–8), ``height`` the top of the object above its support.
+    What kind of object it is (round, symmetric) is the knowledge base's to say, by name.
     """
 
     name: str | None
-    model: str | None
     pose: Pose
     features: VisualFeatures
     distance: float = float("inf")  # weighted feature distance to the chosen name
     height: float = 0.0
 
     def to_record(self) -> dict[str, Any]:
-        """The entry of a demonstration record's ``objects`` list."""
-        return {"name": self.name, "model": self.model or "object", "pose": list(self.pose)}
+        """The entry of a demonstration record's ``objects`` list: ``model`` is the robot's
+        own word for the object (its name, or "object" while it has none)."""
+        return {"name": self.name, "model": self.name or "object", "pose": list(self.pose)}
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,8 @@ Every object's frame is the centre of its bottom face, z up, x along its long si
 * bottle: 57 mm wide, 160 mm tall, open-mouthed so ~100 beads (4.5 mm radius) can
   pour; a black rectangle label as in Fig 4-9.
 * cup: 80 mm wide, 85 mm tall, three black markers (Fig 4-9).
+* box: a green tea box 100 × 70 × 60 mm — an object the robot's seed knowledge does not
+  know (a distractor for the vision benchmark).
 * support: a raised block under an object standing above the platform (§5.2.4).
 
 Compound shapes stay at 16 parts or fewer (PyBullet silently drops the rest).
@@ -33,6 +35,7 @@ PLATFORM_CENTRE_X_OFFSET = 0.0
 PLACEMAT_SIZE = (0.400, 0.280, 0.004)
 BOTTLE_RADIUS, BOTTLE_HEIGHT, BOTTLE_WALL = 0.0285, 0.160, 0.003
 CUP_RADIUS, CUP_HEIGHT, CUP_WALL = 0.040, 0.085, 0.003
+BOX_SIZE = (0.100, 0.070, 0.060)
 BEAD_RADIUS = 0.0045
 
 FOAM_RGBA = (0.22, 0.22, 0.25, 1.0)
@@ -187,6 +190,12 @@ def model_spec(model: str) -> ModelSpec:
             parts.append(Part("cylinder", (0.006, 0.001), ((CUP_RADIUS - 0.0015) * math.cos(a), (CUP_RADIUS - 0.0015) * math.sin(a), CUP_HEIGHT + 0.0005),
                               0.0, (0.02, 0.02, 0.02, 1.0), False))
         return ModelSpec(model, tuple(parts), 0.30, CUP_HEIGHT, (2 * CUP_RADIUS,) * 2, centre_of_mass=(0.0, 0.0, 0.03))
+    if model == "box":
+        x, y, z = BOX_SIZE
+        green, lid = (0.20, 0.55, 0.30, 1.0), (0.85, 0.80, 0.35, 1.0)
+        parts = (_box(x / 2, y / 2, z / 2, 0.0, 0.0, z / 2, green),
+                 _box(0.030, 0.020, 0.0005, -0.015, 0.0, z + 0.0005, lid, collide=False))  # a printed label on the lid
+        return ModelSpec(model, parts, 0.10, z + 0.001, (x, y), centre_of_mass=(0.0, 0.0, z / 2))
     if model == "platform":
         sx, sy = PLATFORM_SIZE
         from teachbot.hardware.scene import PLATFORM_TOP_Z
@@ -204,4 +213,4 @@ def support_spec(footprint: tuple[float, float], height: float) -> ModelSpec:
 
 
 def known_models() -> tuple[str, ...]:
-    return UTENSILS + ("placemat", "bottle", "cup", "platform")
+    return UTENSILS + ("placemat", "bottle", "cup", "box", "platform")
