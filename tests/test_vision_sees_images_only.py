@@ -11,8 +11,8 @@ PERCEPTION = [Path(vision.__file__), Path(segmentation.__file__)]
 #: what the vision may ask of the workcell: the renderer, its client id, the camera link's pose
 #: (the arm's kinematics) and the passing of time while the arm settles
 WORKCELL_ALLOWED = {"p", "client", "link_pose", "advance"}
-#: the simulator's ground truth and labels
-FORBIDDEN = {"bodies", "body", "scene_object", "uid", "object_pose", "scenery", "beads", "floor", "robot",
+#: the simulator's ground truth and labels (its floor, too, is only reachable through the workcell)
+FORBIDDEN = {"bodies", "body", "scene_object", "uid", "object_pose", "scenery", "beads", "robot",
              "getBasePositionAndOrientation", "getVisualShapeData", "scene", "model", "spec",
              "ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX"}
 
