@@ -19,7 +19,9 @@ The top-level figures are with the vision noise on, as the rest of the program r
 from the same images without it. The reference's robot + stereo system measured 2.83 mm
 (SD 1.17), §4.2.4.2.
 
-Families: ``thesis`` (the demonstration and the 10 test setups of Tables 5-1 and 5-2),
+Families: ``thesis`` (the 10 test setups of Tables 5-1 and 5-2 each; the demonstration
+setups are left out, since the calibration scene holds knife, fork and placemat at their
+demonstration poses),
 ``random`` (seeded random layouts of the known models), ``touching`` (objects against
 each other and a block standing on the placemat), ``shadow`` (objects close behind the
 bottle, in the part of the platform it hides from most views), ``distractor`` (a box the robot does not know, among known objects). Known
@@ -169,8 +171,10 @@ def setups(quick: bool = False) -> list[tuple[str, object]]:
     rng = np.random.default_rng(2024)
     if quick:
         return [("touching", _touching_scenes(rng, 1)[0])]
-    out = [("thesis", load_scene(f"{task}_{kind}")) for task in ("lay_out_table", "pour_liquid")
-           for kind in ["demo"] + [f"setup_{i}" for i in range(1, 11)]]
+    # the 20 test setups; not the demonstration setups, whose knife, fork and placemat stand
+    # where the calibration scene has them
+    out = [("thesis", load_scene(f"{task}_setup_{i}")) for task in ("lay_out_table", "pour_liquid")
+           for i in range(1, 11)]
     out += [("random", _random_scene(rng, i)) for i in range(RANDOM_SETUPS)]
     out += [("touching", s) for s in _touching_scenes(rng)]
     out += [("shadow", s) for s in _shadow_scenes(rng)]
