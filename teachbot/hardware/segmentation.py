@@ -50,7 +50,9 @@ class SegmentationConfig:
     surface_step: float = 0.005  # m: neighbour cells nearer in height than this lie on one surface
     rim_gap: float = 3.5  # cells: pieces of one rim this close, about as high, are one
     split_solidity: float = 0.8  # a region filling less of its convex outline may be two objects
+    split_depth: float = 5.0  # cells: only regions this deep inside (10 mm from any edge) are split
     max_rim_radius: float = 40.0  # cells: arcs of a larger circle are not one container's rim
+    support_top: float = 0.008  # m: a support's cells reach this far above its measured top level
     min_cells: int = 60  # smaller regions are fragments, not objects
     enclosed: float = 0.6  # share of a region's surrounding cells that one other region holds: inside it
     support_rim: float = 0.5  # share of a region's rim that is raised table material: a support
@@ -242,6 +244,19 @@ def fit_circle(rows: np.ndarray, cols: np.ndarray) -> tuple[float, float, float]
     return float(cc), float(cr), float(np.sqrt(radius_sq))
 
 
+def _rim_circle(cells: np.ndarray, cfg: SegmentationConfig) -> tuple[float, float, float] | None:
+    """The circle a thin piece ((row, col) cells) is an arc of, if it is one (a container's
+    rim, seen in part)."""
+    fit = fit_circle(cells[:, 0], cells[:, 1])
+    if fit is None or len(cells) < 20:
+        return None
+    cc, cr, radius = fit
+    if not 5 <= radius <= cfg.max_rim_radius:
+        return None
+    miss = np.abs(np.hypot(cells[:, 1] - cc, cells[:, 0] - cr) - radius)
+    return fit if np.mean(miss <= 1.5) >= 0.9 else None
+
+
 def _one_circle(a: np.ndarray, b: np.ndarray, cfg: SegmentationConfig) -> bool:
     """Whether two thin pieces ((row, col) cells) are arcs of one rim: one circle of a
     container's size fits both closely."""
@@ -253,7 +268,7 @@ def _one_circle(a: np.ndarray, b: np.ndarray, cfg: SegmentationConfig) -> bool:
     if not 5 <= radius <= cfg.max_rim_radius:
         return False
     miss = np.abs(np.hypot(both[:, 1] - cc, both[:, 0] - cr) - radius)
-    return bool(np.mean(miss <= 1.5) >= 0.9)
+    return bool(np.mean(miss <= 2.0) >= 0.8)
 
 
 def _tidy(labels: np.ndarray, height: np.ndarray, cfg: SegmentationConfig) -> np.ndarray:
@@ -268,9 +283,12 @@ def _tidy(labels: np.ndarray, height: np.ndarray, cfg: SegmentationConfig) -> np
             break
         cells = {k: np.argwhere(labels[boxes[k - 1]] == k) + [boxes[k - 1][0].start, boxes[k - 1][1].start] for k in ids}
         medians = {k: float(np.median(height[cells[k][:, 0], cells[k][:, 1]])) for k in ids}
+        highs = {k: float(np.percentile(height[cells[k][:, 0], cells[k][:, 1]], 90)) for k in ids}
         hulls = {k: cv2.convexHull(cells[k][:, ::-1].astype(np.float32)) for k in ids}  # (col, row) points
         areas = {k: max(float(cv2.contourArea(hulls[k])), 1.0) for k in ids}
         thin = {k: not cv2.erode((labels[boxes[k - 1]] == k).astype(np.uint8), near_kernel).any() for k in ids}
+        # a thin arc that is part of a circle (a container's rim): what lies inside is the circle's
+        circles = {k: _rim_circle(cells[k], cfg) for k in ids if thin[k]}
         merge: dict[int, int] = {}
 
         def overlapping(a: int, b: int) -> bool:
@@ -292,13 +310,20 @@ def _tidy(labels: np.ndarray, height: np.ndarray, cfg: SegmentationConfig) -> np
                     if thin[k] or thin[other]:
                         shared, _ = cv2.intersectConvexConvex(hulls[k], hulls[other])
                         if (shared >= 0.3 * min(areas[k], areas[other]) or _gap(cells[k], cells[other]) <= cfg.rim_gap
-                                or (thin[k] and thin[other] and _one_circle(cells[k], cells[other], cfg))):
+                                or _one_circle(cells[k], cells[other], cfg)):
                             target = other
                             break
-                elif medians[other] > medians[k] + cfg.depth_edge and areas[other] > areas[k]:
-                    # its inside: the cup's floor, the beads in the bottle
-                    inside = np.array([cv2.pointPolygonTest(hulls[other], (float(c), float(r)), False) >= 0
-                                       for r, c in cells[k][:: max(1, len(cells[k]) // 200)]])
+                elif highs[other] > medians[k] + cfg.depth_edge and areas[other] > areas[k]:
+                    # its inside: the cup's floor, the beads in the bottle, the far inside wall
+                    # below a rim seen only in part
+                    sample = cells[k][:: max(1, len(cells[k]) // 200)]
+                    circle = circles.get(other)
+                    if circle is not None:
+                        cc, cr, radius = circle
+                        inside = np.hypot(sample[:, 1] - cc, sample[:, 0] - cr) <= radius + 1.0
+                    else:
+                        inside = np.array([cv2.pointPolygonTest(hulls[other], (float(c), float(r)), False) >= 0
+                                           for r, c in sample])
                     if inside.mean() >= 0.9:
                         target = other
                         break
@@ -415,6 +440,8 @@ def _split_touching(labels: np.ndarray, cfg: SegmentationConfig) -> np.ndarray:
         solid = ndimage.binary_fill_holes(cv2.morphologyEx(mine.astype(np.uint8), cv2.MORPH_CLOSE,
                                                            np.ones((3, 3), np.uint8)))
         depth = cv2.distanceTransform(solid.astype(np.uint8), cv2.DIST_L2, 5)
+        if depth.max() < cfg.split_depth:  # thin everywhere: a rim seen in arcs, not two solid objects
+            continue
         count, cores = cv2.connectedComponents((depth > 0.5 * depth.max()).astype(np.uint8), connectivity=8)
         sizes = np.bincount(cores.ravel(), minlength=count)
         keep = [c for c in range(1, count) if sizes[c] >= cfg.min_cells // 4]
@@ -471,7 +498,7 @@ def segment(view: TopView, config: SegmentationConfig | None = None) -> Segmenta
                 continue
             level = float(np.median(view.height[win][rim_table]))
             # the support's top, and below it its walls (what is of its colour and not above it)
-            support = nodes[win] & table_material[win] & (view.height[win] < level + cfg.plane_band + 0.001)
+            support = nodes[win] & table_material[win] & (view.height[win] < level + cfg.support_top)
             # (as far in as the support's top reaches beside what stands on it: those cells, at
             # the foot of its walls, are not upward faces and are in no region yet)
             support &= cv2.dilate(mine.astype(np.uint8), np.ones((15, 15), np.uint8)).astype(bool)

@@ -422,7 +422,7 @@ class VisionAgent:
     @staticmethod
     def _rim_disc(rim: np.ndarray, outline: np.ndarray) -> np.ndarray | None:
         """The disc through the rim cells of a round object (a least-squares circle), if the
-        fit is sound: at least half a turn of rim, most cells within 2 cells of the circle, a
+        fit is sound: at least a quarter turn of rim, most cells within 2 cells of the circle, a
         radius no larger than the object's outline allows by more than a few cells."""
         rows, cols = np.nonzero(rim)
         if len(rows) < 20:
@@ -437,7 +437,7 @@ class VisionAgent:
         orows, ocols = np.nonzero(outline)
         half_extent = max(np.ptp(orows), np.ptp(ocols)) / 2 + 1
         if (np.median(np.abs(distance - radius)) > 1.5 or np.mean(np.abs(distance - radius) <= 2.0) < 0.8
-                or spread < math.pi or radius > half_extent + 6 or radius < 3):
+                or spread < 0.5 * math.pi or radius > half_extent + 6 or radius < 3):
             return None
         grid_r, grid_c = np.mgrid[0:rim.shape[0], 0:rim.shape[1]]
         disc = np.hypot(grid_c - cc, grid_r - cr) <= radius + 0.5
