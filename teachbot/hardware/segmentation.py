@@ -5,24 +5,33 @@ robot frame's x–y grid the highest point any view saw there and that point's c
 built from the back-projected depth images. Nothing here knows the simulator: no
 segmentation mask, no body ids, no object poses or labels.
 
-Steps (:func:`segment`):
+Steps (:func:`segment`), on a map whose one-cell gaps :func:`fill_gaps` closed:
 
 1. The platform ("table") is the largest horizontal plane above the robot's own table:
    the most common height, refined by a least-squares plane fit on the cells near it
    (:func:`fit_platform`). Its colour is the median colour of those cells.
 2. Object cells are those standing above the plane by more than ``rise``, or lying on it
-   (a placemat is 4 mm thick, about the spread of the fused depth) with a colour clearly
-   unlike the platform's.
-3. Object cells are split into regions of connected cells (4-neighbours) whose heights
-   differ by less than ``depth_edge``: a depth edge separates two touching objects of
-   different heights (a block standing on a placemat, a cup against the bottle).
-4. Regions are cleaned up: a region lower than the one around it (the floor of the cup,
-   the beads in the bottle) is that region's inside; a small fragment (a strip of side
-   wall seen only obliquely) belongs to the taller region it touches; a region with no
-   interior (one or two cells wide everywhere) is an edge, not an object.
+   (a placemat is 4 mm thick) with a colour clearly unlike the platform's.
+3. Upward faces — object cells with no neighbour more than ``depth_edge`` higher — are
+   split into regions of cells at most two cells apart whose heights differ by less than
+   ``surface_step``. A cell at the foot of something much higher (a side wall seen
+   obliquely) is left out for now: such cells would bridge the depth edge between two
+   touching objects of different heights (a cup against a block, a block on a placemat).
+4. Regions are tidied (:func:`_tidy`): pieces of one rim (about as high, overlapping
+   outlines, nearly meeting, or arcs of one circle) join; a region lower than a container
+   and inside its outline or its rim's circle (the cup's floor, the beads in the bottle, the
+   far inside wall) joins it; a fragment joins the higher region it touches (a strip of
+   wall) or the surface it continues, else goes; a region whose convex outline has no
+   interior is an edge, not an object.
 5. A raised support is the platform's material standing above it: a region whose rim is
-   table-coloured and raised is a support; its cells at the support's top level (and its
-   side walls) become a surface, and what stands on it is segmented again.
+   table-coloured and raised is a support; its cells up to its top level (and its side
+   walls) become a surface, and what stands on it is segmented again.
+6. The left-out wall cells join a neighbouring region (:func:`_grow`), and a region that is
+   two solid objects as high as each other meeting at a narrow neck is split
+   (:func:`_split_touching`).
+
+Two blocks lying side by side along their whole length, as high as each other and of one
+colour, stay one region: nothing in depth or colour separates them.
 
 Arrays: ``height`` (ny, nx) m, −inf where nothing was seen; ``colour`` (ny, nx, 3) in
 0..1; ``labels`` (ny, nx) int, 0 for no object and 1..n for the regions; rows are y,
@@ -54,7 +63,6 @@ class SegmentationConfig:
     max_rim_radius: float = 40.0  # cells: arcs of a larger circle are not one container's rim
     support_top: float = 0.008  # m: a support's cells reach this far above its measured top level
     min_cells: int = 60  # smaller regions are fragments, not objects
-    enclosed: float = 0.6  # share of a region's surrounding cells that one other region holds: inside it
     support_rim: float = 0.5  # share of a region's rim that is raised table material: a support
     robot_table_clearance: float = 0.02  # m: the platform stands at least this far above the robot's table
 
