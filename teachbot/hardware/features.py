@@ -222,11 +222,3 @@ def identify(features: VisualFeatures, known: KnownFeatures, threshold: float = 
         return None, best
     return best_name, best
 
-
-def merge_known(*sources: Mapping[str, Sequence[Mapping[str, Any]]]) -> dict[str, list[Mapping[str, Any]]]:
-    """Join several name → features tables (e.g. seed features and newly learned ones)."""
-    out: dict[str, list[Mapping[str, Any]]] = {}
-    for source in sources:
-        for name, entries in source.items():
-            out.setdefault(name, []).extend(entries)
-    return out

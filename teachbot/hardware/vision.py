@@ -501,6 +501,5 @@ def seed_features() -> dict[str, list[dict]]:
         data = json.loads(SEED_FEATURES_PATH.read_text(encoding="utf-8"))
         return {name: list(entries) for name, entries in data["objects"].items()}
     except (OSError, KeyError, ValueError):
-        from teachbot.hardware.calibration import reference_features
-
-        return reference_features()
+        raise TeachbotError(f"{SEED_FEATURES_PATH} is missing or damaged; `python -m teachbot.hardware.calibration` "
+                            "writes it again.") from None
