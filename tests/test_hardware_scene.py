@@ -95,3 +95,26 @@ def test_the_support_force_is_the_weight_the_support_carries():
     assert standing > 9.81 * bottle.spec.mass * 0.9
     assert empty == pytest.approx(9.81 * cup.spec.mass, rel=0.1)
     assert in_the_air == 0.0 and held is None
+
+
+def test_every_object_of_the_thesis_setups_stands_upright_in_the_workcell():
+    """Raised objects get supports of their own; none may reach over a higher one (setup 9's knife did,
+    and stood tilted on the placemat's support)."""
+    import math
+
+    from scipy.spatial.transform import Rotation
+
+    from teachbot.hardware.scene import list_scene_names
+    from teachbot.hardware.workcell import Workcell, WorkcellConfig
+
+    with Workcell(WorkcellConfig(beads=0)) as cell:
+        for name in list_scene_names():
+            if name == "workcell":
+                continue
+            cell.load(load_scene(name))
+            cell.advance(0.5)
+            for body in cell.bodies:
+                if body.spec.model in ("platform", "support"):
+                    continue
+                up = Rotation.from_quat(cell.object_pose(body)[3:]).apply([0.0, 0.0, 1.0])
+                assert math.degrees(math.acos(min(1.0, up[2]))) < 1.0, (name, body.scene_object.name)

@@ -250,9 +250,56 @@ def _thesis_scene(task: str, setup_id: int | None, path: Path = _SETUPS_PATH) ->
     for key in _TASK_KEYS[task]:
         xyz, abg, dz = absolute(key)
         objects.append(SceneObject(key, key, _resting_pose(xyz, abg, dz)))
+    objects = _clear_of_raised_supports(objects)
     xyz, abg, _ = absolute("robot_start")
     suffix = "demo" if setup_id is None else f"setup_{setup_id}"
     return Scene(objects, _thesis_pose(xyz, abg), f"{task}_{suffix}")
+
+
+SUPPORT_MARGIN = 0.01  # m: a raised object's support reaches this far beyond its footprint (the workcell's)
+
+
+def _footprint_overlap(a: SceneObject, b: SceneObject, margin: float) -> bool:
+    """Whether ``a``'s footprint reaches into ``b``'s grown by ``margin`` (sampled on a's footprint)."""
+    import numpy as np
+
+    from teachbot.hardware.models import model_spec
+
+    def frame(o: SceneObject):
+        yaw = Rotation.from_quat(o.pose[3:]).as_euler("xyz")[2]
+        return np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]]), np.array(o.pose[:2])
+
+    (ra, ca), (rb, cb) = frame(a), frame(b)
+    ax, ay = model_spec(a.model).footprint
+    bx, by = model_spec(b.model).footprint
+    grid = np.array([[x, y] for x in np.linspace(-ax / 2, ax / 2, 17) for y in np.linspace(-ay / 2, ay / 2, 7)])
+    local = (grid @ ra.T + ca - cb) @ rb
+    return bool(((np.abs(local[:, 0]) <= bx / 2 + margin) & (np.abs(local[:, 1]) <= by / 2 + margin)).any())
+
+
+def _clear_of_raised_supports(objects: list[SceneObject]) -> list[SceneObject]:
+    """The reference's coordinates put a raised object partly over another raised object's support in
+    one setup (Table 5-1, setup 9: the knife 40 % over the raised placemat, whose support is 6 mm
+    higher than the knife's), where the simulated block could only stand tilted on that support's
+    edge. Such an object is moved by the shortest shift (5 mm steps, 24 directions) that clears its
+    footprint of the other's support, so it stands as the reference's measured heights say it stood:
+    beside the other object, not on it."""
+    out = list(objects)
+    raised = [i for i, o in enumerate(out) if o.model != "platform" and o.pose[2] - PLATFORM_TOP_Z > 0.003]
+    for i in raised:
+        for j in raised:
+            if i == j or out[j].pose[2] <= out[i].pose[2] or not _footprint_overlap(out[i], out[j], SUPPORT_MARGIN):
+                continue  # only a higher support tilts an object that reaches over it
+            a = out[i]
+            for step in range(1, 41):
+                moved = [SceneObject(a.name, a.model, (a.pose[0] + 0.005 * step * math.cos(t),
+                                                       a.pose[1] + 0.005 * step * math.sin(t), *a.pose[2:]))
+                         for t in (k * math.pi / 12 for k in range(24))]
+                clear = [m for m in moved if not _footprint_overlap(m, out[j], SUPPORT_MARGIN)]
+                if clear:
+                    out[i] = clear[0]
+                    break
+    return out
 
 
 def _workcell_scene() -> Scene:
