@@ -68,7 +68,7 @@ def test_msv_depth_rule_for_a_second_minimum_in_one_valley():
 
 def test_gripper_cue_and_pour_candidates():
     g = [0] * 5 + [1] * 5 + [0] * 5
-    events = [DemoEvent(0.041, "cue", "next step"), DemoEvent(0.2, "command", "start to pour to right"),
+    events = [DemoEvent(0.041, "cue", "next step"), DemoEvent(0.2, "command", "start to pour to right", "pour", "start", "right"),
               DemoEvent(0.25, "command", "stop following me")]
     demo = _demo(np.zeros((15, 3)), g, events)
     ctx = SignalContext(demo, demo.positions, demo.quaternions, np.zeros(15), LearningParameters())
@@ -146,7 +146,8 @@ def test_segmentation_points_threshold_and_key_events():
 
 
 def test_stop_pouring_is_not_a_pour_command():
-    events = [DemoEvent(0.1, "command", "start to pour to left"), DemoEvent(0.24, "command", "stop pouring")]
+    events = [DemoEvent(0.1, "command", "start to pour to left", "pour", "start", "left"),
+              DemoEvent(0.24, "command", "stop pouring", "pour", "stop")]
     demo = _demo(np.zeros((15, 3)), None, events)
     ctx = SignalContext(demo, demo.positions, demo.quaternions, np.zeros(15), LearningParameters())
     assert [c.index for c in PourCommand().candidates(ctx)] == [5]
