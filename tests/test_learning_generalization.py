@@ -102,7 +102,7 @@ def test_blending_indices_and_weights_follow_eqs_3_17_and_3_21():
     assert (first.previous, first.b, first.h) == (0, 50, 60)
     assert first.p == 20 and first.q == 13  # 40 % and 25 % of the distance to b
     assert second.previous == 60 and second.p == 72 and second.q == 68
-    w = blending_weights(d, idx)
+    w = blending_weights(d, idx, approach_hold_m=0.0)  # the reference's equations alone
     assert np.all((w.lambda1 >= 0) & (w.lambda1 <= 1)) and np.all((w.lambda2 >= 0) & (w.lambda2 <= 1))
     assert np.all(w.lambda1[:21] == 0) and np.all(w.lambda1[50:61] == 1)
     assert np.all(np.diff(w.lambda1[20:50]) >= 0)
@@ -159,3 +159,20 @@ def test_lambda2_holds_at_one_over_the_first_part_of_each_departure():
     # a hold never eats more than half the way to q_k
     long_hold = blending_weights(d, idx, departure_hold_m=5.0)
     assert long_hold.lambda2[65] < 1.0 and long_hold.lambda2[64] == 1.0
+
+
+def test_lambda1_reaches_one_before_the_last_part_of_each_approach():
+    d = np.linspace(0.0, 10.0, 101)  # 0.1 per sample
+    idx = blending_indices(d, [(50, 60), (90, 95)], 0.4, 0.25)
+    first = idx[0]  # p at 20, b at 50: 2.9 from p to b - 1
+    held = blending_weights(d, idx, approach_hold_m=0.9)
+    plain = blending_weights(d, idx, approach_hold_m=0.0)
+    assert np.all(held.lambda1[40:50] == 1.0)  # the last 0.9 before b - 1 = 49 keeps to the object
+    assert plain.lambda1[45] < 1.0 and held.lambda1[39] < 1.0
+    assert np.all(held.lambda1[:first.p + 1] == 0) and np.all(np.diff(held.lambda1[20:41]) >= 0)
+    f = (d[30] - d[20]) / (d[49] - d[20] - 0.9)  # eq. 3-17's quintic over the shorter way
+    assert held.lambda1[30] == pytest.approx(6 * f ** 5 - 15 * f ** 4 + 10 * f ** 3)
+    assert held.lambda1[30] > plain.lambda1[30]
+    # a hold never takes more than half the way from p_k
+    long_hold = blending_weights(d, idx, approach_hold_m=5.0)
+    assert long_hold.lambda1[34] < 1.0 and long_hold.lambda1[35] == 1.0

@@ -269,10 +269,10 @@ def cost(path):
 
 def far_knife_near_fork(ctx):
     """The second pair's object (the fork) nearest the robot, the knife far off beyond the
-    placemat (Scheme II makes the swapped order about 0.1 m shorter here)."""
+    placemat (Scheme II makes the swapped order more than 0.1 m shorter here)."""
     objects = dict(ctx["objects"])
-    objects["knife"] = (0.45, -0.55, objects["knife"][2], *objects["knife"][3:])
-    objects["fork"] = (0.45, 0.15, objects["fork"][2], *objects["fork"][3:])
+    objects["knife"] = (0.45, -0.60, objects["knife"][2], *objects["knife"][3:])
+    objects["fork"] = (0.45, 0.25, objects["fork"][2], *objects["fork"][3:])
     return objects
 
 

@@ -151,8 +151,8 @@ def test_any_order_children_go_in_the_order_the_setup_favours(learned_db, tmp_pa
     far["knife"] = [0.45, -0.60, 0.109, 0, 0, 0, 1]  # the knife beyond the placemat: no shorter either way
     assert plan_run(task, far, start, groups=groups).order is None
     swapped = dict(demo)
-    swapped["fork"] = [0.45, 0.25, 0.109, 0, 0, 0, 1]  # the fork near the robot's start
-    swapped["knife"] = [0.56, -0.12, 0.109, 0, 0, 0, 1]  # the knife next to the placemat
+    swapped["fork"] = [0.45, 0.35, 0.109, 0, 0, 0, 1]  # the fork off to the robot's left
+    swapped["knife"] = [0.50, -0.20, 0.109, 0, 0, 0, 1]  # the knife next to the placemat
     reordered = plan_run(task, swapped, start, groups=groups)
     assert reordered.order == (1, 0)
     assert reordered.length_m < plan_run(task, swapped, start).length_m - 0.05  # shorter than the taught order

@@ -16,7 +16,7 @@ from scipy.ndimage import maximum_filter1d, uniform_filter1d
 from scipy.spatial.transform import Rotation, Slerp
 
 from teachbot.learning.motion import consistent_signs, cumulative_distance, window_samples
-from teachbot.learning.parameters import DEPARTURE_HOLD_M, LearningParameters
+from teachbot.learning.parameters import APPROACH_HOLD_M, DEPARTURE_HOLD_M, LearningParameters
 
 
 @dataclass(frozen=True)
@@ -207,14 +207,19 @@ def _quintic(f: np.ndarray) -> np.ndarray:
 
 
 def blending_weights(d: np.ndarray, indices: list[BlendingIndices],
-                     departure_hold_m: float = DEPARTURE_HOLD_M) -> Blending:
-    """λ1 (eq. 3-17) and λ2 (eq. 3-21) for every sample of Γ_W.
+                     departure_hold_m: float = DEPARTURE_HOLD_M,
+                     approach_hold_m: float = APPROACH_HOLD_M) -> Blending:
+    """λ1 (eq. 3-17) and λ2 (eq. 3-21) for every sample of Γ_W; ``d`` (n,) is the path distance.
 
     Beyond the reference, λ2 stays 1 over the first ``departure_hold_m`` of each departure
     (at most half the way to q_k), and eq. 3-21's quintic fade runs over the rest of the way
     to q_k. Without the hold, Scheme I's world-frame path starts to pull the fingers sideways
     while they still straddle what they just released — enough to tip a standing block over
     when the setup differs much from the demonstration's.
+
+    In the same way λ1 is already 1 over the last ``approach_hold_m`` before b_k (at most half
+    the way from p_k), and eq. 3-17's quintic rise runs over the rest: the hand comes down onto
+    the object as taught instead of sliding across it, low, while the path still blends.
     """
     n = len(d)
     l1 = np.zeros(n)
@@ -223,8 +228,9 @@ def blending_weights(d: np.ndarray, indices: list[BlendingIndices],
         prev, p, q, b, h = ix.previous, ix.p, ix.q, ix.b, ix.h
         lo = prev + 1 if prev > 0 else 0
         seg = np.arange(lo, h + 1)
-        # eq. 3-17
-        den = d[b - 1] - d[p] if b - 1 > p else 0.0
+        # eq. 3-17, rising to 1 ``approach_hold_m`` before b − 1
+        reach = d[b - 1] - d[p] if b - 1 > p else 0.0
+        den = reach - min(max(0.0, approach_hold_m), 0.5 * reach)
         f1 = (d[seg] - d[p]) / den if den > 0 else np.ones(len(seg))
         lam1 = np.where(seg <= p, 0.0, np.where(seg <= b - 1, _quintic(f1), 1.0))
         l1[seg] = lam1
@@ -431,5 +437,5 @@ def generalize_trajectory(result, params: LearningParameters | None = None,
         if not monotone or b > monotone[-1][1]:
             monotone.append((b, h))
     out.indices = blending_indices(d, monotone, params.blend_p_fraction, params.blend_q_fraction)
-    out.blending = blending_weights(d, out.indices, params.departure_hold_m)
+    out.blending = blending_weights(d, out.indices, params.departure_hold_m, params.approach_hold_m)
     return out

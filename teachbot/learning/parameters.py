@@ -13,6 +13,11 @@ from dataclasses import dataclass, field
 #: the first part of a departure (m) that keeps to the object just engaged (λ2 = 1): the fingers
 #: leave what they released or grasped the way the teacher's did, before the path blends on
 DEPARTURE_HOLD_M = 0.06
+#: the last part of an approach (m) before its docking episode that already keeps to the object
+#: (λ1 = 1): the hand comes down onto the object the way the teacher's did, not across it while
+#: the path still blends from where it came from (a setup whose object stands higher, or far
+#: from the demonstration's, otherwise drags the open fingers sideways into it)
+APPROACH_HOLD_M = 0.12
 
 
 @dataclass(frozen=True)
@@ -138,6 +143,8 @@ class LearningParameters:
     blend_q_fraction: float = 0.25
     #: λ2 stays 1 over this much of each departure before eq. 3-21's fade begins
     departure_hold_m: float = DEPARTURE_HOLD_M
+    #: λ1 is 1 over this much of each approach before its docking episode b_k
+    approach_hold_m: float = APPROACH_HOLD_M
     #: limits for the generalized trajectory Γ_W (eq. 3-13)
     max_speed_m_s: float = 0.5
     max_acceleration_m_s2: float = 2.0
