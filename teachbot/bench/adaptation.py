@@ -482,17 +482,27 @@ def run_setup(taught: Taught, setup: int | None, scheme: str = "II") -> dict:
     if task == "lay_out_table":
         from teachbot.hardware.models import PLACEMAT_SIZE
 
-        mat = nearest_symmetric(_body_pose(sim, "placemat"), _yaw(objects["placemat"]), math.pi)
-        diffs, on_mat = {}, True
-        for name, side in (("knife", "right"), ("fork", "left")):
-            pose = _body_pose(sim, name)
-            a = alignment(pose, mat, side)
-            d = [a[i] - taught.demo_truth[name][i] for i in range(3)]
-            diffs[name] = [round(v, 3) for v in d]
-            local = relative(mat, pose)
-            on_mat &= (abs(local[0]) < PLACEMAT_SIZE[0] / 2 and abs(local[1]) < PLACEMAT_SIZE[1] / 2
-                       and abs(local[2] - PLACEMAT_SIZE[2]) < 0.006)
-            out[f"{name}_alignment"] = [round(v, 2) for v in a]
+        true_mat = _body_pose(sim, "placemat")
+        best = None
+        # the placemat turned by half a turn is the same placemat (the plan may read it either
+        # way round, whichever the arm can follow): measured against the reading that fits best
+        for turn in (0.0, math.pi):
+            mat = nearest_symmetric(true_mat, _yaw(objects["placemat"]) + turn, math.pi)
+            diffs, on_mat, aligned = {}, True, {}
+            for name, side in (("knife", "right"), ("fork", "left")):
+                pose = _body_pose(sim, name)
+                a = alignment(pose, mat, side)
+                diffs[name] = [round(a[i] - taught.demo_truth[name][i], 3) for i in range(3)]
+                local = relative(mat, pose)
+                on_mat &= (abs(local[0]) < PLACEMAT_SIZE[0] / 2 and abs(local[1]) < PLACEMAT_SIZE[1] / 2
+                           and abs(local[2] - PLACEMAT_SIZE[2]) < 0.006)
+                aligned[name] = [round(v, 2) for v in a]
+            score = sum(abs(d[0]) + abs(d[1]) for d in diffs.values())
+            if best is None or score < best[0]:
+                best = (score, diffs, on_mat, aligned)
+        _, diffs, on_mat, aligned = best
+        for name, a in aligned.items():
+            out[f"{name}_alignment"] = a
         out["differences"] = diffs
         out["on_placemat"] = bool(on_mat)
         close = all(abs(diffs[n][0]) < 20 and abs(diffs[n][1]) < 20 and abs(diffs[n][2]) < 5 for n in diffs)

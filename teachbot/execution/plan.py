@@ -18,6 +18,7 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from teachbot.execution.clearance import Footprint, clear_path, hand_events_of
 from teachbot.execution.performer import SkillAction
 from teachbot.learning.adaptation import TaskPath, adapt, nearest_symmetric, round_frame
 from teachbot.learning.ordering import adapt_in_order, any_order_blocks, shortest_order
@@ -68,6 +69,38 @@ def object_frames(task: LearnedTask, detected: Sequence, symmetry: Mapping[str, 
     return found
 
 
+#: at most this many frame choices of half-turn symmetric objects are tried for one run
+MAX_FRAME_CHOICES = 8
+
+
+def frame_choices(task: LearnedTask, detected: Sequence, symmetry: Mapping[str, str]) -> list[dict[str, Pose]]:
+    """The equivalent frame sets of the objects found, in order of preference: first
+    :func:`object_frames` (each rectangle's yaw nearest the taught), then with the engaged
+    half-turn symmetric objects turned by the other half turn, one, then two, … at a time.
+
+    The nearest yaw is not always one the arm can follow: a placemat turned by 112° puts the
+    taught release 112° away from the robot's side, while the same placemat read the other way
+    round asks for 68° to the other side (Lay out Table setup 3). The caller takes the first
+    choice whose path is reachable."""
+    from itertools import combinations
+
+    first = object_frames(task, detected, symmetry)
+    engaged = set(task.engaged_objects())
+    turnable = [n for n in first if symmetry.get(n, "none") == "half_turn" and n in engaged]
+    out = [first]
+    for count in range(1, len(turnable) + 1):
+        for names in combinations(turnable, count):
+            if len(out) >= MAX_FRAME_CHOICES:
+                return out
+            turned = dict(first)
+            for name in names:
+                pose = turned[name]
+                yaw = Rotation.from_quat(pose[3:]).as_euler("xyz")[2]
+                turned[name] = nearest_symmetric(pose, yaw + math.pi, math.pi)
+            out.append(turned)
+    return out
+
+
 def any_order_groups(task: LearnedTask, relationships: Mapping[str, str],
                      structure: TaskStructure) -> list[list[tuple[int, int]]]:
     """Sample ranges of the children of each any-order subtask, as the teacher confirmed the
@@ -81,11 +114,14 @@ def any_order_groups(task: LearnedTask, relationships: Mapping[str, str],
 
 
 def plan_run(task: LearnedTask, objects: Mapping[str, Pose], robot_pose: Sequence[float], *,
-             groups: Sequence[Sequence[tuple[int, int]]] = (), scheme: str = "II") -> RunPlan:
+             groups: Sequence[Sequence[tuple[int, int]]] = (), scheme: str = "II",
+             obstacles: Sequence[Footprint] = ()) -> RunPlan:
     """The run of ``task`` from ``robot_pose`` among ``objects`` (name → pose, from
     :func:`object_frames`). The outermost any-order group of ``groups`` is done in the order whose
     whole adapted path is shortest here, if that saves at least 5 cm and 2 % (else as taught);
-    raises ``AdaptationError`` (``MissingObjectError``) when the task cannot be adapted."""
+    the path is then raised over the ``obstacles`` (every object found, :func:`footprints`) where
+    the hand or what it carries would pass too low (:mod:`teachbot.execution.clearance`).
+    Raises ``AdaptationError`` (``MissingObjectError``) when the task cannot be adapted."""
     g = task.generalization
     kw = dict(names=task.object_names, scheme=scheme, engagement_samples=task.engagement_samples)
     blocks = list(groups[0]) if groups else None
@@ -100,7 +136,11 @@ def plan_run(task: LearnedTask, objects: Mapping[str, Pose], robot_pose: Sequenc
     factor = np.asarray(task.speed_factor, dtype=float)[np.asarray(path.source, dtype=int)]
     path.linear_speed = path.linear_speed * factor
     path.angular_speed = path.angular_speed * factor
-    return RunPlan(path, skills_on(task, path), primitives_on(task, path), order)
+    skills = skills_on(task, path)
+    if obstacles:
+        engaged = {int(h): (objects_engaged(task, path, [k]) or [None])[0] for k, h in enumerate(path.engagements)}
+        clear_path(path, hand_events_of(skills, engaged), obstacles)
+    return RunPlan(path, skills, primitives_on(task, path), order)
 
 
 def _path_index(path: TaskPath, sample: int) -> int | None:

@@ -15,7 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from teachbot.execution.learned import load_learned, remember_correction, save_learned
-from teachbot.execution.plan import RunPlan, any_order_groups, object_frames, objects_engaged, plan_run
+from teachbot.execution.plan import (RunPlan, any_order_groups, frame_choices, object_frames, objects_engaged,
+                                     plan_run)
+from teachbot.execution.clearance import footprints
 from teachbot.intents import Feedback, SpeedChange
 from teachbot.learning.adaptation import AdaptationError, MissingObjectError, TaskPath
 from teachbot.learning.feedback import (
@@ -47,18 +49,35 @@ class Run:
         return self.plan.path
 
 
-def plan_for_setup(ctx: StageContext, task_id: int, task: LearnedTask, detected) -> RunPlan:
+def plan_for_setup(ctx: StageContext, task_id: int, task: LearnedTask, detected,
+                   frames: dict | None = None) -> RunPlan:
     """The run of ``task`` for the objects ``detected`` now, as the knowledge base describes them
-    (their symmetry, the relationships the teacher confirmed); raises ``AdaptationError``."""
-    symmetry = {o.name: o.symmetry for o in ctx.kb.objects()}
-    found = object_frames(task, detected, symmetry)
-    missing = [name for name in task.engaged_objects() if name not in found]
+    (their symmetry, the relationships the teacher confirmed), in the object ``frames`` given
+    (default: :func:`object_frames`); raises ``AdaptationError``."""
+    if frames is None:
+        frames = object_frames(task, detected, {o.name: o.symmetry for o in ctx.kb.objects()})
+    missing = [name for name in task.engaged_objects() if name not in frames]
     if missing:
         raise MissingObjectError(missing[0])
     root = ctx.kb.task(task_id).root
     relationships = {n.name: n.relationship for n in root.walk() if not n.is_primitive}
     groups = any_order_groups(task, relationships, task_structure(root))
-    return plan_run(task, found, ctx.robot_side().robot_pose(), groups=groups, scheme=ctx.options.scheme)
+    return plan_run(task, frames, ctx.robot_side().robot_pose(), groups=groups, scheme=ctx.options.scheme,
+                    obstacles=footprints(detected))
+
+
+def reachable_plan(ctx: StageContext, robot, task_id: int, task: LearnedTask, detected):
+    """(plan, reachability) of the first equivalent frame choice (:func:`frame_choices`) whose
+    path the arm can follow; the first choice's when none can. Raises ``AdaptationError``."""
+    symmetry = {o.name: o.symmetry for o in ctx.kb.objects()}
+    first = None
+    for frames in frame_choices(task, detected, symmetry):
+        plan = plan_for_setup(ctx, task_id, task, detected, frames)
+        check = robot.check_task_path(plan.path, plan.skills)
+        if check.ok:
+            return plan, check
+        first = first or (plan, check)
+    return first
 
 
 class TaskExecution:
@@ -78,7 +97,7 @@ class TaskExecution:
             return None
         report = robot.explore(ctx.known_features())
         try:
-            plan = plan_for_setup(ctx, task_id, task, report.objects)
+            plan, check = reachable_plan(ctx, robot, task_id, task, report.objects)
         except MissingObjectError as exc:
             found = {d.name for d in report.objects if d.name}
             ctx.say("objects_missing", names=[n for n in task.engaged_objects() if n not in found] or [exc.name])
@@ -86,7 +105,6 @@ class TaskExecution:
         except AdaptationError as exc:
             ctx.say("cannot_adapt", problem=str(exc))
             return None
-        check = robot.check_task_path(plan.path, plan.skills)
         if not check.ok:
             ctx.say("objects_unreachable", names=objects_engaged(task, plan.path, check.unreachable_critical)
                     or ["objects"])
