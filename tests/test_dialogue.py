@@ -100,11 +100,11 @@ def test_learned_word_survives_a_new_manager(tmp_path):
     db = tmp_path / "kb.sqlite"
     manager = build_manager(open_knowledge_base(db))
     _start_introduction(manager)
-    assert "do not know the word polish" in manager.handle_text("the task name is polish spoon").utterances[0]
-    manager.handle_text("polish is an action")
+    assert "do not know the word burnish" in manager.handle_text("the task name is burnish spoon").utterances[0]
+    manager.handle_text("burnish is an action")
     manager.kb.close()
     again = build_manager(open_knowledge_base(db))
-    assert again.grammar.parse_name("polish fork").action == "polish"
+    assert again.grammar.parse_name("burnish fork").action == "burnish"
 
 
 def test_background_answers_and_changes_object_knowledge():

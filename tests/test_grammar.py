@@ -236,10 +236,10 @@ def test_names_breaking_the_syntax_are_refused(grammar, name):
 def test_learned_words_extend_the_grammar_without_editing_it():
     base = Vocabulary.load()
     before = Grammar(base)
-    assert before.parse_name("polish spoon") is None
-    after = Grammar(base.with_words([("polish", "action")]))
-    assert after.parse_name("polish spoon").action == "polish"
-    assert after.parse_name("polish the teapot onto tray").target == "tray"
+    assert before.parse_name("burnish spoon") is None
+    after = Grammar(base.with_words([("burnish", "action")]))
+    assert after.parse_name("burnish spoon").action == "burnish"
+    assert after.parse_name("burnish the teapot onto tray").target == "tray"
 
 
 def test_numbers_as_words_and_digits(grammar):

@@ -19,7 +19,7 @@ from teachbot.dialogue.tree_view import task_tree
 from teachbot.dialogue.wording import STAGE_TITLES, Wording
 from teachbot.execution.learned import has_learned_motion
 from teachbot.errors import describe
-from teachbot.grammar import Grammar, Vocabulary
+from teachbot.grammar import Grammar, Vocabulary, normalize
 from teachbot.knowledge.base import KnowledgeBase
 from teachbot.stages.base import Options, StageContext
 from teachbot.stages.machine import FINISHED, build_stages, resolve
@@ -55,6 +55,7 @@ class DialogueManager:
         self.ctx = StageContext(
             kb=kb, options=self.options, say=self._say, show=self._reply_show,
             name_slots=self._name_slots, unknown_name_words=self.grammar_name_problems,
+            name_advice=lambda name: self.grammar.name_advice(name),
             learn_word=self._learn_word,
             robot_side=(lambda: self.robot) if robot is not None else None,
             confirmation=ConfirmationPolicy(mode=self.options.confirm, streak=self.options.confirm_streak),
@@ -200,6 +201,12 @@ class DialogueManager:
 
     def _route(self, intent: I.Intent) -> None:
         stage = self.stage
+        spelling, self.ctx.memory.spelling_offer = self.ctx.memory.spelling_offer, None
+        if spelling is not None and isinstance(intent, I.Yes):  # "did you mean …?" — yes
+            meant = self.grammar.parse(spelling, self.current)
+            if not isinstance(meant, I.Unparsed):
+                self._route(meant)
+                return
         offer, self.ctx.memory.perform_offer = self.ctx.memory.perform_offer, None
         if offer is not None and isinstance(intent, (I.Yes, I.No)):  # "perform X" asked in a teaching
             if isinstance(intent, I.Yes):
@@ -244,12 +251,33 @@ class DialogueManager:
             self._perform(intent.name)
             return
         if isinstance(intent, I.Unparsed):
-            if intent.unknown_words:
+            meant = self._spelling_offer(intent)
+            if meant is not None:
+                self.ctx.memory.spelling_offer = meant[0]
+                self._say("did_you_mean", word=meant[1], meant=meant[2])
+            elif intent.unknown_words:
                 self._say("not_understood_words", words=list(intent.unknown_words))
             else:
                 self._say("not_understood")
             return
         self._say("cant_now", examples=list(stage.examples_for(self.ctx)))
+
+    def _spelling_offer(self, intent: I.Unparsed) -> tuple[str, str, str] | None:
+        """(the utterance as probably meant, the unknown word, the word meant) when replacing each
+        unknown word by the one known word near it (two letters at most) gives an utterance this
+        stage understands; None otherwise."""
+        text = getattr(intent, "text", "") or ""
+        unknown = list(intent.unknown_words or ())
+        if not text or not unknown:
+            return None
+        fixes = {w: self.grammar.nearest_word(w) for w in unknown}
+        if any(v is None for v in fixes.values()):
+            return None
+        meant = " ".join(fixes.get(w, w) for w in normalize(text).split())
+        if isinstance(self.grammar.parse(meant, self.current), I.Unparsed):
+            return None
+        first = unknown[0]
+        return meant, first, fixes[first]
 
     def _perform(self, name: str) -> None:
         """"please perform the task X for me" (§4.2.6): a learned task on the current setup, outside teaching."""

@@ -105,6 +105,18 @@ def _changed(attribute, old, new) -> str:
     return f"Its {label} {'have' if attribute == 'places' else 'has'} changed from {fmt(old)} to {fmt(new)}."
 
 
+def _name_help(name: str, advice) -> str:
+    why = {"no_action": (f": {advice.word} is not an action I know, and a name starts with one"
+                         if advice is not None and advice.word else ""),
+           "no_object": ": it does not name an object I know",
+           "order": ": its words are not in the order a name takes (an action, then the object)"}
+    text = f"I cannot use {name} as a name" + (why.get(advice.problem, "") if advice is not None else "") + "."
+    if advice is not None and advice.suggestion:
+        return text + f" Did you mean '{advice.suggestion}'?"
+    return text + " A name starts with an action and names the object, for example 'pick up knife' or " \
+                  "'place knife onto placemat'."
+
+
 def _review(name, steps, hand, kind) -> str:
     if steps == 0:
         detail = f"a primitive subtask with {hand_phrase(hand)}" if hand is not None else "a primitive subtask"
@@ -259,8 +271,7 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "say_steps_first": "Please tell me first how many steps it has, or that it is a primitive subtask.",
     "unknown_word": lambda word: (f"I do not know the word {word}. Is it an object, an action, a direction or a "
                                   f"modifier? You can say, for example, '{word} is an action'."),
-    "name_syntax_help": lambda name: (f"I cannot use {name} as a name. A name starts with an action and names the "
-                                      "object, for example 'pick up knife' or 'place knife onto placemat'."),
+    "name_syntax_help": lambda name, advice=None: _name_help(name, advice),
     "primitive_needs_target": lambda name, action, object: (
         f"A primitive subtask that {action}s something must say where it goes, for example "
         f"'{action} {object} onto placemat'."),
@@ -425,6 +436,7 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     # dialogue manager
     "cant_now": lambda examples: f"I can't do that now; here you can say: {listing(examples, 'or')}.",
     "not_understood": "Sorry, I did not understand that. Say 'what can I say' to hear what works here.",
+    "did_you_mean": lambda word, meant: f"I do not know the word {word}. Did you mean {meant}?",
     "not_understood_words": lambda words: (f"Sorry, I did not understand that; I do not know the word "
                                            f"{listing(words, 'or')}."),
     "not_caught": "Sorry, I did not catch that.",

@@ -132,6 +132,45 @@ class Grammar:
                 seen.append(word)
         return tuple(seen)
 
+    def nearest_word(self, word: str, max_edits: int = 2) -> str | None:
+        """The known word nearest ``word`` within ``max_edits`` single-letter edits (insert, delete,
+        replace, swap of neighbours), for "did you mean …?"; None when none is that near or when
+        two are equally near. Short words need to be nearer (one edit up to four letters)."""
+        limit = 1 if len(word) <= 4 else max_edits
+        best: list[str] = []
+        best_d = limit + 1
+        for known in self.known_words:
+            if abs(len(known) - len(word)) > limit or not known.isalpha():
+                continue
+            d = edit_distance(word, known, limit)
+            if d < best_d:
+                best, best_d = [known], d
+            elif d == best_d:
+                best.append(known)
+        return best[0] if len(best) == 1 and best_d <= limit else None
+
+    def name_advice(self, name: str) -> "NameAdvice":
+        """Why ``name`` breaks §3.2.2's syntax, which word, and the nearest name that follows it."""
+        words = normalize(name).split()
+        actions = self.vocabulary.phrases("action")
+        objects = self.vocabulary.phrases("object")
+        text = " ".join(words)
+        lead = next((k for k in (3, 2, 1) if " ".join(words[:k]) in actions), 0)
+        if not words:
+            return NameAdvice(None, "empty", None)
+        if not lead:
+            problem, word, rests = "no_action", words[0], [words[1:], words]
+        elif not any(f" {o} " in f" {text} " for o in objects):
+            problem, word, rests = "no_object", None, []
+        else:
+            problem, word, rests = "order", None, []
+        moved = [" ".join([*words[i:j], *words[:i], *words[j:]]) for i in range(1, len(words))
+                 for j in range(i + 1, min(len(words), i + 3) + 1) if " ".join(words[i:j]) in actions]
+        candidates = moved + sorted({" ".join([a, *rest]) for a in actions for rest in rests if rest},
+                                    key=lambda c: (edit_distance(text, c, len(text)), len(c)))
+        suggestion = next((c for c in candidates[:25] if self.parse_name(c) is not None), None)
+        return NameAdvice(word, problem, suggestion)
+
     def name_problem_words(self, name: str) -> tuple[str, ...]:
         """Words of a name that are not in the name vocabulary (action, object, preposition, modifier)."""
         name_words = set()
@@ -415,6 +454,7 @@ _BUILDERS: dict[str, Callable[[Tree, str, Vocabulary], I.Intent]] = {
         text=n, attribute="steps" if _find(t, "count_question") is not None else (_alias(t, _ATTRIBUTES) or "name"),
         subject=_attribute_subject(t)),
     "where_find": lambda t, n, v: I.AskAttribute(text=n, attribute="places", subject=_subject(t)),
+    "ask_color_of": lambda t, n, v: I.AskAttribute(text=n, attribute="color", subject=_subject(t)),
     "ask_this_name": lambda t, n, v: I.AskAttribute(text=n, attribute="name", subject=I.Subject(kind="this")),
     "i_set_attribute": lambda t, n, v: I.SetAttribute(
         text=n, attribute=_alias(t, _ATTRIBUTES) or "color", value=_free(t),
@@ -471,3 +511,30 @@ FAMILY_RULES: dict[str, str] = {cls.family: "i_" + cls.family for cls in (
     I.TreeNavigate, I.NextSubtaskIs, I.SegmentationCue, I.PauseHere, I.SegmentationMove, I.AssignSegment,
     I.Feedback, I.SpeedChange, I.TeachWord)}
 """Intent family → the Lark rule (``i_<family>``) that produces it, for speech-grammar generation."""
+
+
+@dataclass(frozen=True)
+class NameAdvice:
+    """What is wrong with a name: ``problem`` is "no_action" (``word`` does not begin it as an
+    action), "no_object", "order" or "empty"; ``suggestion`` the nearest name that would do."""
+
+    word: str | None
+    problem: str
+    suggestion: str | None
+
+
+def edit_distance(a: str, b: str, limit: int = 2) -> int:
+    """Optimal string alignment distance of ``a`` and ``b`` (a swap of neighbours counts once),
+    or ``limit + 1`` as soon as it must exceed ``limit``."""
+    previous2: list[int] | None = None
+    previous = list(range(len(b) + 1))
+    for i, ca in enumerate(a, 1):
+        row = [i] + [0] * len(b)
+        for j, cb in enumerate(b, 1):
+            row[j] = min(previous[j] + 1, row[j - 1] + 1, previous[j - 1] + (ca != cb))
+            if previous2 is not None and i > 1 and j > 1 and ca == b[j - 2] and a[i - 2] == cb:
+                row[j] = min(row[j], previous2[j - 2] + 1)
+        if min(row) > limit:
+            return limit + 1
+        previous2, previous = previous, row
+    return previous[-1]

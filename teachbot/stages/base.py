@@ -85,6 +85,8 @@ class StageMemory:
     perform_task_id: int | None = None
     perform_task_name: str | None = None
     perform_offer: tuple[int, str] | None = None  # "perform X" said in a teaching: asked whether to leave
+    #: an utterance with a misspelt word, as the robot thinks it was meant: a "yes" takes it
+    spelling_offer: str | None = None
 
 
 @dataclass
@@ -102,6 +104,8 @@ class StageContext:
     session: SessionRecord | None = None
     robot_side: Callable[[], Robot] | None = None  # the robot (the simulated workcell), made on demand
     memory: StageMemory = field(default_factory=StageMemory)  # in-memory state shared by the stages
+    #: why a name breaks the syntax and the nearest one that does not (grammar's NameAdvice)
+    name_advice: Callable[[str], Any] = lambda name: None
 
     def known_features(self) -> dict[str, list[dict]]:
         """Visual features of the objects the robot can identify, for the vision agent (§4.2.4)."""

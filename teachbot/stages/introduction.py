@@ -16,7 +16,9 @@ from teachbot.stages.base import Stage, StageContext
 
 # Hand actions proposed from the verb of a primitive's name, for the teacher to confirm.
 PROPOSED_HAND_ACTIONS: dict[str, tuple[str, ...]] = {
-    "grasp": ("close",), "grab": ("close",), "pick up": ("close",), "take": ("close",), "hold": ("close",),
+    "grasp": ("close",), "grab": ("close",), "pick up": ("close",), "pick": ("close",), "take": ("close",),
+    "hold": ("close",), "grip": ("close",), "fetch": ("close",), "get": ("close",), "seize": ("close",),
+    "put down": ("open",), "drop": ("open",), "put away": ("open",), "put back": ("open",),
     "place": ("open",), "put": ("open",), "release": ("open",), "lay out": ("open",), "set": ("open",),
     "approach": (), "move": (), "lift": (), "carry": (), "bring": (), "pour": (), "tilt": (), "rotate": (),
     "turn": (), "push": (), "pull": (),
@@ -253,7 +255,7 @@ class IntroductionStage(Stage):
         if ctx.name_slots(name) is None:
             if ctx.unknown_name_words(name):
                 return "unknown"
-            ctx.say("name_syntax_help", name=name)
+            ctx.say("name_syntax_help", name=name, advice=ctx.name_advice(name))
             return "syntax"
         if steps == 0 and self._primitive_name_problem(name, ctx):
             return "target"

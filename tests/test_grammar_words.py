@@ -1,0 +1,83 @@
+"""Words real teachers use: the vocabulary, British spellings, names that are refused with a reason
+and a suggestion, and "did you mean …?" for a misspelt word (issue 18, item 4)."""
+
+import pytest
+
+from teachbot import intents as I
+from teachbot.app import build_manager, open_knowledge_base
+from teachbot.grammar import Vocabulary, load_grammar
+from teachbot.grammar.parser import edit_distance
+from teachbot.stages.introduction import PROPOSED_HAND_ACTIONS
+
+
+@pytest.fixture(scope="module")
+def grammar():
+    return load_grammar(Vocabulary.load())
+
+
+def test_the_vocabulary_holds_the_verbs_and_objects_of_a_kitchen_and_a_workbench():
+    vocab = Vocabulary.load()
+    assert len(vocab.phrases("action")) >= 150
+    for verb in ("make", "prepare", "set up", "pick", "get", "fetch", "drop", "hand over", "tidy up", "organise"):
+        assert verb in vocab.phrases("action")
+    for thing in ("saucer", "kettle", "screwdriver", "spanner", "wrench", "chopping board"):
+        assert thing in vocab.phrases("object")
+
+
+@pytest.mark.parametrize("name, slots", [
+    ("make table", {"action": "make", "object": "table"}),  # the reference's Subject 2 (Fig 6-16)
+    ("pick fork", {"action": "pick", "object": "fork"}),
+    ("hand over the cup to the bottle", {"action": "hand over", "object": "cup", "target": "bottle"}),
+    ("pick up fork", {"action": "pick up", "object": "fork"}),  # the longer verb still wins
+])
+def test_names_real_teachers_gave_follow_the_syntax(grammar, name, slots):
+    parsed = grammar.parse_name(name).as_dict()
+    assert {k: parsed[k] for k in slots} == slots
+
+
+def test_pick_proposes_closing_the_hand():
+    assert PROPOSED_HAND_ACTIONS["pick"] == ("close",)
+
+
+def test_british_colour_is_asked_as_american_color(grammar):
+    intent = grammar.parse("what colour is it", "background")
+    assert isinstance(intent, I.AskAttribute) and intent.attribute == "color" and intent.subject.kind == "it"
+
+
+@pytest.mark.parametrize("name, word, problem, suggestion", [
+    ("fork pick", "fork", "no_action", "pick fork"),
+    ("knife onto placemat place", "knife", "no_action", "place knife onto placemat"),
+    ("grasps knife", "grasps", "no_action", "grasp knife"),
+    ("pik up fork", "pik", "no_action", "pick up fork"),
+])
+def test_a_refused_name_says_which_word_and_offers_the_nearest_name(grammar, name, word, problem, suggestion):
+    advice = grammar.name_advice(name)
+    assert (advice.word, advice.problem, advice.suggestion) == (word, problem, suggestion)
+    assert grammar.parse_name(advice.suggestion) is not None
+
+
+def test_edit_distance_counts_a_swap_once_and_stops_past_its_limit():
+    assert edit_distance("subtsk", "subtask") == 1
+    assert edit_distance("stpes", "steps") == 1  # neighbours swapped
+    assert edit_distance("kitten", "sitting", 5) == 3
+    assert edit_distance("abc", "xyzuvw", 2) == 3  # more than the limit
+
+
+def test_did_you_mean_and_a_yes_takes_it(tmp_path):
+    manager = build_manager(open_knowledge_base(tmp_path / "kb.sqlite"))
+    try:
+        for line in ("hi robot", "I would like to teach you a task", "it is ready", "no",
+                     "the task name is make table and it has two steps", "yes"):
+            manager.handle_text(line)
+        said = manager.handle_text("the subtsk name is pick fork and it is a primitive subtask "
+                                   "and the hand action is close gripper").utterances
+        assert said == ["I do not know the word subtsk. Did you mean subtask?"]
+        said = " ".join(manager.handle_text("yes").utterances)
+        assert "subtask name is pick fork" in said  # taken as if said right
+        refused = " ".join(manager.handle_text("the subtask name is fork place onto placemat and it is a "
+                                               "primitive subtask and the hand action is open gripper").utterances)
+        assert "fork is not an action I know" in refused and "Did you mean 'place fork onto placemat'?" in refused
+        # a word with no single near neighbour gets no guess
+        assert "Did you mean" not in " ".join(manager.handle_text("the qqqqqq name is x").utterances)
+    finally:
+        manager.close()
