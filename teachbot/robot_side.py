@@ -112,6 +112,19 @@ class RobotSide:
     def jog(self, key: str) -> bool:
         return self._jog.press(key) if self.jogging else False
 
+    def exploration_progress(self) -> tuple[int, int] | None:
+        """(views done, views on the route) while an exploration moves, None otherwise (no lock needed)."""
+        return self._sim.vision.progress if self._sim is not None else None
+
+    def run_progress(self):
+        """How far a run of a learned task is (``RunProgress``), None when none runs (no lock needed)."""
+        return self._performer.progress() if self._performer is not None else None
+
+    @property
+    def jog_source(self):
+        """The keyboard's virtual hand (its step size and gripper request), None without jogging."""
+        return self._jog
+
     def run_in_real_time(self, lock: threading.Lock, on_failure: Callable[[str], None] | None = None) -> None:
         """Advance the simulation with the wall clock in a background thread (the REPL; replays don't).
 
@@ -211,7 +224,8 @@ class RobotSide:
         if self._jog is not None:
             from teachbot.hardware.sources import JogSource
 
-            self._jog = JogSource()  # the virtual hand starts where the arm is
+            # the virtual hand starts where the arm is; the step size chosen (fine or coarse) stays
+            self._jog = JogSource(step=self._jog.step, angle_step=self._jog.angle_step)
             return teleop.follow(self._jog, resume=resume)
         if teleop.source is None or teleop.stream_time() > teleop.source.duration():
             self._follow_requested, self._resume = True, resume

@@ -47,43 +47,81 @@ def _completer(manager):
     return StageCompleter()
 
 
-def _jog_keys(robot, lock):
-    """Alt+key jogs the arm while following the keyboard, so cues can still be typed."""
+def _jog_keys(robot, lock, show):
+    """Alt+key jogs the arm while following the keyboard, so cues can still be typed; F1 prints every
+    key; an Alt key that means nothing is swallowed (it would otherwise type its letter)."""
     from prompt_toolkit.filters import Condition
     from prompt_toolkit.key_binding import KeyBindings
+    from prompt_toolkit.keys import Keys
 
+    from teachbot.commands.terminal_view import key_map
     from teachbot.hardware.sources import KEY_BINDINGS
 
     bindings = KeyBindings()
     jogging = Condition(lambda: robot.jogging)
     for key in KEY_BINDINGS:
         def press(event, key=key):
-            with lock:
-                robot.jog(key)
+            if lock.acquire(timeout=0.2):  # the robot is busy (exploring): the key press is dropped
+                try:
+                    robot.jog(key)
+                finally:
+                    lock.release()
 
         bindings.add("escape", key, filter=jogging)(press)
+
+    @bindings.add("escape", Keys.Any)
+    def ignore(event):
+        """Alt with a key nobody bound (or a jog key when not following): nothing happens."""
+
+    @bindings.add("f1")
+    def keys(event):
+        show(key_map(KEY_BINDINGS))
+
     return bindings
 
 
-def _jog_help() -> str:
-    from teachbot.hardware.sources import KEY_BINDINGS
+class _Toolbar:
+    """The lines under the prompt: the stage, a progress line while the robot works, and the
+    teleoperation readout while following the keyboard. What needs the session's lock is read only
+    when the lock is free within a moment; otherwise the last lines are shown again."""
 
-    return "jog with Alt+: " + ", ".join(f"{k} {what}" for k, (what, _, _) in KEY_BINDINGS.items())
+    def __init__(self, manager, lock, turns) -> None:
+        self.manager, self.lock, self.turns = manager, lock, turns
+        self._status = {"stage": "", "focus": "", "node": ""}
+        self._jog: list[str] = []
 
+    def __call__(self) -> str:
+        import shutil
+        import time
 
-def _toolbar(manager):
-    status = manager.status()
-    robot = manager.robot
-    if robot is not None and robot.jogging:
-        pose = robot.sim.arm.pose()
-        return (f"following the keyboard | gripper at x {pose[0]:.3f} y {pose[1]:.3f} z {pose[2]:.3f} m | "
-                + _jog_help())
-    parts = [f"stage: {status['stage']}"]
-    if status["focus"]:
-        parts.append(f"focus: {status['focus']}")
-    if status["node"]:
-        parts.append(status["node"])
-    return "  |  ".join(parts) + "  |  'what can I say' for help, Ctrl-D to leave"
+        from teachbot.commands import terminal_view as view
+
+        width = max(20, shutil.get_terminal_size((80, 24)).columns - 1)
+        robot = self.manager.robot
+        jogging = robot is not None and robot.jogging
+        if self.lock.acquire(timeout=0.05):
+            try:
+                self._status = self.manager.status()
+                if jogging:
+                    jog = robot.jog_source
+                    arm = robot.sim.arm
+                    self._jog = view.jog_lines(arm.pose(), arm.gripper.name.lower(), jog.fine, jog.step,
+                                               jog.angle_step, width)
+            finally:
+                self.lock.release()
+        lines = []
+        exploration = run = None
+        if robot is not None and robot.started:
+            exploration, run = robot.exploration_progress(), robot.run_progress()
+        progress = view.progress_line(self.turns.busy, time.monotonic(), self.manager.current, exploration, run,
+                                      width)
+        if progress:
+            lines.append(progress)
+        if jogging and self._jog:
+            lines.extend(self._jog)
+        else:
+            lines.append(view.stage_line(self._status, width))
+        return "\n".join(lines)
 
 
 def _start_listening(manager, speaker, output, lock, console) -> None:
@@ -226,49 +264,23 @@ def run(args) -> int:
         log.info("session started on %s", where)
     interactive = sys.stdin.isatty() and sys.stdout.isatty()
     lock = threading.Lock()  # one turn at a time, typed or spoken, and one simulation step
+    if interactive:  # the workcell starts now, not while the prompt is drawn (its C code's output is silenced)
+        with console.status("Starting the simulated workcell…"):
+            robot.sim
     robot.run_in_real_time(lock, on_failure=lambda line: console.print(f"[yellow]{line}[/yellow]"))
     polling = _start_polling(manager, output, lock, recorder, console)
     if args.voice:
         _start_listening(manager, speaker, output, lock, console)
-    if interactive:
-        from prompt_toolkit import PromptSession
-        from prompt_toolkit.history import FileHistory
-
-        history = Path(default_db_path()).parent / "history.txt"
-        history.parent.mkdir(parents=True, exist_ok=True)
-        prompt = PromptSession(history=FileHistory(str(history)), completer=_completer(manager),
-                               bottom_toolbar=lambda: _toolbar(manager), complete_while_typing=False,
-                               key_bindings=_jog_keys(robot, lock), refresh_interval=0.5)
     try:
-        while True:
-            try:
-                if interactive:
-                    from prompt_toolkit.patch_stdout import patch_stdout
-
-                    with patch_stdout():  # the robot may speak while the teacher types
-                        text = prompt.prompt("you> ")
-                else:
-                    line = sys.stdin.readline()
-                    if not line:
-                        break
-                    text = line.rstrip("\n")
-            except EOFError:  # Ctrl-D: leave, saying what is kept and how to go on
-                console.print("Bye. " + ("Everything you confirmed is saved; to go on, start teachbot again and say "
-                                         "'I would like to teach you a task'." if kb.saves else
-                                         "As agreed, nothing of this session was saved."))
-                break
-            except KeyboardInterrupt:
-                text = "stop"  # Ctrl-C stops the robot, it does not kill the teaching
-            if not text.strip():
-                continue
-            with lock:
-                reply = manager.handle_text(text)
-            if recorder:
-                recorder.teacher(text)
-                recorder.robot(reply.utterances)
-            output.reply(reply)
-            if reply.quit:
-                break
+        if interactive:
+            _interactive(manager, lock, output, recorder, console, kb)
+        else:
+            for line in sys.stdin:
+                text = line.rstrip("\n")
+                if not text.strip():
+                    continue
+                if _turn(manager, lock, output, recorder, text).quit:
+                    break
     finally:
         polling.set()
         with lock:
@@ -276,3 +288,121 @@ def run(args) -> int:
         if record_file:
             record_file.close()
     return 0
+
+
+def _turn(manager, lock, output, recorder, text: str):
+    with lock:
+        reply = manager.handle_text(text)
+    if recorder:
+        recorder.teacher(text)
+        recorder.robot(reply.utterances)
+    output.reply(reply)
+    return reply
+
+
+class _Turns:
+    """The teacher's turns, taken one at a time in order by a worker thread, so that the prompt, its
+    toolbar and the progress line stay on the screen while the robot explores, learns or practises.
+    ``busy`` is the turn being worked on (read by the toolbar without a lock)."""
+
+    def __init__(self, manager, lock, output, recorder, console, on_quit) -> None:
+        import queue
+
+        from teachbot.commands.terminal_view import Busy
+
+        self._busy_type = Busy
+        self.manager, self.lock, self.output, self.recorder, self.console = manager, lock, output, recorder, console
+        self.on_quit = on_quit
+        self.busy = None
+        self.quit = False
+        self._queue: queue.Queue[str | None] = queue.Queue()
+        self._pending = 0
+        self._idle = threading.Condition()
+        self._thread = threading.Thread(target=self._loop, name="teachbot-turns", daemon=True)
+        self._thread.start()
+
+    def submit(self, text: str) -> None:
+        with self._idle:
+            self._pending += 1
+        self._queue.put(text)
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """True when every submitted turn has been answered (within ``timeout`` seconds)."""
+        with self._idle:
+            return self._idle.wait_for(lambda: self._pending == 0, timeout)
+
+    def close(self) -> None:
+        self._queue.put(None)
+
+    def _loop(self) -> None:
+        import time
+
+        while True:
+            text = self._queue.get()
+            if text is None:
+                return
+            self.busy = self._busy_type(text, time.monotonic())
+            try:
+                if not self.quit and _turn(self.manager, self.lock, self.output, self.recorder, text).quit:
+                    self.quit = True
+                    self.on_quit()
+            except Exception as exc:  # never a silent death: say so, and take the next turn
+                log.exception("a turn could not be answered")
+                self.console.print(f"[yellow]Something went wrong: {describe(exc)}[/yellow]")
+            finally:
+                self.busy = None
+                with self._idle:
+                    self._pending -= 1
+                    self._idle.notify_all()
+
+
+def _interactive(manager, lock, output, recorder, console, kb) -> None:
+    """The prompt: typed turns go to a worker; what the robot says at any time is printed above the
+    prompt with its colours (``patch_stdout(raw=True)`` passes Rich's escape sequences through)."""
+    from prompt_toolkit import PromptSession
+    from prompt_toolkit.history import FileHistory
+    from prompt_toolkit.patch_stdout import patch_stdout
+
+    from teachbot.app import default_db_path
+
+    def leave() -> None:  # a turn ended the session ("goodbye") while the prompt waits for typing
+        app = session.app
+        if app.is_running and app.loop is not None:
+            app.loop.call_soon_threadsafe(lambda: app.exit(result="") if not app.future.done() else None)
+
+    turns = _Turns(manager, lock, output, recorder, console, leave)
+    history = Path(default_db_path()).parent / "history.txt"
+    history.parent.mkdir(parents=True, exist_ok=True)
+    session = PromptSession(history=FileHistory(str(history)), completer=_completer(manager),
+                            bottom_toolbar=_Toolbar(manager, lock, turns), complete_while_typing=False,
+                            key_bindings=_jog_keys(manager.robot, lock, lambda text: console.print(text,
+                                                                                                   highlight=False)),
+                            refresh_interval=0.5)
+    try:
+        with patch_stdout(raw=True):  # the robot may speak while the teacher types
+            while not turns.quit:
+                try:
+                    text = session.prompt("you> ")
+                except EOFError:  # Ctrl-D: leave, saying what is kept and how to go on
+                    if turns.busy is not None:
+                        console.print("[dim]Waiting for the robot to finish what it is doing…[/dim]")
+                    turns.wait_idle()
+                    console.print("Bye. " + ("Everything you confirmed is saved; to go on, start teachbot again "
+                                             "and say 'I would like to teach you a task'." if kb.saves else
+                                             "As agreed, nothing of this session was saved."))
+                    return
+                except KeyboardInterrupt:
+                    text = "stop"  # Ctrl-C stops the robot, it does not kill the teaching
+                if turns.quit:
+                    return
+                if not text.strip():
+                    continue
+                busy = turns.busy
+                if busy is not None:
+                    console.print(f"[dim]I am still working on '{busy.text}'; I will answer '{text}' next.[/dim]",
+                                  highlight=False)
+                turns.submit(text)
+                turns.wait_idle(timeout=1.0)  # a quick answer is printed before the next prompt
+    finally:
+        turns.wait_idle(timeout=5.0)
+        turns.close()

@@ -278,6 +278,10 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "following": lambda reason: "I am following you now.",
     "cannot_follow": lambda reason: f"I cannot follow you: {reason}.",
     "not_following": "I am not following you at the moment; say 'teleoperation system follow me' first.",
+    "ready_while_following": ("I am following you now. Shall I stop following and look at my workspace again? "
+                              "What you showed me since 'follow me' would not be kept."),
+    "following_goes_on": "Good, I go on following you.",
+    "following_stopped_to_look": "I stopped following you; what you showed me since 'follow me' is not kept.",
     "cue_heard": "Yes.",
     "pouring": lambda direction, reason: f"Pouring to the {direction}.",
     "cannot_pour": lambda direction, reason: f"I cannot pour: {reason}.",

@@ -127,6 +127,17 @@ def count_flips(joints: np.ndarray, poses: np.ndarray | None = None, window: int
     return flips
 
 
+@dataclass(frozen=True)
+class RunProgress:
+    """Where a run of a learned task stands: simulated seconds since it started, the share of the
+    task path done (0..1), the primitive subtask announced last and whether it is held."""
+
+    elapsed_s: float
+    fraction: float
+    subtask: str
+    paused: bool
+
+
 class TaskPerformer:
     """Executes a TaskPath on the SimulatedArm in simulated time (a workcell controller)."""
 
@@ -511,6 +522,16 @@ class TaskPerformer:
         self._record = {**empty_record(self.rate_hz, self.arm.pose(), self.objects), "progress": []}
         self._announce()
         return Verdict(True)
+
+    def progress(self) -> RunProgress | None:
+        """How far the present run is (for a progress line), None when no task runs."""
+        follower, path = self.follower, self.path
+        if not self.running or follower is None or path is None:
+            return None
+        done = int(follower.progress)
+        announced = self._primitives[:self._announced]
+        return RunProgress(elapsed_s=float(self._elapsed()), fraction=min(1.0, done / max(1, path.n - 1)),
+                           subtask=announced[-1][1] if announced else "", paused=self.paused)
 
     def pause(self) -> None:
         if self.running and not self.paused:

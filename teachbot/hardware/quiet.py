@@ -8,9 +8,19 @@ descriptors themselves are pointed at /dev/null for the duration of the call.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import sys
 from collections.abc import Iterator
+
+
+def _flush_c_streams() -> None:
+    """``fflush(NULL)``: what C code has buffered (a GUI's renderer banner) is written now, while the
+    descriptors still point at /dev/null, instead of reaching the terminal after they are restored."""
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
 
 
 @contextlib.contextmanager
@@ -32,6 +42,7 @@ def silenced_fds(fds: tuple[int, ...] = (1, 2)) -> Iterator[None]:
                 continue
         yield
     finally:
+        _flush_c_streams()
         for fd, copy in saved:
             os.dup2(copy, fd)
             os.close(copy)

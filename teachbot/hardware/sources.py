@@ -6,8 +6,8 @@ A_R(t) = A_R(0)·(A_H(0)⁻¹·A_H(t)) a jog moves the tool in its own frame:
 
 * :class:`JogSource` — key presses add small steps in the tool frame (brief's
   conventions: forward/backward ±X, left/right ±Y, up/down ±Z, roll right/left ±X,
-  turn down/up ±Y, turn left/right ±Z) and toggle the gripper; the REPL shows
-  :data:`KEY_BINDINGS` in its toolbar while following.
+  turn down/up ±Y, turn left/right ±Z), toggle the gripper and switch between coarse
+  and fine steps; the REPL shows :data:`KEY_BINDINGS` while following.
 * :class:`UdpSource` — JSON datagrams ``{"pose": [x, y, z, qx, qy, qz, qw], "grip": 0|1}``
   from an external tracker, bound to 127.0.0.1 unless told otherwise; malformed
   packets are counted and dropped.
@@ -37,7 +37,11 @@ KEY_BINDINGS: dict[str, tuple[str, str, int]] = {
     "t": ("turn down", "ry", +1), "y": ("turn up", "ry", -1),
     "z": ("turn left", "rz", +1), "c": ("turn right", "rz", -1),
     "g": ("open/close the gripper", "grip", 0),
+    "x": ("fine/coarse steps", "speed", 0),
 }
+#: Step sizes of keyboard jogging: (metres, radians) per key press, coarse and fine.
+COARSE_STEPS = (0.01, math.radians(5.0))
+FINE_STEPS = (0.002, math.radians(1.0))
 
 _IDENTITY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
 
@@ -46,12 +50,17 @@ _IDENTITY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
 class JogSource:
     """Keyboard jogging: each key press moves the virtual hand one step in the tool frame."""
 
-    step: float = 0.01  # m
-    angle_step: float = math.radians(5.0)
+    step: float = COARSE_STEPS[0]  # m
+    angle_step: float = COARSE_STEPS[1]  # rad
 
     def __post_init__(self) -> None:
         self._pose = kin.pose_to_matrix(_IDENTITY)
         self._grip = 0
+
+    @property
+    def fine(self) -> bool:
+        """True while the steps are the fine ones (:data:`FINE_STEPS`)."""
+        return (self.step, self.angle_step) == FINE_STEPS
 
     def press(self, key: str) -> bool:
         """Apply one key; False if it is not bound."""
@@ -61,6 +70,9 @@ class JogSource:
         _, axis, sign = binding
         if axis == "grip":
             self._grip = 1 - self._grip
+            return True
+        if axis == "speed":
+            self.step, self.angle_step = COARSE_STEPS if self.fine else FINE_STEPS
             return True
         motion = np.eye(4)
         if axis in ("x", "y", "z"):

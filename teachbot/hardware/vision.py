@@ -115,6 +115,9 @@ class VisionAgent:
         self.config = config or VisionConfig()
         self._rng = np.random.default_rng(self.config.seed)
         self.last_report: ExplorationReport | None = None
+        #: while an exploration moves: (views looked at or tried, views on the route); None otherwise.
+        #: Read without a lock by a progress display, so it is replaced, never changed in place.
+        self.progress: tuple[int, int] | None = None
 
     # ------------------------------------------------------------------ camera
 
@@ -179,17 +182,21 @@ class VisionAgent:
         if not self.arm.acquire(self.NAME):
             raise TeachbotError(f"I cannot look around while {self.arm.controller} controls the arm.")
         views = []
+        route = self.route_poses()
+        self.progress = (0, len(route))
         try:
             start = self.arm.commanded_joints()
-            for pose in self.route_poses():
+            for n, pose in enumerate(route, start=1):
                 joints = self.arm.inverse_kinematics(pose)
                 if joints is not None and self.arm.move_joints_to(self.NAME, joints):
                     self.workcell.advance(self.config.settle)
                     views.append(self.view())
+                self.progress = (n, len(route))
             self.arm.move_joints_to(self.NAME, start)
             self.workcell.advance(0.3)  # let the arm settle where it was
         finally:
             self.arm.release(self.NAME)
+            self.progress = None
         return views
 
     def explore(self, known: KnownFeatures | None = None) -> ExplorationReport:

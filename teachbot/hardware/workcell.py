@@ -402,7 +402,8 @@ class Workcell:
     def close(self) -> None:
         if self.client >= 0:
             try:
-                self.p.disconnect(physicsClientId=self.client)
+                with silenced_fds():  # the GUI's threads report their shutdown from C
+                    self.p.disconnect(physicsClientId=self.client)
             except Exception:  # noqa: BLE001 - already gone
                 pass
             self.client = -1

@@ -69,6 +69,7 @@ class StageMemory:
     last_recording: dict | None = None  # the demonstration just recorded
     satisfaction: bool = False  # "are you satisfied with the demonstration?" asked
     continue_offer: bool = False  # "do you want to continue the demonstration?" asked
+    explore_offer: bool = False  # "it is ready" while following: "shall I stop following and look again?" asked
     continue_demonstration: bool = False  # the next following continues the last recording
     step_subtask: int | None = None  # the node taught step by step
     stepwise_warned: bool = False

@@ -57,6 +57,10 @@ class _TeleoperatedStage(Stage):
         """Follow/stop/cue/pour handling; True if the intent was one of those."""
         side = self._robot(ctx)
         if isinstance(intent, I.Ready):
+            if side is not None and side.following():  # a new look would end the demonstration: ask first
+                ctx.memory.explore_offer = True
+                ctx.say("ready_while_following")
+                return True
             self._explore(ctx)
             return True
         if not isinstance(intent, (I.FollowMe, I.StopFollowing, I.SegmentationCue, I.StartPour, I.StopPour)):
@@ -108,6 +112,22 @@ class _TeleoperatedStage(Stage):
             ctx.say("ask_satisfied", seconds=record["samples"]["t"][-1], events=len(record["events"]))
         return True
 
+    def _explore_offer(self, intent: I.Intent, ctx: StageContext) -> bool:
+        """The answer to "shall I stop following and look again?"; True if ``intent`` was it. Anything
+        else said instead withdraws the question."""
+        asked, ctx.memory.explore_offer = ctx.memory.explore_offer, False
+        if not asked or not isinstance(intent, (I.Yes, I.No)):
+            return False
+        if isinstance(intent, I.No):
+            ctx.say("following_goes_on")
+            return True
+        side = self._robot(ctx)
+        if side is not None and side.following():
+            side.stop_following()
+            ctx.say("following_stopped_to_look")
+        self._explore(ctx)
+        return True
+
     def _keep(self, record: dict[str, Any], ctx: StageContext) -> None:
         ctx.memory.last_recording = record
 
@@ -148,6 +168,8 @@ class DemonstrationStage(_TeleoperatedStage):
         ctx.say("exploration_prompt")
 
     def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
+        if self._explore_offer(intent, ctx):
+            return None
         answer = self._satisfaction(intent, ctx)
         if answer is True:
             ctx.kb.add_demonstration(ctx.task_id, ctx.memory.last_recording)
@@ -178,6 +200,8 @@ class StepwiseStage(_TeleoperatedStage):
             ctx.say("needs_workcell", title=self.title)
 
     def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
+        if self._explore_offer(intent, ctx):
+            return None
         if isinstance(intent, I.NextSubtaskIs):
             root = ctx.kb.task(ctx.task_id).root
             node = next((n for n in root.walk() if n.name == intent.name), None)
