@@ -196,6 +196,8 @@ class RobotSide:
             self.sim.teleop.stop_following()
         self.sim.arm.reset_stop()  # "it is ready" is a new, explicit command after an emergency stop
         report = self.sim.vision.explore(known)
+        table = self.sim.vision.config.min_table_area  # the platform under them gets no frame
+        self.sim.workcell.window.show_objects([o for o in report.objects if o.features.area < table])  # --gui
         self.sim.teleop.set_objects(report.objects)
         self.performer.set_objects(report.objects)
         return report
@@ -351,8 +353,11 @@ class RobotSide:
             self.sim.teleop.stop_following()
         self.sim.arm.reset_stop()  # a new, explicit command after an emergency stop
         self.performer.drain_events()  # what an earlier, abandoned run left unread is not this run's
-        return self.performer.start(path, skills, primitives, FollowerSettings(speed_scale=speed_scale),
-                                    reachability=reachability)
+        verdict = self.performer.start(path, skills, primitives, FollowerSettings(speed_scale=speed_scale),
+                                       reachability=reachability)
+        if verdict:
+            self.sim.workcell.window.show_path(path.positions)
+        return verdict
 
     def task_events(self) -> list:
         return self._performer.drain_events() if self._performer is not None else []
@@ -363,6 +368,8 @@ class RobotSide:
     def task_path_changed(self) -> None:
         if self._performer is not None:
             self._performer.path_changed()
+            if self._performer.path is not None:
+                self.sim.workcell.window.show_path(self._performer.path.positions)
 
     def pause_task(self) -> None:
         if self._performer is not None:

@@ -218,6 +218,10 @@ def run(args) -> int:
     from teachbot.hardware.audio import make_speaker
     from teachbot.robot_side import RobotSide
 
+    if args.gui:  # the window's C threads print at any time; keep that out of the conversation
+        from teachbot.hardware.quiet import divert_c_output
+
+        divert_c_output()
     console = Console()
     log_file = diagnostics.configure(debug=args.debug, log_file=diagnostics.default_log_file())
     kb = _open_for_teaching(args, console)

@@ -49,6 +49,28 @@ def silenced_fds(fds: tuple[int, ...] = (1, 2)) -> Iterator[None]:
         os.close(devnull)
 
 
+def divert_c_output() -> None:
+    """For a session with the PyBullet window: its C threads print (the renderer's name when the window
+    first draws, their shutdown) at moments no block around a call can catch. Descriptors 1 and 2 are
+    pointed at /dev/null for the rest of the process, and Python's ``sys.stdout`` and ``sys.stderr``
+    move to copies of the terminal's descriptors, so everything Python prints still arrives."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, ValueError):
+            pass
+    streams = []
+    for fd, stream in ((1, sys.stdout), (2, sys.stderr)):
+        copy = os.dup(fd)
+        streams.append(os.fdopen(copy, "w", buffering=1, encoding=getattr(stream, "encoding", None) or "utf-8",
+                                 errors=getattr(stream, "errors", None) or "strict"))
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
+    os.close(devnull)
+    sys.stdout, sys.stderr = streams
+
+
 def import_pybullet():
     """``import pybullet`` without its banner."""
     if "pybullet" in sys.modules:

@@ -24,6 +24,7 @@ from teachbot.hardware import a465, models
 from teachbot.hardware.quiet import import_pybullet, silenced_fds
 from teachbot.hardware.safety import start_configuration
 from teachbot.hardware.scene import PLATFORM_TOP_Z, Scene, SceneObject, platform_object
+from teachbot.hardware.window import WindowConfig, WorkcellWindow
 
 Controller = Callable[[float], None]
 
@@ -57,6 +58,7 @@ class WorkcellConfig:
     rest_bead_speed: float = 0.03  # m/s
     gravity: float = -9.81
     gui: bool = False
+    window: WindowConfig = WindowConfig()
 
 
 class Workcell:
@@ -71,6 +73,9 @@ class Workcell:
         if self.client < 0:
             raise TeachbotError("the simulator could not start.")
         c = self.client
+        self.window = WorkcellWindow(p, c, shown=self.config.gui, config=self.config.window)
+        with silenced_fds():
+            self.window.set_up()
         p.setTimeStep(self.config.timestep, physicsClientId=c)
         p.setGravity(0, 0, self.config.gravity, physicsClientId=c)
         p.setPhysicsEngineParameter(numSolverIterations=self.config.solver_iterations,
