@@ -406,7 +406,7 @@ def _interactive(manager, lock, output, recorder, console, kb) -> None:
                     console.print(f"[dim]I am still working on '{busy.text}'; I will answer '{text}' next.[/dim]",
                                   highlight=False)
                 turns.submit(text)
-                turns.wait_idle(timeout=1.0)  # a quick answer is printed before the next prompt
+                turns.wait_idle(timeout=0.3)  # a quick answer is printed before the next prompt
     finally:
         turns.wait_idle(timeout=5.0)
         turns.close()
