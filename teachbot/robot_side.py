@@ -116,6 +116,10 @@ class RobotSide:
         """(views done, views on the route) while an exploration moves, None otherwise (no lock needed)."""
         return self._sim.vision.progress if self._sim is not None else None
 
+    def checking_path(self) -> bool:
+        """True while a task path is examined for reach before a run (no lock needed)."""
+        return self._performer is not None and self._performer.checking
+
     def run_progress(self):
         """How far a run of a learned task is (``RunProgress``), None when none runs (no lock needed)."""
         return self._performer.progress() if self._performer is not None else None

@@ -72,8 +72,10 @@ def test_progress_lines_say_what_how_long_and_how_far():
     assert "performing" in progress_line(None, 0.0, "perform", None, run, 200)
     learning = progress_line(busy, 104.0, "learning", None, None, 79)
     assert "learning from your demonstration" in learning and "4 s" in learning
+    checking = progress_line(busy, 105.0, "practice", None, None, 79, checking=True)
+    assert "checking that I can reach every point of the task path · 5 s" in checking
     assert progress_line(None, 0.0, "practice", None, None, 79) is None  # nothing going on: no line
-    assert all(len(line) <= 79 for line in (exploring, practising, learning))
+    assert all(len(line) <= 79 for line in (exploring, practising, learning, checking))
 
 
 def test_the_x_key_switches_between_coarse_and_fine_steps():

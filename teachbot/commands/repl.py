@@ -111,10 +111,11 @@ class _Toolbar:
                 self.lock.release()
         lines = []
         exploration = run = None
+        checking = False
         if robot is not None and robot.started:
-            exploration, run = robot.exploration_progress(), robot.run_progress()
+            exploration, run, checking = robot.exploration_progress(), robot.run_progress(), robot.checking_path()
         progress = view.progress_line(self.turns.busy, time.monotonic(), self.manager.current, exploration, run,
-                                      width)
+                                      width, checking=checking)
         if progress:
             lines.append(progress)
         if jogging and self._jog:

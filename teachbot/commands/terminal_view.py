@@ -52,15 +52,19 @@ def _seconds(seconds: float) -> str:
 
 
 def progress_line(busy: Busy | None, now: float, stage: str, exploration: tuple[int, int] | None,
-                  run, width: int) -> str | None:
+                  run, width: int, checking: bool = False) -> str | None:
     """What the robot is doing, for how long, and how far it is; None when it is doing nothing.
 
     ``exploration`` is the vision agent's (views done, views on the route) while it looks around,
-    ``run`` a :class:`~teachbot.execution.performer.RunProgress` while a learned task runs."""
+    ``run`` a :class:`~teachbot.execution.performer.RunProgress` while a learned task runs,
+    ``checking`` True while a task path is examined for reach before a run."""
     if exploration is not None:
         done, total = exploration
         elapsed = _seconds(now - busy.started) if busy is not None else ""
         line = f"▶ exploring the workcell · {elapsed} · view {min(done + 1, total)} of {total}"
+    elif checking:
+        elapsed = f" · {_seconds(now - busy.started)}" if busy is not None else ""
+        line = f"▶ checking that I can reach every point of the task path{elapsed}"
     elif run is not None:
         doing = "held" if run.paused else ("practising" if stage == "practice" else "performing")
         line = (f"▶ {doing}" + (f": {run.subtask}" if run.subtask else "")
@@ -68,7 +72,7 @@ def progress_line(busy: Busy | None, now: float, stage: str, exploration: tuple[
     elif busy is not None:
         elapsed = _seconds(now - busy.started)
         if stage == "learning":
-            line = f"▶ learning from your demonstration · {elapsed} · segmenting and generalizing"
+            line = f"▶ learning from your demonstration · {elapsed} · segmenting, grounding, generalizing"
         else:
             line = f"▶ working on '{busy.text}' · {elapsed}"
     else:

@@ -158,6 +158,7 @@ class TaskPerformer:
         self.touch_down_depth = 0.02  # m
         self.touch_down_n = 0.3  # N
         self.follower: PathFollower | None = None
+        self.checking = False  # a path is being examined before a run (check)
         self.running = False
         self.paused = False
         self.path: TaskPath | None = None
@@ -280,7 +281,15 @@ class TaskPerformer:
         return list(qs)
 
     def check(self, path: TaskPath, start_joints=None, skills: Sequence[SkillAction] = ()) -> Reachability:
-        """Examine (and where needed re-plan) the whole path before it is performed."""
+        """Examine (and where needed re-plan) the whole path before it is performed (``checking`` is
+        True meanwhile, for a progress display)."""
+        self.checking = True
+        try:
+            return self._check(path, start_joints, skills)
+        finally:
+            self.checking = False
+
+    def _check(self, path: TaskPath, start_joints, skills: Sequence[SkillAction]) -> Reachability:
         n = path.n
         poses = np.hstack([path.positions, path.quaternions])
         q_start = np.asarray(start_joints if start_joints is not None else self.arm.commanded_joints(), float)
