@@ -89,8 +89,17 @@ class _Toolbar:
         self.manager, self.lock, self.turns = manager, lock, turns
         self._status = {"stage": "", "focus": "", "node": ""}
         self._jog: list[str] = []
+        self._last = ""
 
     def __call__(self) -> str:
+        """Drawn by prompt-toolkit every half second: a failure here is logged, never raised into the prompt."""
+        try:
+            self._last = self._lines()
+        except Exception:
+            log.exception("the toolbar could not be drawn")
+        return self._last
+
+    def _lines(self) -> str:
         import shutil
         import time
 
@@ -270,8 +279,12 @@ def run(args) -> int:
     interactive = sys.stdin.isatty() and sys.stdout.isatty()
     lock = threading.Lock()  # one turn at a time, typed or spoken, and one simulation step
     if interactive:  # the workcell starts now, not while the prompt is drawn (its C code's output is silenced)
-        with console.status("Starting the simulated workcell…"):
-            robot.sim
+        try:
+            with console.status("Starting the simulated workcell…"):
+                robot.sim
+        except Exception as exc:  # said once; the workcell is tried again when a turn needs it
+            log.exception("the workcell could not start")
+            console.print(f"[yellow]The simulated workcell could not start: {describe(exc)}[/yellow]")
     robot.run_in_real_time(lock, on_failure=lambda line: console.print(f"[yellow]{line}[/yellow]"))
     polling = _start_polling(manager, output, lock, recorder, console)
     if args.voice:
@@ -280,11 +293,9 @@ def run(args) -> int:
         if interactive:
             _interactive(manager, lock, output, recorder, console, kb)
         else:
-            for line in sys.stdin:
+            while line := sys.stdin.readline():
                 text = line.rstrip("\n")
-                if not text.strip():
-                    continue
-                if _turn(manager, lock, output, recorder, text).quit:
+                if text.strip() and _turn(manager, lock, output, recorder, text).quit:
                     break
     finally:
         polling.set()
