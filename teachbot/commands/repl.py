@@ -90,13 +90,17 @@ class _Toolbar:
         self._status = {"stage": "", "focus": "", "node": ""}
         self._jog: list[str] = []
         self._last = ""
+        self._failed = False
 
     def __call__(self) -> str:
         """Drawn by prompt-toolkit every half second: a failure here is logged, never raised into the prompt."""
         try:
             self._last = self._lines()
+            self._failed = False
         except Exception:
-            log.exception("the toolbar could not be drawn")
+            if not self._failed:  # once per run of failures, not twice a second
+                log.exception("the toolbar could not be drawn")
+            self._failed = True
         return self._last
 
     def _lines(self) -> str:
