@@ -28,23 +28,40 @@ COLUMNS, ROWS = 80, 24
 GARBLED = re.compile(r"\?\[[0-9;]*[A-Za-z]|\^\[|\x1b")
 
 
-def _taught(db: Path, transcript: Path, until_practice: bool) -> Path:
+def _taught(db: Path, transcript: Path, stage: str) -> Path:
     manager = build_manager(open_knowledge_base(db), {"scene": "lay_out_table_demo"})
     play_teacher_side(manager, transcript)
-    if until_practice:
+    if stage == "practice":
         while manager.current == "learning":  # confirm the proposed relationship
             manager.handle_text("yes")
-    stage = manager.current
+    reached = manager.current
     manager.close()
-    assert stage == ("practice" if until_practice else "demonstration")
+    assert reached == stage
     return db
 
 
 @pytest.fixture(scope="module")
-def learned_db(tmp_path_factory):
-    """Lay out Table demonstrated by teleoperation and learned: the next session resumes in practice."""
-    return _taught(tmp_path_factory.mktemp("repl") / "learned.sqlite",
-                   ROOT / "transcripts" / "demonstration_lay_out_table.transcript", True)
+def demonstrated_db(tmp_path_factory):
+    """Lay out Table demonstrated by teleoperation, learned, a relationship still to confirm: the next
+    session resumes in the learning stage and learns again."""
+    return _taught(tmp_path_factory.mktemp("repl") / "demonstrated.sqlite",
+                   ROOT / "transcripts" / "demonstration_lay_out_table.transcript", "learning")
+
+
+@pytest.fixture(scope="module")
+def learned_db(demonstrated_db, tmp_path_factory):
+    """Lay out Table learned: the next session resumes in practice."""
+    db = tmp_path_factory.mktemp("repl-learned") / "learned.sqlite"
+    shutil.copy(demonstrated_db, db)
+    manager = build_manager(open_knowledge_base(db), {"scene": "lay_out_table_demo"})
+    for text in ("hi robot", "i would like to teach you a task", "yes"):
+        manager.handle_text(text)
+    while manager.current == "learning":  # confirm the proposed relationship
+        manager.handle_text("yes")
+    reached = manager.current
+    manager.close()
+    assert reached == "practice"
+    return db
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +72,7 @@ def demonstration_db(tmp_path_factory):
     end = next(i for i, line in enumerate(lines) if "say 'it is ready'" in line)
     script = folder / "to_demonstration.transcript"
     script.write_text("\n".join(lines[:end + 1]) + "\n", encoding="utf-8")
-    return _taught(folder / "kb.sqlite", script, False)
+    return _taught(folder / "kb.sqlite", script, "demonstration")
 
 
 class Terminal:
@@ -136,10 +153,11 @@ def terminal(tmp_path):
         term.close()
 
 
-def _resume(term: Terminal) -> None:
+def _resume(term: Terminal, then: str | None = r"say 'it is\s+ready'") -> None:
     term.say("hi robot", r"what can I do for you")
     term.say("i would like to teach you a task", r"Do you want to continue")
-    term.say("yes", r"say 'it is\s+ready'")
+    if then is not None:
+        term.say("yes", then)
 
 
 def _prompt_is_last(screen: str, after: str) -> None:
@@ -174,12 +192,26 @@ def test_the_prompt_and_a_progress_line_stay_while_the_robot_explores(terminal, 
     progress = r"▶ exploring the workcell · \d+ s · view \d of \d+"
     term.watched[progress] = None  # every screen drawn is looked at, however briefly it stood
     term.child.send("it is ready\r")
-    screen = term.wait_for(r"Exploration is finished", timeout=240)
+    screen = term.wait_for(r"Exploration is finished(.|\n)*\nyou>", timeout=240)
     seen = term.watched[progress]
     assert seen is not None, "no progress line was drawn while the robot explored"
     assert re.search(r"(?m)^you>\s*$", seen), seen  # the prompt is there while the arm moves
     assert not GARBLED.search(screen), screen
     _prompt_is_last(screen, "Exploration is finished")
+
+
+def test_learning_in_the_terminal_ends_with_a_clean_table_and_the_prompt(terminal, demonstrated_db):
+    """(Learning takes a second or two here, too short to be sure the progress line is drawn on every
+    machine; its wording is tested in test_terminal_view.)"""
+    term = terminal(demonstrated_db)
+    _resume(term, then=None)
+    term.child.send("yes\r")  # resumes in the learning stage, which learns from the demonstration again
+    term.wait_for(r"can be done in any order", timeout=240)
+    # the table of segments is printed after the sentences: drawn whole, with its box characters
+    screen = term.wait_for(r"┃ primitive subtask(.|\n)*│ pick up knife(.|\n)*└─+(.|\n)*stage: robot learning",
+                           timeout=10)
+    assert not GARBLED.search(screen), screen
+    _prompt_is_last(screen, "└─")
 
 
 def test_keyboard_teleoperation_at_80_columns(terminal, demonstration_db):
@@ -211,7 +243,7 @@ def test_keyboard_teleoperation_at_80_columns(terminal, demonstration_db):
     assert "pfirst step" not in screen and "not understand" not in screen.lower()
 
     term.child.send("\x1bOP")  # F1: the whole key map, above the prompt
-    screen = term.wait_for(r"Alt\+c\s+turn right")
+    screen = term.wait_for(r"Alt\+c\s+turn right(.|\n)*Other Alt keys do nothing(.|\n)*\nyou>")
     assert "Alt+x  fine/coarse steps" in screen and "Alt+g  open/close the gripper" in screen
     assert all(len(line) <= COLUMNS for line in screen.splitlines())
 
