@@ -233,9 +233,15 @@ def test_keyboard_teleoperation_at_80_columns(terminal, demonstration_db):
     for _ in range(3):
         term.child.send("\x1bw")  # Alt+w: forward along the tool's x, which points out and down
         term.pump(0.3)
-    screen = term.wait_for(r"world frame: x (?!%s )" % re.escape(f"{x0:.3f}"), timeout=20)
-    x1 = float(re.search(r"world frame: x ([-\d.]+)", screen).group(1))
-    assert x1 > x0 + 0.01, screen
+    end = time.monotonic() + 30  # three 10 mm steps along the tool's x, 50° below the horizontal: +19 mm in x
+    while time.monotonic() < end:
+        term.pump(0.2)
+        screen = term.text
+        shown = re.search(r"world frame: x ([-\d.]+)", screen)  # absent for a moment while it is redrawn
+        x1 = float(shown.group(1)) if shown else x0
+        if x1 > x0 + 0.015:
+            break
+    assert x1 > x0 + 0.015, screen
     assert re.search(r"pitch 5\d° yaw", screen), screen  # the orientation is read out
 
     term.child.send("\x1bp")  # Alt+p is bound to nothing: it must not type a "p"
