@@ -112,6 +112,23 @@ class RobotSide:
     def jog(self, key: str) -> bool:
         return self._jog.press(key) if self.jogging else False
 
+    def exploration_progress(self) -> tuple[int, int] | None:
+        """(views done, views on the route) while an exploration moves, None otherwise (no lock needed)."""
+        return self._sim.vision.progress if self._sim is not None else None
+
+    def checking_path(self) -> bool:
+        """True while a task path is examined for reach before a run (no lock needed)."""
+        return self._performer is not None and self._performer.checking
+
+    def run_progress(self):
+        """How far a run of a learned task is (``RunProgress``), None when none runs (no lock needed)."""
+        return self._performer.progress() if self._performer is not None else None
+
+    @property
+    def jog_source(self):
+        """The keyboard's virtual hand (its step size and gripper request), None without jogging."""
+        return self._jog
+
     def run_in_real_time(self, lock: threading.Lock, on_failure: Callable[[str], None] | None = None) -> None:
         """Advance the simulation with the wall clock in a background thread (the REPL; replays don't).
 
@@ -183,6 +200,8 @@ class RobotSide:
             self.sim.teleop.stop_following()
         self.sim.arm.reset_stop()  # "it is ready" is a new, explicit command after an emergency stop
         report = self.sim.vision.explore(known)
+        table = self.sim.vision.config.min_table_area  # the platform under them gets no frame
+        self.sim.workcell.window.show_objects([o for o in report.objects if o.features.area < table])  # --gui
         self.sim.teleop.set_objects(report.objects)
         self.performer.set_objects(report.objects)
         return report
@@ -211,7 +230,8 @@ class RobotSide:
         if self._jog is not None:
             from teachbot.hardware.sources import JogSource
 
-            self._jog = JogSource()  # the virtual hand starts where the arm is
+            # the virtual hand starts where the arm is; the step size chosen (fine or coarse) stays
+            self._jog = JogSource(step=self._jog.step, angle_step=self._jog.angle_step)
             return teleop.follow(self._jog, resume=resume)
         if teleop.source is None or teleop.stream_time() > teleop.source.duration():
             self._follow_requested, self._resume = True, resume
@@ -337,8 +357,11 @@ class RobotSide:
             self.sim.teleop.stop_following()
         self.sim.arm.reset_stop()  # a new, explicit command after an emergency stop
         self.performer.drain_events()  # what an earlier, abandoned run left unread is not this run's
-        return self.performer.start(path, skills, primitives, FollowerSettings(speed_scale=speed_scale),
-                                    reachability=reachability)
+        verdict = self.performer.start(path, skills, primitives, FollowerSettings(speed_scale=speed_scale),
+                                       reachability=reachability)
+        if verdict:
+            self.sim.workcell.window.show_path(path.positions)
+        return verdict
 
     def task_events(self) -> list:
         return self._performer.drain_events() if self._performer is not None else []
@@ -349,6 +372,8 @@ class RobotSide:
     def task_path_changed(self) -> None:
         if self._performer is not None:
             self._performer.path_changed()
+            if self._performer.path is not None:
+                self.sim.workcell.window.show_path(self._performer.path.positions)
 
     def pause_task(self) -> None:
         if self._performer is not None:
