@@ -110,6 +110,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("name", choices=BENCH_NAMES, metavar="NAME", help=", ".join(BENCH_NAMES))
     p.add_argument("--setups", metavar="LIST", help="adaptation: only these setups, e.g. 1,3,7 (default: all ten)")
     p.add_argument("--quick", action="store_true", help="a short run with the same keys (the test suite runs it)")
+    p.add_argument("--development", action="store_true",
+                   help="segmentation: only the development seeds, on which the learner is tuned")
+    p.add_argument("--cache", metavar="DIR",
+                   help="segmentation: keep the teleoperated recordings in DIR and reuse them while the "
+                        "recording code is unchanged")
     return parser
 
 

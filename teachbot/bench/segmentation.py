@@ -437,6 +437,12 @@ def _measure_source(name: str, items, learner: Learner, params: LearningParamete
     return {"methods": out, "covered": covered}
 
 
+#: the held-out protocol: every learner parameter is tuned on the development seeds only; the
+#: figures reported (top level, ``generated``, ``teleoperated``) are the held-out seeds'
+GENERATED_SEED0 = {"development": 1000, "held_out": 100000}
+TELEOPERATED_SEED0 = {"development": 100, "held_out": 600}
+
+
 def generated_items(per_set: int, seed0: int = 1000):
     from teachbot.bench.synthetic_demo import generate
     from teachbot.hardware.scene import load_scene
@@ -455,21 +461,65 @@ def generated_items(per_set: int, seed0: int = 1000):
     return items
 
 
-def teleoperated_items(quick: bool):
-    """The independent source's items, or None when ``teachbot.bench.teleoperated_demo`` is absent."""
+def _source_digest() -> str:
+    """A digest of the code a teleoperated recording depends on (the operator, the simulator, the
+    scenes): a cached recording is reused only while that code is unchanged."""
+    import hashlib
+
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha1()
+    for folder in (root / "bench" / "teleoperated", root / "hardware", root / "data"):
+        for f in sorted(folder.rglob("*")):
+            if f.is_file() and f.suffix in (".py", ".json", ".urdf", ".obj"):
+                h.update(f.relative_to(root).as_posix().encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def _cached(make, cache: Path | None, key: dict):
+    """``make()``, or the record cached under ``cache`` for the same ``key`` (and source digest)."""
+    if cache is None:
+        return make
+    import hashlib
+
+    digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+
+    def cached():
+        path = cache / f"teleoperated-{key['seed']}-{digest}.json"
+        if path.is_file():
+            try:
+                return json.loads(path.read_text(encoding="utf-8"))
+            except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+                pass  # a damaged cache entry is recorded again
+        record = make()
+        cache.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(record), encoding="utf-8")
+        tmp.replace(path)
+        return record
+
+    return cached
+
+
+def teleoperated_items(quick: bool, seed0: int = 100, cache: Path | None = None):
+    """The independent source's items, or None when ``teachbot.bench.teleoperated_demo`` is absent.
+    With ``cache`` (a folder) the recordings are kept there and reused while the recording code
+    is unchanged."""
     try:
         from teachbot.bench.teleoperated_demo import record_teleoperated, teleoperated_corpus
     except ImportError as exc:
         _log(f"teleoperated source not available ({exc}); reporting it as unavailable")
         return None
+    source = _source_digest() if cache is not None else None
     items = []
-    for label, structure, scene_name, seed in teleoperated_corpus(quick):
+    for label, structure, scene_name, seed in teleoperated_corpus(quick, seed0):
         task = task_from_dict(structure, _NAMES, f"teleoperated corpus '{label}'")
 
         def make(structure=structure, scene_name=scene_name, seed=seed):
             return record_teleoperated(structure, scene_name, seed)
 
-        items.append((label, task, make, {"scene": scene_name, "seed": seed}))
+        key = {"structure": structure, "scene": scene_name, "seed": seed, "source": source}
+        items.append((label.split("@")[0], task, _cached(make, cache, key), {"scene": scene_name, "seed": seed}))
     return items
 
 
@@ -504,34 +554,85 @@ def optimizer_timing(sizes=(7, 10, 20, 50), episodes_per_primitive: int = 4, see
     return out
 
 
-def measure(args=None, per_set: int = 8, seed0: int = 1000) -> dict:
-    """Run the benchmark; progress goes to stderr. ``args.quick``: one demonstration per structure."""
+def _split(name: str, gen_items, tele_items, learner: Learner, params: LearningParameters) -> dict:
+    _log(f"--- {name} set")
+    generated = _measure_source("generated", gen_items, learner, params)
+    teleoperated = _measure_source("teleoperated", tele_items, learner, params) if tele_items else None
+    return {"generated": generated, "teleoperated": teleoperated}
+
+
+def _seeds(items) -> list[int]:
+    return [int(info["seed"]) for _, _, _, info in items or []]
+
+
+def measure(args=None, per_set: int = 8, seed0: int | None = None) -> dict:
+    """Run the benchmark; progress goes to stderr. ``args.quick``: one demonstration per structure
+    and the held-out set only; ``args.development``: the development set only (for tuning);
+    ``args.cache``: a folder keeping the teleoperated recordings.
+
+    The figures of ``generated`` and ``teleoperated`` (and the top-level ones) are the held-out
+    set's; ``development`` holds the development set's, on which alone parameters are tuned."""
     quick = bool(getattr(args, "quick", False))
+    dev_only = bool(getattr(args, "development", False))
+    cache = getattr(args, "cache", None)
+    cache = Path(cache) if cache else None
     if quick:
         per_set = 1
     params = LearningParameters()
     learner = Learner(params, generalize=True)
-    gen_items = generated_items(per_set, seed0)
+    gen_seed0 = dict(GENERATED_SEED0)
+    if seed0 is not None:
+        gen_seed0["held_out"] = seed0
+    plan = {"held_out": None, "development": None}
+    if not dev_only:
+        plan["held_out"] = (generated_items(per_set, gen_seed0["held_out"]),
+                            teleoperated_items(quick, TELEOPERATED_SEED0["held_out"], cache))
+    if not quick or dev_only:
+        plan["development"] = (generated_items(per_set, gen_seed0["development"]),
+                               teleoperated_items(quick, TELEOPERATED_SEED0["development"], cache))
     # the first call pays for imports
-    warm = gen_items[0]
+    warm = generated_items(1, 1)[0]
     from teachbot.learning.demonstration import demonstration_from_dict as _d
 
     learner.learn(_d(warm[2]()), warm[1])
-    generated = _measure_source("generated", gen_items, learner, params)
-    tele_items = teleoperated_items(quick)
-    teleoperated = _measure_source("teleoperated", tele_items, learner, params) if tele_items else None
+    splits = {name: _split(name, *items, learner, params) for name, items in plan.items() if items is not None}
+    main = splits["held_out"] if "held_out" in splits else splits["development"]
+
+    def block(split: dict, k: str) -> dict:
+        g = split["generated"]["methods"][k]
+        out = {key: g[key] for key in SUMMARY_KEYS}
+        out["generated"] = dict(g)
+        out["teleoperated"] = (dict(split["teleoperated"]["methods"][k]) if split["teleoperated"]
+                               else {"available": False})
+        return out
+
     out: dict = {}
     for k in METHODS:
-        g = generated["methods"][k]
-        block = {key: g[key] for key in SUMMARY_KEYS}
-        block["generated"] = dict(g)
-        block["teleoperated"] = dict(teleoperated["methods"][k]) if teleoperated else {"available": False}
-        out[k] = block
-    out["teachbot"]["per_task"] = generated["methods"]["teachbot"]["per_task"]
+        out[k] = block(main, k)
+    out["teachbot"]["per_task"] = main["generated"]["methods"]["teachbot"]["per_task"]
+    if main["teleoperated"]:
+        out["teachbot"]["teleoperated"]["per_task"] = main["teleoperated"]["methods"]["teachbot"]["per_task"]
+    out["development"] = ({k: block(splits["development"], k) for k in METHODS} if "development" in splits
+                          else {"run": False})
+    if "development" in splits and splits["development"]["teleoperated"]:
+        dev = splits["development"]
+        out["development"]["teachbot"]["per_task"] = dev["generated"]["methods"]["teachbot"]["per_task"]
+        out["development"]["teachbot"]["teleoperated"]["per_task"] = \
+            dev["teleoperated"]["methods"]["teachbot"]["per_task"]
+    out["protocol"] = {
+        "reported": "held_out" if "held_out" in splits else "development",
+        "note": "learner parameters are tuned on the development seeds only; the top-level, 'generated' and "
+                "'teleoperated' figures are the held-out seeds' ('development' holds the development seeds')",
+        **{name: {"generated_seeds": _seeds(items[0]), "teleoperated_seeds": _seeds(items[1])}
+           for name, items in plan.items() if items is not None},
+    }
+    gen_items = plan["held_out"][0] if plan["held_out"] else plan["development"][0]
+    tele_items = plan["held_out"][1] if plan["held_out"] else plan["development"][1]
     out["demonstrations"] = len(gen_items)
-    out["sources"] = {"generated": {"demonstrations": len(gen_items), "structures": generated["covered"]},
-                      "teleoperated": ({"demonstrations": len(tele_items), "structures": teleoperated["covered"]}
-                                       if teleoperated else {"available": False})}
+    out["sources"] = {"generated": {"demonstrations": len(gen_items), "structures": main["generated"]["covered"]},
+                      "teleoperated": ({"demonstrations": len(tele_items),
+                                        "structures": main["teleoperated"]["covered"]}
+                                       if main["teleoperated"] else {"available": False})}
     out["unparsed_names"] = sorted(_NAMES.unparsed)
     if not quick:
         _log("timing the optimizers …")
@@ -543,23 +644,32 @@ def measure(args=None, per_set: int = 8, seed0: int = 1000) -> dict:
     return out
 
 
+def _table(split: str, source: str, figures: dict, protocol: dict) -> list[str]:
+    r0 = figures["teachbot"][source]
+    if r0.get("available") is False:
+        return [f"{source}: not available (teachbot.bench.teleoperated_demo is not installed)", ""]
+    seeds = protocol.get(split, {}).get(f"{source}_seeds", [])
+    seed_text = f", seeds {min(seeds)}–{max(seeds)}" if seeds else ""
+    lines = [f"{source}, {split.replace('_', '-')} set: {r0.get('demonstrations', '?')} demonstrations{seed_text}",
+             f"{'method':28s} {'success':>8s} {'accuracy':>9s} {'median err':>11s} {'p90 err':>9s} {'time LoT':>9s}"]
+    for name in METHODS:
+        r = figures[name][source]
+        lines.append(f"{name:28s} {r['success_rate']:8.1%} {r['accuracy']:9.1%} "
+                     f"{r['boundary_error_median_s']:10.2f}s {r['boundary_error_p90_s']:8.2f}s "
+                     f"{r['learn_seconds_lay_out_table']:8.3f}s")
+    return lines + [""]
+
+
 def report(result: dict) -> str:
     lines = []
-    for source in ("generated", "teleoperated"):
-        info = result.get("sources", {}).get(source, {})
-        if info.get("available") is False:
-            lines.append(f"{source}: not available (teachbot.bench.teleoperated_demo is not installed)")
-            lines.append("")
-            continue
-        lines.append(f"{source}: {info.get('demonstrations', '?')} demonstrations")
-        lines.append(f"{'method':28s} {'success':>8s} {'accuracy':>9s} {'median err':>11s} {'p90 err':>9s} "
-                     f"{'time LoT':>9s}")
-        for name in METHODS:
-            r = result[name][source]
-            lines.append(f"{name:28s} {r['success_rate']:8.1%} {r['accuracy']:9.1%} "
-                         f"{r['boundary_error_median_s']:10.2f}s {r['boundary_error_p90_s']:8.2f}s "
-                         f"{r['learn_seconds_lay_out_table']:8.3f}s")
-        lines.append("")
+    protocol = result.get("protocol", {})
+    tables = [(protocol.get("reported", "held_out"), result)]
+    if isinstance(result.get("development"), dict) and "teachbot" in result["development"] \
+            and protocol.get("reported") != "development":
+        tables.append(("development", result["development"]))
+    for split, figures in tables:
+        for source in ("generated", "teleoperated"):
+            lines += _table(split, source, figures, protocol)
     t = result["teachbot"]
     lines.append(f"targets: success ≥ 98 %, accuracy ≥ 95 %, median boundary error ≤ 0.3 s, p90 ≤ 1.0 s, "
                  f"learning ≤ 0.5 s for Lay out Table (reference: {REFERENCE['learning']}; "

@@ -250,24 +250,27 @@ LAY_OUT_SETUPS = (1, 2, 3, 5, 8)
 POUR_SETUPS = (1, 2, 4, 5, 9)
 
 
-def teleoperated_corpus(quick: bool = False) -> list[tuple[str, dict, str, int]]:
+def teleoperated_corpus(quick: bool = False, seed0: int = 100) -> list[tuple[str, dict, str, int]]:
     """(label, task structure, scene, seed) of the teleoperated source's demonstrations.
 
     Both thesis tasks and the training video's structure as bundled in
     ``teachbot/data/tasks`` (the same files as ``shared/data/tasks``), Subject 2's "Make
     Table" (Fig 6-16) and three structures of our own with 8–11 primitives, each in its
     demonstration setup (two seeds) and five thesis setups: 49 demonstrations. ``quick``:
-    two short ones (the knife half of Lay out Table, and Pour Liquid)."""
+    two short ones (the knife half of Lay out Table, and Pour Liquid). ``seed0``: the
+    demonstrations' seeds are seed0 + 1, seed0 + 2, … (the benchmark's development and
+    held-out sets differ only in it)."""
     lay_out = [("lay_out_table", _bundled("lay_out_table")),
                ("lay_out_table_training_video", _bundled("lay_out_table_training_video")),
                ("make_table", make_table()), ("layout_table_fine", layout_table_fine()),
                ("set_the_table", set_the_table())]
     pour = [("pour_liquid", _bundled("pour_liquid")), ("serve_juice", serve_juice())]
     if quick:
-        return [("lay_out_knife@lay_out_table_demo#1", lay_out_knife(), "lay_out_table_demo", 1),
-                ("pour_liquid@pour_liquid_demo#1", pour[0][1], "pour_liquid_demo", 1)]
+        q = seed0 - 99
+        return [(f"lay_out_knife@lay_out_table_demo#{q}", lay_out_knife(), "lay_out_table_demo", q),
+                (f"pour_liquid@pour_liquid_demo#{q}", pour[0][1], "pour_liquid_demo", q)]
     out = []
-    seed = 100
+    seed = seed0
     for label, tree in lay_out:
         for scene in ["lay_out_table_demo", "lay_out_table_demo"] + [f"lay_out_table_setup_{n}" for n in LAY_OUT_SETUPS]:
             seed += 1
