@@ -82,3 +82,15 @@ def test_quick_run_reports_every_method_for_both_sources():
         assert tele == {"available": False} or keys <= set(tele)
     assert out["sources"]["generated"]["demonstrations"] == len(bench.datasets(1))
     assert isinstance(out["unparsed_names"], list)  # names the grammar refused, reported as such
+
+
+def test_a_boundary_anywhere_in_its_zone_keeps_the_subtask_its_own_part():
+    """"b" truly spans 3 … 6 s with the zone 4 … 6 s before "c": ending it at 4 s (inside the zone)
+    is a right boundary, so "b" still has its own part; ending it at 3.2 s (outside) is not."""
+    rec = record(zones=[{"after": 1, "start": 4.0, "end": 6.0}])
+    demo = demonstration_from_dict(rec)
+    assert bench.score_partition(rec, demo, [3.0, 4.0], True)["success"]
+    assert not bench.score_partition(rec, demo, [3.0, 3.2], True)["success"]
+    # without the zone the 4 s boundary leaves "b" a third of its span
+    bare = record()
+    assert not bench.score_partition(bare, demonstration_from_dict(bare), [3.0, 4.0], True)["success"]

@@ -38,7 +38,8 @@ inside a transition zone (which includes the retreat after a release), to either
 neighbour; a boundary's error is its distance to the nearest instant of its zone
 (zero-width zones when the record has none). Success: the method claims it, every
 hand action lies in its own subtask, and every subtask covers at least half of its
-true span. Learning time is the learner's median on Lay out Table.
+true span (its ends taken, inside their zones, nearest the method's boundaries: any instant
+of a zone is a right boundary). Learning time is the learner's median on Lay out Table.
 """
 
 from __future__ import annotations
@@ -365,10 +366,15 @@ def score_partition(record: dict, demo: Demonstration, boundaries: list[float], 
         tt = demo.t[i - 1]  # the last sample before the hand acted: it belongs to the acting subtask
         if _labels(true_ends, np.array([tt]))[0] != _labels(pred_ends, np.array([tt]))[0]:
             hands_ok = False
-    starts_t = np.concatenate([[demo.t[0]], true_ends[:-1]])
+    # "half of its true span" by the contract: any instant of a boundary's zone is a right boundary,
+    # so the true span a subtask is measured against ends where its zone is nearest the learned boundary
+    near_ends = true_ends.copy()
+    for i, (z0, z1) in enumerate(zones):
+        near_ends[i] = min(max(pred_ends[i], z0), z1)
+    starts_t = np.concatenate([[demo.t[0]], near_ends[:-1]])
     starts_p = np.concatenate([[demo.t[0]], pred_ends[:-1]])
-    overlap = np.minimum(true_ends, pred_ends) - np.maximum(starts_t, starts_p)
-    own_part = bool(np.all(overlap >= 0.5 * (true_ends - starts_t) - 1e-9))
+    overlap = np.minimum(near_ends, pred_ends) - np.maximum(starts_t, starts_p)
+    own_part = bool(np.all(overlap >= 0.5 * (near_ends - starts_t) - 1e-9))
     return {"accuracy": accuracy, "errors": errors, "success": bool(claimed and hands_ok and own_part)}
 
 
