@@ -117,7 +117,7 @@ def plot_phases(result, truth: dict | None, path: Path) -> Path:
     ax.set_xlabel("t (s)")
     top = float(np.max(speed) * 1000) if len(speed) else 1.0
     g = ax.twinx()
-    g.step(t, demo.gripper, where="post", color="C3", lw=1.0)
+    g.step(t, demo.gripper, where="post", color="C4", lw=1.0)
     g.set_ylim(-0.1, 3.0)
     g.set_yticks([0, 1])
     g.set_yticklabels(["open", "closed"])
@@ -126,6 +126,7 @@ def plot_phases(result, truth: dict | None, path: Path) -> Path:
     for s in result.spans:
         ax.text(0.5 * (s.start + s.end), top * 1.02, s.primitive, fontsize=6, rotation=25, ha="center",
                 va="bottom")
+    handles.append(plt.Line2D([], [], color="C4", lw=1.0, label="gripper (right axis)"))
     handles.append(plt.Line2D([], [], color="k", lw=1.4, label="learned boundary"))
     if truth:
         for z in truth.get("zones") or []:
