@@ -378,14 +378,18 @@ def score_partition(record: dict, demo: Demonstration, boundaries: list[float], 
     return {"accuracy": accuracy, "errors": errors, "success": bool(claimed and hands_ok and own_part)}
 
 
-def _summary(rows: list[dict], seconds: list[float]) -> dict:
+def _summary(rows: list[dict], seconds: list[tuple[float, float]]) -> dict:
+    """Figures of one method on one set; ``seconds`` (wall, CPU) of its Lay out Table runs. The
+    learning time is wall-clock (on a shared machine it grows with the load); its CPU time is
+    given beside it."""
     errors = [e for r in rows for e in r["errors"]]
     return {
         "success_rate": float(np.mean([r["success"] for r in rows])) if rows else 0.0,
         "accuracy": float(np.mean([r["accuracy"] for r in rows])) if rows else 0.0,
         "boundary_error_median_s": float(np.median(errors)) if errors else 0.0,
         "boundary_error_p90_s": float(np.percentile(errors, 90)) if errors else 0.0,
-        "learn_seconds_lay_out_table": float(np.median(seconds)) if seconds else 0.0,
+        "learn_seconds_lay_out_table": float(np.median([w for w, _ in seconds])) if seconds else 0.0,
+        "learn_cpu_seconds_lay_out_table": float(np.median([c for _, c in seconds])) if seconds else 0.0,
         "demonstrations": len(rows),
     }
 
@@ -395,26 +399,25 @@ def run_methods(record: dict, task: TaskStructure, learner: Learner, params: Lea
     demo = demonstration_from_dict(record)
     m = len(task.primitives)
     out = {}
-    result = learner.learn(demo, task)
-    out["teachbot"] = (score_partition(record, demo, [s.end for s in result.spans[:-1]], result.success),
-                       result.seconds)
-    t0 = time.perf_counter()
-    gaps = msv_rest_gaps(demo, params)
+
+    def timed(fn):
+        w0, c0 = time.perf_counter(), time.process_time()
+        value = fn()
+        return value, (time.perf_counter() - w0, time.process_time() - c0)
+
+    result, secs = timed(lambda: learner.learn(demo, task))
+    out["teachbot"] = (score_partition(record, demo, [s.end for s in result.spans[:-1]], result.success), secs)
+    gaps, secs = timed(lambda: msv_rest_gaps(demo, params))
     msv_b = sorted(g[1] for g in gaps[: m - 1])
-    out["msv_baseline"] = (score_partition(record, demo, msv_b, True), time.perf_counter() - t0)
-    t0 = time.perf_counter()
-    msv_g = with_gripper(demo, task, [g[1] for g in gaps[: 2 * m]])
-    out["msv_gripper_baseline"] = (score_partition(record, demo, msv_g, True), time.perf_counter() - t0)
-    t0 = time.perf_counter()
-    order = ruptures_change_points(demo, 2 * m)  # greedy: the first m − 1 are its answer for m − 1
-    rpt_b = sorted(order[: m - 1])
-    t1 = time.perf_counter()
-    out["ruptures_baseline"] = (score_partition(record, demo, rpt_b, True), t1 - t0)
-    out["ruptures_gripper_baseline"] = (score_partition(record, demo, with_gripper(demo, task, order), True),
-                                        time.perf_counter() - t1)
-    t0 = time.perf_counter()
-    out["naive_baseline"] = (score_partition(record, demo, naive_boundaries(demo, task), True),
-                             time.perf_counter() - t0)
+    out["msv_baseline"] = (score_partition(record, demo, msv_b, True), secs)
+    msv_g, secs = timed(lambda: with_gripper(demo, task, [g[1] for g in gaps[: 2 * m]]))
+    out["msv_gripper_baseline"] = (score_partition(record, demo, msv_g, True), secs)
+    order, secs = timed(lambda: ruptures_change_points(demo, 2 * m))  # greedy: the first m − 1 answer m − 1
+    out["ruptures_baseline"] = (score_partition(record, demo, sorted(order[: m - 1]), True), secs)
+    rpt_g, secs = timed(lambda: with_gripper(demo, task, order))
+    out["ruptures_gripper_baseline"] = (score_partition(record, demo, rpt_g, True), secs)
+    naive, secs = timed(lambda: naive_boundaries(demo, task))
+    out["naive_baseline"] = (score_partition(record, demo, naive, True), secs)
     return out
 
 
@@ -436,10 +439,10 @@ def _measure_source(name: str, items, learner: Learner, params: LearningParamete
         entry["demonstrations"].append(info)
         row = got["teachbot"][0]
         _log(f"{name} {label} {info}: teachbot {'ok' if row['success'] else 'FAIL'} accuracy {row['accuracy']:.3f} "
-             f"({got['teachbot'][1]:.2f} s); naive {got['naive_baseline'][0]['accuracy']:.3f}")
+             f"({got['teachbot'][1][0]:.2f} s); naive {got['naive_baseline'][0]['accuracy']:.3f}")
     out = {k: _summary(rows[k], seconds[k]) for k in METHODS}
     out["teachbot"]["per_task"] = {label: {k: v for k, v in _summary(r, []).items()
-                                           if k != "learn_seconds_lay_out_table"} for label, r in per_task.items()}
+                                           if not k.startswith("learn_")} for label, r in per_task.items()}
     return {"methods": out, "covered": covered}
 
 
@@ -657,12 +660,13 @@ def _table(split: str, source: str, figures: dict, protocol: dict) -> list[str]:
     seeds = protocol.get(split, {}).get(f"{source}_seeds", [])
     seed_text = f", seeds {min(seeds)}–{max(seeds)}" if seeds else ""
     lines = [f"{source}, {split.replace('_', '-')} set: {r0.get('demonstrations', '?')} demonstrations{seed_text}",
-             f"{'method':28s} {'success':>8s} {'accuracy':>9s} {'median err':>11s} {'p90 err':>9s} {'time LoT':>9s}"]
+             f"{'method':28s} {'success':>8s} {'accuracy':>9s} {'median err':>11s} {'p90 err':>9s} {'time LoT':>9s} "
+             f"{'(CPU)':>8s}"]
     for name in METHODS:
         r = figures[name][source]
         lines.append(f"{name:28s} {r['success_rate']:8.1%} {r['accuracy']:9.1%} "
                      f"{r['boundary_error_median_s']:10.2f}s {r['boundary_error_p90_s']:8.2f}s "
-                     f"{r['learn_seconds_lay_out_table']:8.3f}s")
+                     f"{r['learn_seconds_lay_out_table']:8.3f}s {r.get('learn_cpu_seconds_lay_out_table', 0.0):7.3f}s")
     return lines + [""]
 
 
