@@ -80,6 +80,10 @@ def test_quick_run_reports_every_method_for_both_sources():
         assert out[method]["success_rate"] == out[method]["generated"]["success_rate"]
         tele = out[method]["teleoperated"]
         assert tele == {"available": False} or keys <= set(tele)
+    # the quick run reports the held-out seeds, and says so
+    assert out["protocol"]["reported"] == "held_out"
+    seeds = out["protocol"]["held_out"]["generated_seeds"]
+    assert seeds and all(s >= bench.GENERATED_SEED0["held_out"] for s in seeds)
     assert out["sources"]["generated"]["demonstrations"] == len(bench.datasets(1))
     assert isinstance(out["unparsed_names"], list)  # names the grammar refused, reported as such
 
@@ -94,3 +98,16 @@ def test_a_boundary_anywhere_in_its_zone_keeps_the_subtask_its_own_part():
     # without the zone the 4 s boundary leaves "b" a third of its span
     bare = record()
     assert not bench.score_partition(bare, demonstration_from_dict(bare), [3.0, 4.0], True)["success"]
+
+
+def test_development_and_held_out_sets_share_structures_but_no_seed():
+    from teachbot.bench.teleoperated_demo import teleoperated_corpus
+
+    dev = bench.generated_items(8, bench.GENERATED_SEED0["development"])
+    held = bench.generated_items(8, bench.GENERATED_SEED0["held_out"])
+    assert [i[0] for i in dev] == [i[0] for i in held]
+    assert not {i[3]["seed"] for i in dev} & {i[3]["seed"] for i in held}
+    t_dev = teleoperated_corpus(False, bench.TELEOPERATED_SEED0["development"])
+    t_held = teleoperated_corpus(False, bench.TELEOPERATED_SEED0["held_out"])
+    assert [(x[1]["name"], x[2]) for x in t_dev] == [(x[1]["name"], x[2]) for x in t_held]
+    assert len(t_held) >= 48 and not {x[3] for x in t_dev} & {x[3] for x in t_held}

@@ -33,6 +33,12 @@ Methods, each partitioning a demonstration into the introduced primitive subtask
 * ``naive_baseline``: primitives with hand actions end at their gripper event, the
   others share the time between evenly.
 
+Held-out protocol: each source has a development set of seeds, on which alone learner
+parameters are tuned (``--development`` runs only it), and a held-out set with the same
+structures, scenes and cue rates but other seeds; the figures reported (top level,
+``generated``, ``teleoperated``) are the held-out set's, the development set's are under
+``development``, and ``protocol`` lists the seeds of each. ``--quick`` runs the held-out set.
+
 Scoring (the contract): a sample is right if assigned to its true primitive or,
 inside a transition zone (which includes the retreat after a release), to either
 neighbour; a boundary's error is its distance to the nearest instant of its zone
