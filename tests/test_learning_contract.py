@@ -121,6 +121,32 @@ def test_move_to_the_cup_covers_the_pour_and_place_takes_the_way_back():
     assert [p.phase for p in result.phases.timeline.segments].count(Phase.POUR) == 1
 
 
+def test_a_pour_named_on_its_own_covers_the_tilt_hold_and_turn_back():
+    """"carry bottle to cup" ends where the tilt begins; "pour bottle into cup" holds the tilt,
+    the hold and the turn back; the place takes the way back to the table."""
+    s = Script()
+    s.add_object("table", "platform", 0.58, 0.0, 0.0)
+    s.add_object("bottle", "bottle", 0.60, 0.20, 0.0)
+    s.add_object("cup", "cup", 0.60, -0.20, 0.0)
+    g = np.array([0.60, 0.20, 0.12])
+    s.hold(1.0).move(g + [0, 0, 0.10], 3.0).hold(1.0).move(g, 3.0).hold(0.5).close()
+    s.hold(0.8).move(g + [0, 0, 0.12], 2.0).hold(0.8)
+    s.move([0.60, -0.12, 0.30], 4.0).mark("at_cup").hold(0.6)
+    s.say("start to pour to right", kind="command").hold(0.4).mark("tilt").turn(100, 3.0).hold(2.0)
+    s.turn(-100, 3.0).mark("turned_back").hold(1.2).mark("leave_cup")
+    s.move(g + [0, 0, 0.12], 4.0).hold(0.8).move(g + [0, 0, 0.02], 2.0).hold(1.0).move(g, 2.5).hold(0.4).open()
+    s.hold(0.8).by(dz=0.1, seconds=2.0).hold(1.0)
+    prims = [("pick up bottle", Slots("pick up", None, None, "bottle"), ("close",)),
+             ("carry bottle to cup", Slots("carry", "to", None, "bottle", None, "cup"), ()),
+             ("pour bottle into cup", Slots("pour", "into", None, "bottle", None, "cup"), ()),
+             ("place bottle onto table", Slots("place", "onto", None, "bottle", None, "table"), ("open",))]
+    result = learn(s, *prims)
+    m = s.marks
+    assert [c.kind for c in result.phases.coverage][2] == VerbKind.POUR
+    assert m["at_cup"] - 0.15 <= ends(result)["carry bottle to cup"] <= m["tilt"] + 0.15
+    assert m["turned_back"] - 0.15 <= ends(result)["pour bottle into cup"] <= m["leave_cup"] + 0.15
+
+
 def test_a_re_grasp_is_one_grasp(knife):
     """Close, open, close again at the knife: one hand action, and the grasp holds all three."""
     s = table_scene(Script())

@@ -142,8 +142,11 @@ def task_coverage(primitives: Sequence[PrimitiveSubtask]) -> list[Coverage]:
         elif kind == VerbKind.CARRY:
             target = p.slots.target
             nxt_p = primitives[nxt] if nxt is not None else None
-            to_pour = _pours_into(primitives, j)
-            claims[j] |= {(Phase.TRANSPORT, "pour"), Phase.POUR} if to_pour else {(Phase.TRANSPORT, "place")}
+            to_pour, pour_named = _pours_into(primitives, j)
+            if to_pour:
+                claims[j] |= {(Phase.TRANSPORT, "pour")} | (set() if pour_named else {Phase.POUR})
+            else:
+                claims[j].add((Phase.TRANSPORT, "place"))
             if prev is not None and "close" in primitives[prev].hand_actions and Phase.LIFT not in claims[prev]:
                 claims[j].add(Phase.LIFT)
             if (not to_pour and nxt_p is not None and "open" in nxt_p.hand_actions
@@ -162,18 +165,19 @@ def task_coverage(primitives: Sequence[PrimitiveSubtask]) -> list[Coverage]:
     return [Coverage(k, frozenset(c), cy, h) for k, c, cy, h in zip(kinds, claims, cycles, holding)]
 
 
-def _pours_into(primitives: Sequence[PrimitiveSubtask], j: int) -> bool:
-    """Whether "move X to Y" brings X to what it pours into: Y is not where the cycle's
-    release puts X down (and no pour primitive of its own takes the pour)."""
+def _pours_into(primitives: Sequence[PrimitiveSubtask], j: int) -> tuple[bool, bool]:
+    """Whether "move X to Y" brings X to what it pours into, and whether a pour primitive of its
+    own takes the pour: a pour primitive comes after it before the release, or Y is not where the
+    cycle's release puts X down (then the move covers the pour too)."""
     target = primitives[j].slots.target
     if not target:
-        return False
+        return False, False
     for p in primitives[j + 1:]:
         if verb_kind(p, True) == VerbKind.POUR:
-            return False
+            return True, True
         if "open" in p.hand_actions:
-            return p.slots.target is not None and p.slots.target != target
-    return False
+            return p.slots.target is not None and p.slots.target != target, False
+    return False, False
 
 
 def known(coverage: Sequence[Coverage]) -> bool:
