@@ -111,3 +111,22 @@ def test_development_and_held_out_sets_share_structures_but_no_seed():
     t_held = teleoperated_corpus(False, bench.TELEOPERATED_SEED0["held_out"])
     assert [(x[1]["name"], x[2]) for x in t_dev] == [(x[1]["name"], x[2]) for x in t_held]
     assert len(t_held) >= 48 and not {x[3] for x in t_dev} & {x[3] for x in t_held}
+
+
+def test_cached_recordings_are_reused_and_a_damaged_one_is_recorded_again(tmp_path):
+    calls = []
+
+    def make():
+        calls.append(1)
+        return {"format": "teachbot-demonstration/1", "n": len(calls)}
+
+    key = {"structure": {"name": "x"}, "scene": "s", "seed": 7, "source": "abc"}
+    first = bench._cached(make, tmp_path, key)
+    assert first() == {"format": "teachbot-demonstration/1", "n": 1}
+    assert first() == {"format": "teachbot-demonstration/1", "n": 1} and len(calls) == 1  # read back
+    other = bench._cached(make, tmp_path, dict(key, source="changed"))  # the recording code changed
+    assert other()["n"] == 2
+    (path,) = [p for p in tmp_path.iterdir() if p.read_text(encoding="utf-8").endswith('"n": 1}')]
+    path.write_bytes(b"\xff not json")
+    assert first()["n"] == 3  # recorded again, not a crash
+    assert bench._cached(make, None, key) is make  # no cache folder: nothing kept
