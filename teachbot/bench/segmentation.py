@@ -427,14 +427,24 @@ def run_methods(record: dict, task: TaskStructure, learner: Learner, params: Lea
     return out
 
 
+class _RecordingFailed(Exception):
+    """A demonstration the source could not record (the teleoperated operator failed physically)."""
+
+
 def _measure_source(name: str, items, learner: Learner, params: LearningParameters) -> dict:
     """Run every method on (label, task, record-maker) items; per-method summaries and per-task rows."""
     rows = {k: [] for k in METHODS}
     seconds = {k: [] for k in METHODS}
     per_task: dict[str, list[dict]] = {}
     covered: dict[str, dict] = {}
+    unrecorded: list[dict] = []
     for label, task, make, info in items:
-        record = make()
+        try:
+            record = make()
+        except _RecordingFailed as exc:  # the scripted operator failed physically: no demonstration
+            _log(f"{name} {label} {info}: not recorded ({exc})")
+            unrecorded.append({"label": label, **info, "why": str(exc)})
+            continue
         got = run_methods(record, task, learner, params)
         for k, (row, secs) in got.items():
             rows[k].append(row)
@@ -449,7 +459,7 @@ def _measure_source(name: str, items, learner: Learner, params: LearningParamete
     out = {k: _summary(rows[k], seconds[k]) for k in METHODS}
     out["teachbot"]["per_task"] = {label: {k: v for k, v in _summary(r, []).items()
                                            if not k.startswith("learn_")} for label, r in per_task.items()}
-    return {"methods": out, "covered": covered}
+    return {"methods": out, "covered": covered, "unrecorded": unrecorded}
 
 
 #: the held-out protocol: every learner parameter is tuned on the development seeds only; the
@@ -521,7 +531,7 @@ def teleoperated_items(quick: bool, seed0: int = 100, cache: Path | None = None)
     With ``cache`` (a folder) the recordings are kept there and reused while the recording code
     is unchanged."""
     try:
-        from teachbot.bench.teleoperated_demo import record_teleoperated, teleoperated_corpus
+        from teachbot.bench.teleoperated_demo import DemonstrationFailed, record_teleoperated, teleoperated_corpus
     except ImportError as exc:
         _log(f"teleoperated source not available ({exc}); reporting it as unavailable")
         return None
@@ -531,7 +541,10 @@ def teleoperated_items(quick: bool, seed0: int = 100, cache: Path | None = None)
         task = task_from_dict(structure, _NAMES, f"teleoperated corpus '{label}'")
 
         def make(structure=structure, scene_name=scene_name, seed=seed):
-            return record_teleoperated(structure, scene_name, seed)
+            try:
+                return record_teleoperated(structure, scene_name, seed)
+            except DemonstrationFailed as exc:
+                raise _RecordingFailed(str(exc)) from exc
 
         key = {"structure": structure, "scene": scene_name, "seed": seed, "source": source}
         items.append((label.split("@")[0], task, _cached(make, cache, key), {"scene": scene_name, "seed": seed}))
@@ -645,8 +658,9 @@ def measure(args=None, per_set: int = 8, seed0: int | None = None) -> dict:
     tele_items = plan["held_out"][1] if plan["held_out"] else plan["development"][1]
     out["demonstrations"] = len(gen_items)
     out["sources"] = {"generated": {"demonstrations": len(gen_items), "structures": main["generated"]["covered"]},
-                      "teleoperated": ({"demonstrations": len(tele_items),
-                                        "structures": main["teleoperated"]["covered"]}
+                      "teleoperated": ({"demonstrations": len(tele_items) - len(main["teleoperated"]["unrecorded"]),
+                                        "structures": main["teleoperated"]["covered"],
+                                        "unrecorded": main["teleoperated"]["unrecorded"]}
                                        if main["teleoperated"] else {"available": False})}
     out["unparsed_names"] = sorted(_NAMES.unparsed)
     if not quick:
