@@ -83,7 +83,7 @@ def test_quick_run_reports_every_method_for_both_sources():
     # the quick run reports the held-out seeds, and says so
     assert out["protocol"]["reported"] == "held_out"
     seeds = out["protocol"]["held_out"]["generated_seeds"]
-    assert seeds and all(s >= bench.GENERATED_SEED0["held_out"] for s in seeds)
+    assert seeds and all(s >= min(bench.GENERATED_SEED0["held_out"]) for s in seeds)
     assert out["sources"]["generated"]["demonstrations"] == len(bench.datasets(1))
     assert isinstance(out["unparsed_names"], list)  # names the grammar refused, reported as such
 
@@ -103,9 +103,9 @@ def test_a_boundary_anywhere_in_its_zone_keeps_the_subtask_its_own_part():
 def test_development_and_held_out_sets_share_structures_but_no_seed():
     from teachbot.bench.teleoperated_demo import teleoperated_corpus
 
-    dev = bench.generated_items(8, bench.GENERATED_SEED0["development"])
-    held = bench.generated_items(8, bench.GENERATED_SEED0["held_out"])
-    assert [i[0] for i in dev] == [i[0] for i in held]
+    dev = bench.generated_set(8, bench.GENERATED_SEED0["development"])
+    held = bench.generated_set(8, bench.GENERATED_SEED0["held_out"])
+    assert sorted({i[0] for i in dev}) == sorted({i[0] for i in held})
     assert not {i[3]["seed"] for i in dev} & {i[3]["seed"] for i in held}
     t_dev = teleoperated_corpus(False, bench.TELEOPERATED_SEED0["development"])
     t_held = teleoperated_corpus(False, bench.TELEOPERATED_SEED0["held_out"])

@@ -62,6 +62,24 @@ def test_approach_ends_where_the_slow_fine_adjustment_begins_not_after_the_fast_
     assert m["reach_end"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
 
 
+def test_a_slow_move_past_the_object_is_still_the_reach():
+    """The hand comes in fast beside the knife, pauses, slides slowly past it at the same distance
+    (no closer), pauses, then closes in slowly and grasps: the fine adjustment begins with the
+    closing in, so the approach ends after the slide, not before it."""
+    s = table_scene(Script())
+    g = grasp_point()
+    s.hold(1.0).move(g + [0.0, -0.07, 0.09], 2.0).hold(1.0)
+    s.move(g + [0.0, 0.07, 0.09], 10.0).mark("slid_past").hold(1.2).mark("fine_start")  # as slow as the fine steps
+    s.move(g + [0.0, 0.0, 0.03], 5.0).hold(0.5).move(g, 1.5).hold(0.4).close()
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = s.marks
+    assert m["slid_past"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
+
+
 def test_grasp_ends_with_its_close_and_move_up_is_the_lift(knife):
     result = learn(knife, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
     m = knife.marks

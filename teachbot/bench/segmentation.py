@@ -464,8 +464,15 @@ def _measure_source(name: str, items, learner: Learner, params: LearningParamete
 
 #: the held-out protocol: every learner parameter is tuned on the development seeds only; the
 #: figures reported (top level, ``generated``, ``teleoperated``) are the held-out seeds'
-GENERATED_SEED0 = {"development": 1000, "held_out": 100000}
+#: (the development set of the generated source has two batches: the second was added when the
+#: first proved too small to tune the fine-phase rule on)
+GENERATED_SEED0 = {"development": (1000, 200000), "held_out": (100000,)}
 TELEOPERATED_SEED0 = {"development": 100, "held_out": 600}
+
+
+def generated_set(per_set: int, seeds0) -> list:
+    """The generated items of every batch whose first seeds are ``seeds0``."""
+    return [item for seed0 in seeds0 for item in generated_items(per_set, seed0)]
 
 
 def generated_items(per_set: int, seed0: int = 1000):
@@ -610,13 +617,13 @@ def measure(args=None, per_set: int = 8, seed0: int | None = None) -> dict:
     learner = Learner(params, generalize=True)
     gen_seed0 = dict(GENERATED_SEED0)
     if seed0 is not None:
-        gen_seed0["held_out"] = seed0
+        gen_seed0["held_out"] = (seed0,)
     plan = {"held_out": None, "development": None}
     if not dev_only:
-        plan["held_out"] = (generated_items(per_set, gen_seed0["held_out"]),
+        plan["held_out"] = (generated_set(per_set, gen_seed0["held_out"]),
                             teleoperated_items(quick, TELEOPERATED_SEED0["held_out"], cache))
     if not quick or dev_only:
-        plan["development"] = (generated_items(per_set, gen_seed0["development"]),
+        plan["development"] = (generated_set(per_set, gen_seed0["development"]),
                                teleoperated_items(quick, TELEOPERATED_SEED0["development"], cache))
     # the first call pays for imports
     warm = generated_items(1, 1)[0]

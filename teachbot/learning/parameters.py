@@ -53,6 +53,11 @@ class PhaseParameters:
     creep_min_m: float = 0.004
     #: a fine movement begins within this distance (m) of where the hand acts
     fine_reach_m: float = 0.16
+    #: farther than ``fine_free_m`` from where the hand acts, a fine movement brings the hand closer
+    #: to it by at least ``fine_progress_share`` of its displacement (a slow move past or around the
+    #: object is still the reach or the transport)
+    fine_free_m: float = 0.03
+    fine_progress_share: float = 0.25
     #: a movement lifts when it rises by at least this share of its path
     lift_vertical_share: float = 0.5
     #: a rising movement that also travels is clear of the support this high above the grasp (m)

@@ -355,7 +355,8 @@ def fine_speed(speed: np.ndarray, positions: np.ndarray, events: list[int], floo
 
 
 def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray, speed: np.ndarray,
-                floor: float, rate: float, params: PhaseParameters, teacher_fine: float = 0.0) -> int:
+                floor: float, rate: float, params: PhaseParameters, teacher_fine: float = 0.0,
+                tried: tuple[np.ndarray, ...] = ()) -> int:
     """Index into ``moves`` of the first fine movement (len(moves) when none is fine).
 
     The fine adjustment is the last run of bursts of motion before the hand acts that are
@@ -379,16 +380,32 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
         return (m.peak <= min(params.fine_fraction * top, params.fine_speed_factor * v_fine)
                 and np.linalg.norm(positions[m.first] - where) <= params.fine_reach_m)
 
+    def progresses(m: Movement) -> bool:
+        """Near where the hand acts any movement is fine; farther, it brings the hand closer to it
+        (or to where a re-grasp first tried) by ``fine_progress_share`` of its displacement."""
+        if np.linalg.norm(positions[m.first] - where) <= params.fine_free_m:
+            return True
+        need = params.fine_progress_share * float(np.linalg.norm(positions[m.last] - positions[m.first]))
+        return any(float(np.linalg.norm(positions[m.first] - w)) - float(np.linalg.norm(positions[m.last] - w))
+                   >= need for w in (where, *tried))
+
+    def first_progressing(split: int) -> int:
+        # slow movements that open the fine run without closing in (past or around the object)
+        # still belong to the gross movement before
+        while split < len(moves) - 1 and not progresses(moves[split]):
+            split += 1
+        return split
+
     k = len(groups)
     while k > 0 and all(fine(moves[i]) for i in groups[k - 1]):
         k -= 1
     if k < len(groups):
-        return groups[k][0]
+        return first_progressing(groups[k][0])
     last = groups[-1]
     i = len(last)
     while i > 0 and fine(moves[last[i - 1]]):
         i -= 1
-    return last[i] if 0 < i < len(last) else len(moves)
+    return first_progressing(last[i]) if 0 < i < len(last) else len(moves)
 
 
 def _fine_start(t, pos, speed, gross: Movement, fine: Movement | None, lo: int, event: int, floor: float,
@@ -522,7 +539,8 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
                 b.change(Phase.REACH, (b.since, b.since), at=b.since, cycle=k)
         elif prev_release is not None:
             b.change(Phase.REACH, (b.since, b.since), at=b.since, cycle=k)
-        split = _fine_split(moves, pos, pos[g], speed, floor, rate, p, v_fine)
+        tried = tuple(pos[i] for i in hands.ignored if lo < i < g)  # a re-grasp's first try
+        split = _fine_split(moves, pos, pos[g], speed, floor, rate, p, v_fine, tried)
         gross = moves[split - 1] if split > 0 else None
         fine = moves[split] if split < len(moves) else None
         if gross is None:
@@ -590,7 +608,8 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
             legs_end = b.since
             rest = after
         rest = [m for m in rest if m.top > legs_end]
-        split = _fine_split(rest, pos, pos[r], speed, floor, rate, p, v_fine)
+        tried = tuple(pos[i] for i in hands.ignored if legs_end < i < r)
+        split = _fine_split(rest, pos, pos[r], speed, floor, rate, p, v_fine, tried)
         gross = rest[split - 1] if split > 0 else None
         fine = rest[split] if split < len(rest) else None
         if gross is None:
