@@ -80,5 +80,53 @@ def test_quick_run_reports_every_method_for_both_sources():
         assert out[method]["success_rate"] == out[method]["generated"]["success_rate"]
         tele = out[method]["teleoperated"]
         assert tele == {"available": False} or keys <= set(tele)
+    # the quick run reports the held-out seeds, and says so
+    assert out["protocol"]["reported"] == "held_out"
+    seeds = out["protocol"]["held_out"]["generated_seeds"]
+    assert seeds and all(s >= min(bench.GENERATED_SEED0["held_out"]) for s in seeds)
     assert out["sources"]["generated"]["demonstrations"] == len(bench.datasets(1))
     assert isinstance(out["unparsed_names"], list)  # names the grammar refused, reported as such
+
+
+def test_a_boundary_anywhere_in_its_zone_keeps_the_subtask_its_own_part():
+    """"b" truly spans 3 … 6 s with the zone 4 … 6 s before "c": ending it at 4 s (inside the zone)
+    is a right boundary, so "b" still has its own part; ending it at 3.2 s (outside) is not."""
+    rec = record(zones=[{"after": 1, "start": 4.0, "end": 6.0}])
+    demo = demonstration_from_dict(rec)
+    assert bench.score_partition(rec, demo, [3.0, 4.0], True)["success"]
+    assert not bench.score_partition(rec, demo, [3.0, 3.2], True)["success"]
+    # without the zone the 4 s boundary leaves "b" a third of its span
+    bare = record()
+    assert not bench.score_partition(bare, demonstration_from_dict(bare), [3.0, 4.0], True)["success"]
+
+
+def test_development_and_held_out_sets_share_structures_but_no_seed():
+    from teachbot.bench.teleoperated_demo import teleoperated_corpus
+
+    dev = bench.generated_set(8, bench.GENERATED_SEED0["development"])
+    held = bench.generated_set(8, bench.GENERATED_SEED0["held_out"])
+    assert sorted({i[0] for i in dev}) == sorted({i[0] for i in held})
+    assert not {i[3]["seed"] for i in dev} & {i[3]["seed"] for i in held}
+    t_dev = teleoperated_corpus(False, bench.TELEOPERATED_SEED0["development"])
+    t_held = teleoperated_corpus(False, bench.TELEOPERATED_SEED0["held_out"])
+    assert [(x[1]["name"], x[2]) for x in t_dev] == [(x[1]["name"], x[2]) for x in t_held]
+    assert len(t_held) >= 48 and not {x[3] for x in t_dev} & {x[3] for x in t_held}
+
+
+def test_cached_recordings_are_reused_and_a_damaged_one_is_recorded_again(tmp_path):
+    calls = []
+
+    def make():
+        calls.append(1)
+        return {"format": "teachbot-demonstration/1", "n": len(calls)}
+
+    key = {"structure": {"name": "x"}, "scene": "s", "seed": 7, "source": "abc"}
+    first = bench._cached(make, tmp_path, key)
+    assert first() == {"format": "teachbot-demonstration/1", "n": 1}
+    assert first() == {"format": "teachbot-demonstration/1", "n": 1} and len(calls) == 1  # read back
+    other = bench._cached(make, tmp_path, dict(key, source="changed"))  # the recording code changed
+    assert other()["n"] == 2
+    (path,) = [p for p in tmp_path.iterdir() if p.read_text(encoding="utf-8").endswith('"n": 1}')]
+    path.write_bytes(b"\xff not json")
+    assert first()["n"] == 3  # recorded again, not a crash
+    assert bench._cached(make, None, key) is make  # no cache folder: nothing kept

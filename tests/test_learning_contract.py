@@ -62,6 +62,24 @@ def test_approach_ends_where_the_slow_fine_adjustment_begins_not_after_the_fast_
     assert m["reach_end"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
 
 
+def test_a_slow_move_past_the_object_is_still_the_reach():
+    """The hand comes in fast beside the knife, pauses, slides slowly past it at the same distance
+    (no closer), pauses, then closes in slowly and grasps: the fine adjustment begins with the
+    closing in, so the approach ends after the slide, not before it."""
+    s = table_scene(Script())
+    g = grasp_point()
+    s.hold(1.0).move(g + [0.0, -0.07, 0.09], 2.0).hold(1.0)
+    s.move(g + [0.0, 0.07, 0.09], 10.0).mark("slid_past").hold(1.2).mark("fine_start")  # as slow as the fine steps
+    s.move(g + [0.0, 0.0, 0.03], 5.0).hold(0.5).move(g, 1.5).hold(0.4).close()
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = s.marks
+    assert m["slid_past"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
+
+
 def test_grasp_ends_with_its_close_and_move_up_is_the_lift(knife):
     result = learn(knife, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
     m = knife.marks
@@ -119,6 +137,32 @@ def test_move_to_the_cup_covers_the_pour_and_place_takes_the_way_back():
     assert m["lift_end"] - 0.15 <= ends(result)["pick up bottle"] <= m["at_cup"]
     assert m["turned_back"] - 0.15 <= ends(result)["move this bottle to cup"] <= m["leave_cup"] + 0.15
     assert [p.phase for p in result.phases.timeline.segments].count(Phase.POUR) == 1
+
+
+def test_a_pour_named_on_its_own_covers_the_tilt_hold_and_turn_back():
+    """"carry bottle to cup" ends where the tilt begins; "pour bottle into cup" holds the tilt,
+    the hold and the turn back; the place takes the way back to the table."""
+    s = Script()
+    s.add_object("table", "platform", 0.58, 0.0, 0.0)
+    s.add_object("bottle", "bottle", 0.60, 0.20, 0.0)
+    s.add_object("cup", "cup", 0.60, -0.20, 0.0)
+    g = np.array([0.60, 0.20, 0.12])
+    s.hold(1.0).move(g + [0, 0, 0.10], 3.0).hold(1.0).move(g, 3.0).hold(0.5).close()
+    s.hold(0.8).move(g + [0, 0, 0.12], 2.0).hold(0.8)
+    s.move([0.60, -0.12, 0.30], 4.0).mark("at_cup").hold(0.6)
+    s.say("start to pour to right", kind="command").hold(0.4).mark("tilt").turn(100, 3.0).hold(2.0)
+    s.turn(-100, 3.0).mark("turned_back").hold(1.2).mark("leave_cup")
+    s.move(g + [0, 0, 0.12], 4.0).hold(0.8).move(g + [0, 0, 0.02], 2.0).hold(1.0).move(g, 2.5).hold(0.4).open()
+    s.hold(0.8).by(dz=0.1, seconds=2.0).hold(1.0)
+    prims = [("pick up bottle", Slots("pick up", None, None, "bottle"), ("close",)),
+             ("carry bottle to cup", Slots("carry", "to", None, "bottle", None, "cup"), ()),
+             ("pour bottle into cup", Slots("pour", "into", None, "bottle", None, "cup"), ()),
+             ("place bottle onto table", Slots("place", "onto", None, "bottle", None, "table"), ("open",))]
+    result = learn(s, *prims)
+    m = s.marks
+    assert [c.kind for c in result.phases.coverage][2] == VerbKind.POUR
+    assert m["at_cup"] - 0.15 <= ends(result)["carry bottle to cup"] <= m["tilt"] + 0.15
+    assert m["turned_back"] - 0.15 <= ends(result)["pour bottle into cup"] <= m["leave_cup"] + 0.15
 
 
 def test_a_re_grasp_is_one_grasp(knife):
