@@ -6,9 +6,12 @@ engines are imported only when a clip is first recognized or the microphone open
 
 from __future__ import annotations
 
+import logging
 import threading
 from pathlib import Path
 from typing import Callable, Iterator
+
+log = logging.getLogger(__name__)
 
 
 class VoiceSide:
@@ -54,12 +57,16 @@ class VoiceSide:
             understood = speech.understand(recognize_file(self._recognizer, path, grammar=speech.main_grammar))
         return understood.intent
 
-    def listen(self, current: Callable[[], tuple[object, str, list[str]]], speaker=None) -> Iterator[object]:
-        """Intents heard on the microphone, forever (``None`` for speech that was not caught).
+    def listen(self, current: Callable[[], tuple[object, str, list[str]]], speaker=None,
+               source=None) -> Iterator[object]:
+        """Intents heard on the microphone (or ``source``, any ``AudioSource``), until it ends (``None`` for
+        speech that was not caught).
 
-        ``current()`` gives the grammar, stage and names to listen with before each utterance.
-        Raises ``AudioUnavailable`` with one sentence when there is no microphone.
+        ``current()`` gives the grammar, stage and names to listen with before each utterance. A bad block of
+        audio or a failure on one utterance loses that utterance only (the listener's ``errors``); listening
+        goes on. Raises ``AudioUnavailable`` with one sentence when there is no microphone.
         """
+        from teachbot.hardware.audio.base import AudioError
         from teachbot.hardware.audio.microphone import Listener, SoundDeviceSource
         from teachbot.hardware.audio.speech import STOP_GRAMMAR
 
@@ -68,11 +75,19 @@ class VoiceSide:
         speech.set_stage(stage)
         listener = Listener(self._recognizer, speaker=speaker, main_grammar=speech.main_grammar,
                             stop_grammar=STOP_GRAMMAR)
-        for heard in listener.utterances(SoundDeviceSource()):
+        self.listener = listener
+        for heard in listener.utterances(source if source is not None else SoundDeviceSource()):
             with self.lock:
-                intent = speech.understand(heard.recognition).intent
-                grammar, stage, names = current()
-                speech = self._speech_for(grammar, names)
-                speech.set_stage(stage)
-                listener.main_grammar = speech.main_grammar
+                try:
+                    intent = speech.understand(heard.recognition).intent
+                except Exception as exc:  # one utterance lost, not the microphone
+                    log.warning("an utterance could not be understood (%s)", exc)
+                    intent = None
+                try:
+                    grammar, stage, names = current()
+                    speech = self._speech_for(grammar, names)
+                    speech.set_stage(stage)
+                    listener.main_grammar = speech.main_grammar
+                except AudioError as exc:  # keep the grammar that works
+                    log.warning("the speech grammar could not follow the dialogue (%s)", exc)
             yield intent

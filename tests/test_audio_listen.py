@@ -9,18 +9,17 @@ import pytest
 
 from teachbot.cli import main
 from teachbot.hardware.audio.signal import Clip, write_wav
-from teachbot.hardware.audio.tts import VoiceSpec, synthesize_to_wav
-from test_audio_support import spoken
+from test_audio_support import recorded_wav, spoken
 
 
 @pytest.mark.parametrize("text,stage,voice,intent", [
-    ("move more left", "practice", VoiceSpec("en-us", 150), "feedback"),
-    ("the next subtask is grasp knife", "stepwise", VoiceSpec("en-us", 150), "next_subtask"),
-    ("teleoperation system follow me", "demonstration", VoiceSpec("en-us+f3", 170), "follow"),
-    ("next step", "demonstration", VoiceSpec("en-gb", 165), "cue"),
+    ("move more left", "practice", ("en-us", 150), "feedback"),
+    ("the next subtask is grasp knife", "stepwise", ("en-us", 150), "next_subtask"),
+    ("teleoperation system follow me", "demonstration", ("en-us+f3", 170), "follow"),
+    ("next step", "demonstration", ("en-gb", 165), "cue"),
 ])
 def test_listen_prints_words_then_intent(tmp_path, capsys, text, stage, voice, intent):
-    path = synthesize_to_wav(text, tmp_path / "clip.wav", voice)  # raw TTS, digital silence and all
+    path = recorded_wav(tmp_path / "clip.wav", text, *voice)  # raw TTS, digital silence and all
     assert main(["listen", str(path), "--stage", stage]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == text
@@ -28,7 +27,7 @@ def test_listen_prints_words_then_intent(tmp_path, capsys, text, stage, voice, i
 
 
 def test_listen_on_a_noisy_clip(tmp_path, capsys):
-    path = write_wav(tmp_path / "noisy.wav", spoken("turn more down", "en-us", 175, snr_db=20.0))
+    path = write_wav(tmp_path / "noisy.wav", spoken("turn more down", "en-gb", 185, snr_db=20.0))
     assert main(["listen", str(path), "--stage", "practice"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == "turn more down"

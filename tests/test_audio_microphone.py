@@ -8,8 +8,8 @@ from teachbot.hardware.audio import AudioUnavailable
 from teachbot.hardware.audio.microphone import Listener, SoundDeviceSource, WavFileSource
 from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig, PocketSphinxRecognizer
 from teachbot.hardware.audio.signal import write_wav
-from teachbot.hardware.audio.tts import AudioSpeaker, EspeakSynthesizer, NullOutput
-from test_audio_support import SMALL_JSGF, joined, spoken
+from teachbot.hardware.audio.tts import AudioSpeaker, NullOutput
+from test_audio_support import SMALL_JSGF, RecordedSynthesizer, joined, spoken
 
 STOP_JSGF = "#JSGF V1.0;\ngrammar stop;\npublic <u> = stop | stop the robot | emergency stop;\n"
 
@@ -23,11 +23,11 @@ def recognizer() -> PocketSphinxRecognizer:
 
 
 def test_a_file_with_three_utterances_gives_three_in_order(tmp_path, recognizer):
-    clip = joined(spoken("hello robot", lead_s=0.3), spoken("the task has two subtasks", "en-gb"),
+    clip = joined(spoken("hello robot", lead_s=0.3), spoken("the subtask has three subtasks", "en-us+f3", 165),
                   spoken("stop following me", rate=190))
     path = write_wav(tmp_path / "three.wav", clip)
     heard = list(Listener(recognizer).utterances(WavFileSource(path)))
-    assert [h.recognition.text for h in heard] == ["hello robot", "the task has two subtasks", "stop following me"]
+    assert [h.recognition.text for h in heard] == ["hello robot", "the subtask has three subtasks", "stop following me"]
     starts = [h.start_s for h in heard]
     assert starts == sorted(starts) and heard[0].start_s < 0.6
     for h in heard:
@@ -37,19 +37,19 @@ def test_a_file_with_three_utterances_gives_three_in_order(tmp_path, recognizer)
 
 
 def test_realtime_pacing_gives_the_same_result(recognizer):
-    source = WavFileSource(spoken("hi robot", lead_s=0.2, tail_s=0.5), realtime=True)
+    source = WavFileSource(spoken("hello robot", lead_s=0.2, tail_s=0.5), realtime=True)
     heard = Listener(recognizer).listen_once(source)
-    assert heard is not None and heard.recognition.text == "hi robot"
+    assert heard is not None and heard.recognition.text == "hello robot"
 
 
 def test_while_speaking_only_stop_is_heard_and_it_stops_the_speaker(recognizer):
-    speaker = AudioSpeaker(EspeakSynthesizer(), NullOutput())
+    speaker = AudioSpeaker(RecordedSynthesizer(), NullOutput())
     try:
         speaker.speak("I am going to say a rather long sentence now, so that the teacher has time to interrupt me "
                       "while I am still talking about the task and its subtasks.")
         assert speaker.wait(0.0) is False
         listener = Listener(recognizer, speaker=speaker, main_grammar="main", stop_grammar="stop")
-        clip = joined(spoken("hello robot", lead_s=0.3), spoken("stop the robot"))
+        clip = joined(spoken("hello robot", lead_s=0.3), spoken("stop the robot", "en-gb-x-rp", 200))
         heard = list(listener.utterances(WavFileSource(clip)))
         assert [h.recognition.text for h in heard] == ["stop the robot"]
         assert heard[0].while_speaking and recognizer.accepts(heard[0].recognition.text, "stop")
@@ -109,7 +109,7 @@ class _Recording:
 def test_the_recognizer_also_hears_the_audio_before_the_detected_start():
     from teachbot.hardware.audio.microphone import EndpointerConfig
 
-    clip = spoken("stop the robot", lead_s=1.0, tail_s=0.8)
+    clip = spoken("stop the robot", "en-gb-x-rp", 200, lead_s=1.0, tail_s=0.8)
     fed = {}
     for preroll in (0.0, 0.6):
         rec = _Recording()

@@ -10,6 +10,7 @@ does not take its own voice for the teacher's, but "stop" still interrupts it.
 
 from __future__ import annotations
 
+import logging
 import queue
 import threading
 import time
@@ -18,7 +19,11 @@ from pathlib import Path
 from typing import Iterator, Protocol
 
 from teachbot.hardware.audio.base import AudioError, AudioUnavailable, Recognition, Recognizer, Speaker, Timings
-from teachbot.hardware.audio.signal import MIC_FLOOR_DBFS, SAMPLE_RATE, Clip, read_wav, resample
+from teachbot.hardware.audio.signal import MIC_FLOOR_DBFS, SAMPLE_RATE, Clip, add_noise_floor, read_wav, resample, \
+    stream_wav, wav_info
+
+
+log = logging.getLogger(__name__)
 
 
 class AudioSource(Protocol):
@@ -32,36 +37,72 @@ class AudioSource(Protocol):
 
 
 class WavFileSource:
-    """A WAV file (any rate, resampled to 16 kHz) played into the listener.
+    """A WAV file (any kind ``signal.read_wav`` reads, any rate: resampled to 16 kHz) played into the listener.
 
-    ``realtime`` paces the blocks as a microphone would; otherwise they come as
-    fast as they are consumed (tests, benchmarks). ``trailing_silence_s`` of
-    zeros is appended, as a microphone keeps delivering after the teacher stops.
+    A path is read and resampled block by block (``signal.stream_wav``), so a clip of any length takes
+    bounded memory; a ``Clip`` is played from memory. ``realtime`` paces the blocks as a microphone would;
+    otherwise they come as fast as they are consumed (tests, benchmarks). ``trailing_silence_s`` of zeros is
+    appended, as a microphone keeps delivering after the teacher stops. ``noise_floor_dbfs``: white noise at
+    that level is added to every block, as a microphone's own noise (``None``: none).
     """
 
     sample_rate = SAMPLE_RATE
 
     def __init__(self, wav: str | Path | Clip, *, block_s: float = 0.03, realtime: bool = False,
-                 trailing_silence_s: float = 0.0) -> None:
-        clip = wav if isinstance(wav, Clip) else read_wav(wav)
-        self.clip = resample(clip, SAMPLE_RATE)
+                 trailing_silence_s: float = 0.0, noise_floor_dbfs: float | None = None, seed: int = 0) -> None:
+        if isinstance(wav, Clip):
+            self.clip: Clip | None = resample(wav, SAMPLE_RATE)
+            self.path: Path | None = None
+        else:
+            self.clip = None
+            self.path = Path(wav)
+            wav_info(self.path)  # a clear error now for a missing or unreadable file
         self.block_bytes = 2 * max(1, int(round(block_s * SAMPLE_RATE)))
         self.realtime = realtime
         self.trailing_silence_s = trailing_silence_s
+        self.noise_floor_dbfs = noise_floor_dbfs
+        self.seed = seed
         self._closed = threading.Event()
 
+    def _chunks(self) -> Iterator[bytes]:
+        import numpy as np
+
+        rng = np.random.default_rng(self.seed)
+        sigma = None if self.noise_floor_dbfs is None else 32768.0 * 10.0 ** (self.noise_floor_dbfs / 20.0)
+
+        def noisy(samples):
+            if sigma is None:
+                return np.ascontiguousarray(samples, dtype="<i2").tobytes()
+            x = samples.astype(np.float64) + rng.normal(0.0, sigma, len(samples))
+            return np.clip(np.round(x), -32768, 32767).astype("<i2").tobytes()
+
+        if self.clip is not None:
+            yield noisy(self.clip.samples)
+        else:
+            for block in stream_wav(self.path, SAMPLE_RATE):
+                yield noisy(block)
+        tail = int(round(self.trailing_silence_s * SAMPLE_RATE))
+        if tail:
+            yield noisy(np.zeros(tail, dtype=np.int16))
+
     def blocks(self) -> Iterator[bytes]:
-        data = self.clip.to_bytes() + b"\0\0" * int(round(self.trailing_silence_s * SAMPLE_RATE))
         start = time.monotonic()
-        for offset in range(0, len(data), self.block_bytes):
-            if self._closed.is_set():
-                return
-            if self.realtime:
-                due = start + offset / 2 / SAMPLE_RATE
-                delay = due - time.monotonic()
-                if delay > 0:
-                    time.sleep(delay)
-            yield data[offset:offset + self.block_bytes]
+        sent = 0
+        pending = b""
+        for chunk in self._chunks():
+            pending += chunk
+            while len(pending) >= self.block_bytes:
+                if self._closed.is_set():
+                    return
+                if self.realtime:
+                    delay = start + sent / 2 / SAMPLE_RATE - time.monotonic()
+                    if delay > 0:
+                        time.sleep(delay)
+                block, pending = pending[:self.block_bytes], pending[self.block_bytes:]
+                sent += len(block)
+                yield block
+        if pending and not self._closed.is_set():
+            yield pending
 
     def close(self) -> None:
         self._closed.set()
@@ -142,6 +183,19 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
+def _as_bytes(block) -> bytes:
+    """A block of 16-bit samples as bytes: bytes-like objects as they are, numpy arrays as little-endian int16."""
+    if isinstance(block, (bytes, bytearray, memoryview)):
+        if len(block) % 2:  # half a sample: everything after it would be read out of step
+            raise ValueError(f"an audio block of {len(block)} bytes does not hold whole 16-bit samples")
+        return bytes(block)
+    if hasattr(block, "dtype"):
+        import numpy as np
+
+        return np.ascontiguousarray(block, dtype="<i2").tobytes()
+    raise TypeError(f"an audio block must be bytes of 16-bit samples, not {type(block).__name__}")
+
+
 @dataclass(frozen=True)
 class EndpointerConfig:
     """Voice-activity endpointing: ``window_s`` of audio decides, ``ratio`` of it must agree.
@@ -192,6 +246,8 @@ class Listener:
         self.endpointer = endpointer or EndpointerConfig()
         self.max_utterance_s = max_utterance_s
         self.dropped = 0
+        self.errors = 0
+        self.last_error: BaseException | None = None
 
     def _make_endpointer(self):
         try:
@@ -203,7 +259,12 @@ class Listener:
         return Endpointer(window=cfg.window_s, ratio=cfg.ratio, vad_mode=cfg.vad_mode, sample_rate=SAMPLE_RATE)
 
     def utterances(self, source: AudioSource) -> Iterator[Heard]:
-        """Yield each utterance recognized in the source, as soon as its end is detected."""
+        """Yield each utterance recognized in the source, as soon as its end is detected.
+
+        A block that cannot be processed (not audio, or an engine error on it) loses the utterance it was
+        part of, not the stream: it is counted in ``errors`` (the last in ``last_error``), the endpointer and
+        the recognizer start afresh, and listening goes on with the next block.
+        """
         ep = self._make_endpointer()
         frame_bytes = ep.frame_bytes
         pending = b""
@@ -211,48 +272,94 @@ class Listener:
         history = bytearray()  # the last few frames before ``consumed``, for the pre-roll
         keep = 2 * int(round((self.endpointer.preroll_s + self.endpointer.window_s + 0.1) * SAMPLE_RATE))
         in_utt = False
+        skipping = False
         speaking_at_start = False
         utt_start = 0.0
         for block in source.blocks():
-            pending += block
+            try:
+                pending += _as_bytes(block)
+            except (TypeError, ValueError) as exc:
+                self._error(exc)
+                continue
             while len(pending) >= frame_bytes:
                 frame, pending = pending[:frame_bytes], pending[frame_bytes:]
                 consumed += len(frame)
                 history += frame
                 if len(history) > keep:
                     del history[: len(history) - keep]
-                speech = ep.process(frame)
+                heard = None
+                try:
+                    speech = ep.process(frame)
+                except (RuntimeError, ValueError, IndexError, TypeError) as exc:  # the endpointer's own state is lost
+                    self._error(exc)
+                    in_utt = self._abandon(in_utt)
+                    skipping = False
+                    ep = self._make_endpointer()
+                    continue
+                if skipping:  # the rest of an utterance that was lost: not a new one
+                    skipping = ep.in_speech
+                    continue
+                try:
+                    if speech is not None:
+                        if not in_utt:
+                            speaking_at_start = self._begin()
+                            in_utt = True
+                            utt_start = ep.speech_start
+                            self._feed_preroll(history, consumed, utt_start)
+                        self.recognizer.feed(speech)
+                    if in_utt:
+                        now = consumed / 2 / SAMPLE_RATE
+                        too_long = now - utt_start > self.max_utterance_s
+                        if not ep.in_speech or too_long:
+                            in_utt = False
+                            heard = self._end(now if too_long else ep.speech_end, now, utt_start, speaking_at_start,
+                                              too_long=too_long)
+                except (AudioError, RuntimeError, ValueError, IndexError, TypeError) as exc:
+                    self._error(exc)
+                    in_utt = self._abandon(in_utt)
+                    skipping = ep.in_speech
+                    continue
+                if heard is not None:
+                    yield heard
+        # the stream ended
+        heard = None
+        try:
+            if (ep.in_speech or in_utt) and not skipping:
+                pending = pending[: len(pending) - len(pending) % 2]
+                # the endpointer's end_stream takes a last frame of at most frame_bytes, never an empty one
+                speech = ep.end_stream(pending or b"\0\0") if ep.in_speech else None
+                consumed += len(pending)
                 if speech is not None:
                     if not in_utt:
                         speaking_at_start = self._begin()
                         in_utt = True
                         utt_start = ep.speech_start
-                        self._feed_preroll(history, consumed, utt_start)
+                        self._feed_preroll(history, consumed - len(pending), utt_start)
                     self.recognizer.feed(speech)
                 if in_utt:
                     now = consumed / 2 / SAMPLE_RATE
-                    too_long = now - utt_start > self.max_utterance_s
-                    if not ep.in_speech or too_long:
-                        heard = self._end(now if too_long else ep.speech_end, now, utt_start, speaking_at_start)
-                        in_utt = False
-                        if heard is not None:
-                            yield heard
-        # the stream ended
-        if ep.in_speech or in_utt:
-            speech = ep.end_stream(pending) if ep.in_speech else None
-            consumed += len(pending)
-            if speech is not None:
-                if not in_utt:
-                    speaking_at_start = self._begin()
-                    in_utt = True
-                    utt_start = ep.speech_start
-                    self._feed_preroll(history, consumed - len(pending), utt_start)
-                self.recognizer.feed(speech)
-            if in_utt:
-                now = consumed / 2 / SAMPLE_RATE
-                heard = self._end(now, now, utt_start, speaking_at_start)
-                if heard is not None:
-                    yield heard
+                    in_utt = False
+                    heard = self._end(now, now, utt_start, speaking_at_start,
+                                      too_long=now - utt_start > self.max_utterance_s)
+        except (AudioError, RuntimeError, ValueError, IndexError, TypeError) as exc:
+            self._error(exc)
+            self._abandon(in_utt)
+        if heard is not None:
+            yield heard
+
+    def _error(self, exc: BaseException) -> None:
+        self.errors += 1
+        self.last_error = exc
+        log.warning("an audio block could not be processed (%s); listening goes on", _one_line(exc))
+
+    def _abandon(self, in_utt: bool) -> bool:
+        """Drop the utterance in progress (the recognizer is left ready for the next one)."""
+        if in_utt:
+            try:
+                self.recognizer.finish()
+            except Exception as exc:  # the engine is in trouble already; the next start() resets it
+                log.warning("the recognizer could not close an utterance (%s)", _one_line(exc))
+        return False
 
     def _feed_preroll(self, history: bytearray, consumed: int, speech_start: float) -> None:
         """Feed up to ``preroll_s`` of the audio just before ``speech_start`` (stream seconds)."""
@@ -272,8 +379,11 @@ class Listener:
         self.recognizer.start()
         return speaking
 
-    def _end(self, speech_end: float, now: float, start: float, speaking: bool) -> Heard | None:
+    def _end(self, speech_end: float, now: float, start: float, speaking: bool, *,
+             too_long: bool = False) -> Heard | None:
         result = self.recognizer.finish()
+        if too_long and result.accepted:  # no command lasts that long: noise or talk the grammar was forced onto
+            result = replace(result, text=None, rejected="too_long")
         timings = replace(result.timings, end_of_speech_s=max(0.0, now - speech_end) + result.timings.finalize_s)
         result = replace(result, timings=timings)
         if speaking:
@@ -329,8 +439,12 @@ def speech_region(clip: Clip, endpointer: EndpointerConfig | None = None) -> tup
     return None if first is None else (first, last)
 
 
+LONG_CLIP_S = 30.0
+"""A file longer than this is streamed through the listener (``_recognize_long``) rather than read whole."""
+
+
 def recognize_file(recognizer: Recognizer, wav: str | Path | Clip, *, endpointer: EndpointerConfig | None = None,
-                   grammar: str = "main", margin_s: float = 0.3) -> Recognition:
+                   grammar: str = "main", margin_s: float = 0.3, max_utterance_s: float = 15.0) -> Recognition:
     """Recognize a whole clip as one utterance (``teachbot listen``, ``@audio``).
 
     Raw TTS clips get a microphone-like noise floor (``MIC_FLOOR_DBFS``; their digital silence throws the
@@ -340,13 +454,19 @@ def recognize_file(recognizer: Recognizer, wav: str | Path | Clip, *, endpointer
     The recognizer is primed with the clip first (``prime``), so a fresh
     recognizer's cepstral mean does not cost the clip.
     """
-    from teachbot.hardware.audio.signal import add_noise_floor
 
     import numpy as np
 
     from teachbot.hardware.audio.signal import pad
 
-    clip = resample(wav if isinstance(wav, Clip) else read_wav(wav), SAMPLE_RATE)
+    if not isinstance(wav, Clip):
+        if wav_info(wav).seconds > LONG_CLIP_S:
+            return _recognize_long(recognizer, Path(wav), grammar=grammar, endpointer=endpointer,
+                                   max_utterance_s=max_utterance_s)
+        wav = read_wav(wav)
+    clip = resample(wav, SAMPLE_RATE)
+    if len(clip.samples) == 0:
+        return Recognition(text=None, rejected="no_speech", grammar=grammar, timings=Timings())
     # quiet room noise before and after, as a microphone hears around a sentence
     silent = has_digital_silence(clip)
     lead = Clip(np.zeros(int(0.5 * SAMPLE_RATE), dtype=np.int16), SAMPLE_RATE)
@@ -366,13 +486,16 @@ def recognize_file(recognizer: Recognizer, wav: str | Path | Clip, *, endpointer
         recognizer.use(grammar)
     if hasattr(recognizer, "prime"):
         recognizer.prime(clip.to_bytes())
-    heard = list(Listener(recognizer, main_grammar=grammar, endpointer=endpointer).utterances(WavFileSource(clip)))
+    heard = list(Listener(recognizer, main_grammar=grammar, endpointer=endpointer,
+                          max_utterance_s=max_utterance_s).utterances(WavFileSource(clip)))
     if not heard:
         return Recognition(text=None, rejected="no_speech", grammar=grammar, timings=Timings())
     if len(heard) == 1:
         return heard[0].recognition
-    # several pieces: decode everything from the first start to the last end as one utterance
     region = (heard[0].start_s, heard[-1].end_s)
+    if region[1] - region[0] > max_utterance_s:  # several utterances, not one sentence with pauses
+        return _first_accepted(heard)
+    # several pieces: decode everything from the first start to the last end as one utterance
     start = max(0, int((region[0] - margin_s) * SAMPLE_RATE))
     end = min(len(clip.samples), int((region[1] + margin_s) * SAMPLE_RATE))
     # a clip that starts or ends with speech gets quiet room noise around it, as a microphone would hear
@@ -395,6 +518,40 @@ def recognize_file(recognizer: Recognizer, wav: str | Path | Clip, *, endpointer
     for block in range(0, len(data), 960):  # as the microphone delivers it, 30 ms at a time
         recognizer.feed(data[block:block + 960])
     return recognizer.finish()
+
+
+def _first_accepted(heard: list[Heard]) -> Recognition:
+    for h in heard:
+        if h.recognition.accepted:
+            return h.recognition
+    return heard[-1].recognition
+
+
+def _recognize_long(recognizer: Recognizer, path: Path, *, grammar: str, endpointer: EndpointerConfig | None,
+                    max_utterance_s: float) -> Recognition:
+    """A long file streamed through the listener: the first accepted utterance (memory bounded)."""
+    import numpy as np
+
+    if recognizer.active_grammar != grammar:
+        recognizer.use(grammar)
+    if hasattr(recognizer, "prime"):  # the first seconds, to set the cepstral mean as the short path does
+        head = []
+        got = 0
+        for block in stream_wav(path, SAMPLE_RATE):
+            head.append(block)
+            got += len(block)
+            if got >= 10 * SAMPLE_RATE:
+                break
+        if head:
+            primer = add_noise_floor(Clip(np.concatenate(head), SAMPLE_RATE), MIC_FLOOR_DBFS, seed=1)
+            recognizer.prime(primer.to_bytes())
+    listener = Listener(recognizer, main_grammar=grammar, endpointer=endpointer, max_utterance_s=max_utterance_s)
+    last = None
+    for h in listener.utterances(WavFileSource(path, noise_floor_dbfs=MIC_FLOOR_DBFS, trailing_silence_s=0.8)):
+        if h.recognition.accepted:
+            return h.recognition
+        last = h.recognition
+    return last or Recognition(text=None, rejected="no_speech", grammar=grammar, timings=Timings())
 
 
 def _noise_level_dbfs(samples) -> float:

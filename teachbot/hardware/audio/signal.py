@@ -34,34 +34,152 @@ class Clip:
         return np.ascontiguousarray(self.samples, dtype="<i2").tobytes()
 
 
-def read_wav(path: str | Path) -> Clip:
-    """Read a PCM WAV file (8/16/32-bit, any channel count; channels are averaged)."""
+@dataclass(frozen=True)
+class WavInfo:
+    """What a sound file's header says: ``rate`` (Hz), ``channels``, ``frames`` per channel, ``subtype``."""
+
+    rate: int
+    channels: int
+    frames: int
+    subtype: str = ""
+
+    @property
+    def seconds(self) -> float:
+        return self.frames / float(self.rate) if self.rate else 0.0
+
+
+def _audio_error(message: str):
+    from teachbot.hardware.audio.base import AudioError
+
+    return AudioError(message)
+
+
+def _soundfile():
+    try:
+        import soundfile
+    except (ImportError, OSError):  # the package, or the libsndfile it bundles, is missing
+        return None
+    return soundfile
+
+
+def wav_info(path: str | Path) -> WavInfo:
+    """The header of a sound file (any WAV kind libsndfile reads: 8/16/24/32-bit, float, any rate and channels)."""
     path = Path(path)
+    if not path.is_file():
+        raise _audio_error(f"cannot find the sound file {path}.")
+    sf = _soundfile()
+    if sf is not None:
+        try:
+            info = sf.info(str(path))
+        except Exception as exc:  # soundfile.LibsndfileError (a RuntimeError), or a bad header
+            raise _audio_error(f"{path} is not a sound file teachbot can read ({_one_line(exc)}).") from None
+        return WavInfo(int(info.samplerate), int(info.channels), int(info.frames), str(info.subtype))
     try:
         with wave.open(str(path), "rb") as w:
-            rate, channels, width = w.getframerate(), w.getnchannels(), w.getsampwidth()
-            raw = w.readframes(w.getnframes())
-    except wave.Error as exc:
-        from teachbot.hardware.audio.base import AudioError
+            return WavInfo(w.getframerate(), w.getnchannels(), w.getnframes(), f"PCM_{8 * w.getsampwidth()}")
+    except (wave.Error, EOFError) as exc:
+        raise _audio_error(f"{path} is not a PCM WAV file ({_one_line(exc)}).") from None
 
-        raise AudioError(f"{path} is not a PCM WAV file ({exc}).") from None
-    except EOFError:
-        from teachbot.hardware.audio.base import AudioError
 
-        raise AudioError(f"{path} is an empty or truncated WAV file.") from None
+def read_wav(path: str | Path) -> Clip:
+    """A whole sound file as one mono clip at its own rate (channels are averaged).
+
+    Any WAV libsndfile reads (through the ``soundfile`` package): 8/16/24/32-bit integer or float samples,
+    any rate, any channel count; without it, the standard library's PCM reader (8/16/24/32-bit).
+    A long file takes memory in proportion: ``stream_wav`` reads one in blocks instead.
+    """
+    path = Path(path)
+    info = wav_info(path)
+    if info.frames == 0:
+        return Clip(np.zeros(0, dtype=np.int16), info.rate or SAMPLE_RATE)
+    blocks = list(_mono_blocks(path, info, block_frames=1 << 16))
+    data = np.concatenate(blocks) if blocks else np.zeros(0, dtype=np.float32)
+    return Clip(_to_int16(data.astype(np.float64) * 32768.0), info.rate)
+
+
+def stream_wav(path: str | Path, rate: int = SAMPLE_RATE, *, block_s: float = 0.5):
+    """A sound file as mono int16 blocks at ``rate`` Hz, read and resampled piece by piece (memory bounded).
+
+    Yields numpy int16 arrays of about ``block_s`` seconds (the last may be shorter). The resampler keeps its
+    state from block to block (``soxr.ResampleStream``), so the result is one continuous signal.
+    """
+    path = Path(path)
+    info = wav_info(path)
+    if info.frames == 0 or info.rate <= 0:
+        return
+    block_frames = max(1, int(round(block_s * info.rate)))
+    stream = None
+    if info.rate != rate:
+        stream = _resample_stream(info.rate, rate)
+    for block in _mono_blocks(path, info, block_frames):
+        if stream is not None:
+            block = stream(block, False)
+        if len(block):
+            yield _to_int16(block.astype(np.float64) * 32768.0)
+    if stream is not None:
+        tail = stream(np.zeros(0, dtype=np.float32), True)
+        if len(tail):
+            yield _to_int16(tail.astype(np.float64) * 32768.0)
+
+
+def _resample_stream(rate_in: int, rate_out: int):
+    """``f(block, last) -> block``: a stateful resampler (soxr when installed, else polyphase per block)."""
+    try:
+        import soxr
+    except ImportError:
+        soxr = None
+    if soxr is not None:
+        rs = soxr.ResampleStream(rate_in, rate_out, 1, dtype="float32", quality="HQ")
+        return lambda block, last: rs.resample_chunk(np.ascontiguousarray(block, dtype=np.float32), last=last)
+    from scipy.signal import resample_poly
+
+    g = gcd(rate_in, rate_out)
+    return lambda block, last: (resample_poly(block.astype(np.float64), rate_out // g, rate_in // g)
+                                if len(block) else np.zeros(0, dtype=np.float64))
+
+
+def _mono_blocks(path: Path, info: WavInfo, block_frames: int):
+    """Mono float blocks in [-1, 1) of ``block_frames`` frames (channels averaged)."""
+    sf = _soundfile()
+    try:
+        if sf is not None:
+            for block in sf.blocks(str(path), blocksize=block_frames, dtype="float32", always_2d=True):
+                yield block.mean(axis=1) if block.shape[1] > 1 else block[:, 0]
+            return
+        with wave.open(str(path), "rb") as w:
+            width, channels = w.getsampwidth(), w.getnchannels()
+            while True:
+                raw = w.readframes(block_frames)
+                if not raw:
+                    return
+                data = _pcm_to_float(raw, width, path)
+                if channels > 1:
+                    data = data[: len(data) - len(data) % channels].reshape(-1, channels).mean(axis=1)
+                yield data.astype(np.float32)
+    except (wave.Error, EOFError) as exc:
+        raise _audio_error(f"{path} could not be read to the end ({_one_line(exc)}).") from None
+    except RuntimeError as exc:  # soundfile.LibsndfileError
+        raise _audio_error(f"{path} could not be read to the end ({_one_line(exc)}).") from None
+
+
+def _pcm_to_float(raw: bytes, width: int, path: Path) -> np.ndarray:
+    raw = raw[: len(raw) - len(raw) % width]
     if width == 1:
-        data = (np.frombuffer(raw, dtype=np.uint8).astype(np.float64) - 128.0) * 256.0
-    elif width == 2:
-        data = np.frombuffer(raw, dtype="<i2").astype(np.float64)
-    elif width == 4:
-        data = np.frombuffer(raw, dtype="<i4").astype(np.float64) / 65536.0
-    else:
-        from teachbot.hardware.audio.base import AudioError
+        return (np.frombuffer(raw, dtype=np.uint8).astype(np.float64) - 128.0) / 128.0
+    if width == 2:
+        return np.frombuffer(raw, dtype="<i2").astype(np.float64) / 32768.0
+    if width == 3:
+        b = np.frombuffer(raw, dtype=np.uint8).reshape(-1, 3).astype(np.int32)
+        v = b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16)
+        v = np.where(v >= 1 << 23, v - (1 << 24), v)
+        return v.astype(np.float64) / float(1 << 23)
+    if width == 4:
+        return np.frombuffer(raw, dtype="<i4").astype(np.float64) / float(1 << 31)
+    raise _audio_error(f"{path}: {8 * width}-bit WAV samples are not supported (use 16-bit PCM).")
 
-        raise AudioError(f"{path}: {8 * width}-bit WAV samples are not supported (use 16-bit PCM).")
-    if channels > 1:
-        data = data[: len(data) - len(data) % channels].reshape(-1, channels).mean(axis=1)
-    return Clip(_to_int16(data), rate)
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 def write_wav(path: str | Path, clip: Clip) -> Path:
