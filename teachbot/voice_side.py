@@ -26,7 +26,7 @@ class VoiceSide:
 
     def _speech_for(self, grammar, names: list[str]):
         from teachbot.hardware.audio import make_recognizer
-        from teachbot.hardware.audio.speech import SpeechInput
+        from teachbot.speech.understanding import SpeechInput
 
         if self._recognizer is None:
             self._recognizer = make_recognizer(self.vosk_model)
@@ -68,7 +68,7 @@ class VoiceSide:
         """
         from teachbot.hardware.audio.base import AudioError
         from teachbot.hardware.audio.microphone import Listener, SoundDeviceSource
-        from teachbot.hardware.audio.speech import STOP_GRAMMAR
+        from teachbot.speech.grammars import STOP_GRAMMAR
 
         grammar, stage, names = current()
         speech = self._speech_for(grammar, names)

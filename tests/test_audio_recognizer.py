@@ -149,10 +149,13 @@ def test_noisy_counts_keep_their_path_through_the_stage_grammar():
     """At PocketSphinx's default word-exit beam (7e-29) this clip came out as "the fifth subtask is tilt up
     juice" through the introduction grammar (and in the bench other noisy counts as no hypothesis at all)."""
     from teachbot.grammar import load_grammar
-    from teachbot.hardware.audio.evaluation import default_names
-    from teachbot.hardware.audio.speech import SpeechInput
+    from teachbot.speech.evaluation import default_names
+    from teachbot.speech.understanding import SpeechInput
 
     rec = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None))
     SpeechInput(load_grammar(), rec, names=default_names()).set_stage("introduction")
     clip = spoken("it has two subtasks", "en-us", 150, snr_db=20.0, seed=0)
-    assert recognize_file(rec, clip, grammar="stage_introduction").text == "it has two subtasks"
+    heard = recognize_file(rec, clip, grammar="stage_introduction").text
+    # the stage grammar now has every typed wording ("it have two subtasks" too): the intent is what counts
+    intent = load_grammar().parse(heard or "")
+    assert intent.family == "steps" and intent.count == 2

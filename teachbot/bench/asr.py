@@ -1,129 +1,473 @@
-"""`teachbot bench asr`: speech recognition on synthesized teacher utterances.
+"""`teachbot bench asr`: speech recognition, measured apart on what it was calibrated on and on what it never saw.
 
-In-grammar sentences of every stage (``teachbot.hardware.audio.evaluation.CORPUS``)
-and out-of-grammar sentences are spoken by espeak-ng voices at several rates,
-given a microphone-like noise floor or 20 dB SNR noise, and recognized through
-the same listener path as the microphone (endpointing with its pre-roll, the
-stage's strict grammar from ``phrases.py``, the calibrated rejection thresholds).
-The threshold's sweep (``calibrate.py``) covers these four voices and two more, so
-the figures here are not on unseen voices; the held-out voices (``evaluation.HELD_OUT_VOICES``, reported apart
-under ``held_out``) are. Intent accuracy compares the intent parsed from the
-recognized words with the intent of the sentence that was spoken (the same
-``teachbot.grammar`` parse as typed input).
+``calibration``: the material the rejection threshold was chosen on (``asr_calibration``): the fixed corpus of
+``speech.evaluation.CORPUS`` and ``OUT_OF_GRAMMAR``, spoken by ``evaluation.CALIBRATION_VOICES`` (espeak-ng),
+with a microphone-like noise floor and at 20 dB SNR, through the listener.
+
+``held_out``: material no calibration or tuning looked at: sentences drawn at random from the typed grammar for
+every family each stage takes (``speech.sampling.TypedSampler``, a fixed seed) and a few of the reference's
+Appendix A.1 wordings (``APPENDIX_A1``), out-of-grammar sentences of their own (``HELD_OUT_OOG``), spoken by
+flite's recorded-speaker voices and espeak-ng voices the calibration does not use (``HELD_OUT_VOICES``), at
+130 to 200 words per minute, at the noise floor, 20 dB and 10 dB SNR, written as WAV files at 16, 22.05, 44.1
+and 48 kHz, mono and stereo, and read back through the file path of ``teachbot listen`` (``WavFileSource``:
+streamed, resampled) into the listener. Every combination is not run: each clip takes the next value of every
+factor in turn, so each value is measured on a share of the clips. Plus ``noise`` (ten minutes of room noise)
+and ``babble`` (ten minutes of overlapping synthetic talkers saying out-of-grammar sentences): every intent
+heard there is a false one. "yes" and "no" confirm answers: their false accepts are counted apart
+(``yes_no``). Top-level figures are the held-out ones. ``--quick`` runs a few clips of each for the tests.
 """
 
 from __future__ import annotations
 
 import os
 import statistics
+import tempfile
 import time
+from dataclasses import dataclass
+from pathlib import Path
 
-REFERENCE = {"intent_accuracy": 0.95, "oog_rejection": 0.90, "rtf": 0.3, "latency_last_sample_ms": 50.0,
+import numpy as np
+
+REFERENCE = {"intent_accuracy": 0.95, "oog_rejection": 0.95, "rtf": 0.3, "latency_last_sample_ms": 50.0,
              "latency_end_of_speech_ms": 500.0}
 
+STAGES = ("greeting", "background", "introduction", "stepwise", "demonstration", "learning", "practice")
 
-def _voices():
-    from teachbot.hardware.audio.evaluation import BENCH_VOICES
+HELD_OUT_VOICES: tuple[tuple[str, str], ...] = (
+    ("flite", "awb"), ("flite", "rms"), ("flite", "slt"), ("flite", "kal16"),
+    ("espeak-ng", "en-gb-scotland"), ("espeak-ng", "en-029"), ("espeak-ng", "en-gb-x-gbclan"),
+    ("espeak-ng", "en-us+f4"),
+)
+"""(synthesizer, voice): flite's voices built from recorded speakers, and espeak-ng voices that neither the
+calibration (``evaluation.VOICES``) nor any tuning (en-us+m3, en-gb at 185 wpm: the development clips of
+``tests/data/speech``) used."""
+RATES_WPM = (130, 155, 175, 200)
+NOISES = ("floor", "snr20", "snr10")
+SAMPLE_RATES = (16000, 22050, 44100, 48000)
+CHANNELS = (1, 2)
 
-    quick = os.environ.get("TEACHBOT_BENCH_QUICK")
-    return BENCH_VOICES[:1] if quick else BENCH_VOICES
+APPENDIX_A1: dict[str, tuple[str, ...]] = {
+    "greeting": ("good evening robot", "i am going to teach you a task", "no it is not right"),
+    "background": ("tell me your knowledge about fork", "do you know the grasping pose",
+                   "the involved objects are knife and fork", "its color should be blue"),
+    "introduction": ("the task has four steps", "it is a primitive subtask", "the involved hand action is open hand",
+                     "the second subtask is place fork onto placemat"),
+    "stepwise": ("the next subtask is pick up knife", "next subtask"),
+    "demonstration": ("start to pour to left", "teleoperation system stop following me"),
+    "learning": ("segmentation move backward", "stop here"),
+    "practice": ("move more backward", "tilt more up", "go to the previous teaching and learning stage"),
+}
+"""Held-out wordings after the reference's Appendix A.1 scripts (utterances.md), none in the calibration corpus."""
+
+HELD_OUT_OOG: tuple[str, ...] = (
+    "could you pass me the salt", "the bus was late again this morning", "i think it is going to snow",
+    "where is the nearest train station", "my phone battery is almost empty", "let us order a pizza tonight",
+    "the garden needs some water", "have you seen my glasses anywhere", "turn the music down a little",
+    "the printer is out of paper", "we are meeting at the cafe", "this book is really interesting",
+    "please close the door behind you", "the soup is too salty for me", "how was your weekend",
+    "i will call you back later", "the cat jumped on the table", "it was a long and boring day",
+    "do you want some more coffee", "the window is open in the kitchen",
+)
+"""Everyday sentences of the held-out set (not ``evaluation.OUT_OF_GRAMMAR``, the calibration's)."""
 
 
-def _held_out_voices():
-    from teachbot.hardware.audio.evaluation import HELD_OUT_VOICES
+@dataclass(frozen=True)
+class HeldOutCondition:
+    engine: str
+    voice: str
+    rate_wpm: int
+    noise: str
+    sample_rate: int
+    channels: int
 
-    return () if os.environ.get("TEACHBOT_BENCH_QUICK") else HELD_OUT_VOICES
+    @property
+    def voice_label(self) -> str:
+        return f"{self.engine}:{self.voice}"
+
+    @property
+    def label(self) -> str:
+        return f"{self.voice_label}@{self.rate_wpm}/{self.noise}/{self.sample_rate}/{self.channels}ch"
 
 
-def measure(args) -> dict:
-    from teachbot.hardware.audio.evaluation import Condition, Experiment, stderr_progress
-    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE, DEFAULT_MIN_SCORE_CONTESTED
+@dataclass(frozen=True)
+class Clip:
+    sentence: str
+    stage: str
+    in_grammar: bool
+    condition: HeldOutCondition
+    source: str  # "typed" (sampled from the grammar), "appendix" or "oog"
 
-    t0 = time.perf_counter()
-    exp = Experiment.build(min_score=DEFAULT_MIN_SCORE)
-    conditions = [Condition(v, n) for v in _voices() for n in ("floor", "snr20")]
-    stderr_progress(f"asr: {len(exp.sentences)} sentences x {len(conditions)} conditions")
-    trials = exp.run(conditions, progress=stderr_progress)
-    ins = [t for t in trials if t.in_grammar]
-    oogs = [t for t in trials if not t.in_grammar]
-    expected = {t.sentence: exp.intent(t.sentence) for t in ins}
-    cache: dict[str | None, str] = {}
 
-    def intent(text):
-        if text not in cache:
-            cache[text] = exp.intent(text)
-        return cache[text]
+def _quick() -> bool:
+    return bool(os.environ.get("TEACHBOT_BENCH_QUICK"))
 
-    def intent_right(t) -> bool:
-        return t.recognition.text is not None and intent(t.recognition.text) == expected[t.sentence]
 
-    held_out = None
-    held = [Condition(v, n) for v in _held_out_voices() for n in ("floor", "snr20")]
-    if held:
-        stderr_progress(f"asr: held-out voices, {len(exp.sentences)} sentences x {len(held)} conditions")
-        # a fresh recognizer, so nothing of the bench clips (cepstral mean) carries over
-        h_exp = Experiment.build(min_score=DEFAULT_MIN_SCORE)
-        h_trials = h_exp.run(held, progress=stderr_progress)
-        h_ins = [t for t in h_trials if t.in_grammar]
-        h_oogs = [t for t in h_trials if not t.in_grammar]
-        rows: dict[str, dict[str, float]] = {}
-        for t in h_ins:
-            row = rows.setdefault(t.condition, {"n": 0, "intent": 0, "sentence": 0})
+def _synthesizer(engine: str, voice: str, rate: int):
+    from teachbot.hardware.audio.tts import EspeakSynthesizer, FliteSynthesizer, VoiceSpec
+
+    spec = VoiceSpec(voice, rate)
+    return FliteSynthesizer(spec) if engine == "flite" else EspeakSynthesizer(spec)
+
+
+def _conditions(n: int, offset: int = 0) -> list[HeldOutCondition]:
+    """``n`` conditions, each factor stepping through its values at its own pace (so they do not move
+    together)."""
+    out = []
+    for k in range(offset, offset + n):
+        engine, voice = HELD_OUT_VOICES[k % len(HELD_OUT_VOICES)]
+        out.append(HeldOutCondition(engine, voice, RATES_WPM[(k // 2) % len(RATES_WPM)], NOISES[(k // 3) % len(NOISES)],
+                                    SAMPLE_RATES[(k // 5) % len(SAMPLE_RATES)], CHANNELS[(k // 7) % len(CHANNELS)]))
+    return out
+
+
+def held_out_clips(grammar, names, *, per_family: int, conditions_per_sentence: int, oog: int,
+                   seed: int = 15) -> list[Clip]:
+    from teachbot import intents as I
+    from teachbot.speech.grammars import OPEN_NAME_STAGES
+    from teachbot.speech.sampling import TypedSampler
+
+    sampler = TypedSampler(grammar, names, seed=seed)
+    said: list[tuple[str, str, str]] = []
+    for stage in STAGES:
+        drawn = sampler.for_stage(stage, per_family, open_names=stage in OPEN_NAME_STAGES)
+        for family, sentences in drawn.items():
+            for s in sentences:
+                if len(s.split()) <= 14 and not isinstance(grammar.parse(s), I.Unparsed):
+                    said.append((s, stage, "typed"))
+        said += [(s, stage, "appendix") for s in APPENDIX_A1.get(stage, ())]
+    clips: list[Clip] = []
+    k = 0
+    for s, stage, source in said:
+        for cond in _conditions(conditions_per_sentence, k):
+            clips.append(Clip(s, stage, True, cond, source))
+        k += conditions_per_sentence
+    for i, s in enumerate(HELD_OUT_OOG[:oog]):
+        for cond in _conditions(conditions_per_sentence, k):
+            clips.append(Clip(s, STAGES[i % len(STAGES)], False, cond, "oog"))
+        k += conditions_per_sentence
+    return clips
+
+
+def _render(clip: Clip, path: Path, seed: int) -> float:
+    """Write the clip as a WAV file in its condition; return where its speech ends (seconds)."""
+    import soundfile
+
+    from teachbot.hardware.audio.signal import MIC_FLOOR_DBFS, add_noise_floor, add_noise_snr, pad, resample
+    from teachbot.speech.evaluation import speech_end
+
+    c = clip.condition
+    raw = resample(_synthesizer(c.engine, c.voice, c.rate_wpm).synthesize(clip.sentence), 16000)
+    end = speech_end(raw, 0.5)
+    audio = pad(raw, 0.5, 0.8)
+    if c.noise != "floor":
+        audio = add_noise_snr(audio, 20.0 if c.noise == "snr20" else 10.0, seed=seed)
+    audio = resample(add_noise_floor(audio, MIC_FLOOR_DBFS, seed=seed + 1), c.sample_rate)
+    x = audio.samples.astype(np.float64) / 32768.0
+    if c.channels == 2:
+        x = np.stack([x, 0.8 * x], axis=1)
+    soundfile.write(str(path), x, c.sample_rate, subtype="PCM_16")
+    return end
+
+
+def _intent(grammar, text, cache):
+    from teachbot.speech.understanding import describe_intent
+
+    if text not in cache:
+        cache[text] = "none" if text is None else describe_intent(grammar.parse(text))
+    return cache[text]
+
+
+def _family(grammar, text) -> str | None:
+    if text is None:
+        return None
+    return getattr(grammar.parse(text), "family", None)
+
+
+def run_held_out(exp, clips: list[Clip], progress) -> list[dict]:
+    """Recognize every clip from its WAV file through the listener; one row per clip."""
+    from teachbot.hardware.audio.base import Recognition
+    from teachbot.hardware.audio.microphone import Listener, WavFileSource
+
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="teachbot-bench-asr-") as tmp:
+        for i, clip in enumerate(clips):
+            path = Path(tmp) / "clip.wav"
+            end = _render(clip, path, seed=7919 * i)
+            gname = exp.speech.grammar_name(clip.stage)
+            exp.speech.set_stage(clip.stage)
+            heard = Listener(exp.recognizer, main_grammar=gname).listen_once(WavFileSource(path))
+            rec = heard.recognition if heard is not None else Recognition(text=None, rejected="no_speech")
+            latency = None if heard is None else heard.detected_s - end + rec.timings.finalize_s
+            rows.append({"clip": clip, "recognition": rec, "latency_eos_s": latency,
+                         "detected": heard is not None})
+            if progress and ((i + 1) % 25 == 0 or i + 1 == len(clips)):
+                progress(f"asr held-out: {i + 1}/{len(clips)} clips")
+    return rows
+
+
+def _rate(values) -> float | None:
+    values = list(values)
+    return sum(values) / len(values) if values else None
+
+
+def summarize_held_out(grammar, rows: list[dict]) -> dict:
+    cache: dict = {}
+    ins = [r for r in rows if r["clip"].in_grammar]
+    oogs = [r for r in rows if not r["clip"].in_grammar]
+
+    def right(r) -> bool:
+        text = r["recognition"].text
+        return text is not None and _intent(grammar, text, cache) == _intent(grammar, r["clip"].sentence, cache)
+
+    def group(key) -> dict:
+        out: dict[str, dict] = {}
+        for r in ins:
+            row = out.setdefault(key(r["clip"]), {"n": 0, "intent": 0, "sentence": 0})
             row["n"] += 1
-            row["intent"] += intent_right(t)
-            row["sentence"] += t.correct
-        for row in rows.values():
-            row["intent_accuracy"] = row.pop("intent") / row["n"]
-            row["sentence_accuracy"] = row.pop("sentence") / row["n"]
-        held_out = {
-            "voices": [f"{v.voice}@{v.rate_wpm}" for v in _held_out_voices()],
-            "intent_accuracy": sum(map(intent_right, h_ins)) / len(h_ins),
-            "sentence_accuracy": sum(t.correct for t in h_ins) / len(h_ins),
-            "oog_rejection": sum(t.recognition.text is None for t in h_oogs) / len(h_oogs),
-            "clips": len(h_trials),
-            "per_condition": rows,
-            "errors": [{"said": t.sentence, "heard": t.recognition.hypothesis, "rejected": t.recognition.rejected,
-                        "condition": t.condition} for t in h_ins if not intent_right(t)][:40],
-        }
+            row["intent"] += right(r)
+            row["sentence"] += r["recognition"].text == r["clip"].sentence
+        for r in oogs:
+            row = out.setdefault(key(r["clip"]), {"n": 0, "intent": 0, "sentence": 0})
+            row["oog_n"] = row.get("oog_n", 0) + 1
+            row["oog_rejected"] = row.get("oog_rejected", 0) + (r["recognition"].text is None)
+        for row in out.values():
+            n = row["n"]
+            row["intent_accuracy"] = row.pop("intent") / n if n else None
+            row["sentence_accuracy"] = row.pop("sentence") / n if n else None
+            if "oog_n" in row:
+                row["oog_rejection"] = row.pop("oog_rejected") / row["oog_n"]
+        return dict(sorted(out.items()))
 
-    intent_ok = [intent_right(t) for t in ins]
-    sentence_ok = [t.correct for t in ins]
-    per_condition: dict[str, dict[str, float]] = {}
-    for t, ok_i, ok_s in zip(ins, intent_ok, sentence_ok):
-        row = per_condition.setdefault(t.condition, {"n": 0, "intent": 0, "sentence": 0})
-        row["n"] += 1
-        row["intent"] += ok_i
-        row["sentence"] += ok_s
-    for row in per_condition.values():
-        row["intent_accuracy"] = row.pop("intent") / row["n"]
-        row["sentence_accuracy"] = row.pop("sentence") / row["n"]
-    audio = sum(t.recognition.timings.audio_s for t in trials)
-    work = sum(t.recognition.timings.decode_s + t.recognition.timings.finalize_s for t in trials)
-    finals = [t.recognition.timings.finalize_s * 1000 for t in trials if t.detected_s is not None]
-    eos = [t.latency_eos_s * 1000 for t in trials if t.latency_eos_s is not None]
-    errors = [{"said": t.sentence, "heard": t.recognition.hypothesis, "rejected": t.recognition.rejected,
-               "condition": t.condition} for t, ok in zip(ins, intent_ok) if not ok]
-    false_accepts = [{"said": t.sentence, "heard": t.recognition.text, "condition": t.condition}
-                     for t in oogs if t.recognition.text is not None]
+    timings = [r["recognition"].timings for r in rows]
+    audio = sum(t.audio_s for t in timings)
+    work = sum(t.decode_s + t.finalize_s for t in timings)
+    finals = [r["recognition"].timings.finalize_s * 1000 for r in rows if r["detected"]]
+    eos = [r["latency_eos_s"] * 1000 for r in rows if r["latency_eos_s"] is not None]
+    voices = list(dict.fromkeys(r["clip"].condition.voice_label for r in rows))
     return {
-        "intent_accuracy": sum(intent_ok) / len(ins),
-        "sentence_accuracy": sum(sentence_ok) / len(ins),
-        "oog_rejection": sum(t.recognition.text is None for t in oogs) / len(oogs),
-        "rtf": work / audio if audio else 0.0,
+        "voices": voices,
+        "clips": len(rows),
+        "in_grammar_clips": len(ins),
+        "oog_clips": len(oogs),
+        "sentences": len({r["clip"].sentence for r in ins}),
+        "intent_accuracy": _rate(right(r) for r in ins),
+        "sentence_accuracy": _rate(r["recognition"].text == r["clip"].sentence for r in ins),
+        "oog_rejection": _rate(r["recognition"].text is None for r in oogs),
+        "rtf": work / audio if audio else None,
         "latency_last_sample_ms": statistics.median(finals) if finals else None,
-        "latency_last_sample_p90_ms": _p90(finals),
         "latency_end_of_speech_ms": statistics.median(eos) if eos else None,
         "latency_end_of_speech_p90_ms": _p90(eos),
-        "min_score": DEFAULT_MIN_SCORE,
-        "min_score_contested": DEFAULT_MIN_SCORE_CONTESTED,
-        "load_average": _load(),
+        "per_voice": group(lambda c: c.condition.voice_label),
+        "per_voice_family": group(lambda c: c.condition.engine),
+        "per_stage": group(lambda c: c.stage),
+        "per_noise": group(lambda c: c.condition.noise),
+        "per_rate_wpm": group(lambda c: str(c.condition.rate_wpm)),
+        "per_sample_rate": group(lambda c: str(c.condition.sample_rate)),
+        "per_channels": group(lambda c: str(c.condition.channels)),
+        "per_source": group(lambda c: c.source),
+        "errors": [{"said": r["clip"].sentence, "heard": r["recognition"].hypothesis,
+                    "rejected": r["recognition"].rejected, "stage": r["clip"].stage,
+                    "condition": r["clip"].condition.label} for r in ins if not right(r)][:60],
+        "false_accepts": [{"said": r["clip"].sentence, "heard": r["recognition"].text,
+                           "condition": r["clip"].condition.label} for r in oogs
+                          if r["recognition"].text is not None][:30],
+    }
+
+
+def summarize_calibration(exp, trials) -> dict:
+    cache: dict = {}
+    ins = [t for t in trials if t.in_grammar]
+    oogs = [t for t in trials if not t.in_grammar]
+    stage_of = {v: k for k, v in ((s, exp.speech.grammar_name(s)) for s in STAGES)}
+
+    def right(t) -> bool:
+        text = t.recognition.text
+        return text is not None and _intent(exp.grammar, text, cache) == _intent(exp.grammar, t.sentence, cache)
+
+    def group(key) -> dict:
+        out: dict[str, dict] = {}
+        for t in ins:
+            row = out.setdefault(key(t), {"n": 0, "intent": 0, "sentence": 0})
+            row["n"] += 1
+            row["intent"] += right(t)
+            row["sentence"] += t.correct
+        for t in oogs:
+            row = out.setdefault(key(t), {"n": 0, "intent": 0, "sentence": 0})
+            row["oog_n"] = row.get("oog_n", 0) + 1
+            row["oog_rejected"] = row.get("oog_rejected", 0) + (t.recognition.text is None)
+        for row in out.values():
+            n = row["n"]
+            row["intent_accuracy"] = row.pop("intent") / n if n else None
+            row["sentence_accuracy"] = row.pop("sentence") / n if n else None
+            if "oog_n" in row:
+                row["oog_rejection"] = row.pop("oog_rejected") / row["oog_n"]
+        return dict(sorted(out.items()))
+
+    return {
+        "voices": list(dict.fromkeys(t.condition.split("/")[0] for t in trials)),
         "clips": len(trials),
         "in_grammar_clips": len(ins),
         "oog_clips": len(oogs),
-        "per_condition": per_condition,
-        "errors": errors[:40],
-        "false_accepts": false_accepts[:40],
+        "intent_accuracy": _rate(right(t) for t in ins),
+        "sentence_accuracy": _rate(t.correct for t in ins),
+        "oog_rejection": _rate(t.recognition.text is None for t in oogs),
+        "per_voice": group(lambda t: "espeak-ng:" + t.condition.split("/")[0]),
+        "per_voice_family": group(lambda t: "espeak-ng"),
+        "per_stage": group(lambda t: stage_of.get(t.stage, t.stage)),
+        "per_noise": group(lambda t: t.condition.split("/")[1]),
+        "errors": [{"said": t.sentence, "heard": t.recognition.hypothesis, "rejected": t.recognition.rejected,
+                    "condition": t.condition} for t in ins if not right(t)][:40],
+    }
+
+
+def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
+    """``seconds`` of room noise (``kind="noise"``) or of babble through every stage's grammar in turn: every
+    accepted utterance is a false intent."""
+    from teachbot.hardware.audio.microphone import Listener, WavFileSource
+
+    with tempfile.TemporaryDirectory(prefix="teachbot-bench-asr-") as tmp:
+        path = Path(tmp) / f"{kind}.wav"
+        _write_long(path, kind, seconds)
+        per_stage = seconds / len(STAGES)
+        false: list[dict] = []
+        utterances = 0
+        yes_no = 0
+        from teachbot.hardware.audio.signal import stream_wav
+
+        # one stage's grammar per share of the stream
+        blocks = list_blocks = stream_wav(path, 16000, block_s=per_stage)
+        for stage, block in zip(STAGES, list_blocks):
+            from teachbot.hardware.audio.signal import Clip as AudioClip
+
+            exp.speech.set_stage(stage)
+            listener = Listener(exp.recognizer, main_grammar=exp.speech.grammar_name(stage))
+            for heard in listener.utterances(WavFileSource(AudioClip(block, 16000))):
+                utterances += 1
+                if heard.recognition.accepted:
+                    family = _family(exp.grammar, heard.recognition.text)
+                    yes_no += family in ("yes", "no")
+                    false.append({"stage": stage, "heard": heard.recognition.text, "at_s": round(heard.start_s, 1)})
+        del blocks
+    progress(f"asr {kind}: {seconds:.0f} s, {utterances} utterances, {len(false)} false intents")
+    return {"seconds": seconds, "utterances": utterances, "false_intents": len(false), "yes_no_false_accepts": yes_no,
+            "examples": false[:20]}
+
+
+def _write_long(path: Path, kind: str, seconds: float) -> None:
+    """Room noise (pink-like, about -35 dBFS, with slow swells) or babble: three talkers of out-of-grammar
+    sentences (flite and espeak-ng voices), overlapping, with pauses."""
+    import soundfile
+
+    from teachbot.hardware.audio.signal import add_noise_floor, resample
+    from teachbot.speech.evaluation import OUT_OF_GRAMMAR
+
+    rng = np.random.default_rng(21 if kind == "noise" else 22)
+    n = int(seconds * 16000)
+    with soundfile.SoundFile(str(path), "w", samplerate=16000, channels=1, subtype="PCM_16") as out:
+        if kind == "noise":
+            block = 16000 * 10
+            for start in range(0, n, block):
+                m = min(block, n - start)
+                white = rng.normal(0.0, 1.0, m)
+                spec = np.fft.rfft(white)
+                freqs = np.fft.rfftfreq(m, 1 / 16000)
+                spec /= np.sqrt(np.maximum(freqs, 50.0) / 50.0)
+                x = np.fft.irfft(spec, m)
+                swell = 1.0 + 0.5 * np.sin(2 * np.pi * (start + np.arange(m)) / (16000 * 7.0))
+                x = x / np.sqrt(np.mean(x * x)) * 10 ** (-35 / 20) * swell
+                out.write(np.clip(x, -1, 1))
+            return
+        sentences = list(HELD_OUT_OOG + OUT_OF_GRAMMAR)
+        talkers = [("flite", "rms", 160), ("espeak-ng", "en-us+m7", 170), ("flite", "slt", 140)]
+        cache: dict = {}
+        mix = np.zeros(n)
+        for ti, (engine, voice, rate) in enumerate(talkers):
+            t = int(rng.uniform(0, 2) * 16000)
+            while t < n:
+                s = sentences[int(rng.integers(len(sentences)))]
+                key = (engine, voice, rate, s)
+                if key not in cache:
+                    cache[key] = resample(_synthesizer(engine, voice, rate).synthesize(s), 16000).samples / 32768.0
+                x = cache[key] * (0.5 if ti else 0.8)
+                m = min(len(x), n - t)
+                mix[t:t + m] += x[:m]
+                t += m + int(rng.uniform(0.2, 2.5) * 16000)
+        from teachbot.hardware.audio.signal import Clip as AudioClip
+
+        floor = add_noise_floor(AudioClip(np.zeros(n, dtype=np.int16), 16000), -50.0, seed=5).samples / 32768.0
+        out.write(np.clip(mix + floor, -1, 1))
+
+
+def yes_no_false_accepts(grammar, held_rows, noise: dict, babble: dict) -> dict:
+    """Clips heard as "yes" or "no" when neither was said: held-out in-grammar and out-of-grammar clips, and the
+    utterances of the noise and babble streams."""
+    in_false = sum(1 for r in held_rows if r["clip"].in_grammar
+                   and _family(grammar, r["clip"].sentence) not in ("yes", "no")
+                   and _family(grammar, r["recognition"].text) in ("yes", "no"))
+    in_n = sum(1 for r in held_rows if r["clip"].in_grammar and _family(grammar, r["clip"].sentence) not in ("yes", "no"))
+    oog_false = sum(1 for r in held_rows if not r["clip"].in_grammar
+                    and _family(grammar, r["recognition"].text) in ("yes", "no"))
+    oog_n = sum(1 for r in held_rows if not r["clip"].in_grammar)
+    stream_false = noise["yes_no_false_accepts"] + babble["yes_no_false_accepts"]
+    stream_n = noise["utterances"] + babble["utterances"]
+    total_n = in_n + oog_n + stream_n
+    return {"false_accepts": in_false + oog_false + stream_false, "opportunities": total_n,
+            "false_accept_rate": (in_false + oog_false + stream_false) / total_n if total_n else None,
+            "in_grammar_other_intents": {"false": in_false, "n": in_n},
+            "out_of_grammar": {"false": oog_false, "n": oog_n},
+            "noise_and_babble_utterances": {"false": stream_false, "n": stream_n}}
+
+
+def measure(args) -> dict:
+    from teachbot.bench.asr_calibration import CHOSEN_SCORE
+    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE
+    from teachbot.speech.evaluation import CALIBRATION_VOICES, Condition, Experiment, default_names, stderr_progress
+    from teachbot.stages.machine import accepted_families
+
+    quick = _quick() or bool(getattr(args, "quick", False))
+    t0 = time.perf_counter()
+    families = accepted_families()
+    # calibration: the threshold's own material
+    cal = Experiment.build(min_score=DEFAULT_MIN_SCORE, stage_families=families, per_stage=1 if quick else None,
+                           oog=1 if quick else None)
+    cal_voices = CALIBRATION_VOICES[:1] if quick else CALIBRATION_VOICES
+    conditions = [Condition(v, n) for v in cal_voices for n in (("floor",) if quick else ("floor", "snr20"))]
+    stderr_progress(f"asr calibration: {len(cal.sentences)} sentences x {len(conditions)} conditions")
+    calibration = summarize_calibration(cal, cal.run(conditions, progress=stderr_progress))
+    calibration["threshold"] = DEFAULT_MIN_SCORE
+    calibration["threshold_chosen_on_this_material"] = CHOSEN_SCORE
+
+    # held out: a fresh recognizer, so nothing of the calibration clips (cepstral mean) carries over
+    held = Experiment.build(min_score=DEFAULT_MIN_SCORE, stage_families=families, per_stage=0, oog=0)
+    clips = held_out_clips(held.grammar, default_names(), per_family=1,
+                           conditions_per_sentence=1 if quick else 2, oog=2 if quick else len(HELD_OUT_OOG))
+    if quick:
+        clips = [c for i, c in enumerate(clips) if c.in_grammar and i % 25 == 0][:4] + \
+                [c for c in clips if not c.in_grammar][:2]
+    stderr_progress(f"asr held-out: {len(clips)} clips")
+    rows = run_held_out(held, clips, stderr_progress)
+    held_out = summarize_held_out(held.grammar, rows)
+    seconds = 20.0 if quick else 600.0
+    noise = _long_stream(held, "noise", seconds, stderr_progress)
+    babble = _long_stream(held, "babble", seconds, stderr_progress)
+    held_out["noise"] = noise
+    held_out["babble"] = babble
+    yes_no = yes_no_false_accepts(held.grammar, rows, noise, babble)
+    return {
+        "intent_accuracy": held_out["intent_accuracy"],
+        "sentence_accuracy": held_out["sentence_accuracy"],
+        "oog_rejection": held_out["oog_rejection"],
+        "rtf": held_out["rtf"],
+        "latency_last_sample_ms": held_out["latency_last_sample_ms"],
+        "latency_end_of_speech_ms": held_out["latency_end_of_speech_ms"],
+        "noise_false_intents": noise["false_intents"],
+        "babble_false_intents": babble["false_intents"],
+        "yes_no": yes_no,
+        "calibration": calibration,
         "held_out": held_out,
+        "min_score": DEFAULT_MIN_SCORE,
+        "quick": quick,
+        "load_average": _load(),
         "seconds": time.perf_counter() - t0,
     }
 
@@ -145,31 +489,33 @@ def _p90(values):
 
 def report(result: dict) -> str:
     def pct(x):
-        return f"{100 * x:.1f} %"
+        return "   -  " if x is None else f"{100 * x:5.1f} %"
 
+    def ms(x):
+        return "-" if x is None else f"{x:.0f} ms"
+
+    cal, held = result["calibration"], result["held_out"]
     lines = [
-        "ASR benchmark (PocketSphinx, strict stage grammars of phrases.py, espeak-ng voices)",
-        f"  clips: {result['in_grammar_clips']} in-grammar, {result['oog_clips']} out-of-grammar",
-        f"  intent accuracy      {pct(result['intent_accuracy']):>8}   target >= 95 %",
-        f"  sentence accuracy    {pct(result['sentence_accuracy']):>8}",
-        f"  out-of-grammar rej.  {pct(result['oog_rejection']):>8}   target >= 90 %",
-        f"  real-time factor     {result['rtf']:>8.3f}   target <= 0.3 (load average {result.get('load_average')})",
-        f"  last sample -> text  {result['latency_last_sample_ms']:>6.1f} ms   target <= 50 ms "
-        f"(p90 {result['latency_last_sample_p90_ms']:.1f} ms)",
-        f"  end of speech -> text{result['latency_end_of_speech_ms']:>6.0f} ms   target <= 500 ms "
-        f"(p90 {result['latency_end_of_speech_p90_ms']:.0f} ms; endpointing included)",
+        "ASR benchmark (PocketSphinx; stage grammars generated from the typed grammar)",
+        f"{'':28}{'calibration':>14}{'held out':>12}   target",
+        f"  {'clips':26}{cal['clips']:>14}{held['clips']:>12}",
+        f"  {'intent accuracy':26}{pct(cal['intent_accuracy']):>14}{pct(held['intent_accuracy']):>12}   >= 95 %",
+        f"  {'sentence accuracy':26}{pct(cal['sentence_accuracy']):>14}{pct(held['sentence_accuracy']):>12}",
+        f"  {'out-of-grammar rejection':26}{pct(cal['oog_rejection']):>14}{pct(held['oog_rejection']):>12}   >= 95 %",
+        f"  real-time factor {result['rtf'] or 0:.3f} (target <= 0.3, load average {result.get('load_average')}); "
+        f"last sample -> text {ms(result['latency_last_sample_ms'])} (<= 50 ms); end of speech -> text "
+        f"{ms(result['latency_end_of_speech_ms'])} (<= 500 ms)",
+        f"  noise: {held['noise']['false_intents']} false intents in {held['noise']['seconds']:.0f} s; babble: "
+        f"{held['babble']['false_intents']} in {held['babble']['seconds']:.0f} s (target 0 and 0)",
+        f"  yes/no false accepts: {result['yes_no']['false_accepts']} of {result['yes_no']['opportunities']}",
         "  reference: users rated the response 'without delay' 3.8/5 (thesis user study)",
-        "  per condition (intent / sentence):",
     ]
-    for name, row in sorted(result["per_condition"].items()):
-        lines.append(f"    {name:<28} {pct(row['intent_accuracy']):>8} {pct(row['sentence_accuracy']):>8}")
-    held = result.get("held_out")
-    if held:
-        lines += [
-            f"  held-out voices ({', '.join(held['voices'])}; not used by the sweep or any tuning, {held['clips']} clips):",
-            f"    intent {pct(held['intent_accuracy'])}, sentence {pct(held['sentence_accuracy'])}, "
-            f"out-of-grammar rejection {pct(held['oog_rejection'])}",
-        ]
-        for name, row in sorted(held["per_condition"].items()):
-            lines.append(f"    {name:<28} {pct(row['intent_accuracy']):>8} {pct(row['sentence_accuracy']):>8}")
+    for title, key in (("per stage", "per_stage"), ("per voice family", "per_voice_family"), ("per voice", "per_voice")):
+        lines.append(f"  {title} (intent accuracy; calibration | held out):")
+        names = list(dict.fromkeys([*cal.get(key, {}), *held.get(key, {})]))
+        for name in names:
+            c = cal.get(key, {}).get(name, {})
+            h = held.get(key, {}).get(name, {})
+            lines.append(f"    {name:<28}{pct(c.get('intent_accuracy')):>10} ({c.get('n', 0):>3}) "
+                         f"{pct(h.get('intent_accuracy')):>10} ({h.get('n', 0):>3})")
     return "\n".join(lines)

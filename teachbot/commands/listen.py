@@ -14,14 +14,17 @@ from teachbot.errors import TeachbotError
 def run(args) -> int:
     from teachbot.grammar import load_grammar
     from teachbot.hardware.audio import make_recognizer
-    from teachbot.hardware.audio.evaluation import default_names
+    from teachbot.speech.evaluation import default_names
     from teachbot.hardware.audio.microphone import recognize_file
-    from teachbot.hardware.audio.speech import SpeechInput, describe_intent
+    from teachbot.speech.understanding import SpeechInput, describe_intent
 
     path = Path(args.wav)
     if not path.exists():
         raise TeachbotError(f"cannot find the file {path}.")
+    from teachbot.stages.machine import accepted_families
+
     grammar = load_grammar()
+    grammar.stage_families = accepted_families()  # what each stage takes, as in the dialogue
     recognizer = make_recognizer(getattr(args, "vosk_model", None))
     speech = SpeechInput(grammar, recognizer, names=default_names())
     stage = getattr(args, "stage", None) or "greeting"

@@ -40,3 +40,11 @@ def build_stages() -> dict[str, Stage]:
         PracticeStage(), PerformStage(),
     ]
     return {s.name: s for s in stages}
+
+
+def accepted_families() -> dict[str, frozenset[str]]:
+    """Intent families each stage takes (its own and those every stage takes): what the typed grammar accepts in
+    that stage, and so what its speech grammar must let the teacher say (``Grammar.stage_families``)."""
+    from teachbot.intents import ALWAYS_ACCEPTED
+
+    return {name: stage.accepts | ALWAYS_ACCEPTED for name, stage in build_stages().items()}

@@ -10,14 +10,11 @@ What the dialogue uses:
   the speaker is silent (no espeak-ng, no audio device).
 - ``make_recognizer(vosk_model=None)``: PocketSphinx, or Vosk when a model folder
   is given (``--vosk-model`` / TEACHBOT_VOSK_MODEL).
-- ``SpeechInput(grammar, recognizer, names=...)``: ``.set_stage(stage)``,
-  ``.learn(words, names)``, ``.understand(recognition) -> Understood``.
-- ``Listener(recognizer, speaker=..., main_grammar=speech.main_grammar,
-  stop_grammar=STOP_GRAMMAR).utterances(SoundDeviceSource())`` yields ``Heard``
-  utterances; ``WavFileSource`` feeds a file through the same path.
-- ``phrases.build_jsgf(families, vocabulary, names=..., open_names=...)``: the strict stage grammars
-  (canonical wordings, the default of ``SpeechInput``); ``lark_to_jsgf(lark, families,
-  options=JsgfOptions(...)) -> JsgfGrammar`` generates one from the whole Lark grammar instead.
+- ``microphone.Listener(recognizer, speaker=..., main_grammar=..., stop_grammar=...).utterances(source)`` yields
+  ``Heard`` utterances from ``SoundDeviceSource()``; ``WavFileSource`` feeds a file through the same path.
+
+What the recognizers are given (stage grammars made from the typed grammar) and how what they hear becomes an
+intent is speech understanding, in ``teachbot.speech``.
 """
 
 from __future__ import annotations

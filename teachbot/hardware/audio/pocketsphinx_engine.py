@@ -5,7 +5,7 @@ the grammar does not accept; ln(acoustic score) per 10 ms frame of the whole
 path (words, and the pauses and fillers around them: ``PocketSphinxConfig.score_span``)
 is under ``min_score``, or, when ``min_score_contested`` is set, under that
 stricter threshold when the N-best list holds another word sequence. The
-thresholds come from the measured sweep in ``teachbot/hardware/audio/calibrate.py``
+thresholds come from the measured sweep in ``teachbot/bench/asr_calibration.py``
 (see ``DEFAULT_MIN_SCORE``).
 """
 
@@ -24,12 +24,14 @@ from teachbot.hardware.audio.signal import SAMPLE_RATE
 FRAME_S = 0.01
 """PocketSphinx computes one feature frame per 10 ms."""
 
-DEFAULT_MIN_SCORE = -0.0029
+DEFAULT_MIN_SCORE = -0.0031
 """ln(acoustic score) per frame of the utterance's path under which a hypothesis is rejected.
 
-Calibrated by ``python -m teachbot.hardware.audio.calibrate`` (six espeak-ng voices
-and rates, noise floor and 20 dB SNR, in-grammar vs out-of-grammar sentences, the
-strict grammars of ``phrases.py``); the sweep's figures are in ``calibrate.CALIBRATION``.
+Calibrated by ``python -m teachbot.bench.asr_calibration --quick`` on the calibration voices only
+(``speech.evaluation.CALIBRATION_VOICES``: espeak-ng en-us@150 and en-gb@165, noise floor and 20 dB SNR, the
+fixed corpus and its out-of-grammar sentences) with the stage grammars generated from the typed grammar; the
+sweep's figures are in ``teachbot.bench.asr_calibration.CALIBRATION``. Never tuned on the held-out set of
+``teachbot bench asr``.
 """
 
 DEFAULT_MIN_SCORE_CONTESTED: float | None = None
@@ -82,10 +84,13 @@ class PocketSphinxConfig:
     hmm: str | None = None
     dictionary: str | None = None
     beam: float | None = None
-    wbeam: float | None = 1e-40
+    wbeam: float | None = 1e-34
     """Word-exit beam (PocketSphinx's default is 7e-29). At the default the search lost every path through
-    the grammar on some clips ("it has two subtasks" at 20 dB SNR: no hypothesis at all); 1e-40 measured on the
-    calibration sweep's six voices: intent without threshold 0.943 -> 0.958, decoding ~1.5 times slower."""
+    the grammar on some clips ("it has two subtasks" at 20 dB SNR: no hypothesis at all); 1e-40 was chosen for
+    the hand-written strict grammars (calibration sweep: intent without threshold 0.943 -> 0.958). On the stage
+    grammars generated from the typed grammar (far more sentences) 1e-40 decoded at 0.2 to 0.5 times real time
+    of processor time at load ~8 and 1e-34 at 0.08 to 0.2, with the same words on ten of eleven development
+    clips (en-us+m3@160, en-gb@185; not the calibration's voices, not the benchmark's held-out ones)."""
     silprob: float | None = 5e-4
     """Probability of a silence between two words (PocketSphinx's default is 5e-3). Out-of-grammar speech
     fitted to a short sentence leaves the words it cannot match to pauses inside it; fewer pauses: measured
@@ -100,6 +105,10 @@ class PocketSphinxConfig:
     weight against 1 for the grammar; a hypothesis through the loop is out of grammar (``rejected="grammar"``)."""
     decoder_options: Mapping[str, object] = field(default_factory=dict)
     """More PocketSphinx options by name (``{"fsgusefiller": False}``), for experiments and calibration."""
+    nbest_when_unjudged: bool = False
+    """Read the N-best list for ``Recognition.contested`` when there is no threshold at all (a contested-threshold
+    sweep); off by default: on the stage grammars generated from the typed grammar the lattice makes it cost
+    seconds per clip, and no contested threshold has ever beaten the single one (``asr_calibration.CALIBRATION``)."""
     bestpath: bool = False
     """A lattice best-path pass after the Viterbi search: seconds on large grammars, no gain measured."""
     variants: Mapping[str, tuple[str, ...]] = field(default_factory=lambda: dict(VARIANTS))
@@ -112,6 +121,10 @@ class PocketSphinxConfig:
     segments between and after the words (their frames score far worse than real silence), which ``"words"``
     does not see: on the calibration sweep ``"utterance"`` kept intent accuracy at the no-threshold level while
     rejecting 90 % (``calibrate.CALIBRATION``)."""
+    minimal_graph: bool = True
+    """Search each grammar as its minimal deterministic word graph (``fsg.py``) rather than PocketSphinx's own
+    conversion of the JSGF, which copies every rule at every reference: the same sentences, a tenth of the
+    transitions on the stage grammars generated from the typed grammar."""
     accent_voices: tuple[str, ...] = ACCENT_VOICES
     """espeak-ng voices whose pronunciation of every grammar word is added as a variant where it differs from
     the dictionary's (``pronounce.espeak_pronunciations``): accents the US dictionary lacks (non-rhotic "pour"
@@ -165,6 +178,7 @@ class PocketSphinxRecognizer:
         self._pronouncer = Pronouncer(lookup=self._decoder.lookup_word, use_espeak=self.config.use_espeak_for_new_words)
         self._grammars: dict[str, str] = {}
         self._fsgs: dict[str, object] = {}
+        self._graphs: dict[str, object] = {}
         self._active: str | None = None
         self._in_utt = False
         self._decode_s = 0.0
@@ -255,10 +269,39 @@ class PocketSphinxRecognizer:
         except (RuntimeError, ValueError) as exc:
             raise AudioError(f"PocketSphinx rejected the speech grammar '{name}' ({exc}); "
                              "is it valid JSGF?") from None
+        fsg = self._decoder.get_fsg(name)
+        if self.config.minimal_graph:
+            fsg = self._minimal(name, fsg)
         self._grammars[name] = jsgf
-        self._fsgs[name] = self._decoder.get_fsg(name)
+        self._fsgs[name] = fsg
         if self._active is None or self._active == name:
             self.use(name)
+
+    def _minimal(self, name: str, fsg):
+        """The grammar searched as its minimal deterministic word graph (``fsg.py``): the same sentences."""
+        import os
+        import tempfile
+
+        from teachbot.hardware.audio.fsg import minimal_graph
+
+        with tempfile.TemporaryDirectory(prefix="teachbot-fsg-") as tmp:
+            path = os.path.join(tmp, "grammar.fsg")
+            fsg.writefile(path)
+            with open(path, encoding="utf-8") as handle:
+                graph = minimal_graph(handle.read())
+        if not graph.arcs:
+            return fsg
+        self._graphs[name] = graph
+        final, transitions = graph.fsg_transitions()
+        try:
+            small = self._decoder.create_fsg(name, start_state=graph.start, final_state=final,
+                                             transitions=transitions)
+            self._decoder.remove_search(name)
+            self._decoder.add_fsg(name, small)
+        except (RuntimeError, ValueError) as exc:
+            raise AudioError(f"PocketSphinx could not load the word graph of the speech grammar '{name}' "
+                             f"({exc}).") from None
+        return small
 
     def _with_garbage(self, jsgf: str) -> str:
         for phone in GARBAGE_PHONES:
@@ -273,6 +316,10 @@ class PocketSphinxRecognizer:
         loop = " | ".join(GARBAGE_PREFIX + p.lower() for p in GARBAGE_PHONES)
         return (body.rstrip() + f"\npublic <zz_top> = /1/ <{top}> | /{self.config.garbage_weight:g}/ <zz_garbage>;\n"
                 f"<zz_garbage> = (<zz_phone>)+;\n<zz_phone> = {loop};\n")
+
+    def word_graph(self, name: str | None = None):
+        """The word graph searched for a grammar (``fsg.WordGraph``; ``None`` without ``minimal_graph``)."""
+        return self._graphs.get(name or self._active or "")
 
     def use(self, name: str) -> None:
         if name not in self._grammars:
@@ -402,7 +449,8 @@ class PocketSphinxRecognizer:
         # The N-best list costs up to ~0.1 s on a long utterance: it is read only where it decides (a score
         # between the two thresholds) or where nothing is decided on the score (calibration, min_score=None).
         contested = False
-        if low is None or (high is not None and low <= score < high):
+        if (low is None and self.config.nbest_when_unjudged) or (low is not None and high is not None
+                                                                  and low <= score < high):
             contested = self._contested(words)
         threshold = low
         if threshold is not None and contested and high is not None:

@@ -70,6 +70,37 @@ class EspeakSynthesizer:
         return Path(path)
 
 
+class FliteSynthesizer:
+    """Debian's ``flite`` (voices built from recorded speakers: awb, rms, slt, kal16); ``spec.voice`` names
+    the voice, ``spec.rate_wpm`` sets the duration stretch (``FLITE_WPM`` at 1.0)."""
+
+    FLITE_WPM = 150
+    """Words per minute of flite's voices at their own pace (measured: "the next subtask is grasp knife", six
+    words, 2.5 s with slt)."""
+
+    def __init__(self, spec: VoiceSpec | None = None, *, executable: str | None = None) -> None:
+        self.spec = spec or VoiceSpec("slt", 150)
+        exe = executable or shutil.which("flite")
+        if not exe:
+            raise AudioUnavailable("flite is not installed (apt-get install flite).")
+        self.executable = exe
+
+    def synthesize(self, text: str) -> Clip:
+        with tempfile.TemporaryDirectory(prefix="teachbot-tts-") as tmp:
+            path = Path(tmp) / "say.wav"
+            stretch = self.FLITE_WPM / max(60, self.spec.rate_wpm)
+            cmd = [self.executable, "-voice", self.spec.voice, "--setf", f"duration_stretch={stretch:.3f}",
+                   "-t", text, "-o", str(path)]
+            try:
+                done = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
+            except (OSError, subprocess.SubprocessError) as exc:
+                raise AudioError(f"flite could not run ({exc}).") from None
+            if done.returncode != 0 or not path.exists():
+                raise AudioError(f"flite failed for voice '{self.spec.voice}': "
+                                 f"{' '.join(done.stderr.split()) or 'no output'}.")
+            return read_wav(path)
+
+
 class _DropSavedNotice(io.TextIOBase):
     """A stdout wrapper that swallows pyttsx3's "Audio saved to …" lines and passes the rest on."""
 

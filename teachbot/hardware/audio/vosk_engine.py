@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Callable, Iterable, Mapping
 
 from teachbot.hardware.audio.base import AudioError, AudioUnavailable, Recognition, Timings
-from teachbot.hardware.audio.jsgf import sentences
+from teachbot.hardware.audio.jsgf_sentences import sentences
 from teachbot.hardware.audio.pocketsphinx_engine import jsgf_words
 from teachbot.hardware.audio.signal import SAMPLE_RATE
 

@@ -24,7 +24,7 @@ CLIPS: tuple[tuple[str, str, int], ...] = (
     ("it has two subtasks", "en-us", 150), ("grasp the zorblax", "en-us", 170),
     # teachbot listen
     ("move more left", "en-us", 150), ("the next subtask is grasp knife", "en-us", 150),
-    ("teleoperation system follow me", "en-us+f3", 170), ("next step", "en-gb", 165),
+    ("teleoperation system follow me", "en-us+f3", 170), ("next step", "en-gb", 165), ("turn more down", "en-us", 175),
     # issue 15: what the typed grammar understands, spoken (voices and rates the calibration does not use)
     ("it consists of three steps", "en-us+m3", 160), ("the involved hand action is close gripper", "en-us+m3", 160),
     ("next subtask", "en-us+m3", 160), ("its main color should be green", "en-us+m3", 160),

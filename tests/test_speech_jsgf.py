@@ -5,7 +5,7 @@ from __future__ import annotations
 import lark
 import pytest
 
-from teachbot.hardware.audio.jsgf import JsgfError, JsgfOptions, factor, lark_to_jsgf, regex_language, sentences
+from teachbot.speech.jsgf import JsgfError, JsgfOptions, factor, lark_to_jsgf, regex_language, sentences
 
 SMALL = r'''
 start: i_greeting | i_stop | i_steps | i_role | i_follow | i_name | i_cue | i_list
@@ -143,13 +143,17 @@ def test_pocketsphinx_accepts_the_generated_grammar(small):
 @pytest.fixture(scope="module")
 def real():
     from teachbot.grammar import load_grammar
+    from teachbot.stages.machine import accepted_families
 
-    return load_grammar()
+    grammar = load_grammar()
+    grammar.stage_families = accepted_families()
+    return grammar
 
 
 def test_real_grammar_stage_grammars_hold_the_teachers_sentences(real):
     from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxRecognizer
-    from teachbot.hardware.audio.speech import SpeechInput, utterance_families
+    from teachbot.speech.grammars import utterance_families
+    from teachbot.speech.understanding import SpeechInput
 
     families = utterance_families(real)
     assert "i_stop" in families and "i_greeting" in families and len(families) > 20
@@ -176,7 +180,7 @@ def test_real_grammar_stage_grammars_hold_the_teachers_sentences(real):
 
 
 def test_real_grammar_sentences_parse_to_their_family(real):
-    from teachbot.hardware.audio.speech import SpeechGrammars
+    from teachbot.speech.grammars import SpeechGrammars
 
     grammars = SpeechGrammars(real, names=("lay out table",))
     for family in ("i_greeting", "i_cue", "i_feedback", "i_steps", "i_go_stage", "i_yes"):

@@ -21,7 +21,6 @@ that cannot be spoken (digits, symbols) are left out.
 
 from __future__ import annotations
 
-import itertools
 import re
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Iterable, Literal, Mapping, Sequence
@@ -59,9 +58,13 @@ class JsgfOptions:
     always: tuple[str, ...] = ("i_stop",)
     drop_words: frozenset[str] = frozenset()
     max_repeats: int | None = 1
+    """How often a repeated part (Lark's ``x+``/``x*``) may repeat in speech; ``None``: without limit."""
     extra_rules: Mapping[str, str] = field(default_factory=dict)
     """JSGF rules written as they are (name → body), for word lists to refer to as ``<name>``."""
-    """How often a repeated part (Lark's ``x+``/``x*``) may repeat in speech; ``None``: without limit."""
+    contexts: Mapping[str, Mapping[str, str]] = field(default_factory=dict)
+    """Rule → {parent rule → variant name}: where ``parent`` refers to ``rule``, it refers to the variant
+    instead, a copy of ``rule`` that ``dictation`` may give another word list (what a free-text slot can be
+    depends on the sentence it is in)."""
 
 
 @dataclass(frozen=True)
@@ -232,8 +235,15 @@ def lark_to_jsgf(parser: "lark.Lark", families: Sequence[str], *, options: JsgfO
     options = options or JsgfOptions()
     rules: dict[str, list[list[_Sym]]] = {}
     for rule in parser.rules:
-        expansion = [_Sym("term" if sym.is_term else "rule", sym.name) for sym in rule.expansion]
-        rules.setdefault(rule.origin.name, []).append(expansion)
+        parent = rule.origin.name
+        expansion = [_Sym("term" if sym.is_term else "rule",
+                          options.contexts.get(sym.name, {}).get(parent, sym.name) if not sym.is_term else sym.name)
+                     for sym in rule.expansion]
+        rules.setdefault(parent, []).append(expansion)
+    for rname, variants in options.contexts.items():
+        for variant in variants.values():
+            if rname in rules:
+                rules.setdefault(variant, [list(e) for e in rules[rname]])
     terminals = {t.name: t for t in parser.terminals}
 
     wanted = list(dict.fromkeys(families))
@@ -513,78 +523,6 @@ def _term_id(name: str) -> str:
     return "t_" + re.sub(r"[^A-Za-z0-9_]", "_", name)
 
 
-def sentences(grammar: JsgfGrammar | str, limit: int = 1000) -> list[str]:
-    """Up to ``limit`` sentences of a generated grammar (for phrase-list engines and tests).
+from teachbot.hardware.audio.jsgf_sentences import _tokens, sentences  # noqa: E402  (the engines expand JSGF too)
 
-    Only the constructs ``lark_to_jsgf`` writes are understood: rule references,
-    alternatives, ``[...]``, ``(...)``, ``( … )*`` (taken zero or one time), words.
-    """
-    text = grammar.text if isinstance(grammar, JsgfGrammar) else grammar
-    bodies: dict[str, str] = {}
-    public = None
-    for m in re.finditer(r"(public\s+)?<([^>]+)>\s*=\s*(.*?);\s*$", text, flags=re.M):
-        bodies[m.group(2)] = m.group(3)
-        if m.group(1) and public is None:
-            public = m.group(2)
-    if public is None:
-        return []
-    cache: dict[str, list[Phrase]] = {}
-
-    def expand_rule(rname: str, depth: int) -> list[Phrase]:
-        if rname == "NULL":
-            return [()]
-        if rname == "VOID":
-            return []
-        if rname in cache:
-            return cache[rname]
-        if depth > 30:
-            return []
-        result = expand(_tokens(bodies.get(rname, "<VOID>")), depth + 1)
-        cache[rname] = result
-        return result
-
-    def expand(tokens: list[str], depth: int) -> list[Phrase]:
-        pos = 0
-
-        def alternatives() -> list[Phrase]:
-            nonlocal pos
-            out: list[Phrase] = []
-            while True:
-                out.extend(sequence())
-                if pos < len(tokens) and tokens[pos] == "|":
-                    pos += 1
-                    continue
-                return _unique(out)[: limit * 4]
-
-        def sequence() -> list[Phrase]:
-            nonlocal pos
-            acc: list[Phrase] = [()]
-            while pos < len(tokens) and tokens[pos] not in ("|", ")", "]"):
-                tok = tokens[pos]
-                pos += 1
-                if tok in ("(", "["):
-                    inner = alternatives()
-                    pos += 1  # closing bracket
-                    if tok == "[":
-                        inner = [()] + inner
-                    if pos < len(tokens) and tokens[pos] in ("*", "+"):
-                        star = tokens[pos] == "*"
-                        pos += 1
-                        inner = ([()] if star else []) + inner
-                    items = inner
-                elif tok.startswith("<"):
-                    items = expand_rule(tok[1:-1], depth)
-                else:
-                    items = [(tok,)]
-                acc = list(itertools.islice((a + b for a in acc for b in items), limit * 4))
-            return acc
-
-        return alternatives()
-
-    found = expand_rule(public, 0)
-    return [" ".join(p) for p in found if p][:limit]
-
-
-def _tokens(body: str) -> list[str]:
-    body = re.sub(r"/[0-9.eE+-]+/", " ", body)  # weights: every alternative is a sentence all the same
-    return re.findall(r"<[^>]+>|[()\[\]|*+]|[^\s()\[\]|*+<>]+", body)
+__all__ = ["JsgfError", "JsgfGrammar", "JsgfOptions", "factor", "lark_to_jsgf", "regex_language", "sentences"]

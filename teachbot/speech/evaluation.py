@@ -229,20 +229,19 @@ class Experiment:
 
     @classmethod
     def build(cls, *, min_score: float | None = None, per_stage: int | None = None,
-              oog: int | None = None, config: Any = None, canonical: bool = True) -> "Experiment":
-        """``config``: a ``PocketSphinxConfig`` (its ``min_score`` wins over ``min_score``); ``canonical``:
-        the strict stage grammars of ``phrases.CANONICAL`` rather than ones generated from the Lark grammar."""
+              oog: int | None = None, config: Any = None,
+              stage_families: dict[str, frozenset[str]] | None = None) -> "Experiment":
+        """``config``: a ``PocketSphinxConfig`` (its ``min_score`` wins over ``min_score``); ``stage_families``:
+        the families each stage takes (``stages.machine.accepted_families``), which the stage grammars cover."""
         from teachbot.grammar import load_grammar
         from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig, PocketSphinxRecognizer
-        from teachbot.hardware.audio.speech import SpeechInput
+        from teachbot.speech.understanding import SpeechInput
 
         grammar = load_grammar()
+        if stage_families is not None:
+            grammar.stage_families = dict(stage_families)
         recognizer = PocketSphinxRecognizer(config or PocketSphinxConfig(min_score=min_score))
         speech = SpeechInput(grammar, recognizer, names=default_names())
-        if not canonical:
-            from dataclasses import replace as _replace
-
-            speech.grammars = _replace(speech.grammars, canonical=False)
         sentences: list[tuple[str, bool]] = []
         stage_of: dict[tuple[str, bool], str] = {}
         for stage, group in CORPUS.items():
@@ -264,7 +263,7 @@ class Experiment:
                           progress=progress)
 
     def intent(self, text: str | None) -> str:
-        from teachbot.hardware.audio.speech import describe_intent
+        from teachbot.speech.understanding import describe_intent
 
         if text is None:
             return "none"

@@ -1,6 +1,6 @@
 """Calibrate the PocketSphinx rejection thresholds (ln score per frame) with a measured sweep.
 
-Run ``python -m teachbot.hardware.audio.calibrate [--quick]``: it synthesizes the
+Run ``python -m teachbot.bench.asr_calibration [--quick]``: it synthesizes the
 evaluation corpus (in-grammar sentences of every stage and out-of-grammar
 sentences) with several espeak-ng voices and rates, with a noise floor and at
 20 dB SNR, recognizes them through each stage's grammar without a threshold,
@@ -22,10 +22,30 @@ import argparse
 import json
 import sys
 
-from teachbot.hardware.audio.evaluation import CALIBRATION_VOICES, VOICES, Condition, Experiment, stderr_progress, \
+from teachbot.speech.evaluation import CALIBRATION_VOICES, VOICES, Condition, Experiment, stderr_progress, \
     sweep
 
+CHOSEN_SCORE = -0.0031
+"""The threshold the latest sweep chose (``choose``), as ``pocketsphinx_engine.DEFAULT_MIN_SCORE`` took it."""
+
 CALIBRATION = """
+Fourth run (2026-12-23, ``--quick``: the calibration voices en-us@150 and en-gb@165, noise floor and 20 dB SNR,
+348 clips: 57 in-grammar sentences of ``evaluation.CORPUS``, 30 out-of-grammar; load ~8 on 2 cores), with the
+stage grammars generated from the typed Lark grammar (every typed wording of the families each stage takes;
+``phrases.CANONICAL`` is gone), searched as minimal deterministic word graphs, word-exit beam 1e-34:
+
+ threshold  intent sentence oog rej  worst voice's rej
+      -inf   0.934    0.842   0.408   0.367
+   -0.0027   0.798    0.719   0.967   0.950
+   -0.0029   0.877    0.789   0.958   0.933
+   -0.0031   0.912    0.820   0.942   0.900   <- chosen
+   -0.0033   0.917    0.825   0.900   0.833
+   -0.0035   0.930    0.838   0.842   0.783
+
+The lenient grammar costs: the best intent accuracy rejecting 90 % of every voice's out-of-grammar speech is
+0.912 (0.966 with the hand-written strict grammars of the third run), and sentence accuracy is far under intent
+accuracy (another wording of the same intent is heard: "tell me its name" as "tell me the name").
+
 Third run (2026-12-17, load ~5 on 2 cores; the same ``Experiment``, six voices, noise floor and 20 dB SNR, 1044
 clips: 57 in-grammar sentences, 30 out-of-grammar), with this session's changes: the score over the whole path
 (``PocketSphinxConfig.score_span="utterance"``), word-exit beam 1e-40, silence probability 5e-4, accent variants
@@ -69,7 +89,7 @@ know about knife"), no hypothesis or no speech found (5), "grasp knife" as "appr
 Measured and left out this time: a phone insertion penalty (``pip`` 0.1: intent 0.959 -> 0.937; 0.01: 0.794),
 ``topn`` 32 (0.959 -> 0.961, decoding ~30 % slower), ``remove_noise`` (no change at all).
 
-python -m teachbot.hardware.audio.calibrate   (2026-12-14, second run, load ~5 on 2 cores; 1044 clips: the six
+python -m teachbot.bench.asr_calibration   (2026-12-14, second run, load ~5 on 2 cores; 1044 clips: the six
 voices of ``evaluation.VOICES``, noise floor and 20 dB SNR; 57 in-grammar sentences (the corpus now has "the third
 subtask is place fork onto placemat"), 30 out-of-grammar; with this session's changes: the variant "first" TH ER S T
 (``pronounce.VARIANTS``), ``topn`` 16, endpointer ratio 0.7, ``<task_name>`` for the next subtask and segments)
@@ -101,7 +121,7 @@ rejection 0.867 -- under the 90 % target on voices the sweep did not see.
 
 The first run (before this session's changes), kept for comparison:
 
-python -m teachbot.hardware.audio.calibrate   (2026-12-14, load ~3 on 2 cores; 1032 clips: the six voices of
+python -m teachbot.bench.asr_calibration   (2026-12-14, load ~3 on 2 cores; 1032 clips: the six voices of
 ``evaluation.VOICES`` (en-us@150, en-us@185, en-gb@165, en-us+f3@170, en-gb-x-rp@200, en-us-nyc@160), each with
 a -50 dBFS noise floor (``signal.MIC_FLOOR_DBFS``) and with 20 dB SNR noise; 56 in-grammar sentences
 through their stage's strict grammar (``phrases.py``), 30 out-of-grammar sentences spread over the stages;
@@ -188,7 +208,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     voices = CALIBRATION_VOICES if args.quick else VOICES
     conditions = [Condition(v, n) for v in voices for n in ("floor", "snr20")]
-    exp = Experiment.build(min_score=None)
+    from teachbot.stages.machine import accepted_families
+
+    exp = Experiment.build(min_score=None, stage_families=accepted_families())
     trials = exp.run(conditions, progress=stderr_progress)
     plain = sweep(trials, exp.intent, THRESHOLDS)
     rows = sweep(trials, exp.intent, THRESHOLDS, CONTESTED)

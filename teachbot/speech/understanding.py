@@ -1,0 +1,114 @@
+"""Speech input for the dialogue: the stage's speech grammar in the recognizer, and the parse of what it hears.
+
+``SpeechInput`` keeps a recognizer loaded with the grammar of the current stage (``grammars.SpeechGrammars``)
+and a stop-only grammar, regenerates them when a name is learned (the recognizer gives new words a
+pronunciation first), and turns a recognition into an intent through the same ``Grammar.parse`` as typed input.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Iterable
+
+from teachbot.hardware.audio.base import Recognition, Recognizer
+from teachbot.speech.grammars import STOP_GRAMMAR, SpeechGrammars, speech_options
+from teachbot.speech.jsgf import JsgfGrammar, JsgfOptions
+
+if TYPE_CHECKING:  # pragma: no cover
+    from teachbot.grammar import Grammar
+
+
+@dataclass(frozen=True)
+class Understood:
+    """A recognition and the intent parsed from it (``None`` when nothing was accepted)."""
+
+    recognition: Recognition
+    intent: Any
+
+
+class SpeechInput:
+    """A recognizer kept in step with the dialogue's stage and vocabulary."""
+
+    def __init__(self, grammar: "Grammar", recognizer: Recognizer, *, names: Iterable[str] = (),
+                 options: JsgfOptions | None = None) -> None:
+        self.grammar = grammar
+        self.recognizer = recognizer
+        self.grammars = SpeechGrammars(grammar, tuple(names), options or speech_options())
+        self.stage: str | None = None
+        self._loaded: dict[str, JsgfGrammar] = {}
+        stop = self.grammars.stop_only()
+        recognizer.set_grammar(stop.text, STOP_GRAMMAR)
+        self._loaded[STOP_GRAMMAR] = stop
+
+    def grammar_name(self, stage: str | None) -> str:
+        return f"stage_{stage or 'all'}"
+
+    def set_stage(self, stage: str | None) -> JsgfGrammar:
+        """Make the stage's grammar active (built on first use)."""
+        name = self.grammar_name(stage)
+        if name not in self._loaded:
+            jsgf = self.grammars.for_stage(stage)
+            self.recognizer.set_grammar(jsgf.text, name)
+            self._loaded[name] = jsgf
+        self.recognizer.use(name)
+        self.stage = stage
+        return self._loaded[name]
+
+    @property
+    def main_grammar(self) -> str:
+        return self.grammar_name(self.stage)
+
+    def learn(self, words: Iterable[str] = (), names: Iterable[str] = ()) -> list[str]:
+        """Add pronunciations for new words and names; rebuild the loaded grammars. Returns the words added."""
+        names = [" ".join(n.lower().split()) for n in names if n.strip()]
+        added = self.recognizer.add_words([w.lower() for w in words] + [w for n in names for w in n.split()])
+        if names:
+            self.grammars = self.grammars.with_names(names)
+            stages = [n for n in self._loaded if n != STOP_GRAMMAR]
+            self._loaded = {STOP_GRAMMAR: self._loaded[STOP_GRAMMAR]}
+            for name in stages:
+                stage = name[len("stage_"):]
+                jsgf = self.grammars.for_stage(None if stage == "all" else stage)
+                self.recognizer.set_grammar(jsgf.text, name)
+                self._loaded[name] = jsgf
+            if self.stage is not None or stages:
+                self.recognizer.use(self.main_grammar)
+        return added
+
+    def understand(self, recognition: Recognition) -> Understood:
+        if recognition.text is None:
+            return Understood(recognition, None)
+        return Understood(recognition, self.grammar.parse(recognition.text, self.stage))
+
+
+def describe_intent(intent: Any) -> str:
+    """One line for an intent: its family and its slots (``steps count=3``); ``none`` for no intent."""
+    if intent is None:
+        return "none"
+    import dataclasses
+
+    family = getattr(intent, "family", type(intent).__name__)
+    parts = [str(family)]
+    if dataclasses.is_dataclass(intent):
+        for f in dataclasses.fields(intent):
+            if f.name == "text":
+                continue
+            value = getattr(intent, f.name)
+            if value in (None, (), "", False):
+                continue
+            parts.append(f"{f.name}={_show(value)}")
+    return " ".join(parts)
+
+
+def _show(value: Any) -> str:
+    import dataclasses
+
+    if dataclasses.is_dataclass(value):
+        inner = [f"{f.name}={_show(getattr(value, f.name))}" for f in dataclasses.fields(value)
+                 if getattr(value, f.name) not in (None, (), "")]
+        return "(" + ",".join(inner) + ")"
+    if isinstance(value, str):
+        return repr(value) if " " in value else value
+    if isinstance(value, (tuple, list)):
+        return "[" + ",".join(_show(v) for v in value) + "]"
+    return str(value)
