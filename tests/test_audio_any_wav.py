@@ -72,7 +72,7 @@ def test_float_wav_files_are_heard(tmp_path, small, subtype):
 def test_eight_khz_telephone_audio_gives_a_result(tmp_path, small):
     """Half the recognizer's bandwidth is missing: whatever it makes of it, it is an answer, not a crash."""
     result = recognize_file(small, _write_pcm(tmp_path / "phone.wav", _sentence(8000), 8000, 2))
-    assert result.text in (None, "hello robot")
+    assert result.text is None or small.accepts(result.text)  # rejected, or a sentence of the grammar
 
 
 def test_silent_empty_and_tiny_files_give_no_speech(tmp_path, small):
@@ -207,7 +207,10 @@ def test_the_voice_side_listens_on_after_a_bad_block(tmp_path):
     from teachbot.grammar import load_grammar
     from teachbot.voice_side import VoiceSide
 
+    from teachbot.stages.machine import accepted_families
+
     grammar = load_grammar()
+    grammar.stage_families = accepted_families()  # as the dialogue sets them
     side = VoiceSide()
     first = spoken("hello robot").to_bytes()
     second = spoken("stop the robot", "en-gb-x-rp", 200).to_bytes()

@@ -30,7 +30,10 @@ def test_sources_in_order(recognizer):
     phones, source = p.pronounce("knifeblock")
     assert source == "compound" and phones == f"{recognizer.lookup('knife')} {recognizer.lookup('block')}"
     phones, source = p.pronounce("zorblax")
-    assert source == "espeak"
+    import shutil
+
+    # espeak-ng's phonemes when it is installed, else the spelling rules: a pronunciation either way
+    assert source == ("espeak" if shutil.which("espeak-ng") or shutil.which("espeak") else "spelling")
     assert all(ph in ARPABET for ph in phones.split()) and phones.startswith("Z")
     offline = Pronouncer(lookup=lambda w: None, use_espeak=False)
     phones, source = offline.pronounce("zorblax")
@@ -83,13 +86,30 @@ def test_variants_sit_beside_the_dictionary_and_report_the_word():
 
 
 def test_espeak_accents_give_their_own_pronunciations():
-    from teachbot.hardware.audio.pronounce import espeak_pronunciations
+    """From the committed table of espeak-ng's accents (the same with or without espeak-ng installed)."""
+    from teachbot.hardware.audio.pronounce import accent_pronunciations
 
-    british = espeak_pronunciations(["pour", "first", "stop", "two words"], "en-gb")
+    british = accent_pronunciations(["pour", "first", "stop", "two words"], "en-gb")
     assert british["pour"] == "P AO"  # non-rhotic, unlike the dictionary's P AO R
     assert british["first"] == "F ER S T" and "two words" not in british
-    assert espeak_pronunciations(["pour"], "en-us")["pour"] == "P OW R"
-    assert espeak_pronunciations([], "en-gb") == {}
+    assert accent_pronunciations(["first"], "en-us-nyc")["first"] != british["first"]
+    assert accent_pronunciations([], "en-gb") == {}
+
+
+def test_the_accent_table_is_what_espeak_says(monkeypatch):
+    """Where espeak-ng is installed, the committed table agrees with it (else: rewrite the table, see
+    ``pronounce.ACCENT_TABLE``); where it is not, words outside the table get no accent variant."""
+    import shutil
+
+    from teachbot.hardware.audio import pronounce
+
+    words = ["pour", "subtask", "placemat", "teleoperation"]
+    table = pronounce.accent_pronunciations(words, "en-gb")
+    if shutil.which("espeak-ng") or shutil.which("espeak"):
+        assert pronounce.espeak_pronunciations(words, "en-gb") == table
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    assert pronounce.accent_pronunciations(["zorblax"], "en-gb") == {}
+    assert pronounce.accent_pronunciations(words, "en-gb") == table
 
 
 def test_accent_variants_are_added_where_they_differ_from_the_dictionary():

@@ -72,7 +72,8 @@ class RecordedSynthesizer:
 
     def synthesize(self, text: str) -> Clip:
         pieces = [recorded("the subtask has three subtasks", "en-us+f3", 165), recorded("it has two subtasks", "en-us", 150)]
-        out = []
+        out = [pieces[0]]
         while sum(len(p.samples) for p in out) < self.seconds * 16000:
-            out.extend(pieces)
-        return joined(*out)
+            out.append(pieces[len(out) % 2])
+        clip = joined(*out)
+        return Clip(clip.samples[: max(1600, int(self.seconds * 16000))], clip.rate)

@@ -12,7 +12,7 @@ from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig, Pock
 from teachbot.hardware.audio.signal import read_wav
 from teachbot.hardware.audio.tts import (AudioSpeaker, EspeakSynthesizer, NullOutput, Pyttsx3Synthesizer,
                                          SilentSpeaker, VoiceSpec, synthesize_to_wav)
-from test_audio_support import SMALL_JSGF
+from test_audio_support import SMALL_JSGF, RecordedSynthesizer
 
 
 @pytest.fixture(scope="module")
@@ -23,13 +23,35 @@ def recognizer() -> PocketSphinxRecognizer:
 
 
 def test_espeak_wav_rates_change_duration(tmp_path):
+    """Where espeak-ng is not installed (a machine with only Python) the answer is one clear sentence."""
+    import shutil
+
+    from teachbot.hardware.audio import AudioUnavailable
+
+    if shutil.which("espeak-ng") is None and shutil.which("espeak") is None:
+        with pytest.raises(AudioUnavailable, match="espeak-ng"):
+            synthesize_to_wav("the task has three subtasks", tmp_path / "slow.wav", VoiceSpec("en-us", 120))
+        return
     slow = read_wav(synthesize_to_wav("the task has three subtasks", tmp_path / "slow.wav", VoiceSpec("en-us", 120)))
     fast = read_wav(synthesize_to_wav("the task has three subtasks", tmp_path / "fast.wav", VoiceSpec("en-us", 240)))
     assert slow.rate == 22050 and slow.seconds > 1.4 * fast.seconds
 
 
+def _pyttsx3_or_its_message(spec):
+    """pyttsx3, or (on a machine without libespeak-ng) the one sentence it gives instead: checked here."""
+    from teachbot.hardware.audio import AudioUnavailable
+
+    try:
+        return Pyttsx3Synthesizer(spec)
+    except AudioUnavailable as exc:
+        assert "espeak-ng" in str(exc) and "\n" not in str(exc)
+        return None
+
+
 def test_pyttsx3_saves_without_printing_and_keeps_working(tmp_path, capsys, recognizer):
-    synth = Pyttsx3Synthesizer(VoiceSpec("en-us", 160))
+    synth = _pyttsx3_or_its_message(VoiceSpec("en-us", 160))
+    if synth is None:
+        return
     first = synth.to_wav("hello robot", tmp_path / "one.wav")
     second = synth.to_wav("stop the robot", tmp_path / "two.wav")
     out = capsys.readouterr().out
@@ -39,7 +61,9 @@ def test_pyttsx3_saves_without_printing_and_keeps_working(tmp_path, capsys, reco
 
 
 def test_pyttsx3_voice_and_rate_are_applied(tmp_path):
-    synth_a = Pyttsx3Synthesizer(VoiceSpec("en-us", 120))
+    synth_a = _pyttsx3_or_its_message(VoiceSpec("en-us", 120))
+    if synth_a is None:
+        return
     a = synth_a.synthesize("good morning robot")
     b = Pyttsx3Synthesizer(VoiceSpec("en-us", 240)).synthesize("good morning robot")
     assert a.seconds > 1.4 * b.seconds
@@ -64,7 +88,13 @@ def test_speaker_state_stop_and_queue():
             played.append(clip.seconds)
             super().play(clip, stop)
 
-    speaker = AudioSpeaker(EspeakSynthesizer(VoiceSpec("en-us", 150)), Recording())
+    class Lengthy:
+        """Committed speech, as long as the line (0.07 s a letter): the speaker is tested, not a synthesizer."""
+
+        def synthesize(self, text):
+            return RecordedSynthesizer(seconds=0.07 * len(text)).synthesize(text)
+
+    speaker = AudioSpeaker(Lengthy(), Recording())
     try:
         assert not speaker.is_speaking
         speaker.speak("This is the first line, and it is long enough to be interrupted by the teacher.")

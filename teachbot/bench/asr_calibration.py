@@ -32,16 +32,18 @@ CALIBRATION = """
 Fourth run (2026-12-23, ``--quick``: the calibration voices en-us@150 and en-gb@165, noise floor and 20 dB SNR,
 348 clips: 57 in-grammar sentences of ``evaluation.CORPUS``, 30 out-of-grammar; load ~8 on 2 cores), with the
 stage grammars generated from the typed Lark grammar (every typed wording of the families each stage takes;
-``phrases.CANONICAL`` is gone), searched as minimal deterministic word graphs, word-exit beam 1e-34:
+``phrases.CANONICAL`` is gone), searched as minimal deterministic word graphs, word-exit beam 1e-34, the initial
+cepstral mean ``pocketsphinx_engine.CMN_INIT`` (taken from the same voices):
 
  threshold  intent sentence oog rej  worst voice's rej
-      -inf   0.934    0.842   0.408   0.367
-   -0.0027   0.798    0.719   0.967   0.950
-   -0.0029   0.877    0.789   0.958   0.933
-   -0.0031   0.912    0.820   0.942   0.900   <- chosen
-   -0.0033   0.917    0.825   0.900   0.833
-   -0.0035   0.930    0.838   0.842   0.783
+      -inf   0.943    0.851   0.408   0.367
+   -0.0027   0.811    0.732   0.967   0.950
+   -0.0029   0.886    0.798   0.958   0.933
+   -0.0031   0.921    0.829   0.942   0.900   <- chosen
+   -0.0033   0.925    0.833   0.900   0.833
+   -0.0035   0.939    0.846   0.842   0.783
 
+(Before ``CMN_INIT``, the same sweep: 0.934 / 0.408 without threshold, 0.912 / 0.942 at -0.0031, chosen too.)
 The lenient grammar costs: the best intent accuracy rejecting 90 % of every voice's out-of-grammar speech is
 0.912 (0.966 with the hand-written strict grammars of the third run), and sentence accuracy is far under intent
 accuracy (another wording of the same intent is heard: "tell me its name" as "tell me the name").

@@ -46,6 +46,13 @@ Measured on the calibration sweep's six voices, in-grammar sentences without thr
 5e-4): intent 0.959 -> 0.972, misrecognized 29 -> 19 of 684 clips ("move up" heard as "move left", "the
 first subtask" as "the fourth subtask", "last segment" as "next segment" all gone); decoding as fast."""
 
+CMN_INIT = "50.57,-11.00,-5.59,0.36,-5.50,-0.40,0.06,-9.24,-5.63,-5.48,2.61,0.76,-4.77"
+"""The cepstral mean a fresh decoder starts from: that of 130 s of the calibration voices' speech (espeak-ng
+en-us@150 and en-gb@165, every third sentence of ``evaluation.CORPUS``, -50 dBFS floor), read with
+``Decoder.get_cmn`` after priming. The model's own start (40,3,-1,0,…) is so far from it that the first utterances
+of a fresh listener were misheard ("hello robot" and "stop the robot" both as "affirmative" through the greeting
+grammar made from the typed grammar); live, the mean then follows the speaker."""
+
 NBEST = 10
 """How many N-best entries are looked at for a competing word sequence."""
 
@@ -121,6 +128,8 @@ class PocketSphinxConfig:
     segments between and after the words (their frames score far worse than real silence), which ``"words"``
     does not see: on the calibration sweep ``"utterance"`` kept intent accuracy at the no-threshold level while
     rejecting 90 % (``calibrate.CALIBRATION``)."""
+    cmn_init: str | None = CMN_INIT
+    """Initial cepstral mean (PocketSphinx's ``cmninit``); ``None``: the model's own."""
     minimal_graph: bool = True
     """Search each grammar as its minimal deterministic word graph (``fsg.py``) rather than PocketSphinx's own
     conversion of the JSGF, which copies every rule at every reference: the same sentences, a tenth of the
@@ -162,6 +171,8 @@ class PocketSphinxRecognizer:
             kwargs["wbeam"] = self.config.wbeam
         if self.config.silprob is not None:
             kwargs["silprob"] = self.config.silprob
+        if self.config.cmn_init:
+            kwargs["cmninit"] = self.config.cmn_init
         kwargs.update(self.config.decoder_options)
         try:
             self._decoder = pocketsphinx.Decoder(**kwargs)
@@ -230,12 +241,12 @@ class PocketSphinxRecognizer:
 
     def _add_accents(self, words: Iterable[str]) -> None:
         """Variants from ``config.accent_voices`` for the words not seen yet (one espeak-ng run per voice)."""
-        from teachbot.hardware.audio.pronounce import espeak_pronunciations
+        from teachbot.hardware.audio.pronounce import accent_pronunciations
 
         fresh = [w.lower() for w in words if w.lower() not in self._accented]
         self._accented.update(fresh)
         for voice in self.config.accent_voices:
-            for word, phones in espeak_pronunciations(fresh, voice).items():
+            for word, phones in accent_pronunciations(fresh, voice).items():
                 self.add_variants(word, [phones])
 
     def add_word(self, word: str, phones: str) -> None:

@@ -95,6 +95,41 @@ def espeak_pronunciations(words, voice: str) -> dict[str, str]:
     return found
 
 
+ACCENT_TABLE = "accent_pronunciations.json"
+"""``teachbot/data/accent_pronunciations.json``: ``espeak_pronunciations`` of every word of teachbot's grammar and
+vocabulary for each accent voice, written once (``python -m teachbot.hardware.audio.pronounce --accents``), so
+that recognition is the same on a machine without espeak-ng."""
+
+
+def _accent_table() -> dict[str, dict[str, str]]:
+    import json
+    from importlib import resources
+
+    try:
+        data = json.loads(resources.files("teachbot.data").joinpath(ACCENT_TABLE).read_text(encoding="utf-8"))
+    except (FileNotFoundError, ModuleNotFoundError, json.JSONDecodeError):
+        return {}
+    return data.get("voices", {}) if data.get("format") == "teachbot-pronunciations/1" else {}
+
+
+_TABLE: dict[str, dict[str, str]] | None = None
+
+
+def accent_pronunciations(words, voice: str) -> dict[str, str]:
+    """ARPABET of each word as espeak-ng's ``voice`` says it: from the committed table, and for words it lacks
+    (learned ones) from espeak-ng when it is installed."""
+    global _TABLE
+    if _TABLE is None:
+        _TABLE = _accent_table()
+    table = _TABLE.get(voice, {})
+    words = [w for w in dict.fromkeys(words) if valid_word(w)]
+    found = {w: table[w] for w in words if table.get(w)}
+    rest = [w for w in words if w not in table]
+    if rest:
+        found.update(espeak_pronunciations(rest, voice))
+    return found
+
+
 def valid_word(word: str) -> bool:
     """A word a JSGF grammar and a dictionary can hold: lower-case letters, digits, apostrophes."""
     return bool(re.fullmatch(r"[a-z0-9][a-z0-9'\-]*", word))
@@ -218,3 +253,29 @@ class Pronouncer:
             return None
         phones = ipa_to_arpabet(out.strip())
         return phones or None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``--accents VOICE…``: the accent table for the words on stdin (one a line), as JSON on stdout."""
+    import argparse
+    import json
+    import sys
+
+    parser = argparse.ArgumentParser(description="write the accent pronunciation table (needs espeak-ng)")
+    parser.add_argument("--accents", nargs="+", required=True, metavar="VOICE")
+    args = parser.parse_args(argv)
+    words = sorted({w.strip().lower() for w in sys.stdin if valid_word(w.strip().lower())})
+    voices = {}
+    for voice in args.accents:
+        found = espeak_pronunciations(words, voice)
+        if len(found) < len(words) // 2:
+            print(f"espeak-ng gave too few pronunciations for {voice}; is it installed?", file=sys.stderr)
+            return 1
+        voices[voice] = {w: found.get(w, "") for w in words}
+    json.dump({"format": "teachbot-pronunciations/1", "voices": voices}, sys.stdout, indent=0, sort_keys=True)
+    print()
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
