@@ -56,8 +56,15 @@ def test_listen_missing_file_is_one_line(capsys):
 
 
 def test_bench_asr_quick_keeps_calibration_and_held_out_apart(capsys):
-    assert main(["bench", "asr", "--quick", "--json"]) == 0
+    import shutil
+
+    code = main(["bench", "asr", "--quick", "--json"])
     captured = capsys.readouterr()
+    if not (shutil.which("espeak-ng") and shutil.which("flite")):  # it synthesizes its clips: say what it needs
+        assert code != 0 and json.loads(captured.out)["error"].count(".") >= 1
+        assert "espeak-ng" in captured.out or "flite" in captured.out
+        return
+    assert code == 0
     result = json.loads(captured.out)
     assert captured.out.count("\n") == 1  # exactly one JSON object
     for key in ("intent_accuracy", "sentence_accuracy", "oog_rejection", "rtf", "latency_last_sample_ms",
