@@ -159,3 +159,47 @@ def test_noisy_counts_keep_their_path_through_the_stage_grammar():
     # the stage grammar now has every typed wording ("it have two subtasks" too): the intent is what counts
     intent = load_grammar().parse(heard or "")
     assert intent.family == "steps" and intent.count == 2
+
+
+def _swelling_noise(seconds: float, dbfs: float, seed: int):
+    import numpy as np
+
+    from teachbot.hardware.audio.signal import Clip
+
+    n = int(seconds * 16000)
+    rng = np.random.default_rng(seed)
+    spectrum = np.fft.rfft(rng.normal(0, 1, n))
+    spectrum /= np.maximum(np.fft.rfftfreq(n, 1 / 16000), 30.0) / 30.0  # brown-like, as room rumble
+    x = np.fft.irfft(spectrum, n)
+    x = x / np.sqrt(np.mean(x * x)) * 32768 * 10 ** (dbfs / 20) * (1 + 0.6 * np.sin(2 * np.pi * np.arange(n) / 80000))
+    return Clip(np.clip(x, -32768, 32767).astype(np.int16), 16000)
+
+
+def test_noise_taken_for_speech_is_not_a_short_word():
+    """Loud swelling noise makes the endpointer fire; the grammar then fits one short word ("bye", "no") into
+    seconds of filler, scoring better per frame than speech. The words' share of the utterance tells them apart."""
+    from teachbot.grammar import load_grammar
+    from teachbot.hardware.audio.microphone import Listener, WavFileSource
+    from teachbot.speech.understanding import SpeechInput
+    from teachbot.stages.machine import accepted_families
+
+    grammar = load_grammar()
+    grammar.stage_families = accepted_families()
+    results = {}
+    for share in (None, 0.2):
+        rec = PocketSphinxRecognizer(PocketSphinxConfig(min_word_share=share))
+        speech = SpeechInput(grammar, rec)
+        speech.set_stage("practice")
+        heard = [h.recognition for h in Listener(rec, main_grammar=speech.main_grammar).utterances(
+            WavFileSource(_swelling_noise(40.0, -30.0, seed=8)))]
+        results[share] = heard
+    without = [r for r in results[None] if r.accepted]
+    kept = [r for r in results[0.2] if r.accepted]
+    assert len(without) >= 4 and len(kept) < len(without) / 2  # noise gave intents; most of them go
+    short = [r for r in results[0.2] if r.word_share is not None and r.word_share < 0.2]
+    assert short and not any(r.accepted for r in short)  # a word in seconds of filler is never taken
+    # what is left of noise as an intent (a whole-utterance phantom) is the benchmark's to count (bench asr)
+    rec = PocketSphinxRecognizer()
+    rec.set_grammar(SMALL_JSGF)
+    said = rec.recognize(spoken("stop the robot", "en-gb-x-rp", 200).to_bytes())
+    assert said.text == "stop the robot" and said.word_share > 0.2

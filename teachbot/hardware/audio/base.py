@@ -66,6 +66,9 @@ class Recognition:
     grammar: str = ""
     contested: bool = False
     timings: Timings = field(default_factory=Timings)
+    word_share: float | None = None
+    """The share of the utterance's frames that the hypothesis' words take (the rest is silence and fillers);
+    ``None`` where the engine does not say."""
 
     @property
     def accepted(self) -> bool:

@@ -46,6 +46,12 @@ Measured on the calibration sweep's six voices, in-grammar sentences without thr
 5e-4): intent 0.959 -> 0.972, misrecognized 29 -> 19 of 684 clips ("move up" heard as "move left", "the
 first subtask" as "the fourth subtask", "last segment" as "next segment" all gone); decoding as fast."""
 
+DEFAULT_MIN_WORD_SHARE = 0.2
+"""Measured on calibration material only: every hypothesis of the calibration sweep's in-grammar clips (espeak-ng
+en-us@150, en-gb@165, floor and 20 dB SNR, 228 clips) had its words over at least 0.38 of the utterance ("then",
+"stop", "yes", "no" the lowest); every one of 52 hypotheses on two minutes of swelling brown noise at -30 dBFS
+(a calibration noise, not the benchmark's pink one) at most 0.062. 0.2 lies between, with room on both sides."""
+
 CMN_INIT = "50.57,-11.00,-5.59,0.36,-5.50,-0.40,0.06,-9.24,-5.63,-5.48,2.61,0.76,-4.77"
 """The cepstral mean a fresh decoder starts from: that of 130 s of the calibration voices' speech (espeak-ng
 en-us@150 and en-gb@165, every third sentence of ``evaluation.CORPUS``, -50 dBFS floor), read with
@@ -128,6 +134,10 @@ class PocketSphinxConfig:
     segments between and after the words (their frames score far worse than real silence), which ``"words"``
     does not see: on the calibration sweep ``"utterance"`` kept intent accuracy at the no-threshold level while
     rejecting 90 % (``calibrate.CALIBRATION``)."""
+    min_word_share: float | None = DEFAULT_MIN_WORD_SHARE
+    """Reject a hypothesis whose words take less than this share of the utterance's frames (the rest silence and
+    fillers): noise that the endpointer takes for speech is decoded as one short word ("bye", "no") in seconds of
+    filler, and scores better per frame than speech does (see ``DEFAULT_MIN_WORD_SHARE``). ``None``: off."""
     cmn_init: str | None = CMN_INIT
     """Initial cepstral mean (PocketSphinx's ``cmninit``); ``None``: the model's own."""
     minimal_graph: bool = True
@@ -452,6 +462,7 @@ class PocketSphinxRecognizer:
             return Recognition(text=None, rejected="no_hypothesis", grammar=grammar)
         words = " ".join(re.sub(r"\(\d+\)", "", hyp.hypstr.lower()).split())  # "first(21)": a variant
         score = self._word_score(hyp, frames)
+        share = self._word_share(frames)
         if GARBAGE_PREFIX in words:
             return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar)
         if not self.accepts(words, grammar):
@@ -468,8 +479,24 @@ class PocketSphinxRecognizer:
             threshold = max(threshold, high)
         if threshold is not None and score < threshold:
             return Recognition(text=None, score=score, hypothesis=words, rejected="low_score", grammar=grammar,
-                               contested=contested)
-        return Recognition(text=words, score=score, hypothesis=words, grammar=grammar, contested=contested)
+                               contested=contested, word_share=share)
+        if self.config.min_word_share is not None and share is not None and share < self.config.min_word_share:
+            return Recognition(text=None, score=score, hypothesis=words, rejected="low_score", grammar=grammar,
+                               contested=contested, word_share=share)
+        return Recognition(text=words, score=score, hypothesis=words, grammar=grammar, contested=contested,
+                           word_share=share)
+
+    def _word_share(self, frames: int) -> float | None:
+        """Frames of the hypothesis' words over all frames of the utterance."""
+        count = 0
+        try:
+            for seg in self._decoder.seg():
+                if seg.word == "(NULL)" or _is_filler(seg.word):
+                    continue
+                count += max(0, seg.end_frame - seg.start_frame + 1)
+        except (RuntimeError, TypeError):
+            return None
+        return count / frames if frames else None
 
     def _contested(self, words: str) -> bool:
         """Whether the first ``NBEST`` entries of the lattice's N-best list hold another word sequence."""
