@@ -28,6 +28,35 @@ from pathlib import Path
 
 import numpy as np
 
+MEASURED = """
+``teachbot bench asr --json`` (2026-12-23, commit after "Noise taken for speech", load ~7.4 on 2 shared cores,
+580 s). Calibration: the threshold's own material (348 clips); held out: 304 clips, 132 typed-grammar and
+Appendix A.1 sentences x 2 conditions + 20 out-of-grammar sentences x 2; never used for any choice.
+
+                           calibration   held out    target
+ intent accuracy              92.1 %      69.7 %     >= 95 %
+ sentence accuracy            82.9 %      61.0 %
+ out-of-grammar rejection     94.2 %      75.0 %     >= 95 %
+
+ per stage          calibration   held out        per voice (held out)
+ greeting           93.1 % (72)   73.1 % (26)     flite awb 75.8, kal16 90.9, rms 66.7, slt 54.5 (33 each)
+ background         86.4 % (44)   66.1 % (56)     espeak-ng en-029 72.7, en-gb-scotland 51.5,
+ introduction       87.5 % (40)   54.8 % (42)       en-gb-x-gbclan 75.8, en-us+f4 69.7 (33 each)
+ stepwise           95.0 % (20)   73.7 % (38)     per family: flite 72.0 % (132), espeak-ng 67.4 % (132)
+ demonstration     100.0 % (12)   77.8 % (36)     calibration voices: en-us@150 96.5 %, en-gb@165 87.7 %
+ learning          100.0 % (12)   86.7 % (30)
+ practice           96.4 % (28)   63.9 % (36)
+
+Held out by noise: floor 85.6 % intent / 100 % rejection, 20 dB 83.9 % / 100 %, 10 dB 39.1 % / 23.1 %.
+By rate: 130 wpm 71.2 %, 155 72.7 %, 175 62.1 %, 200 72.7 %; by file rate: 16 kHz 68.1 %, 22.05 69.2 %,
+44.1 72.3 %, 48 69.2 %; mono 70.7 %, stereo 68.7 %. Ten minutes of noise: 1 false intent ("no"; 83 before
+``PocketSphinxConfig.min_word_share``); ten minutes of babble: 19 false intents (long made-up commands such as
+"please do the task lay out table please"). Yes/no false accepts: 4 of 784 opportunities (3 in-grammar clips
+of other intents, 1 in noise). RTF 0.218, last sample -> text 6 ms, end of speech -> text 401 ms (p90 1041 ms).
+The held-out targets are not met: 10 dB SNR and sentences the calibration corpus never had (all wordings of
+the typed grammar, e.g. "can you we are to teach you task") are where it fails.
+"""
+
 REFERENCE = {"intent_accuracy": 0.95, "oog_rejection": 0.95, "rtf": 0.3, "latency_last_sample_ms": 50.0,
              "latency_end_of_speech_ms": 500.0}
 
