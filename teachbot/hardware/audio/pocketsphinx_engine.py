@@ -5,7 +5,7 @@ the grammar does not accept; ln(acoustic score) per 10 ms frame of the whole
 path (words, and the pauses and fillers around them: ``PocketSphinxConfig.score_span``)
 is under ``min_score``, or, when ``min_score_contested`` is set, under that
 stricter threshold when the N-best list holds another word sequence. The
-thresholds come from the measured sweep in ``teachbot/hardware/audio/calibrate.py``
+thresholds come from the measured sweep in ``teachbot/bench/asr_calibration.py``
 (see ``DEFAULT_MIN_SCORE``).
 """
 
@@ -24,12 +24,14 @@ from teachbot.hardware.audio.signal import SAMPLE_RATE
 FRAME_S = 0.01
 """PocketSphinx computes one feature frame per 10 ms."""
 
-DEFAULT_MIN_SCORE = -0.0029
+DEFAULT_MIN_SCORE = -0.0031
 """ln(acoustic score) per frame of the utterance's path under which a hypothesis is rejected.
 
-Calibrated by ``python -m teachbot.hardware.audio.calibrate`` (six espeak-ng voices
-and rates, noise floor and 20 dB SNR, in-grammar vs out-of-grammar sentences, the
-strict grammars of ``phrases.py``); the sweep's figures are in ``calibrate.CALIBRATION``.
+Calibrated by ``python -m teachbot.bench.asr_calibration --quick`` on the calibration voices only
+(``speech.evaluation.CALIBRATION_VOICES``: espeak-ng en-us@150 and en-gb@165, noise floor and 20 dB SNR, the
+fixed corpus and its out-of-grammar sentences) with the stage grammars generated from the typed grammar; the
+sweep's figures are in ``teachbot.bench.asr_calibration.CALIBRATION``. Never tuned on the held-out set of
+``teachbot bench asr``.
 """
 
 DEFAULT_MIN_SCORE_CONTESTED: float | None = None
@@ -43,6 +45,19 @@ ACCENT_VOICES = ("en-gb", "en-us-nyc")
 Measured on the calibration sweep's six voices, in-grammar sentences without threshold (wbeam 1e-40, silprob
 5e-4): intent 0.959 -> 0.972, misrecognized 29 -> 19 of 684 clips ("move up" heard as "move left", "the
 first subtask" as "the fourth subtask", "last segment" as "next segment" all gone); decoding as fast."""
+
+DEFAULT_MIN_WORD_SHARE = 0.2
+"""Measured on calibration material only: every hypothesis of the calibration sweep's in-grammar clips (espeak-ng
+en-us@150, en-gb@165, floor and 20 dB SNR, 228 clips) had its words over at least 0.38 of the utterance ("then",
+"stop", "yes", "no" the lowest); every one of 52 hypotheses on two minutes of swelling brown noise at -30 dBFS
+(a calibration noise, not the benchmark's pink one) at most 0.062. 0.2 lies between, with room on both sides."""
+
+CMN_INIT = "50.57,-11.00,-5.59,0.36,-5.50,-0.40,0.06,-9.24,-5.63,-5.48,2.61,0.76,-4.77"
+"""The cepstral mean a fresh decoder starts from: that of 130 s of the calibration voices' speech (espeak-ng
+en-us@150 and en-gb@165, every third sentence of ``evaluation.CORPUS``, -50 dBFS floor), read with
+``Decoder.get_cmn`` after priming. The model's own start (40,3,-1,0,…) is so far from it that the first utterances
+of a fresh listener were misheard ("hello robot" and "stop the robot" both as "affirmative" through the greeting
+grammar made from the typed grammar); live, the mean then follows the speaker."""
 
 NBEST = 10
 """How many N-best entries are looked at for a competing word sequence."""
@@ -82,10 +97,13 @@ class PocketSphinxConfig:
     hmm: str | None = None
     dictionary: str | None = None
     beam: float | None = None
-    wbeam: float | None = 1e-40
+    wbeam: float | None = 1e-34
     """Word-exit beam (PocketSphinx's default is 7e-29). At the default the search lost every path through
-    the grammar on some clips ("it has two subtasks" at 20 dB SNR: no hypothesis at all); 1e-40 measured on the
-    calibration sweep's six voices: intent without threshold 0.943 -> 0.958, decoding ~1.5 times slower."""
+    the grammar on some clips ("it has two subtasks" at 20 dB SNR: no hypothesis at all); 1e-40 was chosen for
+    the hand-written strict grammars (calibration sweep: intent without threshold 0.943 -> 0.958). On the stage
+    grammars generated from the typed grammar (far more sentences) 1e-40 decoded at 0.2 to 0.5 times real time
+    of processor time at load ~8 and 1e-34 at 0.08 to 0.2, with the same words on ten of eleven development
+    clips (en-us+m3@160, en-gb@185; not the calibration's voices, not the benchmark's held-out ones)."""
     silprob: float | None = 5e-4
     """Probability of a silence between two words (PocketSphinx's default is 5e-3). Out-of-grammar speech
     fitted to a short sentence leaves the words it cannot match to pauses inside it; fewer pauses: measured
@@ -100,6 +118,10 @@ class PocketSphinxConfig:
     weight against 1 for the grammar; a hypothesis through the loop is out of grammar (``rejected="grammar"``)."""
     decoder_options: Mapping[str, object] = field(default_factory=dict)
     """More PocketSphinx options by name (``{"fsgusefiller": False}``), for experiments and calibration."""
+    nbest_when_unjudged: bool = False
+    """Read the N-best list for ``Recognition.contested`` when there is no threshold at all (a contested-threshold
+    sweep); off by default: on the stage grammars generated from the typed grammar the lattice makes it cost
+    seconds per clip, and no contested threshold has ever beaten the single one (``asr_calibration.CALIBRATION``)."""
     bestpath: bool = False
     """A lattice best-path pass after the Viterbi search: seconds on large grammars, no gain measured."""
     variants: Mapping[str, tuple[str, ...]] = field(default_factory=lambda: dict(VARIANTS))
@@ -112,6 +134,16 @@ class PocketSphinxConfig:
     segments between and after the words (their frames score far worse than real silence), which ``"words"``
     does not see: on the calibration sweep ``"utterance"`` kept intent accuracy at the no-threshold level while
     rejecting 90 % (``calibrate.CALIBRATION``)."""
+    min_word_share: float | None = DEFAULT_MIN_WORD_SHARE
+    """Reject a hypothesis whose words take less than this share of the utterance's frames (the rest silence and
+    fillers): noise that the endpointer takes for speech is decoded as one short word ("bye", "no") in seconds of
+    filler, and scores better per frame than speech does (see ``DEFAULT_MIN_WORD_SHARE``). ``None``: off."""
+    cmn_init: str | None = CMN_INIT
+    """Initial cepstral mean (PocketSphinx's ``cmninit``); ``None``: the model's own."""
+    minimal_graph: bool = True
+    """Search each grammar as its minimal deterministic word graph (``fsg.py``) rather than PocketSphinx's own
+    conversion of the JSGF, which copies every rule at every reference: the same sentences, a tenth of the
+    transitions on the stage grammars generated from the typed grammar."""
     accent_voices: tuple[str, ...] = ACCENT_VOICES
     """espeak-ng voices whose pronunciation of every grammar word is added as a variant where it differs from
     the dictionary's (``pronounce.espeak_pronunciations``): accents the US dictionary lacks (non-rhotic "pour"
@@ -149,6 +181,8 @@ class PocketSphinxRecognizer:
             kwargs["wbeam"] = self.config.wbeam
         if self.config.silprob is not None:
             kwargs["silprob"] = self.config.silprob
+        if self.config.cmn_init:
+            kwargs["cmninit"] = self.config.cmn_init
         kwargs.update(self.config.decoder_options)
         try:
             self._decoder = pocketsphinx.Decoder(**kwargs)
@@ -165,6 +199,7 @@ class PocketSphinxRecognizer:
         self._pronouncer = Pronouncer(lookup=self._decoder.lookup_word, use_espeak=self.config.use_espeak_for_new_words)
         self._grammars: dict[str, str] = {}
         self._fsgs: dict[str, object] = {}
+        self._graphs: dict[str, object] = {}
         self._active: str | None = None
         self._in_utt = False
         self._decode_s = 0.0
@@ -216,12 +251,12 @@ class PocketSphinxRecognizer:
 
     def _add_accents(self, words: Iterable[str]) -> None:
         """Variants from ``config.accent_voices`` for the words not seen yet (one espeak-ng run per voice)."""
-        from teachbot.hardware.audio.pronounce import espeak_pronunciations
+        from teachbot.hardware.audio.pronounce import accent_pronunciations
 
         fresh = [w.lower() for w in words if w.lower() not in self._accented]
         self._accented.update(fresh)
         for voice in self.config.accent_voices:
-            for word, phones in espeak_pronunciations(fresh, voice).items():
+            for word, phones in accent_pronunciations(fresh, voice).items():
                 self.add_variants(word, [phones])
 
     def add_word(self, word: str, phones: str) -> None:
@@ -255,10 +290,39 @@ class PocketSphinxRecognizer:
         except (RuntimeError, ValueError) as exc:
             raise AudioError(f"PocketSphinx rejected the speech grammar '{name}' ({exc}); "
                              "is it valid JSGF?") from None
+        fsg = self._decoder.get_fsg(name)
+        if self.config.minimal_graph:
+            fsg = self._minimal(name, fsg)
         self._grammars[name] = jsgf
-        self._fsgs[name] = self._decoder.get_fsg(name)
+        self._fsgs[name] = fsg
         if self._active is None or self._active == name:
             self.use(name)
+
+    def _minimal(self, name: str, fsg):
+        """The grammar searched as its minimal deterministic word graph (``fsg.py``): the same sentences."""
+        import os
+        import tempfile
+
+        from teachbot.hardware.audio.fsg import minimal_graph
+
+        with tempfile.TemporaryDirectory(prefix="teachbot-fsg-") as tmp:
+            path = os.path.join(tmp, "grammar.fsg")
+            fsg.writefile(path)
+            with open(path, encoding="utf-8") as handle:
+                graph = minimal_graph(handle.read())
+        if not graph.arcs:
+            return fsg
+        self._graphs[name] = graph
+        final, transitions = graph.fsg_transitions()
+        try:
+            small = self._decoder.create_fsg(name, start_state=graph.start, final_state=final,
+                                             transitions=transitions)
+            self._decoder.remove_search(name)
+            self._decoder.add_fsg(name, small)
+        except (RuntimeError, ValueError) as exc:
+            raise AudioError(f"PocketSphinx could not load the word graph of the speech grammar '{name}' "
+                             f"({exc}).") from None
+        return small
 
     def _with_garbage(self, jsgf: str) -> str:
         for phone in GARBAGE_PHONES:
@@ -273,6 +337,10 @@ class PocketSphinxRecognizer:
         loop = " | ".join(GARBAGE_PREFIX + p.lower() for p in GARBAGE_PHONES)
         return (body.rstrip() + f"\npublic <zz_top> = /1/ <{top}> | /{self.config.garbage_weight:g}/ <zz_garbage>;\n"
                 f"<zz_garbage> = (<zz_phone>)+;\n<zz_phone> = {loop};\n")
+
+    def word_graph(self, name: str | None = None):
+        """The word graph searched for a grammar (``fsg.WordGraph``; ``None`` without ``minimal_graph``)."""
+        return self._graphs.get(name or self._active or "")
 
     def use(self, name: str) -> None:
         if name not in self._grammars:
@@ -394,6 +462,7 @@ class PocketSphinxRecognizer:
             return Recognition(text=None, rejected="no_hypothesis", grammar=grammar)
         words = " ".join(re.sub(r"\(\d+\)", "", hyp.hypstr.lower()).split())  # "first(21)": a variant
         score = self._word_score(hyp, frames)
+        share = self._word_share(frames)
         if GARBAGE_PREFIX in words:
             return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar)
         if not self.accepts(words, grammar):
@@ -402,15 +471,32 @@ class PocketSphinxRecognizer:
         # The N-best list costs up to ~0.1 s on a long utterance: it is read only where it decides (a score
         # between the two thresholds) or where nothing is decided on the score (calibration, min_score=None).
         contested = False
-        if low is None or (high is not None and low <= score < high):
+        if (low is None and self.config.nbest_when_unjudged) or (low is not None and high is not None
+                                                                  and low <= score < high):
             contested = self._contested(words)
         threshold = low
         if threshold is not None and contested and high is not None:
             threshold = max(threshold, high)
         if threshold is not None and score < threshold:
             return Recognition(text=None, score=score, hypothesis=words, rejected="low_score", grammar=grammar,
-                               contested=contested)
-        return Recognition(text=words, score=score, hypothesis=words, grammar=grammar, contested=contested)
+                               contested=contested, word_share=share)
+        if self.config.min_word_share is not None and share is not None and share < self.config.min_word_share:
+            return Recognition(text=None, score=score, hypothesis=words, rejected="low_score", grammar=grammar,
+                               contested=contested, word_share=share)
+        return Recognition(text=words, score=score, hypothesis=words, grammar=grammar, contested=contested,
+                           word_share=share)
+
+    def _word_share(self, frames: int) -> float | None:
+        """Frames of the hypothesis' words over all frames of the utterance."""
+        count = 0
+        try:
+            for seg in self._decoder.seg():
+                if seg.word == "(NULL)" or _is_filler(seg.word):
+                    continue
+                count += max(0, seg.end_frame - seg.start_frame + 1)
+        except (RuntimeError, TypeError):
+            return None
+        return count / frames if frames else None
 
     def _contested(self, words: str) -> bool:
         """Whether the first ``NBEST`` entries of the lattice's N-best list hold another word sequence."""
