@@ -81,3 +81,24 @@ def test_did_you_mean_and_a_yes_takes_it(tmp_path):
         assert "Did you mean" not in " ".join(manager.handle_text("the qqqqqq name is x").utterances)
     finally:
         manager.close()
+
+
+@pytest.mark.parametrize("undo", ["undo", "take that back"])  # "go back" is a correction: move backward
+def test_undo_takes_the_last_read_back_answer_back(tmp_path, undo):
+    manager = build_manager(open_knowledge_base(tmp_path / "kb.sqlite"))
+    try:
+        for line in ("hi robot", "I would like to teach you a task", "it is ready", "no",
+                     "the task name is make table and it has three steps", "yes",
+                     "the subtask name is pick fork and it is a primitive subtask and the hand action is close gripper",
+                     "yes"):
+            manager.handle_text(line)
+        read_back = " ".join(manager.handle_text("the subtask name is pick knife and it is a primitive subtask "
+                                                 "and the hand action is close gripper").utterances)
+        assert "is this right" not in read_back.lower() and "third step" in read_back  # read back, then on
+        root = manager.kb.task(manager.ctx.task_id).root
+        assert [c.name for c in root.children][:2] == ["pick fork", "pick knife"]
+        again = " ".join(manager.handle_text(undo).utterances)
+        assert "taken back" in again and "name of this subtask" in again  # asked for that subtask again
+        assert manager.kb.task(manager.ctx.task_id).root.children[1].name is None
+    finally:
+        manager.close()

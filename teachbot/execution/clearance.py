@@ -187,7 +187,7 @@ def clear_path(path, hand_events: Sequence[tuple[int, str, str | None]], objects
 
     The raised points keep their taught times: each step's linear speed grows with its length
     (a step the teacher paused on, now a climb, takes the pause's time), so a raised path takes
-    as long as the taught one."""
+    as long as the taught one. Steps from a critical point keep their taught speed."""
     positions = np.asarray(path.positions, dtype=float)
     critical = np.asarray(path.critical, dtype=bool)
     t = np.asarray(path.t, dtype=float)
@@ -203,7 +203,7 @@ def clear_path(path, hand_events: Sequence[tuple[int, str, str | None]], objects
         old = np.linalg.norm(np.diff(positions, axis=0), axis=1)
         new = np.linalg.norm(np.diff(raised, axis=0), axis=1)
         dt = np.maximum(np.diff(t), 1e-6)
-        changed = np.flatnonzero(np.abs(new - old) > 1e-9)
+        changed = np.flatnonzero((np.abs(new - old) > 1e-9) & ~critical[:-1])  # critical steps keep theirs
         moving = old[changed] > 1e-6
         speed[changed] = np.where(moving, speed[changed] * new[changed] / np.where(moving, old[changed], 1.0),
                                   new[changed] / dt[changed])
