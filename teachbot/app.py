@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 from teachbot.errors import FormatError
@@ -35,7 +36,8 @@ def default_db_path() -> Path:
 
 def open_knowledge_base(path: str | Path | None = None, vocab_dir: Path | None = None, *,
                         mode: str = "write") -> KnowledgeBase:
-    """The knowledge base at ``path`` (default: the user's data directory), seeded when new (§6.2.1).
+    """The knowledge base at ``path`` — a file, ``:memory:`` or a ``postgresql://`` address (default:
+    ``$TEACHBOT_DB``, else the user's data directory) — seeded when new (§6.2.1).
 
     ``mode`` as :class:`KnowledgeBase`: ``"exclusive"`` for a teaching session, ``"read"`` to inspect."""
     vocab_dir = Path(vocab_dir) if vocab_dir else DEFAULT_VOCAB_DIR
@@ -50,7 +52,17 @@ def open_knowledge_base(path: str | Path | None = None, vocab_dir: Path | None =
         seed_initial_knowledge(kb, vocab_dir, slots)
         seed_visual_features(kb)
 
-    return KnowledgeBase(path if path is not None else default_db_path(), seed=seed, mode=mode)
+    if path is None:
+        path = os.environ.get("TEACHBOT_DB") or default_db_path()
+    return KnowledgeBase(path if is_server_url(path) else Path(path) if str(path) != ":memory:" else path,
+                         seed=seed, mode=mode)
+
+
+def is_server_url(path) -> bool:
+    """Whether ``path`` names a shared knowledge base on a PostgreSQL server."""
+    from teachbot.knowledge.postgres import is_url
+
+    return is_url(str(path))
 
 
 def robot_factory(gui: bool = False):

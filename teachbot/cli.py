@@ -16,8 +16,10 @@ BENCH_NAMES = ("dialogue", "segmentation", "adaptation", "asr", "sim", "vision",
 
 #: the options a subcommand uses, accepted after it as well as before it (brief, "Command line")
 _SHARED = {
-    "db": (("--db",), dict(metavar="PATH", default=None,
-                           help="knowledge base file (default: teachbot.sqlite in your data directory)")),
+    "db": (("--db",), dict(metavar="PATH|URL", default=None,
+                           help="knowledge base: a file, or a shared one on a PostgreSQL server as "
+                                "postgresql://user@host:port/dbname (default: $TEACHBOT_DB, else "
+                                "teachbot.sqlite in your data directory)")),
     "json": (("--json",), dict(action="store_true", default=False,
                                help="print machine-readable JSON on stdout (errors too, as {\"error\": …})")),
     "text_only": (("--text-only",), dict(action="store_true", default=False, help="print replies only, never speak them")),
@@ -116,6 +118,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    import os
+
+    if getattr(args, "db", None) is None and os.environ.get("TEACHBOT_DB"):
+        args.db = os.environ["TEACHBOT_DB"]  # the knowledge base every command uses unless --db names one
     from teachbot import diagnostics
 
     diagnostics.configure(debug=args.debug)

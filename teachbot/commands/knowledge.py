@@ -18,10 +18,26 @@ def run(args) -> int:
 
     from teachbot.app import default_db_path
 
-    path = Path(args.db) if args.db else default_db_path()
-    if str(path) != ":memory:" and (not path.exists() or path.stat().st_size == 0):
-        open_knowledge_base(path).close()  # a first look at a new base: create it, seeded
-    kb = open_knowledge_base(path, mode="read")  # never written, so it works beside a teaching session
+    from teachbot.app import is_server_url
+
+    if args.what in ("export", "import", "export-dataset"):
+        from teachbot.commands import knowledge_transfer
+
+        return knowledge_transfer.run(args)
+    if args.db and is_server_url(args.db):
+        from teachbot.knowledge.errors import NoKnowledgeBaseYet
+
+        path = args.db
+        try:
+            kb = open_knowledge_base(path, mode="read")
+        except NoKnowledgeBaseYet:  # a first look at an empty database: create the base, seeded
+            open_knowledge_base(path).close()
+            kb = open_knowledge_base(path, mode="read")
+    else:
+        path = Path(args.db) if args.db else default_db_path()
+        if str(path) != ":memory:" and (not path.exists() or path.stat().st_size == 0):
+            open_knowledge_base(path).close()  # a first look at a new base: create it, seeded
+        kb = open_knowledge_base(path, mode="read")  # never written, so it works beside a teaching session
     try:
         if args.what == "objects":
             objects = kb.objects()

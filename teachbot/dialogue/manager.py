@@ -21,7 +21,8 @@ from teachbot.execution.learned import has_learned_motion
 from teachbot.errors import describe
 from teachbot.grammar import Grammar, Vocabulary
 from teachbot.knowledge.base import KnowledgeBase
-from teachbot.stages.base import Options, StageContext
+from teachbot.knowledge.errors import KnowledgeBaseConnectionLost
+from teachbot.stages.base import Options, StageContext, StageMemory
 from teachbot.stages.machine import FINISHED, build_stages, resolve
 
 log = logging.getLogger("teachbot.dialogue")
@@ -186,11 +187,39 @@ class DialogueManager:
         """Every turn is answered: an unexpected error becomes one polite line and a log entry (with its
         traceback, which ``--debug`` also prints), and the session goes on. Each answer the teacher
         confirmed was committed when it was confirmed, so nothing confirmed is lost."""
+        reconnections = self.kb.reconnections
         try:
             yield
+        except KnowledgeBaseConnectionLost as lost:  # a shared knowledge base's server went away
+            log.warning("the knowledge base connection was lost (stage %s): %s", self.current, lost)
+            self._reply.utterances.append(describe(lost)[:1].upper() + describe(lost)[1:])
+            if lost.ended:
+                self._reply.quit = True
+                return
+            try:
+                self._resync()
+            except Exception as exc:  # lost again at once: the session cannot go on
+                log.exception("the dialogue could not follow the saved progress again")
+                self._reply.utterances.append(describe(exc)[:1].upper() + describe(exc)[1:])
+                self._reply.quit = True
+            return
         except Exception as exc:
             log.exception("a turn failed (stage %s, utterance %r)", self.current, str(text)[:200])
             self._reply.utterances.append(self.wording.render("internal_error", problem=describe(exc).rstrip(".")))
+        if self.kb.reconnections != reconnections:
+            self._say("connection_restored")
+
+    def _resync(self) -> None:
+        """After a change that the server lost: the dialogue goes on from what is saved (as after a
+        restart and 'continue'), so what the robot believes and what is stored agree again."""
+        session = self.ctx.session
+        self.ctx.memory = StageMemory()
+        self.current = "greeting"
+        if session is None:
+            return
+        self.ctx.session = self.kb.session(session.id)
+        self._say("connection_resync", stage=self.ctx.session.stage)
+        self._transition(self.ctx.session.stage)
 
     def _stage_events(self) -> None:
         """What the stage says by itself right now (e.g. the subtask a run has just started) joins the reply."""
@@ -309,6 +338,7 @@ class DialogueManager:
             return
         if destination == FINISHED:
             self.ctx.save_progress(finished=True)
+            self.kb.release_task(self.ctx.session.task_id)
             self.ctx.session = None
             self._say("teaching_finished")
             self._leave_to("greeting")

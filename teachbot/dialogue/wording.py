@@ -161,6 +161,8 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "lets_start": "That is great. Let's start.",
     "resume_offer": lambda task: (f"The last task, {task}, has not been completely taught and learned yet. "
                                   "Do you want to continue this teaching?"),
+    "task_in_use": lambda task, holder: (f"The task {task} is being taught right now by {holder}, so I cannot "
+                                         "continue it here: two teachers cannot teach one task at once."),
     "resuming": lambda stage: f"Good, we continue where we stopped, in the {STAGE_TITLES.get(stage, stage)} stage.",
     "exploration_prompt": ("Please put the objects involved in the task in place, then say 'it is ready' to me, "
                            "and I will explore my workspace to find them."),
@@ -430,6 +432,10 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "not_caught": "Sorry, I did not catch that.",
     "internal_error": lambda problem: (f"Sorry, something went wrong on my side ({problem}). Nothing you "
                                        "confirmed is lost; please go on, or say it another way."),
+    "connection_restored": ("The connection to the shared knowledge base dropped for a moment and is back; "
+                            "everything you confirmed is saved."),
+    "connection_resync": lambda stage: (f"Let us go on from what is saved, in the {STAGE_TITLES.get(stage, stage)} "
+                                        "stage."),
     "stopped": "Stopped.",
     "help": lambda title, examples: f"In the {title} stage you can say: {listing(examples, 'or')}.",
     "goodbye": "Goodbye. Everything you taught me is saved.",

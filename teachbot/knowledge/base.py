@@ -1,15 +1,20 @@
-"""``KnowledgeBase``: everything the robot knows and the teaching progress, in one SQLite file.
+"""``KnowledgeBase``: everything the robot knows and the teaching progress, in one SQLite file or
+in a database on a PostgreSQL server that several teachbot processes share.
 
 Every mutating call is its own transaction, so a process killed at any moment
-keeps every answer that had been confirmed (and nothing half-written).
+keeps every answer that had been confirmed (and nothing half-written). On a server,
+each teaching holds its task (:meth:`KnowledgeBase.claim_task`), and a lost connection is
+restored with a bounded number of attempts (:meth:`KnowledgeBase._reconnect`).
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import io
 import json
 import sqlite3
+import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,13 +24,15 @@ import peewee
 import numpy as np
 from peewee import SqliteDatabase
 
-from teachbot.knowledge import files, migrations
-from teachbot.knowledge.errors import KnowledgeBaseError, KnowledgeBaseInUse, KnowledgeBaseReadOnly
+from teachbot.knowledge import files, migrations, postgres
+from teachbot.knowledge.errors import (KnowledgeBaseConnectionLost, KnowledgeBaseError, KnowledgeBaseInUse,
+                                       KnowledgeBaseReadOnly, KnowledgeBaseUnavailable, NoKnowledgeBaseYet, TaskInUse)
 from teachbot.knowledge.models import (MODELS, Artefact, Demonstration, ObjectKnowledge, SchemaInfo, Task,
                                        TaskNode, TeachingSession, Word)
 
 SlotFunction = Callable[[str], "dict[str, str | None] | None"]
 SEEDED_KEY = "seeded"  # schema_info row written in the transaction that seeded the base
+RECONNECT_DELAYS_S = (0.2, 0.5, 1.0, 2.0, 4.0)  # a lost server connection: attempts after these pauses
 
 
 @dataclass
@@ -118,6 +125,26 @@ class SessionRecord:
     responses: int
 
 
+def _restored_on_loss(method):
+    """A call on a server whose connection was lost is run again once the connection is restored: it
+    was one transaction of its own, rolled back by the server, so nothing of it was half-done. (Inside
+    a :meth:`KnowledgeBase.transaction` block the block as a whole is reported instead.)"""
+
+    @functools.wraps(method)
+    def call(self, *args, **kwargs):
+        if self.url is None or self._depth > 0:
+            return method(self, *args, **kwargs)
+        try:
+            return method(self, *args, **kwargs)
+        except (peewee.OperationalError, peewee.InterfaceError) as exc:
+            if not self._lost(exc):
+                raise
+            self._reconnect(exc)
+        return method(self, *args, **kwargs)
+
+    return call
+
+
 def _now() -> _dt.datetime:
     return _dt.datetime.now(_dt.timezone.utc).replace(tzinfo=None)
 
@@ -126,11 +153,13 @@ class KnowledgeBase:
     """The robot's knowledge: objects, vocabulary, tasks, demonstrations, learned artefacts, progress."""
 
     def __init__(self, path: str | Path, *, seed: Callable[["KnowledgeBase"], None] | None = None,
-                 mode: str = "write") -> None:
-        """Open (creating and seeding it when new) the knowledge base at ``path``.
+                 mode: str = "write", reconnect_delays: tuple[float, ...] = RECONNECT_DELAYS_S) -> None:
+        """Open (creating and seeding it when new) the knowledge base at ``path``: a file, ``:memory:``
+        or a ``postgresql://user@host:port/dbname`` address.
 
         ``mode``: ``"write"`` (the default), ``"exclusive"`` (as write, and no other process may teach on
-        it while this one is open: the teaching session), ``"read"`` (never written, e.g. `teachbot
+        it while this one is open: the teaching session; on a server, where several teach at once,
+        each teaching claims its task instead), ``"read"`` (never written, e.g. `teachbot
         knowledge`), or ``"scratch"`` (a private copy that is thrown away when closed: teaching on a
         file that cannot be written, "without saving"). Nothing is written to a file that is not a
         teachbot knowledge base of a schema this version knows, not even a pragma.
@@ -138,9 +167,18 @@ class KnowledgeBase:
         if mode not in ("write", "exclusive", "read", "scratch"):
             raise ValueError(f"unknown knowledge base mode {mode!r}")
         self.mode = mode
-        self.path = Path(path) if str(path) != ":memory:" else None
+        self.url = str(path) if postgres.is_url(path) else None
+        self.path = Path(path) if str(path) != ":memory:" and self.url is None else None
         self._lock: files.WriterLock | None = None
         self._scratch: Path | None = None
+        self._depth = 0  # open transaction() blocks (a lost connection inside one cannot be retried)
+        self._claimed: set[int] = set()  # tasks this teaching holds (on a server: advisory locks)
+        self._reconnect_delays = tuple(reconnect_delays)
+        self.commits = 0  # outermost transactions committed (bench knowledge counts them)
+        self.reconnections = 0  # lost server connections restored
+        if self.url is not None:
+            self._open_server(seed)
+            return
         db_path = ":memory:"
         if self.path is not None:
             db_path = str(self._prepare_file(self.path, seed))
@@ -159,6 +197,65 @@ class KnowledgeBase:
         except BaseException:
             self.close()
             raise
+
+    def _open_server(self, seed) -> None:
+        """Connect to the server (one clear line when it cannot be reached), then check the database's
+        schema, create and seed it when empty, or migrate it, under a lock so two teachbots starting at
+        once agree."""
+        assert self.url is not None
+        if self.mode == "scratch":
+            raise KnowledgeBaseError("teaching without saving needs a knowledge base file; a shared "
+                                     "knowledge base on a server is taught on directly.")
+        self._db = postgres.database(self.url, read_only=self.mode == "read")
+        try:
+            self._db.connect()
+        except peewee.DatabaseError as exc:
+            self._db = None
+            raise KnowledgeBaseUnavailable(
+                f"cannot reach the knowledge base server {postgres.safe_url(self.url)} "
+                f"({postgres.first_line(exc)}). Is the PostgreSQL server running?") from None
+        try:
+            with self.bound():
+                self._check_server_schema(seed)
+        except peewee.DatabaseError as exc:
+            self.close()
+            raise KnowledgeBaseError(f"the database {postgres.safe_url(self.url)} cannot be used as a "
+                                     f"knowledge base ({postgres.first_line(exc)}); nothing was changed.") from None
+        except BaseException:
+            self.close()
+            raise
+
+    def _check_server_schema(self, seed) -> None:
+        where = postgres.safe_url(self.url)
+        with self._db.atomic():
+            if self.mode != "read":  # held to the end of this transaction: creators and migrators queue
+                self._db.execute_sql("SELECT pg_advisory_xact_lock(%s, %s)", postgres.SCHEMA_LOCK)
+            tables = set(self._db.get_tables())
+            if "schema_info" not in tables:
+                if tables:
+                    raise KnowledgeBaseError(f"{where} is not a teachbot knowledge base (it holds other tables); "
+                                             "it was left untouched. Use --db to choose another database.")
+                if self.mode == "read":
+                    raise NoKnowledgeBaseYet(f"there is no knowledge base in {where} yet.")
+                self._create_and_seed(seed)
+                return
+            row = SchemaInfo.get_or_none(SchemaInfo.key == "version")
+            try:
+                version = int(row.value) if row else -1
+            except (TypeError, ValueError):
+                version = -1
+            if version < 1:
+                raise KnowledgeBaseError(f"{where} has a broken schema version; it was left untouched.")
+            if version > migrations.SCHEMA_VERSION:
+                raise KnowledgeBaseError(
+                    f"{where} was written by a newer teachbot (schema {version}; this one knows up to "
+                    f"{migrations.SCHEMA_VERSION}). It was left untouched: update teachbot or use --db.")
+            if self.mode == "read":
+                if version < migrations.SCHEMA_VERSION:
+                    raise KnowledgeBaseError(f"{where} has an older schema (version {version}); open it once "
+                                             "to teach (or with this teachbot's other commands) to upgrade it.")
+                return
+            self._check_and_migrate(seed)
 
     def _pragmas(self) -> dict[str, Any]:
         if self.mode == "read" and self._scratch is None:
@@ -255,19 +352,105 @@ class KnowledgeBase:
 
     @contextmanager
     def _tx(self) -> Iterator[None]:
+        outermost = self._db.transaction_depth() == 0
         with self.bound(), self._db.atomic():
             yield
+        if outermost:
+            self.commits += 1
 
     @contextmanager
     def transaction(self) -> Iterator[None]:
         """Several changes that belong together (the answers of one confirmation, what one learning
-        produced) are committed together or not at all; the calls inside nest as savepoints."""
-        with self._tx():
-            yield
+        produced) are committed together or not at all; the calls inside nest as savepoints. On a
+        server, a connection lost inside is restored (or the session must end) and the whole block is
+        reported as not saved (:class:`KnowledgeBaseConnectionLost`): it cannot be run again here."""
+        self._depth += 1
+        try:
+            with self._tx():
+                yield
+        except (peewee.OperationalError, peewee.InterfaceError) as exc:
+            if self._depth > 1 or not self._lost(exc):
+                raise
+            self._reconnect(exc)
+            raise KnowledgeBaseConnectionLost(
+                "the connection to the knowledge base server dropped while I was saving; I reconnected, but "
+                "that last change was not saved. Everything confirmed before it is kept.", ended=False) from None
+        finally:
+            self._depth -= 1
+
+    # ------------------------------------------------------------------ a server connection
+    def _lost(self, exc: BaseException) -> bool:
+        return self.url is not None and postgres.connection_lost(self._db, exc)
+
+    def _reconnect(self, cause: BaseException) -> None:
+        """A bounded number of attempts to connect again, re-claiming the tasks this teaching held;
+        :class:`KnowledgeBaseConnectionLost` with ``ended`` when it cannot be restored."""
+        where = postgres.safe_url(self.url)
+        try:
+            self._db.close()
+        except Exception:  # the broken connection cannot even be closed politely
+            self._db._state.reset()
+        problem = postgres.first_line(cause)
+        for delay in self._reconnect_delays:
+            time.sleep(delay)
+            try:
+                self._db.connect()
+            except peewee.DatabaseError as exc:
+                problem = postgres.first_line(exc)
+                continue
+            break
+        else:
+            raise KnowledgeBaseConnectionLost(
+                f"I lost the connection to the knowledge base server {where} ({problem}) and could not "
+                f"reconnect after {len(self._reconnect_delays)} tries. Everything you confirmed before is "
+                "saved there; this session ends now. Start teachbot again when the server is back.", ended=True)
+        for task_id in sorted(self._claimed):
+            if not postgres.try_lock(self._db, (postgres.TASK_LOCK_CLASS, task_id)):
+                self._claimed.discard(task_id)
+                holder = postgres.lock_holder(self._db, (postgres.TASK_LOCK_CLASS, task_id))
+                raise KnowledgeBaseConnectionLost(
+                    "the connection to the knowledge base server dropped, and while it was down "
+                    f"{holder.describe() if holder else 'another teacher'} took over this task. Everything you "
+                    "confirmed before is saved; this session ends now.", ended=True)
+        self.reconnections += 1
+
+    # ------------------------------------------------------------------ holding a task while teaching it
+    def claim_task(self, task_id: int) -> None:
+        """This teaching holds ``task_id`` until :meth:`release_task` or :meth:`close` (on a server, an
+        advisory lock that the server drops with the connection); :class:`TaskInUse` says who holds
+        it when another teachbot does. A file is held whole (mode ``exclusive``), so there it always
+        succeeds."""
+        if task_id in self._claimed:
+            return
+        if self.url is not None:
+            key = (postgres.TASK_LOCK_CLASS, task_id)
+            if not postgres.try_lock(self._db, key):
+                holder = postgres.lock_holder(self._db, key)
+                if holder is not None or not postgres.try_lock(self._db, key):  # (released meanwhile: retried)
+                    name = self.task(task_id).name
+                    raise TaskInUse(task_id, name, holder or postgres.holder_of(None))
+        self._claimed.add(task_id)
+
+    def release_task(self, task_id: int) -> None:
+        if task_id not in self._claimed:
+            return
+        self._claimed.discard(task_id)
+        if self.url is not None and self._db.is_connection_usable():
+            postgres.unlock(self._db, (postgres.TASK_LOCK_CLASS, task_id))
+
+    def task_holder(self, task_id: int) -> "postgres.TaskHolder | None":
+        """Who else is teaching ``task_id`` right now (None: nobody, or this teaching)."""
+        if self.url is None or task_id in self._claimed:
+            return None
+        return postgres.lock_holder(self._db, (postgres.TASK_LOCK_CLASS, task_id))
 
     def close(self) -> None:
-        if hasattr(self, "_db") and not self._db.is_closed():
-            self._db.close()
+        self._claimed.clear()
+        if getattr(self, "_db", None) is not None and not self._db.is_closed():
+            try:
+                self._db.close()
+            except peewee.DatabaseError:  # a server that went away: its side is gone already
+                self._db._state.reset()
         if self._lock is not None:
             self._lock.release()
             self._lock = None
@@ -336,11 +519,18 @@ class KnowledgeBase:
             return self._object(row) if row else None
 
     def add_object(self, record: ObjectRecord) -> None:
+        values = dict(name=record.name, color=record.color, roles=record.roles, places=record.places,
+                      identifiable=record.identifiable, features=record.features,
+                      docking_poses=record.docking_poses, grasping_poses=record.grasping_poses,
+                      symmetry=record.symmetry)
         with self._tx():
-            ObjectKnowledge.insert(name=record.name, color=record.color, roles=record.roles, places=record.places,
-                                   identifiable=record.identifiable, features=record.features,
-                                   docking_poses=record.docking_poses, grasping_poses=record.grasping_poses,
-                                   symmetry=record.symmetry).on_conflict_replace().execute()
+            query = ObjectKnowledge.insert(**values)
+            if self.url is None:
+                query = query.on_conflict_replace()
+            else:  # the same replacement, as PostgreSQL says it
+                update = {getattr(ObjectKnowledge, k): v for k, v in values.items() if k != "name"}
+                query = query.on_conflict(conflict_target=[ObjectKnowledge.name], update=update)
+            query.execute()
 
     def set_object_attribute(self, name: str, attribute: str, value: Any) -> Any:
         """Change one attribute of an object (creating the object if new); returns the previous value."""
@@ -534,6 +724,13 @@ class KnowledgeBase:
                    .order_by(TeachingSession.updated.desc(), TeachingSession.id.desc()).first())
             return self._session(row) if row else None
 
+    def unfinished_sessions(self) -> list[SessionRecord]:
+        """Every unfinished teaching, the most recently saved first."""
+        with self.bound():
+            rows = (TeachingSession.select().where(TeachingSession.finished == False)  # noqa: E712
+                    .order_by(TeachingSession.updated.desc(), TeachingSession.id.desc()))
+            return [self._session(r) for r in rows]
+
     def update_session(self, session_id: int, **changes: Any) -> None:
         allowed = {"stage", "cursor_id", "state", "finished", "responses"}
         unknown = set(changes) - allowed
@@ -548,3 +745,14 @@ class KnowledgeBase:
     def dump_json(self) -> str:
         return json.dumps({"objects": [o.__dict__ for o in self.objects()],
                            "tasks": [t.root.to_structure() for t in self.tasks()]})
+
+
+#: what a lost server connection is restored for and run again (every query of the base)
+_RESTORED = ("schema_version", "add_word", "learned_words", "objects", "get_object", "add_object",
+             "set_object_attribute", "rename_object", "create_task", "task", "tasks", "find_task", "set_node_name",
+             "set_child_count", "set_hand_actions", "set_relationship", "set_task_goal", "set_learned",
+             "import_structure", "delete_task", "add_demonstration", "demonstrations", "demonstration_entries",
+             "save_record", "load_record", "save_array", "load_array", "load_array_with_meta", "start_session",
+             "session", "unfinished_session", "unfinished_sessions", "update_session", "claim_task", "task_holder")
+for _name in _RESTORED:
+    setattr(KnowledgeBase, _name, _restored_on_loss(getattr(KnowledgeBase, _name)))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from teachbot import intents as I
 from teachbot.execution.learned import has_learned_motion
+from teachbot.knowledge.errors import TaskInUse
 from teachbot.stages.base import Stage, StageContext
 
 
@@ -35,7 +36,13 @@ class GreetingStage(Stage):
             return self._teach(ctx)
         if offer is not None and isinstance(intent, I.Yes):
             ctx.memory.resume_offer = None
-            ctx.session = ctx.kb.session(offer)
+            session = ctx.kb.session(offer)
+            try:  # another teacher on a shared base may have taken it since the offer
+                ctx.kb.claim_task(session.task_id)
+            except TaskInUse as taken:
+                ctx.say("task_in_use", task=taken.task_name or "this task", holder=taken.holder.describe())
+                return None
+            ctx.session = session
             ctx.say("resuming", stage=ctx.session.stage)
             return ctx.session.stage
         if offer is not None and isinstance(intent, I.No):
@@ -47,20 +54,33 @@ class GreetingStage(Stage):
         return None
 
     def _teach(self, ctx: StageContext) -> str | None:
+        """The newest unfinished teaching is offered (or, unnamed, carried on); on a shared knowledge
+        base one that another teacher is teaching right now is passed over, saying who teaches it."""
         ctx.say("lets_start")
-        unfinished = ctx.kb.unfinished_session()
-        if unfinished is not None:
+        told = False
+        for unfinished in ctx.kb.unfinished_sessions():
             task = ctx.kb.task(unfinished.task_id)
+            holder = ctx.kb.task_holder(unfinished.task_id)
+            if holder is not None:
+                if task.name and not told:
+                    ctx.say("task_in_use", task=task.name, holder=holder.describe())
+                    told = True
+                continue
             if task.name:
                 ctx.memory.resume_offer = unfinished.id
                 ctx.say("resume_offer", task=task.name)
                 return None
+            try:
+                ctx.kb.claim_task(unfinished.task_id)
+            except TaskInUse:  # taken this very moment by another teacher
+                continue
             ctx.session = unfinished  # nothing was confirmed in it yet: carry on with it
             return "exploration"
         return self._start_new(ctx)
 
     def _start_new(self, ctx: StageContext) -> str:
         task = ctx.kb.create_task()
+        ctx.kb.claim_task(task.id)  # new: nobody else can hold it yet
         ctx.session = ctx.kb.start_session(task.id, stage="exploration")
         return "exploration"
 
