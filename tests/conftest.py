@@ -17,3 +17,24 @@ def learned_lay_out_table():
     result = Learner().learn(demo, tk)
     assert result.success
     return result
+
+
+@pytest.fixture(scope="session")
+def pg_server():
+    """A PostgreSQL server of the tests' own (tests/pg_server.py); a server that cannot start fails."""
+    from pg_server import PostgresServer
+
+    server = PostgresServer()
+    yield server
+    server.close()
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def new_base(request, tmp_path):
+    """Makes the location of a new, empty knowledge base on each backend: a file, or a database on the
+    tests' PostgreSQL server (started only when a PostgreSQL case runs)."""
+    if request.param == "sqlite":
+        names = iter(range(1, 1000))
+        return lambda: tmp_path / f"kb{next(names)}.sqlite"
+    server = request.getfixturevalue("pg_server")
+    return server.new_database

@@ -1,4 +1,7 @@
-"""Knowledge base: seeding, round trips, migration, refusing files it must not touch."""
+"""Knowledge base: seeding, round trips, migration, refusing files it must not touch.
+
+The tests taking ``new_base`` run on both backends: an SQLite file and a database on the tests'
+own PostgreSQL server (``pg_server`` in conftest)."""
 
 import json
 import sqlite3
@@ -13,8 +16,8 @@ from teachbot.knowledge.base import KnowledgeBase, KnowledgeBaseError
 DATA = Path(__file__).resolve().parents[1] / "teachbot" / "data" / "tasks"
 
 
-def test_seeded_with_the_reference_initial_knowledge(tmp_path):
-    kb = open_knowledge_base(tmp_path / "kb.sqlite")
+def test_seeded_with_the_reference_initial_knowledge(new_base):
+    kb = open_knowledge_base(new_base())
     objects = {o.name: o for o in kb.objects()}
     assert {n for n, o in objects.items() if o.identifiable} == {"table", "knife", "fork", "placemat", "bottle", "cup"}
     assert {"spoon", "spatula", "teapot", "banana"} <= {n for n, o in objects.items() if not o.identifiable}
@@ -26,12 +29,13 @@ def test_seeded_with_the_reference_initial_knowledge(tmp_path):
     kb.close()
 
 
-def test_task_structure_round_trip(tmp_path):
+def test_task_structure_round_trip(new_base):
     structure = json.loads((DATA / "lay_out_table.json").read_text())
-    kb = KnowledgeBase(tmp_path / "kb.sqlite")
+    where = new_base()
+    kb = KnowledgeBase(where)
     kb.import_structure(structure)
     kb.close()
-    again = KnowledgeBase(tmp_path / "kb.sqlite")
+    again = KnowledgeBase(where)
     out = again.find_task("lay out table").root.to_structure()
 
     def strip(n):
@@ -42,16 +46,16 @@ def test_task_structure_round_trip(tmp_path):
     again.close()
 
 
-def test_object_attributes_change_and_report_the_old_value(tmp_path):
-    kb = open_knowledge_base(tmp_path / "kb.sqlite")
+def test_object_attributes_change_and_report_the_old_value(new_base):
+    kb = open_knowledge_base(new_base())
     assert kb.set_object_attribute("knife", "color", "blue") == "pink"
     assert kb.get_object("knife").color == "blue"
     kb.set_object_attribute("gizmo", "places", ["table"])
     assert kb.get_object("gizmo").places == ["table"]
 
 
-def test_child_count_keeps_built_children_and_can_be_forgotten(tmp_path):
-    kb = KnowledgeBase(tmp_path / "kb.sqlite")
+def test_child_count_keeps_built_children_and_can_be_forgotten(new_base):
+    kb = KnowledgeBase(new_base())
     task = kb.create_task("lay out table")
     kb.set_child_count(task.root.id, 2)
     first = kb.task(task.id).root.children[0]
@@ -63,13 +67,18 @@ def test_child_count_keeps_built_children_and_can_be_forgotten(tmp_path):
     assert kb.task(task.id).root.children == [] and kb.task(task.id).root.child_count is None
 
 
-def test_arrays_round_trip(tmp_path):
+def test_arrays_round_trip(new_base):
     import numpy as np
 
-    kb = KnowledgeBase(tmp_path / "kb.sqlite")
+    where = new_base()
+    kb = KnowledgeBase(where)
     task = kb.create_task("t")
-    kb.save_array(task.id, "trajectory", np.arange(12.0).reshape(3, 4))
-    assert (kb.load_array(task.id, "trajectory") == np.arange(12.0).reshape(3, 4)).all()
+    kb.save_array(task.id, "trajectory", np.arange(12.0).reshape(3, 4), meta={"frame": "world"})
+    kb.close()
+    again = KnowledgeBase(where, mode="read")
+    array, meta = again.load_array_with_meta(task.id, "trajectory")
+    assert array.dtype == np.float64 and (array == np.arange(12.0).reshape(3, 4)).all() and meta == {"frame": "world"}
+    again.close()
 
 
 def test_migrates_an_older_schema(tmp_path):
@@ -118,9 +127,82 @@ def test_a_foreign_sqlite_database_is_refused(tmp_path):
         KnowledgeBase(path)
 
 
-def test_two_knowledge_bases_in_one_process_do_not_mix(tmp_path):
-    a = KnowledgeBase(tmp_path / "a.sqlite")
-    b = KnowledgeBase(tmp_path / "b.sqlite")
+def test_two_knowledge_bases_in_one_process_do_not_mix(new_base):
+    a = KnowledgeBase(new_base())
+    b = KnowledgeBase(new_base())
     a.create_task("only in a")
     assert [t.name for t in b.tasks()] == []
     assert [t.name for t in a.tasks()] == ["only in a"]
+
+
+def test_a_seed_knowledge_replaced_object_keeps_one_row(new_base):
+    from teachbot.knowledge.base import ObjectRecord
+
+    kb = open_knowledge_base(new_base())
+    kb.add_object(ObjectRecord(name="knife", color="green", places=["drawer"]))
+    assert [o.name for o in kb.objects()].count("knife") == 1
+    assert kb.get_object("knife").color == "green" and kb.get_object("knife").places == ["drawer"]
+    kb.close()
+
+
+# ---------------------------------------------------------------- PostgreSQL only: what a file test does with sqlite3
+
+
+def test_a_server_base_migrates_an_older_schema(pg_server):
+    url = pg_server.new_database()
+    KnowledgeBase(url).close()
+    name = pg_server.dbname(url)
+    pg_server.sql("ALTER TABLE task_node DROP COLUMN relationship", name)
+    pg_server.sql("ALTER TABLE object_knowledge DROP COLUMN symmetry", name)
+    pg_server.sql("UPDATE schema_info SET value='1' WHERE key='version'", name)
+    with pytest.raises(KnowledgeBaseError, match="older schema"):
+        KnowledgeBase(url, mode="read")  # a reader never upgrades it
+    kb = KnowledgeBase(url)
+    assert kb.schema_version() == migrations.SCHEMA_VERSION
+    task = kb.create_task("x")
+    assert kb.task(task.id).root.relationship == "sequential"
+    kb.close()
+    columns = {r[0] for r in pg_server.sql("SELECT column_name FROM information_schema.columns "
+                                           "WHERE table_name = 'object_knowledge'", name)}
+    assert "symmetry" in columns
+
+
+def test_a_server_base_of_a_newer_schema_is_refused_and_left_untouched(pg_server):
+    url = pg_server.new_database()
+    KnowledgeBase(url).close()
+    name = pg_server.dbname(url)
+    pg_server.sql("UPDATE schema_info SET value='99' WHERE key='version'", name)
+    before = pg_server.sql("SELECT key, value FROM schema_info ORDER BY key", name)
+    with pytest.raises(KnowledgeBaseError, match="newer teachbot"):
+        KnowledgeBase(url)
+    assert pg_server.sql("SELECT key, value FROM schema_info ORDER BY key", name) == before
+
+
+def test_another_programs_database_on_the_server_is_refused(pg_server):
+    url = pg_server.new_database()
+    name = pg_server.dbname(url)
+    pg_server.sql("CREATE TABLE accounts (id INTEGER)", name)
+    with pytest.raises(KnowledgeBaseError, match="not a teachbot knowledge base"):
+        KnowledgeBase(url)
+    tables = {r[0] for r in pg_server.sql("SELECT tablename FROM pg_tables WHERE schemaname = 'public'", name)}
+    assert tables == {"accounts"}
+
+
+def test_a_server_base_opened_for_reading_refuses_writes(pg_server):
+    url = pg_server.new_database()
+    open_knowledge_base(url).close()
+    kb = open_knowledge_base(url, mode="read")
+    assert kb.find_task("pour juice") is not None
+    with pytest.raises(Exception, match="read-only"):
+        kb.create_task("not allowed")
+    kb.close()
+
+
+def test_an_unreachable_server_is_one_clear_line(tmp_path):
+    from teachbot.knowledge.errors import KnowledgeBaseUnavailable
+
+    url = f"postgresql://teacher@/kb?host={tmp_path}"  # no server listens there
+    with pytest.raises(KnowledgeBaseUnavailable) as caught:
+        KnowledgeBase(url)
+    message = str(caught.value)
+    assert "\n" not in message and "cannot reach the knowledge base server" in message and str(tmp_path) in message

@@ -206,8 +206,8 @@ class DialogueManager:
         except Exception as exc:
             log.exception("a turn failed (stage %s, utterance %r)", self.current, str(text)[:200])
             self._reply.utterances.append(self.wording.render("internal_error", problem=describe(exc).rstrip(".")))
-        if self.kb.reconnections != reconnections:
-            self._say("connection_restored")
+        if self.kb.reconnections != reconnections:  # said first: the robot's question stays the last line
+            self._reply.utterances.insert(0, self.wording.render("connection_restored"))
 
     def _resync(self) -> None:
         """After a change that the server lost: the dialogue goes on from what is saved (as after a
