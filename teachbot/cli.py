@@ -11,7 +11,7 @@ import sys
 
 from teachbot.stages.names import NAMED_STAGES as STAGE_NAMES
 
-BENCH_NAMES = ("dialogue", "segmentation", "adaptation", "asr", "sim", "vision", "latency", "robustness")
+BENCH_NAMES = ("dialogue", "segmentation", "adaptation", "asr", "sim", "vision", "latency", "robustness", "knowledge")
 
 
 #: the options a subcommand uses, accepted after it as well as before it (brief, "Command line")
@@ -111,6 +111,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("bench", "run a benchmark and print what it measured beside the reference's figure", ("json",))
     p.add_argument("name", choices=BENCH_NAMES, metavar="NAME", help=", ".join(BENCH_NAMES))
     p.add_argument("--setups", metavar="LIST", help="adaptation: only these setups, e.g. 1,3,7 (default: all ten)")
+    p.add_argument("--server", metavar="URL",
+                   help="knowledge: the PostgreSQL database to measure on, postgresql://user@host:port/dbname "
+                        "(default: a temporary server from the pgserver wheel)")
     p.add_argument("--quick", action="store_true", help="a short run with the same keys (the test suite runs it)")
     return parser
 

@@ -59,5 +59,9 @@ class PostgresServer:
         self.server.ensure_postgres_running()
 
     def close(self) -> None:
+        try:
+            self.crash()  # thrown away: no checkpoint to wait for
+        except Exception:
+            pass
         self.server.cleanup()
         shutil.rmtree(self.folder, ignore_errors=True)

@@ -1,5 +1,6 @@
 """A shared knowledge base on a real PostgreSQL server (started by the tests, tests/pg_server.py):
-several teachers at once, two wanting one task, a teacher killed, the server killed.
+several teachers at once, two wanting one task, a teacher killed, the server killed (the tests that
+crash the server start it again before they end), and the quick mode of `bench knowledge`.
 
 Each teacher is its own process (``teachbot.bench.knowledge_client``): the dialogue manager on the
 server's base, answering the introduction of a ``teachbot-task/1`` file like the dialogue bench's
@@ -137,40 +138,30 @@ def test_two_teachers_one_task_and_a_killed_teacher(pg_server):
     assert done["task_id"] != held.id and done["structure"] == _expected("pour water")
 
 
-@pytest.fixture(scope="module")
-def own_server():
-    """A server of these tests' own, since they crash it (each leaves it running again)."""
-    from pg_server import PostgresServer
-
-    server = PostgresServer()
-    yield server
-    server.close()
-
-
-def test_the_server_killed_mid_teaching_comes_back_and_nothing_is_lost(own_server):
-    db = own_server.new_database()
+def test_the_server_killed_mid_teaching_comes_back_and_nothing_is_lost(pg_server):
+    db = pg_server.new_database()
     teacher = Teacher(db, "pour liquid", "--step")
     for _ in range(9):
         teacher.go()
-    own_server.crash()
-    own_server.start()  # back within the teacher's reconnection attempts
+    pg_server.crash()
+    pg_server.start()  # back within the teacher's reconnection attempts
     said = teacher.go()
     assert any("dropped" in s for s in said), said
     status, done, err = teacher.finish()
-    assert status == 0 and done is not None, err
+    assert status == 0 and done is not None, (teacher.said[-6:], err[-3000:])
     assert done["structure"] == _expected("pour liquid") and "Traceback" not in err
 
 
-def test_the_server_down_for_good_ends_the_teaching_cleanly(own_server):
-    db = own_server.new_database()
+def test_the_server_down_for_good_ends_the_teaching_cleanly(pg_server):
+    db = pg_server.new_database()
     teacher = Teacher(db, "pour liquid", "--step")
     for _ in range(9):  # ... up to the first subtask's name, confirmed
         teacher.go()
-    own_server.crash()
+    pg_server.crash()
     try:
         said = teacher.go()
     finally:
-        own_server.start()
+        pg_server.start()
     assert any("could not reconnect" in s and "saved" in s for s in said), said
     teacher.proc.wait(timeout=60)
     assert teacher.proc.returncode == 3  # the session ended, it did not crash
@@ -182,3 +173,18 @@ def test_the_server_down_for_good_ends_the_teaching_cleanly(own_server):
         assert task.root.children[0].name == "pick up bottle"
     finally:
         kb.close()
+
+
+def test_bench_knowledge_quick_measures_both_backends_side_by_side(pg_server, capsys):
+    from teachbot.cli import main
+
+    assert main(["bench", "knowledge", "--quick", "--json", "--server", pg_server.new_database()]) == 0
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1
+    result = json.loads(out)
+    for backend in ("sqlite", "postgresql"):
+        for n in (1, 4, 16):
+            entry = result[backend][str(n)]
+            assert entry["clients"] == n and entry["tasks_intact"] == n, (backend, n, entry)
+            assert entry["commits"] >= 3 * n and entry["commits_per_s"] > 0  # each teacher's turns committed
+            assert 0 < entry["answer_ms_median"] <= entry["answer_ms_p90"] <= entry["answer_ms_max"]

@@ -13,7 +13,7 @@ address). It prints, one line each, flushed:
 - ``DONE <json>`` at the end: the task id, the structure built, whether it matches the file.
 
 With ``--step`` it waits for a line on stdin before each teacher turn (so a test can do something
-between two turns). It ends early, exit status 3, when the robot ends the session (``quit``).
+between two turns), with ``--wait-start`` only before the first (so a benchmark starts them together). It ends early, exit status 3, when the robot ends the session (``quit``).
 ``bench knowledge`` and the shared-knowledge-base tests run it.
 """
 
@@ -25,6 +25,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import Callable
 
 
 def _strip(node: dict) -> dict:
@@ -36,73 +37,119 @@ def _strip(node: dict) -> dict:
     return out
 
 
+def _names(node: dict) -> set:
+    return {node.get("name")} | {n for c in node.get("children", []) for n in _names(c)} - {None}
+
+
+def teach(db: str, structure: dict, *, resume: bool = False, turns: int = 0,
+          before_turn: Callable[[], None] = lambda: None, emit: Callable[..., None] = lambda *a: None) -> dict:
+    """One scripted teaching on the base ``db``; ``emit(kind, *values)`` reports READY, SAID, TURN as
+    the process prints them; returns the DONE record (or ``{"ended": True, …}`` when the robot ended
+    the session). ``before_turn`` runs before every teacher turn."""
+    from teachbot.app import build_manager, open_knowledge_base
+    from teachbot.bench.dialogue import ScriptedTeacher
+
+    kb = open_knowledge_base(db, mode="exclusive")
+    manager = build_manager(kb, {"confirm": "adaptive"})
+    emit("READY", os.getpid())
+    opened_commits = kb.commits
+    turn = 0
+    latencies: list[tuple[float, int]] = []  # (ms, commits) of each introduction answer
+
+    class Ended(Exception):
+        pass
+
+    def say(text: str, answer: bool = False) -> list[str]:
+        nonlocal turn, started
+        before_turn()
+        if started is None:
+            started = time.time()
+        turn += 1
+        commits = kb.commits
+        start = time.perf_counter()
+        reply = manager.handle_text(text)
+        ms = (time.perf_counter() - start) * 1000.0
+        emit("SAID", reply.utterances)
+        emit("TURN", turn, ms, kb.commits - commits)
+        if answer:
+            latencies.append((ms, kb.commits - commits))
+        if reply.quit:
+            raise Ended
+        return reply.utterances
+
+    started: float | None = None
+    try:
+        say("hi robot")
+        said = say("i would like to teach you a task")
+        if said and said[-1].endswith("continue this teaching?"):
+            said = say("yes" if resume else "no")
+        if manager.current == "exploration":
+            said = say("it is ready")
+        if manager.current == "background":
+            said = say("no")
+        teacher = ScriptedTeacher(structure)
+        if resume and manager.ctx.session is not None:
+            teacher = _resumed_teacher(structure, kb.task(manager.ctx.session.task_id).root)
+        answers = 0
+        while manager.current == "introduction" and turn < 500:
+            said = say(teacher.answer(said), answer=True)
+            answers += 1
+            if turns and answers >= turns:
+                break
+    except Ended:
+        manager.close()
+        return {"ended": True, "turns": turn}
+    finished = time.time()
+    task_id = manager.ctx.session.task_id if manager.ctx.session else None
+    built = kb.task(task_id) if task_id is not None else kb.find_task(structure["name"])
+    out = {"task_id": built.id, "structure": built.root.to_structure(),
+           "matches": _strip(built.root.to_structure()) == _strip(structure),
+           "consistent": built.root.name == structure["name"] and _names(built.root.to_structure()) <= _names(structure),
+           "turns": turn,
+           "stage": manager.current, "answers": latencies, "started": started, "finished": finished,
+           "commits": kb.commits - opened_commits}
+    manager.close()
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="knowledge_client")
     parser.add_argument("db")
     parser.add_argument("task_file")
     parser.add_argument("--name", help="the task's name (default: the file's)")
     parser.add_argument("--step", action="store_true", help="wait for a line on stdin before each turn")
+    parser.add_argument("--wait-start", action="store_true", help="wait for one line on stdin before the first turn")
     parser.add_argument("--continue", dest="resume", action="store_true",
                         help="accept the offer to continue an unfinished teaching")
     parser.add_argument("--turns", type=int, default=0, help="stop after this many introduction answers")
     args = parser.parse_args(argv)
 
-    from teachbot.app import build_manager, open_knowledge_base
-    from teachbot.bench.dialogue import ScriptedTeacher
-
     structure = json.loads(Path(args.task_file).read_text(encoding="utf-8"))
     if args.name:
         structure = {**structure, "name": args.name}
-    kb = open_knowledge_base(args.db, mode="exclusive")
-    manager = build_manager(kb, {"confirm": "adaptive"})
-    print("READY", os.getpid(), flush=True)
-    turn = 0
+    waiting = [args.wait_start]
 
-    def say(text: str) -> list[str]:
-        nonlocal turn
-        if args.step:
+    def before_turn() -> None:
+        if args.step or waiting[0]:
             sys.stdin.readline()
-        turn += 1
-        commits = kb.commits
-        start = time.perf_counter()
-        reply = manager.handle_text(text)
-        ms = (time.perf_counter() - start) * 1000.0
-        print("SAID", json.dumps(reply.utterances), flush=True)
-        print("TURN", turn, f"{ms:.3f}", kb.commits - commits, flush=True)
-        if reply.quit:
-            manager.close()
-            sys.exit(3)
-        return reply.utterances
+            waiting[0] = False
 
-    say("hi robot")
-    said = say("i would like to teach you a task")
-    if said and said[-1].endswith("continue this teaching?"):
-        said = say("yes" if args.resume else "no")
-    if manager.current == "exploration":
-        said = say("it is ready")
-    if manager.current == "background":
-        said = say("no")
-    teacher = ScriptedTeacher(structure)
-    if args.resume and manager.ctx.session is not None:
-        built = kb.task(manager.ctx.session.task_id).root
-        teacher = _resumed_teacher(structure, built, said)
-    answers = 0
-    while manager.current == "introduction" and turn < 500:
-        said = say(teacher.answer(said))
-        answers += 1
-        if args.turns and answers >= args.turns:
-            break
-    task_id = manager.ctx.session.task_id if manager.ctx.session else None
-    built = kb.task(task_id) if task_id is not None else kb.find_task(structure["name"])
-    out = {"task_id": built.id, "structure": built.root.to_structure(),
-           "matches": _strip(built.root.to_structure()) == _strip(structure), "turns": turn,
-           "stage": manager.current}
-    print("DONE", json.dumps(out), flush=True)
-    manager.close()
+    def emit(kind: str, *values) -> None:
+        if kind == "SAID":
+            print("SAID", json.dumps(values[0]), flush=True)
+        elif kind == "TURN":
+            print("TURN", values[0], f"{values[1]:.3f}", values[2], flush=True)
+        else:
+            print(kind, *values, flush=True)
+
+    done = teach(args.db, structure, resume=args.resume, turns=args.turns, before_turn=before_turn, emit=emit)
+    if done.get("ended"):
+        return 3
+    print("DONE", json.dumps(done), flush=True)
     return 0
 
 
-def _resumed_teacher(structure: dict, built, said: list[str]):
+def _resumed_teacher(structure: dict, built):
     """The scripted teacher placed where a resumed introduction goes on: after the last node (in the
     dialogue's order) whose name the base already holds."""
     from teachbot.bench.dialogue import ScriptedTeacher

@@ -27,7 +27,7 @@ from peewee import SqliteDatabase
 from teachbot.knowledge import files, migrations, postgres
 from teachbot.knowledge.errors import (KnowledgeBaseConnectionLost, KnowledgeBaseError, KnowledgeBaseInUse,
                                        KnowledgeBaseReadOnly, KnowledgeBaseUnavailable, NoKnowledgeBaseYet, TaskInUse)
-from teachbot.knowledge.models import (MODELS, Artefact, Demonstration, ObjectKnowledge, SchemaInfo, Task,
+from teachbot.knowledge.models import (BOUND, MODELS, Artefact, Demonstration, ObjectKnowledge, SchemaInfo, Task,
                                        TaskNode, TeachingSession, Word)
 
 SlotFunction = Callable[[str], "dict[str, str | None] | None"]
@@ -347,8 +347,13 @@ class KnowledgeBase:
     # ------------------------------------------------------------------ plumbing
     @contextmanager
     def bound(self) -> Iterator[None]:
-        with self._db.bind_ctx(MODELS):
+        """The models work on this knowledge base's database in this thread for the block."""
+        before = BOUND.obj
+        BOUND.initialize(self._db)
+        try:
             yield
+        finally:
+            BOUND.initialize(before)
 
     @contextmanager
     def _tx(self) -> Iterator[None]:

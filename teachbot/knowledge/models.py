@@ -1,15 +1,17 @@
 """Peewee models of the knowledge base (SQLite).
 
 The models are not bound to a database at import time: :class:`KnowledgeBase`
-binds them to its own database for the duration of each operation, so several
-knowledge bases can live in one process (tests, replays) without global state.
+binds them to its own database for the duration of each operation, in the thread doing it
+(:class:`ThreadBoundDatabase`), so several knowledge bases can live in one process (tests,
+replays, the knowledge bench's teachers) without mixing.
 """
 
 from __future__ import annotations
 
 import json
+import threading
 
-from peewee import (BlobField, BooleanField, CharField, DateTimeField, FloatField, ForeignKeyField, IntegerField,
+from peewee import (BlobField, DatabaseProxy, BooleanField, CharField, DateTimeField, FloatField, ForeignKeyField, IntegerField,
                     Model, TextField)
 
 
@@ -23,9 +25,33 @@ class JSONField(TextField):
         return None if value is None else json.loads(value)
 
 
+class ThreadBoundDatabase(DatabaseProxy):
+    """The models' database: in each thread, the one its :class:`KnowledgeBase` bound last
+    (``KnowledgeBase.bound``), so knowledge bases used by several threads at once never mix."""
+
+    __slots__ = ("_local",)
+
+    def __init__(self) -> None:
+        object.__setattr__(self, "_local", threading.local())
+        super().__init__()
+
+    @property
+    def obj(self):
+        return getattr(self._local, "obj", None)
+
+    def __setattr__(self, attr, value):
+        if attr == "obj":
+            self._local.obj = value
+        else:
+            object.__setattr__(self, attr, value)
+
+
+BOUND = ThreadBoundDatabase()
+
+
 class BaseModel(Model):
     class Meta:
-        database = None
+        database = BOUND
         legacy_table_names = False
 
 

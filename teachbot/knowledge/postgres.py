@@ -86,10 +86,18 @@ def connection_lost(db: peewee.Database, exc: BaseException) -> bool:
     """Whether ``exc`` means the server or the network went away (not a bad statement)."""
     if not isinstance(exc, (peewee.OperationalError, peewee.InterfaceError)):
         return False
+    original = exc.args[0] if exc.args and isinstance(exc.args[0], BaseException) else exc.__cause__
+    sqlstate = getattr(original, "sqlstate", None) or ""
+    if sqlstate.startswith("08") or sqlstate in SERVER_GONE:
+        return True
     try:
         return not db.is_connection_usable()
     except Exception:
         return True
+
+
+#: SQLSTATEs of a server shutting down or crashing under a connection (class 08 is the connection's own)
+SERVER_GONE = {"57P01", "57P02", "57P03"}
 
 
 def first_line(exc: BaseException) -> str:
