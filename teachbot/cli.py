@@ -95,12 +95,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, metavar="N", help="the teacher's random seed (default 0)")
     p.add_argument("-o", "--output", required=True, metavar="DEMO", help="the demonstration record to write")
 
-    p = add("knowledge", "inspect the knowledge base (never changes it)", ("db", "json"))
-    p.add_argument("what", choices=("objects", "tasks", "task", "demonstration"), metavar="WHAT",
-                   help="objects | tasks | task NAME | demonstration NAME")
-    p.add_argument("name", nargs="*", default=[], metavar="NAME", help="the task's name (for 'task' and 'demonstration')")
+    p = add("knowledge", "inspect the knowledge base (never changes it); export a task with everything it needs "
+                         "to a bundle file, import one into this knowledge base", ("db", "json"))
+    p.add_argument("what", choices=("objects", "tasks", "task", "demonstration", "export", "import"),
+                   metavar="WHAT", help="objects | tasks | task NAME | demonstration NAME | export NAME -o FILE "
+                                        "(a teachbot-task-bundle/1) | import FILE (asks before it replaces "
+                                        "anything)")
+    p.add_argument("name", nargs="*", default=[], metavar="NAME",
+                   help="the task's name (for 'task', 'demonstration' and 'export'), the bundle (for 'import')")
     p.add_argument("-o", "--output", metavar="FILE",
-                   help="for 'demonstration': write the task's latest demonstration record to FILE")
+                   help="for 'demonstration': write the task's latest demonstration record to FILE; "
+                        "for 'export': the bundle file to write")
+    p.add_argument("--replace", action="store_true",
+                   help="for 'import': replace a task of the same name and objects it describes otherwise, "
+                        "without asking")
 
     p = add("listen", "recognize a WAV clip through a stage's grammar: words on line 1, intent on line 2",
             ("vosk_model",))

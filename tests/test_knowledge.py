@@ -206,3 +206,51 @@ def test_an_unreachable_server_is_one_clear_line(tmp_path):
         KnowledgeBase(url)
     message = str(caught.value)
     assert "\n" not in message and "cannot reach the knowledge base server" in message and str(tmp_path) in message
+
+
+def test_a_task_bundle_travels_between_bases_and_asks_before_replacing(new_base, tmp_path, capsys):
+    """Exported from an SQLite file, imported into a base of either backend: the same tree, its arrays
+    (never pickled), its words and objects; a second import must be agreed to; a newer format is refused."""
+    import numpy as np
+
+    from teachbot.cli import main
+
+    source = tmp_path / "station1.sqlite"
+    kb = open_knowledge_base(source)
+    structure = json.loads((DATA / "pour_liquid.json").read_text())
+    task = kb.import_structure(structure, learned=True)
+    kb.add_word("gizmo", "object")
+    kb.set_object_attribute("gizmo", "color", "teal")
+    kb.set_node_name(task.root.children[0].id, "pick up gizmo", {"action": "pick up", "object": "gizmo"})
+    kb.save_array(task.id, "learned_task", np.linspace(0.0, 1.0, 24).reshape(4, 6), meta={"object_frames": []},
+                  node_id=task.root.children[1].id)
+    kb.close()
+    bundle = tmp_path / "pour.bundle.json"
+    assert main(["knowledge", "export", "pour", "liquid", "-o", str(bundle), "--db", str(source)]) == 0
+    data = json.loads(bundle.read_text())
+    assert data["format"] == "teachbot-task-bundle/1" and {"text": "gizmo", "category": "object"} in data["words"]
+    assert [o["color"] for o in data["objects"] if o["name"] == "gizmo"] == ["teal"]
+    target = str(new_base())
+    open_knowledge_base(target).close()
+    capsys.readouterr()
+    assert main(["knowledge", "import", str(bundle), "--db", target, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["new_objects"] == ["gizmo"]
+    kb = open_knowledge_base(target, mode="read")
+    imported = kb.find_task("pour liquid")
+    assert imported.learned and [c.name for c in imported.root.children] == [
+        "pick up gizmo", "move this bottle to cup", "place this bottle onto table"]
+    assert imported.root.children[0].slots["object"] == "gizmo" and kb.get_object("gizmo").color == "teal"
+    assert ("gizmo", "object") in kb.learned_words()
+    assert (kb.load_array(imported.id, "learned_task") == np.linspace(0.0, 1.0, 24).reshape(4, 6)).all()
+    kb.close()
+    assert main(["knowledge", "import", str(bundle), "--db", target]) == 2  # not a terminal: nothing asked
+    assert "--replace" in capsys.readouterr().err
+    assert main(["knowledge", "import", str(bundle), "--db", target, "--replace"]) == 0
+    kb = open_knowledge_base(target, mode="read")
+    assert [t.name for t in kb.tasks()].count("pour liquid") == 1
+    kb.close()
+    newer = tmp_path / "newer.bundle.json"
+    newer.write_text(json.dumps({**data, "format": "teachbot-task-bundle/2"}))
+    capsys.readouterr()
+    assert main(["knowledge", "import", str(newer), "--db", target, "--replace"]) == 2
+    assert "newer teachbot" in capsys.readouterr().err

@@ -203,3 +203,45 @@ def test_an_unreachable_object_is_named(learned_db, tmp_path):
     assert not manager.robot.performer.running
     assert manager.robot.sim.arm.violations == []
     manager.close()
+
+
+def test_a_task_exported_from_one_base_plans_the_same_run_from_a_fresh_one(learned_db, tmp_path):
+    """Tasks that travel: Lay out Table, learned here, exported as a bundle and imported into a new base
+    (another station's), plans the same run there, on the demonstration setup and on a new one."""
+    from teachbot.cli import main
+
+    bundle = tmp_path / "lay_out_table.bundle.json"
+    assert main(["knowledge", "export", "lay", "out", "table", "-o", str(bundle), "--db", str(learned_db)]) == 0
+    assert json.loads(bundle.read_text())["format"] == "teachbot-task-bundle/1"
+    fresh = tmp_path / "station2.sqlite"
+    assert main(["knowledge", "import", str(bundle), "--db", str(fresh), "--replace"]) == 0
+    here, there = open_knowledge_base(learned_db, mode="read"), open_knowledge_base(fresh, mode="read")
+    try:
+        a, b = here.find_task("lay out table"), there.find_task("lay out table")
+        assert b is not None and b.learned and b.id != 0
+        assert b.root.to_structure(with_slots=True) == a.root.to_structure(with_slots=True)
+        learned_a, learned_b = load_learned(here, a.id), load_learned(there, b.id)
+        record = here.demonstrations(a.id)[-1]
+        assert there.demonstrations(b.id)[-1] == record
+        start = record["robot_start"]
+        demo = {o["name"]: o["pose"] for o in record["objects"] if o["name"]}
+        moved = dict(demo)
+        moved["knife"] = [0.50, -0.20, 0.109, 0, 0, 0, 1]
+        moved["fork"] = [0.45, 0.35, 0.109, 0, 0, 0, 1]
+        for objects in (demo, moved):
+            groups = [any_order_groups(t, {n.name: n.relationship for n in kb.task(i).root.walk() if not n.is_primitive},
+                                       task_structure(kb.task(i).root))
+                      for t, kb, i in ((learned_a, here, a.id), (learned_b, there, b.id))]
+            assert groups[0] == groups[1]
+            ra = plan_run(learned_a, objects, start, groups=groups[0])
+            rb = plan_run(learned_b, objects, start, groups=groups[1])
+            assert ra.order == rb.order and ra.primitives == rb.primitives and ra.skills == rb.skills
+            assert np.array_equal(ra.path.positions, rb.path.positions)
+            assert np.array_equal(ra.path.quaternions, rb.path.quaternions)
+            assert np.array_equal(ra.path.linear_speed, rb.path.linear_speed)
+        assert ra.order == (1, 0)  # the new setup is really another run: the fork first
+        symmetric = {o.name: o.symmetry for o in here.objects()}
+        assert {o.name: o.symmetry for o in there.objects() if o.name in demo} == {n: symmetric[n] for n in demo}
+    finally:
+        here.close()
+        there.close()
