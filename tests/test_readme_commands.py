@@ -2,7 +2,7 @@
 
 The README's command lines are read from the file; each has here the way a new user would
 type it (placeholders filled: a clip, a demonstration made by the line before, one
-transcript for the glob). A README line without an entry here fails, so the README and
+transcript for the glob, a database on the tests' own PostgreSQL server for the server address). A README line without an entry here fails, so the README and
 this test change together. ``--gui`` needs a screen: it is checked under Xvfb by hand (see
 the issue notes), here only for its help text.
 """
@@ -52,7 +52,17 @@ RUNS: dict[str, list[tuple[list[str], str | None, str]]] = {
         (["knowledge", "objects"], None, "placemat"), (["knowledge", "tasks", "--json"], None, '"pour juice"'),
         (["knowledge", "task", "pour juice"], None, "pick up bottle"),
         (["knowledge", "task", "pour juice", "--json"], None, '"teachbot-task/1"')],
-    "teachbot bench dialogue|segmentation|adaptation|asr|sim|vision|latency|robustness [--json] [--quick]": [
+    "teachbot --db postgresql://teacher@labserver:5432/teachbot": [(["--db", "{pg}", "--text-only"], SESSION,
+                                                                    "robot: Hi, what can I do for you?"),
+                                                                   (["knowledge", "tasks", "--db", "{pg}"], None,
+                                                                    "pour juice")],
+    'teachbot knowledge export "pour juice" -o pour_juice.bundle.json': [
+        (["knowledge", "export", "pour juice", "-o", "{tmp}/pour_juice.bundle.json"], None, "wrote")],
+    "teachbot knowledge import pour_juice.bundle.json --db other.sqlite": [
+        (["knowledge", "export", "pour juice", "-o", "{tmp}/pour_juice.bundle.json"], None, "wrote"),
+        (["knowledge", "import", "{tmp}/pour_juice.bundle.json", "--db", "{tmp}/other.sqlite", "--replace"], None,
+         "imported 'pour juice'")],
+    "teachbot bench dialogue|segmentation|adaptation|asr|sim|vision|latency|robustness|knowledge [--json] [--quick]": [
         (["bench", "dialogue", "--quick", "--json"], None, '"lay_out_table"')],
     "teachbot --debug …": [(["--debug", "knowledge", "task", "nothing", "--db", "{tmp}/debug.sqlite"], None,
                              "Traceback")],
@@ -75,10 +85,13 @@ def test_every_readme_command_has_a_run_here():
 
 
 @pytest.mark.parametrize("command", sorted(RUNS))
-def test_the_readme_command_works_as_written(command, tmp_path):
+def test_the_readme_command_works_as_written(command, tmp_path, request):
     env = {**os.environ, "XDG_DATA_HOME": str(tmp_path / "data"), "XDG_STATE_HOME": str(tmp_path / "state")}
+    env.pop("TEACHBOT_DB", None)
+    server = next((a for argv, _, _ in RUNS[command] for a in argv if "{pg}" in a), None)
+    pg = request.getfixturevalue("pg_server").new_database() if server else ""  # the tests' own server
     for argv, stdin, expected in RUNS[command]:
-        argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+        argv = [a.replace("{tmp}", str(tmp_path)).replace("{pg}", pg) for a in argv]
         out = subprocess.run([sys.executable, "-m", "teachbot.cli", *argv], input=stdin, capture_output=True,
                              text=True, cwd=ROOT, env=env, timeout=900)
         said = out.stdout + out.stderr

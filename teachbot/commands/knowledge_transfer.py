@@ -14,7 +14,7 @@ def run(args) -> int:
     from teachbot.app import open_knowledge_base
 
     if args.what == "export":
-        return _export(args, open_knowledge_base)
+        return _export(args)
     if args.what == "export-dataset":
         from teachbot.commands import knowledge_dataset
 
@@ -29,14 +29,16 @@ def _task_name(args) -> str:
     return name
 
 
-def _export(args, open_knowledge_base) -> int:
+def _export(args) -> int:
     from teachbot import __version__
     from teachbot.knowledge.bundle import export_task
 
     name = _task_name(args)
     if not args.output:
         raise TeachbotError("say where to write the bundle: teachbot knowledge export TASK -o FILE")
-    kb = open_knowledge_base(args.db, mode="read")
+    from teachbot.commands.knowledge import open_for_reading
+
+    kb = open_for_reading(args.db)
     try:
         task = kb.find_task(name)
         if task is None:
