@@ -65,6 +65,23 @@ def is_server_url(path) -> bool:
     return is_url(str(path))
 
 
+def open_for_reading(db):
+    """The knowledge base ``db`` (a file, a server address or None for the default), opened never to be
+    written, so it works beside a teaching session; a first look at a new one creates it, seeded."""
+    if db and is_server_url(db):
+        from teachbot.knowledge.errors import NoKnowledgeBaseYet
+
+        try:
+            return open_knowledge_base(db, mode="read")
+        except NoKnowledgeBaseYet:  # an empty database: create the base, seeded
+            open_knowledge_base(db).close()
+            return open_knowledge_base(db, mode="read")
+    path = Path(db) if db else default_db_path()
+    if str(path) != ":memory:" and (not path.exists() or path.stat().st_size == 0):
+        open_knowledge_base(path).close()
+    return open_knowledge_base(path, mode="read")
+
+
 def robot_factory(gui: bool = False):
     """Makes the simulated robot for a scene (the simulator itself starts on first need)."""
 

@@ -8,27 +8,6 @@ import sys
 from teachbot.errors import TeachbotError
 
 
-def open_for_reading(db):
-    """The knowledge base ``db`` (a file, a server address or None for the default), opened never to be
-    written, so it works beside a teaching session; a first look at a new one creates it, seeded."""
-    from pathlib import Path
-
-    from teachbot.app import default_db_path, is_server_url, open_knowledge_base
-
-    if db and is_server_url(db):
-        from teachbot.knowledge.errors import NoKnowledgeBaseYet
-
-        try:
-            return open_knowledge_base(db, mode="read")
-        except NoKnowledgeBaseYet:  # an empty database: create the base, seeded
-            open_knowledge_base(db).close()
-            return open_knowledge_base(db, mode="read")
-    path = Path(db) if db else default_db_path()
-    if str(path) != ":memory:" and (not path.exists() or path.stat().st_size == 0):
-        open_knowledge_base(path).close()
-    return open_knowledge_base(path, mode="read")
-
-
 def run(args) -> int:
     from rich.console import Console
     from rich.table import Table
@@ -37,6 +16,8 @@ def run(args) -> int:
         from teachbot.commands import knowledge_transfer
 
         return knowledge_transfer.run(args)
+    from teachbot.app import open_for_reading
+
     kb = open_for_reading(args.db)
     try:
         if args.what == "objects":

@@ -36,7 +36,7 @@ def _export(args) -> int:
     name = _task_name(args)
     if not args.output:
         raise TeachbotError("say where to write the bundle: teachbot knowledge export TASK -o FILE")
-    from teachbot.commands.knowledge import open_for_reading
+    from teachbot.app import open_for_reading
 
     kb = open_for_reading(args.db)
     try:
