@@ -97,15 +97,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("knowledge", "inspect the knowledge base (never changes it); export a task with everything it needs "
                          "to a bundle file, import one into this knowledge base", ("db", "json"))
-    p.add_argument("what", choices=("objects", "tasks", "task", "demonstration", "export", "import"),
+    p.add_argument("what", choices=("objects", "tasks", "task", "demonstration", "export", "import",
+                                    "export-dataset"),
                    metavar="WHAT", help="objects | tasks | task NAME | demonstration NAME | export NAME -o FILE "
                                         "(a teachbot-task-bundle/1) | import FILE (asks before it replaces "
-                                        "anything)")
+                                        "anything) | export-dataset NAME -o DIR (the task's demonstrations as a "
+                                        "LeRobotDataset v3.0)")
     p.add_argument("name", nargs="*", default=[], metavar="NAME",
-                   help="the task's name (for 'task', 'demonstration' and 'export'), the bundle (for 'import')")
+                   help="the task's name (for 'task', 'demonstration', 'export' and 'export-dataset'), the bundle "
+                        "(for 'import')")
     p.add_argument("-o", "--output", metavar="FILE",
                    help="for 'demonstration': write the task's latest demonstration record to FILE; "
-                        "for 'export': the bundle file to write")
+                        "for 'export': the bundle file to write; for 'export-dataset': the dataset's folder")
     p.add_argument("--replace", action="store_true",
                    help="for 'import': replace a task of the same name and objects it describes otherwise, "
                         "without asking")
