@@ -32,3 +32,31 @@ def test_help_runs_as_a_program():
     assert out.returncode == 0
     for name in ("demo", "replay", "learn", "demo-gen", "knowledge", "listen", "bench"):
         assert name in out.stdout
+
+
+def test_teachbot_db_names_the_knowledge_base_unless_db_does(tmp_path, monkeypatch, capsys):
+    from teachbot.app import open_knowledge_base
+
+    named = tmp_path / "from_env.sqlite"
+    kb = open_knowledge_base(named)
+    kb.create_task("serve water")
+    kb.close()
+    monkeypatch.setenv("TEACHBOT_DB", str(named))
+    assert main(["knowledge", "tasks", "--json"]) == 0
+    assert "serve water" in capsys.readouterr().out
+    assert main(["knowledge", "tasks", "--json", "--db", str(tmp_path / "other.sqlite")]) == 0
+    assert "serve water" not in capsys.readouterr().out
+
+
+def test_a_server_that_is_down_at_start_is_one_clear_line(tmp_path):
+    import os
+
+    url = f"postgresql://teacher@/teachbot?host={tmp_path}"  # nothing listens in that folder
+    env = {**os.environ, "XDG_DATA_HOME": str(tmp_path / "data"), "XDG_STATE_HOME": str(tmp_path / "state")}
+    for argv in (["--db", url, "--text-only"], ["knowledge", "tasks", "--db", url]):
+        out = subprocess.run([sys.executable, "-m", "teachbot.cli", *argv], input="hi robot\n", capture_output=True,
+                             text=True, env=env, timeout=300)
+        assert out.returncode == 2, out.stderr
+        lines = [line for line in out.stderr.splitlines() if line.startswith("teachbot: ")]
+        assert len(lines) == 1 and "cannot reach the knowledge base server" in lines[0], out.stderr
+        assert "Traceback" not in out.stdout + out.stderr
