@@ -55,8 +55,26 @@ class PostgresServer:
 
         pg_ctl(["-w", "-m", "immediate", "stop"], pgdata=self.server.pgdata, user=self.server.system_user)
 
-    def start(self) -> None:
-        self.server.ensure_postgres_running()
+    def start(self, timeout_s: float = 180.0) -> None:
+        """Start the server again after :meth:`crash` and wait until it takes connections (its crash
+        recovery can take longer than pgserver's own 10 s on a loaded machine)."""
+        import time
+
+        import psycopg
+        from pgserver._commands import pg_ctl
+
+        pg_ctl(["-w", "-t", str(int(timeout_s)), "-o", '-h ""', "-o", f"-k {self.socket_dir}", "-l",
+                str(self.server.log), "start"], pgdata=self.server.pgdata, user=self.server.system_user,
+               timeout=timeout_s + 10)
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                self.sql("SELECT 1")
+                return
+            except psycopg.OperationalError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.2)
 
     def close(self) -> None:
         try:
