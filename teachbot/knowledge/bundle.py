@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from teachbot.knowledge.base import KnowledgeBase, ObjectRecord
+from teachbot.knowledge.base import KnowledgeBase, ObjectRecord, _now
 from teachbot.knowledge.errors import KnowledgeBaseError, TaskInUse
 from teachbot.knowledge.models import Artefact, Demonstration, Task, TaskNode, Word
 
@@ -164,8 +164,6 @@ def import_bundle(kb: KnowledgeBase, bundle: dict, *, replace: bool) -> int:
             if obj["name"] in plan.new_objects or obj["name"] in plan.changed_objects:
                 kb.add_object(_object(obj))
         with kb.bound():
-            from teachbot.knowledge.base import _now
-
             task = Task.create(name=data["name"], goal=data.get("goal"), learned=bool(data.get("learned")),
                                created=_now())
             ids: dict[tuple, int] = {}
