@@ -205,16 +205,19 @@ def test_an_unreachable_object_is_named(learned_db, tmp_path):
     manager.close()
 
 
-def test_a_task_exported_from_one_base_plans_the_same_run_from_a_fresh_one(learned_db, tmp_path):
+@pytest.mark.parametrize("station", ["sqlite", "postgresql"])
+def test_a_task_exported_from_one_base_plans_the_same_run_from_a_fresh_one(learned_db, tmp_path, station, request):
     """Tasks that travel: Lay out Table, learned here, exported as a bundle and imported into a new base
-    (another station's), plans the same run there, on the demonstration setup and on a new one."""
+    (another station's file, or a shared base on the tests' PostgreSQL server), plans the same run
+    there, on the demonstration setup and on a new one."""
     from teachbot.cli import main
 
     bundle = tmp_path / "lay_out_table.bundle.json"
     assert main(["knowledge", "export", "lay", "out", "table", "-o", str(bundle), "--db", str(learned_db)]) == 0
     assert json.loads(bundle.read_text())["format"] == "teachbot-task-bundle/1"
-    fresh = tmp_path / "station2.sqlite"
-    assert main(["knowledge", "import", str(bundle), "--db", str(fresh), "--replace"]) == 0
+    fresh = (str(tmp_path / "station2.sqlite") if station == "sqlite"
+             else request.getfixturevalue("pg_server").new_database())
+    assert main(["knowledge", "import", str(bundle), "--db", fresh, "--replace"]) == 0
     here, there = open_knowledge_base(learned_db, mode="read"), open_knowledge_base(fresh, mode="read")
     try:
         a, b = here.find_task("lay out table"), there.find_task("lay out table")
