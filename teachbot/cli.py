@@ -96,7 +96,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, metavar="DEMO", help="the demonstration record to write")
 
     p = add("knowledge", "inspect the knowledge base (never changes it); export a task with everything it needs "
-                         "to a bundle file, import one into this knowledge base", ("db", "json"))
+                         "to a bundle file, or its demonstrations as a LeRobot dataset; import a bundle into "
+                         "this knowledge base", ("db", "json"))
     p.add_argument("what", choices=("objects", "tasks", "task", "demonstration", "export", "import",
                                     "export-dataset"),
                    metavar="WHAT", help="objects | tasks | task NAME | demonstration NAME | export NAME -o FILE "
