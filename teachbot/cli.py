@@ -11,13 +11,15 @@ import sys
 
 from teachbot.stages.names import NAMED_STAGES as STAGE_NAMES
 
-BENCH_NAMES = ("dialogue", "segmentation", "adaptation", "asr", "sim", "vision", "latency", "robustness")
+BENCH_NAMES = ("dialogue", "segmentation", "adaptation", "asr", "sim", "vision", "latency", "robustness", "knowledge")
 
 
 #: the options a subcommand uses, accepted after it as well as before it (brief, "Command line")
 _SHARED = {
-    "db": (("--db",), dict(metavar="PATH", default=None,
-                           help="knowledge base file (default: teachbot.sqlite in your data directory)")),
+    "db": (("--db",), dict(metavar="PATH|URL", default=None,
+                           help="knowledge base: a file, or a shared one on a PostgreSQL server as "
+                                "postgresql://user@host:port/dbname (default: $TEACHBOT_DB, else "
+                                "teachbot.sqlite in your data directory)")),
     "json": (("--json",), dict(action="store_true", default=False,
                                help="print machine-readable JSON on stdout (errors too, as {\"error\": …})")),
     "text_only": (("--text-only",), dict(action="store_true", default=False, help="print replies only, never speak them")),
@@ -93,12 +95,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, metavar="N", help="the teacher's random seed (default 0)")
     p.add_argument("-o", "--output", required=True, metavar="DEMO", help="the demonstration record to write")
 
-    p = add("knowledge", "inspect the knowledge base (never changes it)", ("db", "json"))
-    p.add_argument("what", choices=("objects", "tasks", "task", "demonstration"), metavar="WHAT",
-                   help="objects | tasks | task NAME | demonstration NAME")
-    p.add_argument("name", nargs="*", default=[], metavar="NAME", help="the task's name (for 'task' and 'demonstration')")
+    p = add("knowledge", "inspect the knowledge base (never changes it); export a task with everything it needs "
+                         "to a bundle file, or its demonstrations as a LeRobot dataset; import a bundle into "
+                         "this knowledge base", ("db", "json"))
+    p.add_argument("what", choices=("objects", "tasks", "task", "demonstration", "export", "import",
+                                    "export-dataset"),
+                   metavar="WHAT", help="objects | tasks | task NAME | demonstration NAME | export NAME -o FILE "
+                                        "(a teachbot-task-bundle/1) | import FILE (asks before it replaces "
+                                        "anything) | export-dataset NAME -o DIR (the task's demonstrations as a "
+                                        "LeRobotDataset v3.0)")
+    p.add_argument("name", nargs="*", default=[], metavar="NAME",
+                   help="the task's name (for 'task', 'demonstration', 'export' and 'export-dataset'), the bundle "
+                        "(for 'import')")
     p.add_argument("-o", "--output", metavar="FILE",
-                   help="for 'demonstration': write the task's latest demonstration record to FILE")
+                   help="for 'demonstration': write the task's latest demonstration record to FILE; "
+                        "for 'export': the bundle file to write; for 'export-dataset': the dataset's folder")
+    p.add_argument("--replace", action="store_true",
+                   help="for 'import': replace a task of the same name and objects it describes otherwise, "
+                        "without asking")
 
     p = add("listen", "recognize a WAV clip through a stage's grammar: words on line 1, intent on line 2",
             ("vosk_model",))
@@ -109,6 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("bench", "run a benchmark and print what it measured beside the reference's figure", ("json",))
     p.add_argument("name", choices=BENCH_NAMES, metavar="NAME", help=", ".join(BENCH_NAMES))
     p.add_argument("--setups", metavar="LIST", help="adaptation: only these setups, e.g. 1,3,7 (default: all ten)")
+    p.add_argument("--server", metavar="URL",
+                   help="knowledge: the PostgreSQL database to measure on, postgresql://user@host:port/dbname "
+                        "(default: a temporary server from the pgserver wheel)")
     p.add_argument("--quick", action="store_true", help="a short run with the same keys (the test suite runs it)")
     p.add_argument("--development", action="store_true",
                    help="segmentation: only the development seeds, on which the learner is tuned")
@@ -121,6 +138,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    import os
+
+    if getattr(args, "db", None) is None and os.environ.get("TEACHBOT_DB"):
+        args.db = os.environ["TEACHBOT_DB"]  # the knowledge base every command uses unless --db names one
     from teachbot import diagnostics
 
     diagnostics.configure(debug=args.debug)

@@ -12,16 +12,13 @@ def run(args) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    from teachbot.app import open_knowledge_base
+    if args.what in ("export", "import", "export-dataset"):
+        from teachbot.commands import knowledge_transfer
 
-    from pathlib import Path
+        return knowledge_transfer.run(args)
+    from teachbot.app import open_for_reading
 
-    from teachbot.app import default_db_path
-
-    path = Path(args.db) if args.db else default_db_path()
-    if str(path) != ":memory:" and (not path.exists() or path.stat().st_size == 0):
-        open_knowledge_base(path).close()  # a first look at a new base: create it, seeded
-    kb = open_knowledge_base(path, mode="read")  # never written, so it works beside a teaching session
+    kb = open_for_reading(args.db)
     try:
         if args.what == "objects":
             objects = kb.objects()
