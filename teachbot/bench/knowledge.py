@@ -121,6 +121,7 @@ def _threads(dbs: list[str], turns: int) -> list[dict]:
     from teachbot.bench.knowledge_client import teach
 
     barrier = threading.Barrier(len(dbs))
+    setup = threading.Lock()  # the teachers are made one at a time (building a dialogue is CPU work anyway)
     results: list[dict | BaseException] = [RuntimeError("not run")] * len(dbs)
 
     def run(i: int) -> None:
@@ -129,10 +130,10 @@ def _threads(dbs: list[str], turns: int) -> list[dict]:
         def before_turn() -> None:
             if first[0]:
                 first[0] = False
-                barrier.wait(timeout=300)
+                barrier.wait(timeout=3600)  # a start gate: a teacher that fails aborts it
 
         try:
-            results[i] = teach(dbs[i], _structure(i), turns=turns, before_turn=before_turn)
+            results[i] = teach(dbs[i], _structure(i), turns=turns, before_turn=before_turn, setup_lock=setup)
         except BaseException as exc:  # reported below, never lost with the thread
             results[i] = exc
             barrier.abort()
@@ -142,9 +143,10 @@ def _threads(dbs: list[str], turns: int) -> list[dict]:
         t.start()
     for t in threads:
         t.join()
-    for r in results:
-        if isinstance(r, BaseException):
-            raise TeachbotError(f"a teaching client failed: {r}")
+    failures = [r for r in results if isinstance(r, BaseException)]
+    if failures:  # the first real one (the others may only have seen the start given up)
+        first = next((r for r in failures if not isinstance(r, threading.BrokenBarrierError)), failures[0])
+        raise TeachbotError(f"a teaching client failed: {type(first).__name__}: {first}")
     return results  # type: ignore[return-value]
 
 

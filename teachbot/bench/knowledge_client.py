@@ -42,15 +42,20 @@ def _names(node: dict) -> set:
 
 
 def teach(db: str, structure: dict, *, resume: bool = False, turns: int = 0,
-          before_turn: Callable[[], None] = lambda: None, emit: Callable[..., None] = lambda *a: None) -> dict:
+          before_turn: Callable[[], None] = lambda: None, emit: Callable[..., None] = lambda *a: None,
+          setup_lock=None) -> dict:
     """One scripted teaching on the base ``db``; ``emit(kind, *values)`` reports READY, SAID, TURN as
     the process prints them; returns the DONE record (or ``{"ended": True, …}`` when the robot ended
-    the session). ``before_turn`` runs before every teacher turn."""
+    the session). ``before_turn`` runs before every teacher turn; ``setup_lock`` (teachers as threads
+    of one process) makes them open their base and build their dialogue one at a time."""
+    from contextlib import nullcontext
+
     from teachbot.app import build_manager, open_knowledge_base
     from teachbot.bench.dialogue import ScriptedTeacher
 
-    kb = open_knowledge_base(db, mode="exclusive")
-    manager = build_manager(kb, {"confirm": "adaptive"})
+    with setup_lock or nullcontext():
+        kb = open_knowledge_base(db, mode="exclusive")
+        manager = build_manager(kb, {"confirm": "adaptive"})
     emit("READY", os.getpid())
     opened_commits = kb.commits
     turn = 0
