@@ -273,7 +273,9 @@ def run(args) -> int:
             recorder.directive("option", f"confirm={args.confirm}")
         if args.scheme != "II":
             recorder.directive("option", f"scheme={args.scheme}")
-    where = args.db or default_db_path()
+    from teachbot.knowledge.postgres import safe_url
+
+    where = safe_url(str(args.db)) if args.db else default_db_path()  # a server's password is not shown
     if not kb.saves:
         where = f"a copy of {where}, not saved"
     console.print(f"[dim]teachbot — knowledge base {where}. "
