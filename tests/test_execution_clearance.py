@@ -101,3 +101,14 @@ def test_a_raised_path_keeps_the_taught_timing():
     # each step takes its taught 20 ms: the climb where the teacher paused included
     assert np.allclose(step[moving] / path.linear_speed[:-1][moving], 0.02)
     assert np.all(path.positions[crit] == p[crit])
+
+
+def test_the_object_a_pour_is_aimed_at_is_no_obstacle_on_the_way_to_it():
+    p, q, crit = line(-0.3, 0.0, 0.30, n=101)
+    crit[:2] = True
+    bottle = block("bottle", 0.45, -0.3, 0.30, base=0.109, half=(0.04, 0.04))
+    cup = block("cup", 0.45, 0.0, 0.20, base=0.109, half=(0.04, 0.04))
+    toward = required_lift(p, q, crit, [(0, "close", "bottle"), (100, "pour", "cup")], [bottle, cup])
+    assert not np.any(toward)
+    past = required_lift(p, q, crit, [(0, "close", "bottle"), (100, "open", "table")], [bottle, cup])
+    assert np.any(past[np.abs(p[:, 1]) < 0.05] > 0)  # carried over the cup to somewhere else: raised

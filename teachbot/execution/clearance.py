@@ -100,9 +100,9 @@ def required_lift(positions: np.ndarray, quaternions: np.ndarray, critical: np.n
     """(n,) how far each path point must rise to clear the objects it passes over.
 
     ``positions`` (n, 3), ``quaternions`` (n, 4) the tool path; ``critical`` (n,) bool;
-    ``hand_events`` (path index, "close" | "open", name of the object engaged there), in path
-    order. Between two hand events the objects engaged at either end are not obstacles (the hand
-    is coming to or leaving them), nor is what the hand carries."""
+    ``hand_events`` (path index, "close" | "open" | "pour", name of the object engaged there), in
+    path order. Between two hand events the objects engaged at either end are not obstacles (the
+    hand is coming to or leaving them: the cup a pour is aimed at, say), nor is what it carries."""
     n = len(positions)
     lift = np.zeros(n)
     events = sorted(hand_events)
@@ -213,5 +213,5 @@ def clear_path(path, hand_events: Sequence[tuple[int, str, str | None]], objects
 
 
 def hand_events_of(skills: Sequence, engaged: Mapping[int, str]) -> list[tuple[int, str, str | None]]:
-    """(path index, kind, object engaged) of the close and open skills of a plan."""
-    return [(int(s.index), s.kind, engaged.get(int(s.index))) for s in skills if s.kind in ("close", "open")]
+    """(path index, kind, object engaged) of the close, open and pour skills of a plan."""
+    return [(int(s.index), s.kind, engaged.get(int(s.index))) for s in skills if s.kind in ("close", "open", "pour")]
