@@ -83,7 +83,7 @@ def test_did_you_mean_and_a_yes_takes_it(tmp_path):
         manager.close()
 
 
-@pytest.mark.parametrize("undo", ["undo", "take that back"])  # "go back" is a correction: move backward
+@pytest.mark.parametrize("undo", ["undo", "take that back", "go back"])  # in practice "go back" moves back
 def test_undo_takes_the_last_read_back_answer_back(tmp_path, undo):
     manager = build_manager(open_knowledge_base(tmp_path / "kb.sqlite"))
     try:
@@ -102,3 +102,8 @@ def test_undo_takes_the_last_read_back_answer_back(tmp_path, undo):
         assert manager.kb.task(manager.ctx.task_id).root.children[1].name is None
     finally:
         manager.close()
+
+
+def test_go_back_stays_the_correction_that_moves_back_in_practice(grammar):
+    intent = grammar.parse("go back", "practice")
+    assert isinstance(intent, I.Feedback) and (intent.motion, intent.direction) == ("move", "backward")

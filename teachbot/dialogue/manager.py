@@ -263,6 +263,9 @@ class DialogueManager:
         if isinstance(intent, I.GoToStage):
             self._navigate(intent.target)
             return
+        if (isinstance(intent, I.Feedback) and normalize(intent.text) == "go back"
+                and "feedback" not in stage.accepts and "no" in stage.accepts):
+            intent = I.No(text=intent.text, redo=True)  # "go back" where nothing moves: take the answer back
         if intent.family in stage.accepts:
             target = stage.handle(intent, self.ctx)
             if target is not None:
