@@ -239,6 +239,29 @@ def _rate(values) -> float | None:
     return sum(values) / len(values) if values else None
 
 
+def _grouped(ins, oogs, key, right, correct, rejected) -> dict:
+    """Per value of ``key``: clips, intent and sentence accuracy of the in-grammar items ``ins``,
+    and the rejection rate of the out-of-grammar ones ``oogs`` (``right``, ``correct`` and
+    ``rejected`` judge one item)."""
+    out: dict[str, dict] = {}
+    for r in ins:
+        row = out.setdefault(key(r), {"n": 0, "intent": 0, "sentence": 0})
+        row["n"] += 1
+        row["intent"] += right(r)
+        row["sentence"] += correct(r)
+    for r in oogs:
+        row = out.setdefault(key(r), {"n": 0, "intent": 0, "sentence": 0})
+        row["oog_n"] = row.get("oog_n", 0) + 1
+        row["oog_rejected"] = row.get("oog_rejected", 0) + rejected(r)
+    for row in out.values():
+        n = row["n"]
+        row["intent_accuracy"] = row.pop("intent") / n if n else None
+        row["sentence_accuracy"] = row.pop("sentence") / n if n else None
+        if "oog_n" in row:
+            row["oog_rejection"] = row.pop("oog_rejected") / row["oog_n"]
+    return dict(sorted(out.items()))
+
+
 def summarize_held_out(grammar, rows: list[dict]) -> dict:
     cache: dict = {}
     ins = [r for r in rows if r["clip"].in_grammar]
@@ -249,23 +272,8 @@ def summarize_held_out(grammar, rows: list[dict]) -> dict:
         return text is not None and _intent(grammar, text, cache) == _intent(grammar, r["clip"].sentence, cache)
 
     def group(key) -> dict:
-        out: dict[str, dict] = {}
-        for r in ins:
-            row = out.setdefault(key(r["clip"]), {"n": 0, "intent": 0, "sentence": 0})
-            row["n"] += 1
-            row["intent"] += right(r)
-            row["sentence"] += r["recognition"].text == r["clip"].sentence
-        for r in oogs:
-            row = out.setdefault(key(r["clip"]), {"n": 0, "intent": 0, "sentence": 0})
-            row["oog_n"] = row.get("oog_n", 0) + 1
-            row["oog_rejected"] = row.get("oog_rejected", 0) + (r["recognition"].text is None)
-        for row in out.values():
-            n = row["n"]
-            row["intent_accuracy"] = row.pop("intent") / n if n else None
-            row["sentence_accuracy"] = row.pop("sentence") / n if n else None
-            if "oog_n" in row:
-                row["oog_rejection"] = row.pop("oog_rejected") / row["oog_n"]
-        return dict(sorted(out.items()))
+        return _grouped(ins, oogs, lambda r: key(r["clip"]), right,
+                        lambda r: r["recognition"].text == r["clip"].sentence, lambda r: r["recognition"].text is None)
 
     timings = [r["recognition"].timings for r in rows]
     audio = sum(t.audio_s for t in timings)
@@ -314,23 +322,7 @@ def summarize_calibration(exp, trials) -> dict:
         return text is not None and _intent(exp.grammar, text, cache) == _intent(exp.grammar, t.sentence, cache)
 
     def group(key) -> dict:
-        out: dict[str, dict] = {}
-        for t in ins:
-            row = out.setdefault(key(t), {"n": 0, "intent": 0, "sentence": 0})
-            row["n"] += 1
-            row["intent"] += right(t)
-            row["sentence"] += t.correct
-        for t in oogs:
-            row = out.setdefault(key(t), {"n": 0, "intent": 0, "sentence": 0})
-            row["oog_n"] = row.get("oog_n", 0) + 1
-            row["oog_rejected"] = row.get("oog_rejected", 0) + (t.recognition.text is None)
-        for row in out.values():
-            n = row["n"]
-            row["intent_accuracy"] = row.pop("intent") / n if n else None
-            row["sentence_accuracy"] = row.pop("sentence") / n if n else None
-            if "oog_n" in row:
-                row["oog_rejection"] = row.pop("oog_rejected") / row["oog_n"]
-        return dict(sorted(out.items()))
+        return _grouped(ins, oogs, key, right, lambda t: t.correct, lambda t: t.recognition.text is None)
 
     return {
         "voices": list(dict.fromkeys(t.condition.split("/")[0] for t in trials)),

@@ -88,15 +88,16 @@ def count_responses(structure: dict, confirm: str) -> dict:
         reply = manager.handle_text(teacher.answer(reply.utterances))
     result = dict(manager.ctx.memory.introduction_result or {})
     built = kb.task(manager.ctx.session.task_id if manager.ctx.session else kb.tasks()[-1].id)
-    result["structure_matches"] = _strip(built.root.to_structure()) == _strip(structure)
+    result["structure_matches"] = comparable_structure(built.root.to_structure()) == comparable_structure(structure)
     kb.close()
     return result
 
 
-def _strip(node: dict) -> dict:
+def comparable_structure(node: dict) -> dict:
+    """A task structure with only what a taught tree must match: names, children, hand actions."""
     out = {"name": node["name"]}
     if "children" in node:
-        out["children"] = [_strip(c) for c in node["children"]]
+        out["children"] = [comparable_structure(c) for c in node["children"]]
     else:
         out["hand_actions"] = list(node.get("hand_actions", []))
     return out

@@ -28,15 +28,6 @@ from pathlib import Path
 from typing import Callable
 
 
-def _strip(node: dict) -> dict:
-    out = {"name": node["name"]}
-    if "children" in node:
-        out["children"] = [_strip(c) for c in node["children"]]
-    else:
-        out["hand_actions"] = list(node.get("hand_actions", []))
-    return out
-
-
 def _names(node: dict) -> set:
     return {node.get("name")} | {n for c in node.get("children", []) for n in _names(c)} - {None}
 
@@ -51,7 +42,7 @@ def teach(db: str, structure: dict, *, resume: bool = False, turns: int = 0,
     from contextlib import nullcontext
 
     from teachbot.app import build_manager, open_knowledge_base
-    from teachbot.bench.dialogue import ScriptedTeacher
+    from teachbot.bench.dialogue import ScriptedTeacher, comparable_structure
 
     with setup_lock or nullcontext():
         kb = open_knowledge_base(db, mode="exclusive")
@@ -108,7 +99,7 @@ def teach(db: str, structure: dict, *, resume: bool = False, turns: int = 0,
     task_id = manager.ctx.session.task_id if manager.ctx.session else None
     built = kb.task(task_id) if task_id is not None else kb.find_task(structure["name"])
     out = {"task_id": built.id, "structure": built.root.to_structure(),
-           "matches": _strip(built.root.to_structure()) == _strip(structure),
+           "matches": comparable_structure(built.root.to_structure()) == comparable_structure(structure),
            "consistent": built.root.name == structure["name"] and _names(built.root.to_structure()) <= _names(structure),
            "turns": turn,
            "stage": manager.current, "answers": latencies, "started": started, "finished": finished,
