@@ -5,7 +5,7 @@ import ast
 from pathlib import Path
 
 import teachbot.hardware.segmentation as segmentation
-import teachbot.hardware.vision as vision
+from teachbot.hardware import vision
 
 PERCEPTION = [Path(vision.__file__), Path(segmentation.__file__)]
 #: what the vision may ask of the workcell: the renderer, its client id, the camera link's pose

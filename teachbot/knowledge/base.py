@@ -240,16 +240,7 @@ class KnowledgeBase:
                 self._create_and_seed(seed)
                 return
             row = SchemaInfo.get_or_none(SchemaInfo.key == "version")
-            try:
-                version = int(row.value) if row else -1
-            except (TypeError, ValueError):
-                version = -1
-            if version < 1:
-                raise KnowledgeBaseError(f"{where} has a broken schema version; it was left untouched.")
-            if version > migrations.SCHEMA_VERSION:
-                raise KnowledgeBaseError(
-                    f"{where} was written by a newer teachbot (schema {version}; this one knows up to "
-                    f"{migrations.SCHEMA_VERSION}). It was left untouched: update teachbot or use --db.")
+            version = _usable_schema_version(row.value if row else None, where)
             if self.mode == "read":
                 if version < migrations.SCHEMA_VERSION:
                     raise KnowledgeBaseError(f"{where} has an older schema (version {version}); open it once "
@@ -332,17 +323,7 @@ class KnowledgeBase:
                                      "it was left untouched. Use --db to choose another file.") from None
         finally:
             con.close()
-        try:
-            version = int(row[0]) if row else -1
-        except (TypeError, ValueError):
-            version = -1
-        if version < 1:
-            raise KnowledgeBaseError(f"{path} has a broken schema version; it was left untouched.")
-        if version > migrations.SCHEMA_VERSION:
-            raise KnowledgeBaseError(
-                f"{path} was written by a newer teachbot (schema {version}; this one knows up to "
-                f"{migrations.SCHEMA_VERSION}). It was left untouched: update teachbot or use --db.")
-        return version
+        return _usable_schema_version(row[0] if row else None, path)
 
     # ------------------------------------------------------------------ plumbing
     @contextmanager
@@ -761,3 +742,19 @@ _RESTORED = ("schema_version", "add_word", "learned_words", "objects", "get_obje
              "session", "unfinished_session", "unfinished_sessions", "update_session", "claim_task", "task_holder")
 for _name in _RESTORED:
     setattr(KnowledgeBase, _name, _restored_on_loss(getattr(KnowledgeBase, _name)))
+
+
+def _usable_schema_version(value, where) -> int:
+    """The stored schema version ``value`` as a number this teachbot can open, or a
+    ``KnowledgeBaseError`` saying why the base at ``where`` is left untouched."""
+    try:
+        version = int(value) if value is not None else -1
+    except (TypeError, ValueError):
+        version = -1
+    if version < 1:
+        raise KnowledgeBaseError(f"{where} has a broken schema version; it was left untouched.")
+    if version > migrations.SCHEMA_VERSION:
+        raise KnowledgeBaseError(
+            f"{where} was written by a newer teachbot (schema {version}; this one knows up to "
+            f"{migrations.SCHEMA_VERSION}). It was left untouched: update teachbot or use --db.")
+    return version
