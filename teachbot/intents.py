@@ -263,5 +263,13 @@ class TeachWord(Intent):
     category: Literal["object", "action", "dir_prep", "modifier", "color"] = "object"
 
 
+@dataclass(frozen=True)
+class Meant(Intent):
+    """"I meant X": X replaces the last name given, or the word of the same kind in it (``said`` is X)."""
+
+    family: ClassVar[str] = "meant"
+    said: str = ""
+
+
 ALWAYS_ACCEPTED: frozenset[str] = frozenset({"stop", "help", "go_stage", "show_structure", "quit", "greeting",
                                              "teach", "perform"})

@@ -107,3 +107,85 @@ def test_undo_takes_the_last_read_back_answer_back(tmp_path, undo):
 def test_go_back_stays_the_correction_that_moves_back_in_practice(grammar):
     intent = grammar.parse("go back", "practice")
     assert isinstance(intent, I.Feedback) and (intent.motion, intent.direction) == ("move", "backward")
+
+
+@pytest.mark.parametrize("name, said, meant", [
+    ("pick up fork", "spoon", "pick up spoon"),  # an object replaces the object
+    ("place knife onto placemat", "fork", "place fork onto placemat"),
+    ("pick up fork", "grasp", "grasp fork"),  # an action replaces the whole action
+    ("move knife down to placemat", "up", "move knife up to placemat"),  # a preposition its word
+    ("pick up fork", "place spoon onto plate", "place spoon onto plate"),  # a whole name replaces it
+    ("pick up spoom", "spoon", "pick up spoon"),  # a word outside the vocabulary is the one meant
+    ("place knife onto placemat", "knife", "place knife onto placemat"),  # already so
+    ("pick up fork", "blue", None),  # a colour has no place in a name
+])
+def test_i_meant_replaces_the_word_of_its_kind(grammar, name, said, meant):
+    assert grammar.meant_name(name, said) == meant
+
+
+@pytest.mark.parametrize("text, said", [("I meant spoon", "spoon"), ("sorry, I meant pick up spoon", "pick up spoon"),
+                                        ("no, I meant to say fork", "fork")])
+def test_i_meant_is_understood_in_the_introduction(grammar, text, said):
+    intent = grammar.parse(text, "introduction")
+    assert isinstance(intent, I.Meant) and intent.said == said
+
+
+def _introduce(manager, *lines):
+    for line in ("hi robot", "I would like to teach you a task", "it is ready", "no", *lines):
+        manager.handle_text(line)
+
+
+def test_i_meant_corrects_a_name_read_back_for_confirmation(tmp_path):
+    manager = build_manager(open_knowledge_base(tmp_path / "kb.sqlite"))
+    try:
+        _introduce(manager, "the task name is lay out knife")
+        said = " ".join(manager.handle_text("I meant fork").utterances)
+        assert said == "The task name is lay out fork. Is this right?"
+        manager.handle_text("yes")
+        assert manager.kb.task(manager.ctx.task_id).root.name == "lay out fork"
+    finally:
+        manager.close()
+
+
+def test_i_meant_corrects_a_name_the_adaptive_policy_already_kept(tmp_path):
+    manager = build_manager(open_knowledge_base(tmp_path / "kb.sqlite"))
+    try:
+        _introduce(manager, "the task name is make table and it has three steps", "yes",
+                   "the subtask name is pick fork and it is a primitive subtask and the hand action is close gripper",
+                   "yes", "the subtask name is pick knife and it is a primitive subtask "
+                   "and the hand action is close gripper")
+        root = manager.kb.task(manager.ctx.task_id).root
+        assert [c.name for c in root.children][:2] == ["pick fork", "pick knife"]  # kept without a question
+        said = " ".join(manager.handle_text("I meant spoon").utterances)
+        root = manager.kb.task(manager.ctx.task_id).root
+        assert root.children[1].name == "pick spoon" and root.children[1].hand_actions == ["close"]
+        assert root.children[0].name == "pick fork"  # the answer before stays
+        assert "pick spoon" in said and "third step" in said  # read back, and on to the next step
+    finally:
+        manager.close()
+
+
+def test_i_meant_with_nothing_to_change_or_a_word_that_does_not_fit(tmp_path):
+    manager = build_manager(open_knowledge_base(tmp_path / "kb.sqlite"))
+    try:
+        _introduce(manager)
+        assert "no name just now" in " ".join(manager.handle_text("I meant spoon").utterances)
+        manager.handle_text("the task name is lay out knife")
+        said = " ".join(manager.handle_text("I meant blue").utterances)
+        assert "could not fit blue into lay out knife" in said
+        assert manager.kb.task(manager.ctx.task_id).root.name is None  # nothing kept by it
+    finally:
+        manager.close()
+
+
+def test_hi_robot_in_the_middle_of_a_teaching_is_answered_and_the_teaching_goes_on(tmp_path):
+    manager = build_manager(open_knowledge_base(tmp_path / "kb.sqlite"))
+    try:
+        _introduce(manager, "the task name is lay out knife", "yes")
+        said = " ".join(manager.handle_text("hi robot").utterances)
+        assert "still in the introduce overall task stage" in said
+        assert manager.current == "introduction"
+        assert " ".join(manager.handle_text("it has two steps").utterances) == \
+            "The task has two steps. Is this right?"
+    finally:
+        manager.close()

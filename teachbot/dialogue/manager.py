@@ -57,6 +57,7 @@ class DialogueManager:
             kb=kb, options=self.options, say=self._say, show=self._reply_show,
             name_slots=self._name_slots, unknown_name_words=self.grammar_name_problems,
             name_advice=lambda name: self.grammar.name_advice(name),
+            meant_name=lambda name, said: self.grammar.meant_name(name, said),
             learn_word=self._learn_word,
             robot_side=(lambda: self.robot) if robot is not None else None,
             confirmation=ConfirmationPolicy(mode=self.options.confirm, streak=self.options.confirm_streak),
@@ -270,6 +271,10 @@ class DialogueManager:
             target = stage.handle(intent, self.ctx)
             if target is not None:
                 self._transition(target)
+            return
+        if isinstance(intent, I.Greeting) and self.current != "greeting" and self.ctx.session is not None:
+            # a hello in the middle of a teaching is answered; it does not end the teaching
+            self._say("greeting_during_teaching", title=STAGE_TITLES.get(self.current, self.current))
             return
         if isinstance(intent, (I.Greeting, I.TeachTask)):
             greeting = self.stages["greeting"]

@@ -167,6 +167,7 @@ def _failure_reason(failure) -> str:
 TEMPLATES: dict[str, str | Callable[..., str]] = {
     # greeting and start
     "greeting": "Hi, what can I do for you?",
+    "greeting_during_teaching": lambda title: f"Hello again. We are still in the {title} stage; let us go on.",
     "greeting_daytime": lambda daytime: f"Good {daytime}, what can I do for you?",
     "teaching_finished": "This teaching is finished. What else can I do for you?",
     "what_can_i_do": "What can I do for you? You can say 'I would like to teach you a task'.",
@@ -264,6 +265,9 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "nothing_to_confirm": "There is nothing to confirm just now.",
     "nothing_to_undo": "There is no answer to take back just now.",
     "undone": "All right, I have taken back that answer.",
+    "nothing_meant": "There is no name just now that I could change.",
+    "meant_does_not_fit": lambda said, name: (
+        f"I could not fit {said} into {name}. Please tell me the whole name again."),
     "introduction_expected": "I need an answer to my question.",
     "too_many_steps": lambda limit: (f"A task or subtask can have at most {number(limit)} steps; please group "
                                      "them into subtasks and tell me how many steps this one has."),

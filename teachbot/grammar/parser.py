@@ -59,6 +59,14 @@ def _find(tree: Tree, *names: str) -> Tree | None:
     return None
 
 
+def _replace_phrase(words: list[str], old: list[str], new: list[str]) -> str | None:
+    """``words`` with the first whole-word occurrence of ``old`` replaced by ``new``; None without one."""
+    for i in range(len(words) - len(old) + 1):
+        if words[i:i + len(old)] == old:
+            return " ".join([*words[:i], *new, *words[i + len(old):]])
+    return None
+
+
 def _direct(tree: Tree, *names: str) -> list[Tree]:
     return [c for c in tree.children if isinstance(c, Tree) and c.data in names]
 
@@ -170,6 +178,42 @@ class Grammar:
                                     key=lambda c: (edit_distance(text, c, len(text)), len(c)))
         suggestion = next((c for c in candidates[:25] if self.parse_name(c) is not None), None)
         return NameAdvice(word, problem, suggestion)
+
+    def meant_name(self, name: str, said: str) -> str | None:
+        """The name the teacher meant when, after giving ``name``, they say "I meant ``said``".
+
+        ``said`` is a whole name (it follows §3.2.2's syntax) or a phrase of the vocabulary that
+        replaces the part of ``name`` of its kind: an action the action, a preposition the
+        preposition, a modifier the modifier, an object the object (the target when the object is
+        already that phrase); a word outside the vocabulary replaces the first such word of
+        ``name``. None when no replacement gives a name that follows the syntax.
+        """
+        said, words = normalize(said), normalize(name).split()
+        if not said or not words:
+            return None
+        if len(said.split()) > 1 and self.parse_name(said) is not None:
+            return said
+        slots = self.parse_name(name)
+        kinds = self.vocabulary.category_of(said)
+        parts: list[str | None] = []
+        if slots is not None:
+            for kind in kinds:
+                if kind == "object":
+                    parts += [slots.object, slots.target] if said != slots.object else [slots.target]
+                elif kind in ("action", "dir_prep", "modifier"):
+                    parts.append(getattr(slots, kind))
+        if slots is not None and said in (slots.action, slots.object, slots.target, slots.dir_prep, slots.modifier):
+            return " ".join(words)  # already so: nothing to replace
+        parts += [w for w in self.name_problem_words(name)]  # "I meant spoon" after "pick up spoom"
+        for part in filter(None, parts):
+            pieces = part.split()  # "down" of "down to" before the whole "down to"
+            same_kind = [w for w in pieces if len(pieces) > 1 and part != slots.action
+                         and set(self.vocabulary.category_of(w)) & set(kinds)] if slots is not None else []
+            for old in [*same_kind, part]:
+                candidate = _replace_phrase(words, old.split(), said.split())
+                if candidate is not None and self.parse_name(candidate) is not None:
+                    return candidate
+        return None
 
     def name_problem_words(self, name: str) -> tuple[str, ...]:
         """Words of a name that are not in the name vocabulary (action, object, preposition, modifier)."""
@@ -486,6 +530,7 @@ _BUILDERS: dict[str, Callable[[Tree, str, Vocabulary], I.Intent]] = {
     "roll_feedback": lambda t, n, v: I.Feedback(text=n, motion="roll", direction=_alias(t, _DIRECTIONS)),
     "i_speed": lambda t, n, v: I.SpeedChange(text=n, faster=_find(t, "faster") is not None),
     "i_teach_word": _build_teach_word,
+    "i_meant": lambda t, n, v: I.Meant(text=n, said=_free(t)),
 }
 
 
@@ -501,7 +546,7 @@ FAMILY_ORDER: tuple[str, ...] = (
     "i_stop_following", "i_stop_pouring", "i_pause", "i_stop", "i_ready", "i_cue", "i_compound", "i_follow",
     "i_pour", "i_go_stage", "i_tree_nav", "i_next_subtask", "i_segmentation_move", "i_assign_segment",
     "i_feedback", "i_speed", "i_yes", "i_no", "i_focus", "i_help", "i_show_structure", "i_quit",
-    "i_list_objects", "i_list_tasks", "i_steps", "i_hand_actions", "i_teach_word", "i_ask_attribute",
+    "i_list_objects", "i_list_tasks", "i_steps", "i_hand_actions", "i_teach_word", "i_meant", "i_ask_attribute",
     "i_set_attribute", "i_name_is", "i_involved_objects", "i_greeting", "i_teach", "i_perform", "i_ask_about")
 
 FAMILY_RULES: dict[str, str] = {cls.family: "i_" + cls.family for cls in (
@@ -509,7 +554,7 @@ FAMILY_RULES: dict[str, str] = {cls.family: "i_" + cls.family for cls in (
     I.StopPour, I.GoToStage, I.SwitchFocus, I.Help, I.ShowStructure, I.Quit, I.ListObjects, I.ListTasks, I.AskAbout,
     I.AskAttribute, I.SetAttribute, I.NameIs, I.StepsAre, I.HandActionsAre, I.InvolvedObjectsAre, I.Compound,
     I.TreeNavigate, I.NextSubtaskIs, I.SegmentationCue, I.PauseHere, I.SegmentationMove, I.AssignSegment,
-    I.Feedback, I.SpeedChange, I.TeachWord)}
+    I.Feedback, I.SpeedChange, I.TeachWord, I.Meant)}
 """Intent family → the Lark rule (``i_<family>``) that produces it, for speech-grammar generation."""
 
 

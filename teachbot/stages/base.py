@@ -107,6 +107,8 @@ class StageContext:
     memory: StageMemory = field(default_factory=StageMemory)  # in-memory state shared by the stages
     #: why a name breaks the syntax and the nearest one that does not (grammar's NameAdvice)
     name_advice: Callable[[str], Any] = lambda name: None
+    #: meant_name(name, said): the name meant by "I meant <said>" after <name>, None if it does not fit
+    meant_name: Callable[[str, str], str | None] = lambda name, said: None
 
     def known_features(self) -> dict[str, list[dict]]:
         """Visual features of the objects the robot can identify, for the vision agent (§4.2.4)."""

@@ -65,6 +65,7 @@ class _IntroState:
     pending: list[Answer] | None = None  # answers read back, awaiting "yes"
     proposed: bool = False  # the pending answer is the robot's own proposal
     undo: list[tuple[int, str, object]] = field(default_factory=list)  # last committed group (adaptive)
+    undo_answers: list[Answer] = field(default_factory=list)  # the answers of that group, for "I meant X"
     unknown: dict | None = None  # {"answers": [...], "words": [...]} waiting for a word to be taught
     review: int | None = None  # node the teacher navigated to, awaiting "is this right?"
     asking: tuple[int, str] | None = None  # (node id, field) of the question last asked
@@ -74,7 +75,7 @@ class IntroductionStage(Stage):
     name = "introduction"
     title = "overall task introduction"
     accepts = frozenset({"yes", "no", "name_is", "steps", "hand_actions", "compound", "tree_nav", "teach_word",
-                         "involved_objects"})
+                         "involved_objects", "meant"})
     examples = ("the task name is lay out table", "it has two steps", "it is a primitive subtask",
                 "the hand action is close gripper", "go to its parent subtask")
 
@@ -138,6 +139,8 @@ class IntroductionStage(Stage):
                 return self._ask(ctx, again=True)
             ctx.say("nothing_to_undo")
             return self._ask(ctx)
+        if isinstance(intent, I.Meant):
+            return self._meant(intent.said, ctx)
         if isinstance(intent, I.TreeNavigate):
             return self._navigate(intent.where, ctx)
         if isinstance(intent, I.TeachWord):
@@ -311,9 +314,36 @@ class IntroductionStage(Stage):
                     ctx.kb.set_hand_actions(node.id, list(value))
             ctx.save_progress(cursor_id=node.id)
         state.undo = undo if undoable else []
+        state.undo_answers = list(answers) if undoable else []
         state.proposed = False
 
-    def _undo(self, ctx: StageContext) -> None:
+    def _meant(self, said: str, ctx: StageContext) -> str | None:
+        """"I meant X": X replaces the name last given (still read back, waiting for a word, or just
+        committed by the adaptive policy), or the word of its kind in that name; the corrected
+        answers then go the way of a new answer (checked, read back or confirmed)."""
+        state = self._state(ctx)
+        if state.pending is not None and not state.proposed and "name" in dict(state.pending):
+            answers, committed = state.pending, False
+        elif state.unknown is not None:
+            answers, committed = state.unknown["answers"], False
+        elif state.undo and "name" in dict(state.undo_answers):
+            answers, committed = state.undo_answers, True
+        else:
+            ctx.say("nothing_meant")
+            return self._ask(ctx)
+        name = dict(answers)["name"]
+        meant = ctx.meant_name(name, said)
+        if meant is None:
+            ctx.say("meant_does_not_fit", said=said, name=name)
+            return None
+        if committed:
+            self._undo(ctx, quiet=True)
+            question = self._next_question(self._tree(ctx))  # the node taken back is asked about again
+            state.asking = (question[0].id, question[1]) if question else None
+        state.pending, state.unknown = None, None
+        return self._receive([(f, meant if f == "name" else v) for f, v in answers], ctx)
+
+    def _undo(self, ctx: StageContext, quiet: bool = False) -> None:
         state = self._state(ctx)
         for node_id, f, old in reversed(state.undo):
             if f == "name":
@@ -322,8 +352,9 @@ class IntroductionStage(Stage):
                 ctx.kb.set_child_count(node_id, old)
             elif f == "hand":
                 ctx.kb.set_hand_actions(node_id, old)
-        state.undo = []
-        ctx.say("undone")
+        state.undo, state.undo_answers = [], []
+        if not quiet:
+            ctx.say("undone")
 
     # ---------------------------------------------------------------- tree navigation
     def _navigate(self, where: str, ctx: StageContext) -> str | None:
