@@ -19,6 +19,7 @@ from teachbot.hardware.window import (
     camera_eye,
     object_frame_lines,
     path_lines,
+    screen_corners,
 )
 
 
@@ -110,3 +111,69 @@ def test_a_gui_session_keeps_c_output_off_the_terminal_but_not_pythons():
                           cwd=Path(__file__).resolve().parents[1])
     assert done.returncode == 0, done.stderr
     assert done.stdout == "from Python\n" and done.stderr == "warning from Python\n"
+
+
+def test_the_camera_screen_stands_outside_the_platform_facing_the_teachers_camera():
+    cfg = WindowConfig()
+    corners = screen_corners(cfg)
+    centre, eye = corners.mean(axis=0), camera_eye(cfg)
+    normal = np.cross(corners[1] - corners[0], corners[3] - corners[0])
+    assert np.dot(normal, eye - centre) > 0  # its front to the teacher
+    assert np.allclose(corners[3] - corners[0], [0, 0, cfg.screen_size[1]])  # upright
+    assert np.isclose(np.linalg.norm(corners[1] - corners[0]), cfg.screen_size[0])
+    low_x = PLATFORM_XY[0] - PLATFORM_SIZE[0] / 2
+    assert np.all(corners[:, 0] < low_x)  # behind the platform's near edge: never in the arm's work
+    forward = np.asarray(cfg.camera_target) - eye
+    angle = np.degrees(np.arccos(np.dot(forward, centre - eye) / np.linalg.norm(forward) / np.linalg.norm(centre - eye)))
+    assert angle < 35  # within the window's view (seen in a screenshot of the window under Xvfb)
+
+
+def _look(client, eye, at):
+    view = p.computeViewMatrix(list(eye), list(at), [0, 0, 1], physicsClientId=client)
+    proj = p.computeProjectionMatrixFOV(30, 4 / 3, 0.05, 5, physicsClientId=client)
+    image = p.getCameraImage(160, 120, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=client)
+    return np.asarray(image[2], dtype=np.uint8).reshape(120, 160, 4)[:, :, :3].astype(int)
+
+
+def test_the_camera_screen_is_in_the_workcell_except_while_the_robots_camera_looks():
+    client = p.connect(p.DIRECT)  # the screen is a body the tiny renderer sees too (its texture: black)
+    try:
+        cfg = WindowConfig()
+        window = WorkcellWindow(p, client, shown=True, config=cfg)
+        window.show_camera_image(np.ones((240, 320, 3)))
+        eye, centre = camera_eye(cfg), screen_corners(cfg).mean(axis=0)
+        dark = lambda image: int((image.sum(axis=2) < 60).sum())  # noqa: E731 - the screen against the sky
+        shown = dark(_look(client, eye, centre))
+        assert shown > 500
+        with window.out_of_sight():  # as VisionAgent.render takes an image
+            assert dark(_look(client, eye, centre)) == 0
+        assert dark(_look(client, eye, centre)) == shown  # back where it was
+        body = window._screen[0]
+        assert p.getCollisionShapeData(body, -1, physicsClientId=client) == ()  # nothing can touch it
+    finally:
+        p.disconnect(client)
+
+
+def test_the_camera_image_goes_to_the_screen_row_by_row_at_the_screens_size():
+    rec = _Recorder()
+    cfg = WindowConfig(screen_pixels=(4, 3))
+    window = WorkcellWindow(rec, 0, shown=True, config=cfg)
+    image = np.zeros((6, 8, 3))
+    image[:2] = (1.0, 0.0, 0.0)  # the top third red
+    window.show_camera_image(image)
+    (args, kwargs), = [(a, k) for name, a, k in rec.calls if name == "changeTexture"]
+    pixels = np.array(args[1]).reshape(3, 4, 3)
+    assert args[2:] == (4, 3) and (pixels[0] == (255, 0, 0)).all() and (pixels[1:] == 0).all()
+    shape, = [k for name, a, k in rec.calls if name == "createVisualShape"]
+    corners = np.array(shape["vertices"])
+    assert [corners[i][2] > 0 for i in range(4)] == [False, False, True, True]
+    assert [uv[1] for uv in shape["uvs"]] == [0, 0, 1, 1]  # the texture's first row at the top (GUI renderer)
+
+
+def test_a_headless_window_makes_no_screen():
+    rec = _Recorder()
+    window = WorkcellWindow(rec, 0, shown=False)
+    window.show_camera_image(np.zeros((4, 4, 3)))
+    with window.out_of_sight():
+        pass
+    assert rec.calls == []

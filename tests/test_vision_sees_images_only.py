@@ -10,7 +10,7 @@ from teachbot.hardware import vision
 PERCEPTION = [Path(vision.__file__), Path(segmentation.__file__)]
 #: what the vision may ask of the workcell: the renderer, its client id, the camera link's pose
 #: (the arm's kinematics) and the passing of time while the arm settles
-WORKCELL_ALLOWED = {"p", "client", "link_pose", "advance"}
+WORKCELL_ALLOWED = {"p", "client", "link_pose", "advance", "window"}  # window: the --gui display, told, never asked
 #: the simulator's ground truth and labels (its floor, too, is only reachable through the workcell)
 FORBIDDEN = {"bodies", "body", "scene_object", "uid", "object_pose", "scenery", "beads", "robot",
              "getBasePositionAndOrientation", "getVisualShapeData", "scene", "model", "spec",

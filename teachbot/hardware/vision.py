@@ -134,12 +134,14 @@ class VisionAgent:
         view = p.computeViewMatrix(list(eye), list(eye + forward), list(up), physicsClientId=c)
         proj = p.computeProjectionMatrixFOV(cfg.fov_deg, cfg.width / cfg.height, cfg.near, cfg.far, physicsClientId=c)
         # a light fixed in the workcell (not on the camera), so colours do not change with the view
-        image = p.getCameraImage(cfg.width, cfg.height, view, proj, renderer=p.ER_TINY_RENDERER,
-                                 lightDirection=[0.4, 0.3, 1.0], lightAmbientCoeff=0.6,
-                                 lightDiffuseCoeff=0.4, lightSpecularCoeff=0.0, shadow=0,
-                                 flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=c)
+        with self.workcell.window.out_of_sight():  # the --gui window's camera screen is not in the workcell
+            image = p.getCameraImage(cfg.width, cfg.height, view, proj, renderer=p.ER_TINY_RENDERER,
+                                     lightDirection=[0.4, 0.3, 1.0], lightAmbientCoeff=0.6,
+                                     lightDiffuseCoeff=0.4, lightSpecularCoeff=0.0, shadow=0,
+                                     flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=c)
         rgba, depth = image[2], image[3]
         rgb = np.asarray(rgba, dtype=np.uint8).reshape(cfg.height, cfg.width, 4)[:, :, :3] / 255.0
+        self.workcell.window.show_camera_image(rgb)  # what the robot sees, for the teacher (--gui)
         depth = np.asarray(depth, dtype=float).reshape(cfg.height, cfg.width)
         return rgb, depth, np.asarray(view).reshape(4, 4).T, np.asarray(proj).reshape(4, 4).T
 
