@@ -58,6 +58,9 @@ class RobotSide:
         self._follow_requested = False
         self._resume = False
         self._jog = None  # keyboard jogging source (REPL), see enable_jogging
+        self._pad = None  # a gamepad's reader (hardware.gamepad), moving the keyboard's hand too
+        self._jog_followed = None  # what "follow me" follows while jogging: the keys, or keys and pad
+        self.gamepad_note = ""  # one line: which gamepad moves the hand too, or why none does
         self._udp = None  # an external tracker's UDP stream, see enable_udp
         self._clock: threading.Thread | None = None
         self._clock_stop = threading.Event()
@@ -97,6 +100,10 @@ class RobotSide:
 
         self._jog = JogSource()
 
+    def enable_gamepad(self, reader) -> None:
+        """A pad (``hardware.gamepad.PadReader``) moves the keyboard's virtual hand too while following."""
+        self._pad = reader
+
     def enable_udp(self, port: int, host: str = "127.0.0.1"):
         """"follow me" follows JSON hand poses arriving on ``host:port`` (loopback unless told otherwise)."""
         from teachbot.hardware.sources import UdpSource
@@ -107,7 +114,7 @@ class RobotSide:
     @property
     def jogging(self) -> bool:
         return (self._jog is not None and self._sim is not None and self._sim.teleop.following
-                and self._sim.teleop.source is self._jog)
+                and self._sim.teleop.source is self._jog_followed)
 
     def jog(self, key: str) -> bool:
         return self._jog.press(key) if self.jogging else False
@@ -232,7 +239,12 @@ class RobotSide:
 
             # the virtual hand starts where the arm is; the step size chosen (fine or coarse) stays
             self._jog = JogSource(step=self._jog.step, angle_step=self._jog.angle_step)
-            return teleop.follow(self._jog, resume=resume)
+            self._jog_followed = self._jog
+            if self._pad is not None:
+                from teachbot.hardware.gamepad import GamepadSource
+
+                self._jog_followed = GamepadSource(self._jog, self._pad)
+            return teleop.follow(self._jog_followed, resume=resume)
         if teleop.source is None or teleop.stream_time() > teleop.source.duration():
             self._follow_requested, self._resume = True, resume
             return _Accepted()

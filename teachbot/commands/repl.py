@@ -75,7 +75,7 @@ def _jog_keys(robot, lock, show):
 
     @bindings.add("f1")
     def keys(event):
-        show(key_map(KEY_BINDINGS))
+        show("\n".join(filter(None, (key_map(KEY_BINDINGS), robot.gamepad_note))))
 
     return bindings
 
@@ -247,6 +247,12 @@ def run(args) -> int:
         kb.close()
         raise
     robot.enable_jogging()
+    from teachbot.hardware.gamepad import open_gamepad
+
+    pad, robot.gamepad_note = open_gamepad()  # absent: said in the key map (F1), not at every start
+    if pad is not None:
+        robot.enable_gamepad(pad)
+        console.print(f"[dim]{robot.gamepad_note}[/dim]")
     if args.udp is not None:
         try:
             host, port = robot.enable_udp(args.udp)

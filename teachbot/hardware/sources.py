@@ -74,15 +74,21 @@ class JogSource:
         if axis == "speed":
             self.step, self.angle_step = COARSE_STEPS if self.fine else FINE_STEPS
             return True
-        motion = np.eye(4)
+        translation, rotvec = np.zeros(3), np.zeros(3)
         if axis in ("x", "y", "z"):
-            motion["xyz".index(axis), 3] = sign * self.step
+            translation["xyz".index(axis)] = sign * self.step
         else:
-            rotvec = np.zeros(3)
             rotvec["xyz".index(axis[1])] = sign * self.angle_step
-            motion[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
-        self._pose = self._pose @ motion  # in the present tool frame
+        self.move(translation, rotvec)
         return True
+
+    def move(self, translation: np.ndarray, rotvec: np.ndarray) -> None:
+        """Move the hand by ``translation`` (3,) m and ``rotvec`` (3,) rad in the present tool frame
+        (a gamepad's continuous motion; a key press is one such step)."""
+        motion = np.eye(4)
+        motion[:3, 3] = translation
+        motion[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+        self._pose = self._pose @ motion
 
     def sample_at(self, t: float) -> HandSample:
         return HandSample(float(t), kin.matrix_to_pose(self._pose), self._grip)  # type: ignore[arg-type]
