@@ -152,6 +152,43 @@ def test_the_server_killed_mid_teaching_comes_back_and_nothing_is_lost(pg_server
     assert done["structure"] == _expected("pour liquid") and "Traceback" not in err
 
 
+def test_the_server_killed_inside_a_statement_loses_nothing_confirmed(pg_server):
+    """The teacher's answer is being written (its statement waits for a lock another client holds)
+    when the server dies; after the restart the teaching goes on and the tree is whole."""
+    import time
+
+    import psycopg
+
+    db = pg_server.new_database()
+    teacher = Teacher(db, "pour liquid", "--step")
+    for _ in range(9):
+        teacher.go()
+    blocker = psycopg.connect(pg_server.url(pg_server.dbname(db)))
+    blocker.execute("LOCK TABLE task_node, teaching_session IN ACCESS EXCLUSIVE MODE")  # held: no commit
+    teacher.proc.stdin.write("go\n")  # the next answer: its write waits inside its statement
+    teacher.proc.stdin.flush()
+    waiting = "SELECT count(*) FROM pg_stat_activity WHERE wait_event_type = 'Lock' AND datname = %s"
+    deadline = time.monotonic() + 120
+    while pg_server.sql(waiting, params=(pg_server.dbname(db),))[0][0] == 0:
+        assert time.monotonic() < deadline, "the teacher's statement never waited for the lock"
+        time.sleep(0.1)
+    pg_server.crash()  # mid-statement, for the teacher and for the blocker
+    blocker.close()
+    pg_server.start()
+    said = []
+    while True:  # the turn that was cut ends once the teacher has reconnected
+        line = teacher.proc.stdout.readline()
+        assert line, teacher.proc.stderr.read()
+        if line.startswith("SAID "):
+            said.extend(json.loads(line[5:]))
+        elif line.startswith("TURN "):
+            break
+    assert any("dropped" in s for s in said), said
+    status, done, err = teacher.finish()
+    assert status == 0 and done is not None, (teacher.said[-6:], err[-3000:])
+    assert done["structure"] == _expected("pour liquid") and "Traceback" not in err
+
+
 def test_the_server_down_for_good_ends_the_teaching_cleanly(pg_server):
     db = pg_server.new_database()
     teacher = Teacher(db, "pour liquid", "--step")
