@@ -381,6 +381,13 @@ class RobotSide:
     def task_follower(self):
         return self._performer.follower if self._performer is not None and self._performer.running else None
 
+    def task_recording(self) -> dict | None:
+        return self._performer.recording() if self._performer is not None else None
+
+    def note_task_event(self, kind: str, text: str) -> None:
+        if self._performer is not None and self._performer.running:
+            self._performer.add_event(kind, text)
+
     def task_path_changed(self) -> None:
         if self._performer is not None:
             self._performer.path_changed()

@@ -100,6 +100,11 @@ class FakeRobot:
 
     def abort_task(self) -> None: ...
 
+    def task_recording(self) -> dict | None:
+        return None
+
+    def note_task_event(self, kind: str, text: str) -> None: ...
+
     def recover(self) -> list[str]:
         return []
 

@@ -82,6 +82,13 @@ def test_feedback_refines_the_running_path_and_survives_a_restart(learned_db, tm
     said = say(manager, "it is ready")  # start afresh: the stopped run ends, its corrections saved whole
     assert "kept your four corrections" in said and "look at the setup again" in said
     task_id = manager.ctx.task_id
+    run, = manager.kb.records(task_id, "task_run")  # the stopped run, kept with what was said in it
+    said_in_run = [(e["kind"], e["text"]) for e in run["events"] if e["kind"] == "correction"]
+    assert said_in_run == [("correction", "move more right"), ("correction", "move more right"),
+                           ("correction", "move more left"),
+                           ("correction", "the next segment should belong to pick up knife")]
+    assert run["corrections"] == 4
+    assert [p["name"] for p in run["primitives"]][:1] == ["pick up knife"]
     manager.close()
 
     # a new process: the three corrections were saved with the knowledge when the stopped run ended
@@ -185,7 +192,25 @@ def test_perform_a_learned_task_on_request(learned_db, tmp_path):
         assert pose[2] > mat[2] + 0.002, name  # on top of the (3 mm) placemat, not beside it
     assert manager.robot.sim.arm.violations == []
     assert manager.robot.performer.executed_flips == 0
+    task = manager.kb.find_task("lay out table")
+    run, = manager.kb.records(task.id, "task_run")  # the run on request is kept, for datasets
+    file_primitives = [n.name for n in task.root.primitives()]  # as the transcript's teacher introduced them
+    assert [p["name"] for p in run["primitives"]] == file_primitives
+    assert run["rate_hz"] == 50 and len(run["samples"]["t"]) > 100
+    times = [p["t"] for p in run["primitives"]]
+    assert times == sorted(times) and times[-1] < run["samples"]["t"][-1]
     manager.close()
+    out = tmp_path / "dataset"
+    from teachbot.cli import main
+
+    assert main(["knowledge", "export-dataset", "lay", "out", "table", "-o", str(out), "--db", str(db)]) == 0
+    import pyarrow.parquet as pq
+
+    frames = pq.read_table(out / "data" / "chunk-000" / "file-000.parquet").to_pylist()
+    last = max(f["episode_index"] for f in frames)
+    episode = [f for f in frames if f["episode_index"] == last]
+    assert len(episode) == len(run["samples"]["t"])  # the run is the last episode, whole
+    assert [x["content"] for x in episode[0]["language_persistent"]] == file_primitives
 
 
 def test_an_unreachable_object_is_named(learned_db, tmp_path):

@@ -18,6 +18,7 @@ def run(args) -> int:
     out = Path(args.output)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise TeachbotError(f"{out} is not an empty folder; choose a new one for the dataset (nothing was written).")
+    from teachbot.execution.learned import RUN_RECORD
     from teachbot.knowledge.lerobot import write_dataset
 
     kb = open_for_reading(args.db)
@@ -28,6 +29,7 @@ def run(args) -> int:
         nodes = {n.id: n.name for n in task.root.walk()}
         episodes = [(nodes.get(node) if node is not None else None, record)
                     for node, record in kb.demonstration_entries(task.id)]
+        episodes += [(None, record) for record in kb.records(task.id, RUN_RECORD)]  # the practice runs
         learned = kb.load_record(task.id, "learning_result")
     finally:
         kb.close()

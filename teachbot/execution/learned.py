@@ -10,6 +10,7 @@ from teachbot.learning.feedback import Correction, refine_learned
 from teachbot.learning.storage import LearnedTask, from_arrays, to_arrays
 
 LEARNED_KIND = "learned_task"
+RUN_RECORD = "task_run"  # a record of one run of the learned task (practice or on request), kept whole
 PENDING_KIND = "practice_refinements"  # corrections given since the knowledge was last saved whole
 
 

@@ -592,6 +592,8 @@ class TaskPerformer:
         while self._announced < len(self._primitives) and self._primitives[self._announced][0] <= s:
             index, name = self._primitives[self._announced]
             self._events.append(PerformerEvent("primitive", self.workcell.time, index, name))
+            if self._record is not None:  # when each primitive subtask began, for the run's record
+                self._record.setdefault("primitives", []).append({"t": round(self._elapsed(), 4), "name": name})
             self._announced += 1
 
     def _elapsed(self) -> float:
@@ -774,6 +776,10 @@ class TaskPerformer:
             act.update(phase="start", t0=self.workcell.time, fingers=None, still=0)
             return
         act["lowered"] = lowered
+
+    def add_event(self, kind: str, text: str) -> None:
+        """Something the teacher said during the run (a correction), kept in its record at this time."""
+        self._add_event(kind, text)
 
     def _add_event(self, kind: str, text: str, **command: str) -> None:
         if self._record is not None:

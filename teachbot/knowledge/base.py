@@ -664,6 +664,12 @@ class KnowledgeBase:
         with self._tx():
             Artefact.create(task=task_id, node=node_id, kind=kind, data=None, meta=record, created=_now())
 
+    def records(self, task_id: int, kind: str) -> list[dict]:
+        """Every JSON record of ``kind`` kept for the task, oldest first."""
+        with self.bound():
+            return [row.meta for row in Artefact.select().where((Artefact.task == task_id) & (Artefact.kind == kind))
+                    .order_by(Artefact.id)]
+
     def load_record(self, task_id: int, kind: str) -> dict | None:
         with self.bound():
             row = (Artefact.select().where((Artefact.task == task_id) & (Artefact.kind == kind))

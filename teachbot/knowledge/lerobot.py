@@ -19,10 +19,12 @@ Layout (``codebase_version`` ``v3.0``, pinned as :data:`CODEBASE_VERSION`):
   said while demonstrating, style ``interjection``, role ``user``).
 
 An episode is a demonstration the knowledge base kept (a whole one, or a step-by-step one of one
-subtask, which is then its only subtask). The subtasks of a whole demonstration are the learned
+subtask, which is then its only subtask) or a run of the learned task (practice, or performed on
+request), after the demonstrations. The subtasks of a whole demonstration are the learned
 assignment (the learning stage's ``learning_result``) when it was learned from that demonstration;
-demonstrations it was not learned from carry none. Practice runs are not recorded in the knowledge
-base, so they are not part of the dataset. No video.
+demonstrations it was not learned from carry none. A run carries the subtasks it performed, each
+from the moment it began (its record's ``primitives``), and the teacher's spoken corrections as its
+events. No video.
 """
 
 from __future__ import annotations
@@ -68,6 +70,8 @@ def _subtasks(record: dict, node_name: str | None, learned: dict | None) -> list
     t = record["samples"]["t"]
     if node_name is not None:
         return [(node_name, 0.0)]
+    if "primitives" in record:  # a run of the learned task: what it performed, from when
+        return [(str(p["name"]), float(p["t"]) - float(t[0])) for p in record["primitives"]]
     spans = (learned or {}).get("assignment") or []
     if not spans or abs(float(spans[-1]["end"]) - float(t[-1])) > 1e-6 or abs(float(spans[0]["start"]) - float(t[0])) > 1e-6:
         return []  # learned from another demonstration (or not learned): no subtask annotation

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from teachbot.execution.learned import load_learned, remember_correction, save_learned
+from teachbot.execution.learned import RUN_RECORD, load_learned, remember_correction, save_learned
 from teachbot.execution.plan import (RunPlan, any_order_groups, frame_choices, object_frames, objects_engaged,
                                      plan_run)
 from teachbot.execution.clearance import footprints
@@ -143,6 +143,7 @@ class TaskExecution:
         source = np.asarray(path.source, dtype=int)
         ws = fade_in(source_weights(w, source, run.task.n), run.task.generalization.t, int(source[at]),
                      policy.steps.fade_in_s)
+        robot.note_task_event("correction", intent.text)  # the teacher's words, in the run's record
         refine_learned(run.task, ws, correction, factor)
         remember_correction(ctx.kb, run.task_id, run.task, ws, correction, factor)  # committed at once
         run.corrections += 1
@@ -155,6 +156,11 @@ class TaskExecution:
             ctx.say("speed_ack", faster=intent.faster)
 
     def finish(self, ctx: StageContext, run: Run) -> None:
-        """The run is over: the refined knowledge is saved whole (re-generalized, new blending weights)."""
+        """The run is over: the refined knowledge is saved whole (re-generalized, new blending weights),
+        and the run itself is kept (kind ``RUN_RECORD``: what the arm did, the subtasks' start times and
+        the teacher's corrections), for datasets of demonstrations and practice."""
         if run.corrections:
             save_learned(ctx.kb, run.task_id, run.task)
+        record = ctx.robot_side().task_recording() if ctx.robot_side is not None else None
+        if record is not None and record["samples"]["t"]:
+            ctx.kb.save_record(run.task_id, RUN_RECORD, {**record, "speed": run.speed, "corrections": run.corrections})

@@ -226,6 +226,7 @@ class PracticeStage(Stage):
         p = stretches[j]
         stretches[j] = PrimitiveStretch(intent.primitive, p.start, p.end)
         run.corrections += 1
+        ctx.robot_side().note_task_event("correction", intent.text)  # said during the run: in its record
         ctx.say("segment_reassigned", name=intent.primitive)
         return None
 
