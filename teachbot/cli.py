@@ -45,10 +45,25 @@ def _options(parser: argparse.ArgumentParser, names: tuple[str, ...], *, suppres
         parser.add_argument(*flags, **kwargs)
 
 
-def build_parser() -> argparse.ArgumentParser:
+class _Parser(argparse.ArgumentParser):
+    """argparse, whose usage errors are ``{"error": …}`` on stdout when ``json_errors`` (``--json`` given)."""
+
+    json_errors = False
+
+    def error(self, message: str):
+        if self.json_errors:
+            import json
+
+            print(json.dumps({"error": f"{self.prog}: {message}"}))
+            self.exit(2)
+        super().error(message)
+
+
+def build_parser(json_errors: bool = False) -> argparse.ArgumentParser:
     from teachbot import __version__
 
-    parser = argparse.ArgumentParser(
+    parser_class = type("Parser", (_Parser,), {"json_errors": json_errors})
+    parser = parser_class(
         prog="teachbot",
         description="Teach a simulated robot arm object-manipulation tasks by talking to it and showing it once. "
                     "Without a subcommand, starts the interactive teaching session (type what you would say).",
@@ -67,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--scene", metavar="SCENE", default="lay_out_table_demo",
                         help="the workcell to lay out: a scene name (e.g. pour_liquid_demo, lay_out_table_setup_3) "
                              "or a teachbot-scene/1 file (default: lay_out_table_demo)")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="subcommands")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="subcommands", parser_class=parser_class)
 
     def add(name: str, help_text: str, options: tuple[str, ...]) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text, description=help_text)
@@ -136,8 +151,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    given = sys.argv[1:] if argv is None else argv
+    parser = build_parser(json_errors="--json" in given)
+    args = parser.parse_args(given)
     import os
 
     if getattr(args, "db", None) is None and os.environ.get("TEACHBOT_DB"):

@@ -60,3 +60,17 @@ def test_a_server_that_is_down_at_start_is_one_clear_line(tmp_path):
         lines = [line for line in out.stderr.splitlines() if line.startswith("teachbot: ")]
         assert len(lines) == 1 and "cannot reach the knowledge base server" in lines[0], out.stderr
         assert "Traceback" not in out.stdout + out.stderr
+
+
+def test_a_usage_error_with_json_is_a_json_error_on_stdout(capsys):
+    import json
+
+    with pytest.raises(SystemExit) as stopped:
+        main(["bench", "no-such-bench", "--json"])
+    assert stopped.value.code == 2
+    out = capsys.readouterr()
+    assert "invalid choice: 'no-such-bench'" in json.loads(out.out)["error"] and out.err == ""
+    with pytest.raises(SystemExit):
+        main(["bench", "no-such-bench"])  # without --json: argparse's usage on stderr, as usual
+    out = capsys.readouterr()
+    assert out.out == "" and "invalid choice" in out.err
