@@ -38,3 +38,17 @@ def new_base(request, tmp_path):
         return lambda: tmp_path / f"kb{next(names)}.sqlite"
     server = request.getfixturevalue("pg_server")
     return server.new_database
+
+
+@pytest.fixture()
+def rig():
+    """An arm in the Lay out Table workcell and its Teleoperation Agent; no safety violation by the end."""
+    from teachbot.hardware.arm import SimulatedArm
+    from teachbot.hardware.scene import load_scene
+    from teachbot.hardware.teleoperation import TeleoperationAgent
+    from teachbot.hardware.workcell import Workcell, WorkcellConfig
+
+    with Workcell(WorkcellConfig(beads=0), load_scene("lay_out_table_demo")) as cell:
+        arm = SimulatedArm(cell)
+        yield arm, TeleoperationAgent(arm)
+        assert arm.violations == []

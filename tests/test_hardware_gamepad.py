@@ -8,13 +8,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from teachbot.hardware.arm import SimulatedArm
 from teachbot.hardware.gamepad import GamepadSource, PadState, open_gamepad, pad_velocity
 from teachbot.hardware.interfaces import GripperState
-from teachbot.hardware.scene import load_scene
 from teachbot.hardware.sources import JogSource
-from teachbot.hardware.teleoperation import TeleoperationAgent
-from teachbot.hardware.workcell import Workcell, WorkcellConfig
 
 
 class ScriptedPad:
@@ -51,14 +47,6 @@ def _pad(**axes_buttons) -> PadState:
 def test_each_stick_moves_along_one_tool_axis(state, linear, angular):
     lin, ang = pad_velocity(state)
     assert lin == pytest.approx(linear) and ang == pytest.approx(angular)
-
-
-@pytest.fixture()
-def rig():
-    with Workcell(WorkcellConfig(beads=0), load_scene("lay_out_table_demo")) as cell:
-        arm = SimulatedArm(cell)
-        yield arm, TeleoperationAgent(arm)
-        assert arm.violations == []
 
 
 def test_holding_the_stick_moves_the_arm_at_the_pads_speed_and_a_button_press_toggles_once(rig):

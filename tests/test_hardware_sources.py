@@ -7,20 +7,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from teachbot.hardware.arm import SimulatedArm
 from teachbot.hardware.interfaces import GripperState
-from teachbot.hardware.scene import load_scene
 from teachbot.hardware.sources import KEY_BINDINGS, JogSource, UdpSource
-from teachbot.hardware.teleoperation import TeleoperationAgent
-from teachbot.hardware.workcell import Workcell, WorkcellConfig
-
-
-@pytest.fixture()
-def rig():
-    with Workcell(WorkcellConfig(beads=0), load_scene("lay_out_table_demo")) as cell:
-        arm = SimulatedArm(cell)
-        yield arm, TeleoperationAgent(arm)
-        assert arm.violations == []
 
 
 def test_jogging_moves_along_the_tool_axes_and_toggles_the_gripper(rig):
