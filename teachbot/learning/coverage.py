@@ -21,7 +21,8 @@ reference's motion expectations (``matching``), speed minima, gripper events and
 ``compatibility`` turns this into numbers per sample: c_j(t) ∈ [0, 1] says how well
 sample t fits primitive S_j given the phase it lies in (1 covered, ``NEUTRAL`` when no
 primitive of its pick-and-place claims the phase or S_j's verb is unknown, ``LOW``
-otherwise); inside a transition zone both neighbouring phases fit.
+otherwise); inside a transition zone both neighbouring phases fit, and so they do between a
+change's other plausible instants (``PhaseChange.options``), where the cues decide.
 """
 
 from __future__ import annotations
@@ -136,7 +137,10 @@ def task_coverage(primitives: Sequence[PrimitiveSubtask]) -> list[Coverage]:
         elif kind == VerbKind.MOVE_UP:
             claims[j] |= {Phase.LIFT}
         elif kind == VerbKind.MOVE_DOWN:
-            claims[j] |= {(Phase.TRANSPORT, "place"), Phase.DESCENT}
+            # "move X down to Y" after "move X to Y": the carry brought X above Y, this one lowers it
+            carried = any((Phase.TRANSPORT, "place") in claims[i] for i in range(j)
+                          if cycles[i] == cycles[j] and kinds[i] == VerbKind.CARRY)
+            claims[j] |= {Phase.DESCENT} | (set() if carried else {(Phase.TRANSPORT, "place")})
         elif kind == VerbKind.POUR:
             claims[j] |= {Phase.POUR}
         elif kind == VerbKind.CARRY:
@@ -250,7 +254,7 @@ def compatibility(timeline: PhaseTimeline, coverage: Sequence[Coverage]) -> np.n
     labels = timeline.labels()
     comp = per_seg[labels]
     for c in timeline.changes:
-        lo, hi = c.zone
+        lo, hi = c.span  # the zone, widened to the change's other plausible instants (its options)
         if hi <= lo:
             continue
         a = int(labels[max(c.index - 1, 0)])

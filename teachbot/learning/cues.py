@@ -32,24 +32,29 @@ def fits(cue_t: float, zone_start: float, onset: float, timing: CueTiming) -> bo
 
 
 def cue_support(cues: Sequence[float], zones: Sequence[tuple[float, float]], timing: CueTiming,
-                first_onset: float | None = None) -> np.ndarray:
+                first_onset: float | None = None, secondary: Sequence[bool] | None = None) -> np.ndarray:
     """Φ weight per candidate boundary, shape (len(zones),).
 
     ``zones[k]`` = (zone start, motion onset) of candidate boundary k, in seconds (equal
     for an instant). Each cue supports the fitting candidate nearest before it: the one
     with the latest zone start not after the cue, else (a cue said just before the motion
-    begins) the earliest fitting one. Cues before ``first_onset`` (the first movement) support nothing.
+    begins) the earliest fitting one. ``secondary[k]`` marks a candidate that is only another
+    reading of a change (``phases.PhaseChange.options``): a cue supports one of those only
+    when it fits no primary candidate. Cues before ``first_onset`` (the first movement)
+    support nothing.
     """
     out = np.zeros(len(zones))
     if not len(zones):
         return out
     starts = np.array([z[0] for z in zones])
+    second = np.zeros(len(zones), dtype=bool) if secondary is None else np.asarray(secondary, dtype=bool)
     for c in cues:
         if first_onset is not None and c < first_onset - timing.lead_s:
             continue
         ok = [k for k, (z0, on) in enumerate(zones) if fits(c, z0, on, timing)]
         if not ok:
             continue
+        ok = [k for k in ok if not second[k]] or ok
         before = [k for k in ok if starts[k] <= c]
         k = max(before, key=lambda i: starts[i]) if before else min(ok, key=lambda i: starts[i])
         out[k] = max(out[k], timing.weight)

@@ -80,7 +80,8 @@ class PhaseModel:
 
     @property
     def points(self) -> list[int]:
-        return [c.index for c in self.timeline.changes]
+        """The change instants and their options (``PhaseChange.options``): all are candidates."""
+        return sorted(set(c.index for c in self.timeline.changes) | set(self.timeline.option_points))
 
     def zone(self, index: int) -> tuple[int, int] | None:
         return self.timeline.zone_of(index)
@@ -240,13 +241,15 @@ def cue_phase_boundaries(votes: Votes, episodes: list[Episode], phases: PhaseMod
     cues = [e.t for e in demo.events_of("cue") if not starts_demonstration(e.text)]
     if not cues:
         return out
-    eligible, zones = [], []
+    eligible, zones, secondary = [], [], []
+    primary = {c.index for c in phases.timeline.changes}
     for i, e in enumerate(episodes[:-1]):
         zone = phases.zone(e.end)
         if zone is not None:
             eligible.append(i)
             zones.append((float(t[zone[0]]), float(t[zone[1]])))
-    support = cue_support(cues, zones, timing, float(t[phases.timeline.first_motion]))
+            secondary.append(e.end not in primary)
+    support = cue_support(cues, zones, timing, float(t[phases.timeline.first_motion]), secondary)
     out[eligible] = support
     return out
 
@@ -371,11 +374,7 @@ class Learner:
             candidates = points.indices if phases is None else phase_candidates(votes, points, phases)
             keep = frozenset(phases.points) if phases is not None else frozenset()
             elim = eliminate_false_episodes(votes, candidates, events, p.episode_threshold_factor, keep)
-            episodes = build_episodes(votes, elim.points, events)
-            for e, pv in zip(episodes, episode_validity(episodes, votes.mean_speed, p.eta)):
-                e.p_valid = float(pv)
-            if phases is not None:
-                phases.validate(episodes, events)
+            episodes = self._episodes(votes, elim.points, events, phases)
             problem = build_problem(votes, episodes, engagements, task, p, self.motion_table, expectations, phases)
             ends = list(stepwise_ends)
             if step_results and self.optimizer != "dp":
@@ -383,7 +382,12 @@ class Learner:
                 ends += step_hints(step_results, first, votes.cumulative_distance, demo.t)
             hints = self._hints(ends, task, episodes)
             result = self._optimize(problem, hints)
-            attempts.append(Attempt(factor, points, elim.points, elim.removed, episodes, problem, result))
+            attempt = Attempt(factor, points, elim.points, elim.removed, episodes, problem, result)
+            if phases is not None and phases.timeline.option_points:
+                attempt = self._without_unused_options(votes, events, engagements, task, expectations, phases,
+                                                       attempt)
+            attempts.append(attempt)
+            result, problem = attempt.result, attempt.problem
             if result.score >= limit and strained_subtasks(problem, result.assignment, p.strained_likelihood) == 0:
                 break
         final = _chosen(attempts, limit, p.strained_likelihood)
@@ -399,6 +403,50 @@ class Learner:
         if not out.success and out.failure is None:
             out.failure = explain_failure(out)
         return out
+
+    def _episodes(self, votes: Votes, points: Sequence[int], events: list[KeyEvent],
+                  phases: PhaseModel | None) -> list[Episode]:
+        """The episodes between segmentation points, with P(E) (eq. 3-6; whole phases are valid)."""
+        episodes = build_episodes(votes, list(points), events)
+        for e, pv in zip(episodes, episode_validity(episodes, votes.mean_speed, self.params.eta)):
+            e.p_valid = float(pv)
+        if phases is not None:
+            phases.validate(episodes, events)
+        return episodes
+
+    def _without_unused_options(self, votes: Votes, events: list[KeyEvent], engagements: list[Engagement],
+                                task: TaskStructure, expectations: Sequence[MotionExpectation],
+                                phases: PhaseModel, attempt: Attempt) -> Attempt:
+        """The attempt's episodes with only the options (``PhaseChange.options``) the assignment put a
+        subtask boundary at: the others were only offered for the cues to choose from, and the
+        episodes (the critical ones of the generalization among them) stay those the change's
+        own reading gives. J is evaluated on the result; the attempt stays as it was when that
+        would fail where it succeeded."""
+        p = self.params
+        episodes, assignment = attempt.episodes, attempt.result.assignment
+        bounds = {episodes[i].end for i in range(len(episodes) - 1) if assignment[i] != assignment[i + 1]}
+        options = set(phases.timeline.option_points)
+        unused = (options - bounds) & set(attempt.kept)
+        if not unused:
+            return attempt
+        base_phases = frozenset(c.index for c in phases.timeline.changes)
+        candidates = [i for i in phase_candidates(votes, attempt.points, phases, with_options=False)]
+        elim = eliminate_false_episodes(votes, candidates, events, p.episode_threshold_factor, base_phases)
+        kept = sorted(set(elim.points) | bounds)
+        new_episodes = self._episodes(votes, kept, events, phases)
+        ends = np.array([episodes[i].end for i in range(len(episodes))])
+        new_assignment = tuple(int(assignment[min(int(np.searchsorted(ends, e.end, side="left")), len(ends) - 1)])
+                               for e in new_episodes)
+        problem = build_problem(votes, new_episodes, engagements, task, p, self.motion_table, expectations, phases)
+        try:
+            result = replace(attempt.result, assignment=new_assignment, terms=evaluate(problem, new_assignment))
+        except ValueError:
+            return attempt
+        limit = -p.kappa[1] / 2.0
+        if result.score < limit <= attempt.result.score:
+            return attempt
+        removed = sorted(set(attempt.removed) | (set(attempt.kept) - set(kept)))
+        return Attempt(attempt.threshold_factor, attempt.points, kept, removed, new_episodes, problem, result)
 
     def _complete(self, demo: Demonstration, task: TaskStructure, votes: Votes, events: list[KeyEvent],
                   engagements: list[Engagement], attempts: list[Attempt], final: Attempt, success: bool,
@@ -516,7 +564,8 @@ class Learner:
         return [anchors] if anchors else []
 
 
-def phase_candidates(votes: Votes, points: SegmentationPoints, phases: PhaseModel) -> list[int]:
+def phase_candidates(votes: Votes, points: SegmentationPoints, phases: PhaseModel,
+                     with_options: bool = True) -> list[int]:
     """Segmentation points when the contract applies: the changes of motion phase, the key
     events, and the MSV candidates of eq. 3-5 outside the transition zones (inside a zone
     its own instant stands for it). The cues' own instants are no candidates: a cue supports
@@ -526,9 +575,10 @@ def phase_candidates(votes: Votes, points: SegmentationPoints, phases: PhaseMode
     key = {k.index for s in votes.signals if s.key_event for k in s.candidates}
     inside = np.zeros(len(votes.total), dtype=bool)
     for c in phases.timeline.changes:
-        lo, hi = c.zone
-        inside[lo:hi + 1] = True
-    out = set(phases.points) | (key & set(points.indices))
+        for lo, hi in (c.zone, *(z for _, z in (c.options if with_options else ()))):
+            inside[lo:hi + 1] = True
+    own = phases.points if with_options else [c.index for c in phases.timeline.changes]
+    out = set(own) | (key & set(points.indices))
     for i in points.indices:
         if i not in key and i not in cue_points and not inside[i]:
             out.add(i)

@@ -63,6 +63,9 @@ class PhaseParameters:
     #: object is still the reach or the transport)
     fine_free_m: float = 0.03
     fine_progress_share: float = 0.25
+    #: another reading of a fine adjustment's onset (``phases._fine_options``) is offered where the
+    #: movement leading into it is at least this many times faster than anything after it
+    option_slowdown: float = 2.0
     #: a movement lifts when it rises by at least this share of its path
     lift_vertical_share: float = 0.5
     #: a rising movement that also travels is clear of the support this high above the grasp (m)

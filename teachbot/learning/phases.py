@@ -72,12 +72,27 @@ class PhaseSegment:
 
 @dataclass(frozen=True)
 class PhaseChange:
-    """A change of phase: its instant (sample) and its transition zone (first, last sample)."""
+    """A change of phase: its instant (sample) and its transition zone (first, last sample).
+
+    ``options`` are other plausible instants of the same change, each with its zone (a fine
+    adjustment's onset can be read at more than one pause before the hand acts): the motion
+    alone does not decide between them, so the learner lets the vocal cues choose
+    (``cues``); ``index`` is the motion's own best reading.
+    """
 
     index: int
     zone: tuple[int, int]
     before: Phase
     after: Phase
+    options: tuple[tuple[int, tuple[int, int]], ...] = ()
+
+    @property
+    def span(self) -> tuple[int, int]:
+        """First and last sample the change may lie at: its zone and every option's zone."""
+        lo, hi = self.zone
+        for at, (z0, z1) in self.options:
+            lo, hi = min(lo, at, z0), max(hi, at, z1)
+        return (lo, hi)
 
 
 @dataclass(frozen=True)
@@ -114,10 +129,20 @@ class PhaseTimeline:
         return out
 
     def zone_of(self, index: int) -> tuple[int, int] | None:
+        """The zone of the change (or of the option of a change) at sample ``index``."""
         for c in self.changes:
             if c.index == index:
                 return c.zone
+        for c in self.changes:
+            for at, zone in c.options:
+                if at == index:
+                    return zone
         return None
+
+    @property
+    def option_points(self) -> list[int]:
+        """The instants of every change's options (``PhaseChange.options``)."""
+        return sorted({at for c in self.changes for at, _ in c.options})
 
     def phase_at(self, index: int) -> Phase:
         return self.segments[int(self.labels()[index])].phase
@@ -423,6 +448,58 @@ def _fine_start(t, pos, speed, gross: Movement, fine: Movement | None, lo: int, 
     return zone
 
 
+def _fine_options(t, pos, speed, moves: list[Movement], split: int, lo: int, event: int, floor: float,
+                  rate: float, params: PhaseParameters) -> list[tuple[int, tuple[int, int]]]:
+    """Other plausible onsets of the fine adjustment before the hand action at ``event``: every
+    valley between two movements of the stretch (and the rest before the hand acts) whose next
+    motion begins within ``fine_reach_m`` of where the hand acts, and every pause (``pauses``)
+    that ends within that distance, as (instant, zone) pairs.
+    The speed alone does not tell a slow transport from a fine placing; the cues decide."""
+    out = []
+    where = pos[event]
+    for s in range(1, len(moves) + 1):
+        if s == split:
+            continue
+        fine = moves[s] if s < len(moves) else None
+        begin = pos[fine.first] if fine is not None else pos[moves[-1].last]
+        if np.linalg.norm(begin - where) > params.fine_reach_m:
+            continue
+        zone = _fine_start(t, pos, speed, moves[s - 1], fine, lo, event, floor, rate, params)
+        out.append((_fine_at(zone, fine), zone))
+    # the pauses: where the hand rests near the object before the fine adjustment sets in
+    for a, b in pauses(speed, lo, event, floor, rate, params):
+        if np.linalg.norm(pos[b] - where) <= params.fine_reach_m and lo < a and b < event:
+            out.append((middle((a, b)), (a, b)))
+    return [o for o in out if _opens_slower(speed, o, out, lo, event, params)]
+
+
+def _opens_slower(speed: np.ndarray, option: tuple[int, tuple[int, int]],
+                  others: list[tuple[int, tuple[int, int]]], lo: int, event: int,
+                  params: PhaseParameters) -> bool:
+    """Whether the hand moves slower after an option than in the movement that led into it (from
+    the option before it): a fine adjustment follows a gross movement, a pause inside the fine
+    adjustment itself opens nothing new."""
+    at, (z0, z1) = option
+    before = [o for o, _ in others if o < at]
+    start = max(before) if before else lo
+    if z0 <= start or event <= z1:
+        return False
+    return float(np.max(speed[start:z0 + 1])) >= params.option_slowdown * float(np.max(speed[z1:event + 1]))
+
+
+def pauses(speed: np.ndarray, lo: int, hi: int, floor: float, rate: float,
+           params: PhaseParameters) -> list[tuple[int, int]]:
+    """The rests within lo..hi: runs of at least ``rest_s`` where the speed stays at the rest
+    level (``rest_floor_factor`` times the floor), as (first, last) samples."""
+    if hi - lo < 2:
+        return []
+    low = speed[lo:hi + 1] <= params.rest_floor_factor * floor
+    edges = np.diff(np.concatenate([[0], low.astype(int), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    need = max(1, int(round(params.rest_s * rate)))
+    return [(lo + int(a), lo + int(b)) for a, b in zip(starts, ends) if b - a + 1 >= need]
+
+
 def _fine_at(zone: tuple[int, int], fine: Movement | None) -> int:
     """The change's instant in its zone: the middle of a pause before a fine movement; the start
     of a rest that lasts until the hand acts (no fine movement of its own: the teacher stopped,
@@ -443,7 +520,7 @@ class _Builder:
     since: int = 0
 
     def change(self, to: Phase, zone: tuple[int, int], at: int | None = None, cycle: int | None = None,
-               leg: str | None = None) -> None:
+               leg: str | None = None, options: list[tuple[int, tuple[int, int]]] = ()) -> None:
         at = middle(zone) if at is None else at
         at = int(np.clip(at, self.since, self.n - 1))
         if at <= self.since and self.segments:
@@ -459,7 +536,11 @@ class _Builder:
             return
         self.segments.append(PhaseSegment(self.current, self.since, at, self.cycle, self.leg))
         lo, hi = min(zone[0], at), max(zone[1], at)
-        self.changes.append(PhaseChange(at, (int(lo), int(hi)), self.current, to))
+        # an option lies past the zone of the change before (where the running phase has begun)
+        begun = max(self.since, self.changes[-1].zone[1] if self.changes else 0)
+        kept = tuple(sorted({(int(o), (int(min(z[0], o)), int(max(z[1], o)))) for o, z in options
+                             if begun < o < self.n - 1 and o != at}))
+        self.changes.append(PhaseChange(at, (int(lo), int(hi)), self.current, to, kept))
         self.current, self.since, self.leg = to, at, leg
         self.cycle = self.cycle if cycle is None else cycle
 
@@ -473,7 +554,7 @@ class _Builder:
                 segs[-1] = PhaseSegment(last.phase, last.start, s.end, last.cycle, last.leg)
                 continue
             segs.append(s)
-            chs.append(PhaseChange(c.index, c.zone, last.phase, s.phase))
+            chs.append(PhaseChange(c.index, c.zone, last.phase, s.phase, c.options))
         return segs, chs
 
 
@@ -547,7 +628,8 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
             b.change(Phase.FINE_GRASP, (b.since, b.since), at=b.since)
         else:
             zone = _fine_start(t, pos, speed, gross, fine, lo, g, floor, rate, p)
-            b.change(Phase.FINE_GRASP, zone, at=_fine_at(zone, fine))
+            b.change(Phase.FINE_GRASP, zone, at=_fine_at(zone, fine),
+                     options=_fine_options(t, pos, speed, moves, split, lo, g, floor, rate, p))
         if r is None:
             break
         # --- holding: lift, transport legs, pours, descent, fine place
@@ -612,10 +694,12 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
         split = _fine_split(rest, pos, pos[r], speed, floor, rate, p, v_fine, tried)
         gross = rest[split - 1] if split > 0 else None
         fine = rest[split] if split < len(rest) else None
+        place_options: list[tuple[int, tuple[int, int]]] = []
         if gross is None:
             place_zone = (b.since, b.since)
         else:
             place_zone = _fine_start(t, pos, speed, gross, fine, legs_end, r, floor, rate, p)
+            place_options = _fine_options(t, pos, speed, rest, split, legs_end, r, floor, rate, p)
         place_at = _fine_at(place_zone, fine)
         # descent: the gross movements before the fine place that go mostly down; else the last
         # part of the last one that falls more than it moves sideways
@@ -642,7 +726,7 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
             if drop[k0] >= p.descent_min_m and k0 > 0:
                 at = b.since + k0
                 b.change(Phase.DESCENT, (at, at), at=at)
-        b.change(Phase.FINE_PLACE, place_zone, at=place_at)
+        b.change(Phase.FINE_PLACE, place_zone, at=place_at, options=place_options)
         prev_release = r
         if k == len(hands.grasps) - 1:
             after_moves = movements(speed, r, n - 1, floor, p)
