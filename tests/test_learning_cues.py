@@ -2,7 +2,8 @@
 
 import pytest
 
-from learning_recordings import Script, lift, reach_with_correction, retreat, table_scene, transport_and_descend
+from learning_recordings import (Script, grasp_point, lift, reach_with_correction, retreat, table_scene,
+                                 transport_and_descend)
 from teachbot.learning.cues import cue_support, fits
 from teachbot.learning.learner import Learner
 from teachbot.learning.parameters import CueTiming
@@ -88,3 +89,51 @@ def test_a_cue_is_counted_at_the_phase_change_before_it_not_at_its_own_instant()
     result, ends = _ends(s)
     assert ends["move knife down to placemat"] < s.marks["place_start"] + 0.15
     assert result.final.result.terms.phi == pytest.approx(T.weight)
+
+
+def test_a_cue_supports_another_reading_of_a_change_only_when_it_fits_no_change_itself():
+    zones = [(10.0, 10.2), (10.4, 10.6), (20.0, 20.5)]  # the second is an option of the first
+    secondary = [False, True, False]
+    support = cue_support([10.9], zones, T, secondary=secondary)  # fits both: the change itself
+    assert support[0] == pytest.approx(T.weight) and support[1] == 0.0
+    support = cue_support([12.4], zones, T, secondary=secondary)  # too late for the change, not the option
+    assert support[1] == pytest.approx(T.weight) and support[0] == support[2] == 0.0
+
+
+def _two_pauses(cue_after: str | None):
+    """The hand comes fast to 10 cm above the knife and pauses, moves briskly down to 5 cm and
+    pauses again, then adjusts slowly onto the knife and grasps: either pause may open the fine
+    adjustment. A cue 0.6 s after a pause ends says which one did."""
+    s = table_scene(Script())
+    g = grasp_point()
+    s.hold(1.0)
+    s.move(g + [0.0, -0.05, 0.10], 2.0)
+    s.mark("pause_1").hold(1.2).mark("pause_1_end")
+    s.move(g + [0.0, 0.0, 0.05], 1.0)
+    s.mark("pause_2").hold(1.2).mark("pause_2_end")
+    s.move(g + [0.0, 0.0, 0.02], 3.0)
+    s.hold(0.5)
+    s.move(g, 3.0)
+    s.hold(0.4)
+    s.close()
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    if cue_after is not None:
+        s.say("then", at=s.marks[cue_after + "_end"] + 0.6)
+    return s
+
+
+@pytest.mark.parametrize("pause", ["pause_1", "pause_2"])
+def test_a_cue_chooses_which_pause_opens_the_fine_adjustment(pause):
+    s = _two_pauses(pause)
+    _, ends = _ends(s)
+    assert s.marks[pause] - 0.15 <= ends["approach knife"] <= s.marks[pause + "_end"] + 0.15
+
+
+def test_without_a_cue_the_approach_ends_in_one_of_the_pauses():
+    s = _two_pauses(None)
+    _, ends = _ends(s)
+    assert any(s.marks[p] - 0.15 <= ends["approach knife"] <= s.marks[p + "_end"] + 0.15
+               for p in ("pause_1", "pause_2"))

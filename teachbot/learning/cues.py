@@ -39,9 +39,11 @@ def cue_support(cues: Sequence[float], zones: Sequence[tuple[float, float]], tim
     for an instant). Each cue supports the fitting candidate nearest before it: the one
     with the latest zone start not after the cue, else (a cue said just before the motion
     begins) the earliest fitting one. ``secondary[k]`` marks a candidate that is only another
-    reading of a change (``phases.PhaseChange.options``): a cue supports one of those only
-    when it fits no primary candidate. Cues before ``first_onset`` (the first movement)
-    support nothing.
+    reading of a change (``phases.PhaseChange.options``). Candidates the cue fits within the
+    timing model itself (said in the pause, or from ``lead_s`` before to ``lag_s`` after the
+    motion begins, without ``slack_s``) come first, a primary change before an option;
+    an option is supported only when the cue fits no primary change as well. Cues before
+    ``first_onset`` (the first movement) support nothing.
     """
     out = np.zeros(len(zones))
     if not len(zones):
@@ -54,7 +56,11 @@ def cue_support(cues: Sequence[float], zones: Sequence[tuple[float, float]], tim
         ok = [k for k, (z0, on) in enumerate(zones) if fits(c, z0, on, timing)]
         if not ok:
             continue
-        ok = [k for k in ok if not second[k]] or ok
+        # a change the cue fits without the slack first, then a reading (option) it fits so, then
+        # the rest: a primary change, then an option
+        strict = [k for k in ok if min(zones[k][0], zones[k][1] - timing.lead_s) <= c <= zones[k][1] + timing.lag_s]
+        ok = ([k for k in strict if not second[k]] or [k for k in strict if second[k]]
+              or [k for k in ok if not second[k]] or ok)
         before = [k for k in ok if starts[k] <= c]
         k = max(before, key=lambda i: starts[i]) if before else min(ok, key=lambda i: starts[i])
         out[k] = max(out[k], timing.weight)
