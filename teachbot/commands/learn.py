@@ -95,8 +95,9 @@ PHASE_COLOURS = {"reach": "#9ecae1", "fine grasp": "#3182bd", "lift": "#a1d99b",
 
 
 def plot_phases(result, truth: dict | None, path: Path) -> Path:
-    """Speed and gripper with the contract's phases (bands), the learned boundaries (solid) and,
-    when the record has them, the true boundaries (dashed) and their transition zones (hatched)."""
+    """Speed and gripper with the contract's phases (bands), the other readings of fine onsets the
+    cues could choose (short dotted), the learned boundaries (solid) and, when the record has
+    them, the true boundaries (dashed) and their transition zones (hatched)."""
     import matplotlib.pyplot as plt
     from matplotlib.patches import Patch
 
@@ -126,6 +127,11 @@ def plot_phases(result, truth: dict | None, path: Path) -> Path:
     for s in result.spans:
         ax.text(0.5 * (s.start + s.end), top * 1.02, s.primitive, fontsize=6, rotation=25, ha="center",
                 va="bottom")
+    if phases is not None and phases.timeline.option_points:
+        for i in phases.timeline.option_points:
+            ax.axvline(t[i], ymax=0.25, color="grey", ls=":", lw=1.0)
+        handles.append(plt.Line2D([], [], color="grey", ls=":", lw=1.0,
+                                  label="other reading of a fine onset (a cue may choose it)"))
     handles.append(plt.Line2D([], [], color="C4", lw=1.0, label="gripper (right axis)"))
     handles.append(plt.Line2D([], [], color="k", lw=1.4, label="learned boundary"))
     if truth:
