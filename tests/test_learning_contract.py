@@ -235,6 +235,16 @@ def test_coverage_reads_neighbours():
                              ("open",))])
     assert short[0].claims == {Phase.REACH, Phase.FINE_GRASP, Phase.LIFT}
     assert short[1].claims == {(Phase.TRANSPORT, "place"), Phase.DESCENT, Phase.FINE_PLACE}
+    # "move X to Y" brings X above Y; the "move X down to Y" after it only lowers it
+    both = task_coverage([p("grab knife", Slots("grab", None, None, "knife"), ("close",)),
+                          p("move up knife", Slots("move", "up", None, "knife")),
+                          p("move knife to placemat", Slots("move", "to", None, "knife", None, "placemat")),
+                          p("move knife down to placemat", Slots("move", "down to", None, "knife", None, "placemat")),
+                          p("release knife onto placemat", Slots("release", "onto", None, "knife", None, "placemat"),
+                            ("open",))])
+    assert both[2].claims == {(Phase.TRANSPORT, "place")}
+    assert both[3].claims == {Phase.DESCENT}
+    assert both[4].claims == {Phase.FINE_PLACE}
 
 
 def test_a_descent_running_straight_into_the_fine_place_ends_where_the_descent_stops():
