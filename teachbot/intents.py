@@ -22,6 +22,22 @@ class Subject:
 
 
 @dataclass(frozen=True)
+class Hearing:
+    """How one teacher turn reached the dialogue: typed (certain) or spoken, with the recognizer's confidence.
+
+    ``score`` is the engine's confidence in what it accepted (``Recognition.score``: for PocketSphinx ln(path
+    score) per 10 ms frame, 0 is perfect and more negative is worse); ``None`` for typed input. The confirmation
+    policy branches on it (``dialogue.confirmation``).
+    """
+
+    spoken: bool = False
+    score: float | None = None
+
+
+TYPED = Hearing()
+
+
+@dataclass(frozen=True)
 class Intent:
     family: ClassVar[str] = "intent"
     text: str = ""

@@ -11,6 +11,8 @@ import threading
 from pathlib import Path
 from typing import Callable, Iterator
 
+from teachbot.intents import Hearing
+
 log = logging.getLogger(__name__)
 
 
@@ -49,18 +51,28 @@ class VoiceSide:
 
     def recognize_file(self, path: Path, grammar, stage: str, names: list[str]):
         """The intent of a WAV clip through ``stage``'s speech grammar, or None when nothing was caught."""
+        return self.recognize_file_heard(path, grammar, stage, names)[0]
+
+    def recognize_file_heard(self, path: Path, grammar, stage: str, names: list[str]):
+        """(intent or None, ``intents.Hearing`` with the recognizer's confidence) of a WAV clip."""
         from teachbot.hardware.audio.microphone import recognize_file
 
         with self.lock:
             speech = self._speech_for(grammar, names)
             speech.set_stage(stage)
             understood = speech.understand(recognize_file(self._recognizer, path, grammar=speech.main_grammar))
-        return understood.intent
+        return understood.intent, hearing_of(understood.recognition)
 
     def listen(self, current: Callable[[], tuple[object, str, list[str]]], speaker=None,
                source=None) -> Iterator[object]:
-        """Intents heard on the microphone (or ``source``, any ``AudioSource``), until it ends (``None`` for
-        speech that was not caught).
+        """Intents heard (see ``listen_heard``, which gives the recognizer's confidence with each)."""
+        for intent, _hearing in self.listen_heard(current, speaker=speaker, source=source):
+            yield intent
+
+    def listen_heard(self, current: Callable[[], tuple[object, str, list[str]]], speaker=None,
+                     source=None) -> Iterator[tuple[object, object]]:
+        """(intent, ``intents.Hearing``) for each utterance heard on the microphone (or ``source``, any
+        ``AudioSource``), until it ends (intent ``None`` for speech that was not caught).
 
         ``current()`` gives the grammar, stage and names to listen with before each utterance. A bad block of
         audio or a failure on one utterance loses that utterance only (the listener's ``errors``); listening
@@ -83,6 +95,7 @@ class VoiceSide:
                 except Exception as exc:  # one utterance lost, not the microphone
                     log.warning("an utterance could not be understood (%s)", exc)
                     intent = None
+                hearing = hearing_of(heard.recognition)
                 try:
                     grammar, stage, names = current()
                     speech = self._speech_for(grammar, names)
@@ -90,4 +103,12 @@ class VoiceSide:
                     listener.main_grammar = speech.main_grammar
                 except AudioError as exc:  # keep the grammar that works
                     log.warning("the speech grammar could not follow the dialogue (%s)", exc)
-            yield intent
+            yield intent, hearing
+
+
+def hearing_of(recognition) -> Hearing:
+    """The dialogue's view of a recognition: spoken, with the engine's score (``None`` when it gave none)."""
+    import math
+
+    score = getattr(recognition, "score", None)
+    return Hearing(spoken=True, score=score if isinstance(score, float) and math.isfinite(score) else None)

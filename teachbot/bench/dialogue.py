@@ -103,11 +103,20 @@ def comparable_structure(node: dict) -> dict:
     return out
 
 
+MISHEARD_SEEDS = 50  # seeded runs per task, policy, error rate and miss rate (``--quick``: QUICK_SEEDS)
+QUICK_SEEDS = 2
+
+
 def measure(args) -> dict:
-    """Both tasks, both policies (a few seconds: ``--quick`` is the whole benchmark)."""
-    result = {}
+    """Both tasks, both policies, typed (the brief's keys), then the ``misheard`` block: the same teacher heard
+    through the confusion channel (``bench.misheard``) at 5, 10 and 20 % utterance errors, missing 0 or 10 % of
+    the wrong read-backs. ``--quick``: the misheard block with a few seeds."""
+    quick = bool(getattr(args, "quick", False))
+    result: dict = {}
+    structures = {}
     for task, minimum in TASKS.items():
         structure = json.loads((DATA / f"{task}.json").read_text(encoding="utf-8"))
+        structures[task] = structure
         entry = {"reference_minimum": minimum}
         for policy in ("always", "adaptive"):
             print(f"dialogue: {task} with confirm={policy}", file=sys.stderr)
@@ -116,12 +125,23 @@ def measure(args) -> dict:
                 raise TeachbotError(f"the introduced {task} structure differs from the file")
             entry[policy] = counted["responses"]
         result[task] = entry
+    from teachbot.bench.misheard import measure_block
+
+    clean = {task: {p: result[task][p] for p in ("always", "adaptive")} for task in TASKS}
+    result["misheard"] = measure_block(structures, clean, seeds=QUICK_SEEDS if quick else MISHEARD_SEEDS,
+                                       progress=lambda m: print(m, file=sys.stderr))
+    result["quick"] = quick
     return result
 
 
 def report(result: dict) -> str:
     lines = ["Teacher responses needed to introduce a task (reference: §5.5 minimum):"]
-    for task, e in result.items():
+    for task in TASKS:
+        e = result[task]
         lines.append(f"  {task:15s} reference minimum {e['reference_minimum']:3d} | confirm=always {e['always']:3d}"
                      f" | adaptive {e['adaptive']:3d} (target: <= {40 if task == 'lay_out_table' else 14})")
+    if "misheard" in result:
+        from teachbot.bench.misheard import report_block
+
+        lines.append(report_block(result["misheard"]))
     return "\n".join(lines)

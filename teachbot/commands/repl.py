@@ -146,9 +146,9 @@ def _start_listening(manager, speaker, output, lock, console) -> None:
 
     def loop():
         try:
-            for intent in manager.voice.listen(current, speaker=speaker):
+            for intent, hearing in manager.voice.listen_heard(current, speaker=speaker):
                 with lock:
-                    reply = manager.handle_heard(intent)
+                    reply = manager.handle_heard(intent, hearing)
                 output.reply(reply)
         except Exception as exc:  # no microphone, no PortAudio: say so once, typing goes on
             log.exception("listening stopped")

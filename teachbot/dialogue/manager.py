@@ -41,12 +41,14 @@ class Reply:
 class DialogueManager:
     def __init__(self, kb: KnowledgeBase, *, options: Options | None = None, vocab_dir: Path | None = None,
                  robot: Any = None, wording: Wording | None = None,
-                 robot_factory: Any = None, voice: Any = None) -> None:
+                 robot_factory: Any = None, voice: Any = None, grammar: Grammar | None = None) -> None:
+        """``grammar``: a grammar already built for the bundled vocabulary, shared by managers made one after
+        another (the dialogue benchmark); used only while the knowledge base has learned no word of its own."""
         self.kb = kb
         self.options = options or Options()
         self.base_vocabulary = Vocabulary.load(vocab_dir)
         self.stages = build_stages()
-        self.grammar = self._build_grammar()
+        self.grammar = self._build_grammar(grammar)
         self.wording = wording or Wording()
         self.current = "greeting"
         self._reply = Reply()
@@ -79,9 +81,11 @@ class DialogueManager:
     def grammar_name_problems(self, name: str) -> tuple[str, ...]:
         return self.grammar.name_problem_words(name)
 
-    def _build_grammar(self) -> Grammar:
+    def _build_grammar(self, prebuilt: Grammar | None = None) -> Grammar:
         self._slot_cache: dict[str, dict | None] = {}
-        grammar = Grammar(self.base_vocabulary.with_words(self.kb.learned_words()))
+        learned = self.kb.learned_words()
+        grammar = prebuilt if prebuilt is not None and not learned else \
+            Grammar(self.base_vocabulary.with_words(learned))
         grammar.stage_families = {name: stage.accepts | I.ALWAYS_ACCEPTED for name, stage in self.stages.items()}
         return grammar
 
@@ -124,16 +128,17 @@ class DialogueManager:
         """``@audio clip.wav``: the next teacher turn, recognized through the active stage's grammar."""
         if self.voice is None:
             return ["Speech input is not available in this session."]
-        intent = self.voice.recognize_file(path, self.grammar, self.current, self.speech_names())
-        return self.handle_heard(intent).utterances
+        intent, hearing = self.voice.recognize_file_heard(path, self.grammar, self.current, self.speech_names())
+        return self.handle_heard(intent, hearing).utterances
 
-    def handle_heard(self, intent: I.Intent | None) -> Reply:
-        """A recognized utterance: low-confidence or out-of-grammar speech is not acted upon."""
+    def handle_heard(self, intent: I.Intent | None, hearing: I.Hearing | None = None) -> Reply:
+        """A recognized utterance: rejected or out-of-grammar speech is not acted upon. ``hearing`` carries the
+        recognizer's confidence to the stages (spoken with an unknown score when not given)."""
         if intent is None or isinstance(intent, I.Unparsed):
             self._reply = Reply(intent=intent)
             self._say("not_caught")
             return self._reply
-        return self.handle_intent(intent)
+        return self.handle_intent(intent, hearing if hearing is not None else I.Hearing(spoken=True))
 
     def wait(self, what: str) -> list[str]:
         """``@wait``: simulated time passes; what the robot says meanwhile is returned in order."""
@@ -173,11 +178,13 @@ class DialogueManager:
             intent = self.grammar.parse(text, self.current)
         if self._reply.utterances:  # the parse itself failed
             return self._reply
-        return self.handle_intent(intent)
+        return self.handle_intent(intent, I.TYPED)
 
-    def handle_intent(self, intent: I.Intent) -> Reply:
+    def handle_intent(self, intent: I.Intent, hearing: I.Hearing = I.TYPED) -> Reply:
+        """One understood turn; ``hearing`` says how it came (typed input counts as certain)."""
         self._reply = Reply(intent=intent)
         self.ctx.show = self._reply_show
+        self.ctx.hearing = hearing
         with self._turn_boundary(getattr(intent, "text", "")):
             self._route(intent)
             self._stage_events()

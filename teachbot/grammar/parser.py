@@ -85,6 +85,7 @@ class Grammar:
         self._first_words = _first_words(self.lark)
         # Families each stage accepts (filled in by whoever knows the stages: the dialogue); for speech grammars.
         self.stage_families: dict[str, frozenset[str]] = {}
+        self._name_slots: dict[str, NameSlots | None] = {}  # parse_name's answers (the vocabulary is fixed)
 
     def families_for(self, stage: str) -> list[str]:
         """Rule names (``i_<family>``) of the speech grammar for ``stage``: what it accepts, "stop" always.
@@ -100,6 +101,11 @@ class Grammar:
     def parse_name(self, name: str) -> NameSlots | None:
         """Slots of a task/subtask name, or None when it does not follow §3.2.2's syntax."""
         text = normalize(name)
+        if text not in self._name_slots:
+            self._name_slots[text] = self._parse_name(text)
+        return self._name_slots[text]
+
+    def _parse_name(self, text: str) -> NameSlots | None:
         if not text or len(text.split()) > MAX_WORDS:
             return None
         try:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from teachbot.intents import Intent
+from teachbot.intents import TYPED, Hearing, Intent
 from teachbot.knowledge.base import KnowledgeBase, SessionRecord
 from teachbot.stages.robot import Robot
 
@@ -102,6 +102,7 @@ class StageContext:
     unknown_name_words: Callable[[str], tuple[str, ...]]
     learn_word: Callable[[str, str], None]  # learn_word(word, category): stored and added to the grammar
     confirmation: Any = None  # the confirmation policy of the introduction (dialogue.confirmation)
+    hearing: Hearing = TYPED  # how the turn being handled reached the dialogue (typed, or spoken and how surely)
     session: SessionRecord | None = None
     robot_side: Callable[[], Robot] | None = None  # the robot (the simulated workcell), made on demand
     memory: StageMemory = field(default_factory=StageMemory)  # in-memory state shared by the stages

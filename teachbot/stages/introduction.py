@@ -126,16 +126,18 @@ class IntroductionStage(Stage):
             self._commit(answers, ctx, undoable=False)
             return self._ask(ctx)
         if isinstance(intent, I.No):
-            ctx.confirmation.rejected()
             if state.pending is not None:
                 proposed, state.pending, state.proposed = state.proposed, None, False
+                ctx.confirmation.rejected(misheard=not proposed)  # a proposal is the robot's guess, not a mishearing
                 if proposed:
                     ctx.say("ask_hand_actions")
                     return None
                 return self._ask(ctx, again=True)
             if state.undo:
+                ctx.confirmation.rejected(misheard=True)  # a read-back answer taken back
                 self._undo(ctx)
                 return self._ask(ctx, again=True)
+            ctx.confirmation.rejected()
             ctx.say("nothing_to_undo")
             return self._ask(ctx)
         if isinstance(intent, I.TreeNavigate):
@@ -239,7 +241,7 @@ class IntroductionStage(Stage):
         elif "steps" in fields and steps == 0 and name is not None:
             if self._primitive_name_problem(name, ctx):
                 return self._ask(ctx, again=True)
-        if ctx.confirmation.should_confirm():
+        if ctx.confirmation.should_confirm([f for f, _ in answers], ctx.hearing):
             state.pending = answers
             ctx.say("confirm_answers", answers=answers, kind=self._kind(node, root))
             return None

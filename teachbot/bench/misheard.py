@@ -1,0 +1,495 @@
+"""`teachbot bench dialogue`'s ``misheard`` block: the task introduction when speech recognition makes mistakes.
+
+The scripted teacher's answers pass through a recognition channel before the dialogue sees them:
+
+- the confusion channel (``ConfusionChannel``) samples what the recognizer made of each sentence from the
+  confusions measured once on the speech benchmark's held-out voices (``teachbot/data/speech_confusions.json``,
+  made by ``python -m teachbot.bench.confusions``): with probability ``error_rate`` an utterance is misheard,
+  and then what it became (a rejection, another name, another count, "yes" for "no" …) and the score the
+  recognizer gave it are drawn from that sentence's measured errors (from errors of sentences of the same kind
+  when the sentence itself was never misheard); otherwise it is heard right, with a score drawn from that
+  sentence's measured correct recognitions. The scores are what the confidence-aware policy sees.
+- the real channel (``bench.misheard_real``) synthesizes each answer and recognizes it.
+
+The careful teacher (``CarefulTeacher``) answers from the true task tree. It checks every read-back and every
+"is this right?" against what it meant, and says "no, that is wrong" (then answers again) when they differ; it
+misses a given fraction of the wrong ones (``miss_rate``) and then goes on as if all were well. When its own
+"no" was misheard and the wrong answer stayed, it says it again while the robot can still take it back. Where a
+missed error leaves the robot asking about a subtask that does not exist, it answers with a plain primitive so
+that the dialogue ends. It knows which node the robot asks about from the dialogue's cursor (as a teacher
+watching the tree display would).
+
+Per run: the teacher's responses in the introduction (every utterance, including the ones the robot did not
+catch), whether the stored tree is exactly the true one, and the wrong answers stored (fields of the stored tree
+that differ from the true tree, none of them caught).
+"""
+
+from __future__ import annotations
+
+import random
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from teachbot.bench.confusions import CORRECTION, hand_answer, name_answer, steps_answer
+
+TURN_S = 6.0
+"""A typical exchange: the teacher's answer (about 2 s as synthesized), the endpointer's wait and recognition
+(about 0.5 s, ``bench asr``), and the robot's spoken read-back or question (about 3 s at 170 wpm). An assumed
+figure, stated so the teacher time can be recomputed with another."""
+MAX_TURNS = 400
+OPENING = ("hi robot", "i would like to teach you a task", "it is ready", "no")
+FALLBACK_NAME = "approach table"  # a subtask the true tree does not have (only after a missed error)
+YES = "yes it is"
+
+
+def sentence_kind(sentence: str) -> str:
+    if " name is " in sentence:
+        return "name"
+    if sentence.startswith("it has"):
+        return "steps"
+    if sentence.startswith("it is a primitive"):
+        return "primitive"
+    if sentence.startswith("yes"):
+        return "yes"
+    if sentence.startswith("no"):
+        return "no"
+    return "hand"
+
+
+# ---------------------------------------------------------------------------------------------- channel
+@dataclass(frozen=True)
+class Heard:
+    """What the dialogue receives for one utterance: the accepted words (``None``: not caught) and the score."""
+
+    text: str | None
+    score: float | None
+    misheard: bool
+
+
+class ConfusionModel:
+    """The measured recognitions of the teacher's sentences, split into right (same intent) and wrong."""
+
+    def __init__(self, rows: list[dict], meaning: Callable[[str | None], str]) -> None:
+        self.meaning = meaning
+        self.right_scores: dict[str, list[float]] = {}
+        self.errors: dict[str, list[tuple[str | None, float | None]]] = {}
+        self.kind_errors: dict[str, list[tuple[str, str | None, float | None]]] = {}
+        self.rows = len(rows)
+        for r in rows:
+            said, heard = r["said"], r["heard"]
+            if heard is not None and meaning(heard) == meaning(said):
+                if r.get("score") is not None:
+                    self.right_scores.setdefault(said, []).append(r["score"])
+            else:
+                self.errors.setdefault(said, []).append((heard, r.get("score")))
+                self.kind_errors.setdefault(sentence_kind(said), []).append((said, heard, r.get("score")))
+        self.all_right_scores = [s for v in self.right_scores.values() for s in v]
+
+    def measured_error_rate(self) -> float:
+        return sum(len(v) for v in self.errors.values()) / self.rows if self.rows else 0.0
+
+    def summary(self) -> dict:
+        errors = [e for v in self.errors.values() for e in v]
+        return {"clips": self.rows, "misheard": len(errors),
+                "rejected": sum(1 for h, _ in errors if h is None),
+                "misrecognized": sum(1 for h, _ in errors if h is not None),
+                "measured_utterance_error_rate": self.measured_error_rate(),
+                "per_kind": {k: len(v) for k, v in sorted(self.kind_errors.items())}}
+
+    def wrong_for(self, sentence: str) -> list[tuple[str | None, float | None]]:
+        own = self.errors.get(sentence, [])
+        if len(own) >= 2:
+            return own
+        target = self.meaning(sentence)
+        borrowed = [(h, s) for said, h, s in self.kind_errors.get(sentence_kind(sentence), [])
+                    if h is None or self.meaning(h) != target]
+        return own + borrowed
+
+
+class ConfusionChannel:
+    """Utterances misheard at ``error_rate``, as the held-out measurements say they are misheard."""
+
+    def __init__(self, model: ConfusionModel, error_rate: float, rng: random.Random) -> None:
+        self.model = model
+        self.error_rate = error_rate
+        self.rng = rng
+
+    def hear(self, sentence: str) -> Heard:
+        if self.rng.random() >= self.error_rate:
+            scores = self.model.right_scores.get(sentence) or self.model.all_right_scores
+            return Heard(sentence, self.rng.choice(scores) if scores else None, False)
+        pool = self.model.wrong_for(sentence)
+        if not pool:
+            return Heard(None, None, True)
+        heard, score = self.rng.choice(pool)
+        return Heard(heard, score, True)
+
+
+# ---------------------------------------------------------------------------------------------- the tree
+Path_ = tuple[int, ...]
+
+
+def truth_fields(structure: dict) -> dict[tuple[Path_, str], object]:
+    """(path of positions, field) -> value for every answer of the true tree."""
+    out: dict[tuple[Path_, str], object] = {}
+
+    def walk(node, path):
+        out[(path, "name")] = node["name"]
+        kids = node.get("children", [])
+        out[(path, "steps")] = len(kids)
+        if not kids:
+            out[(path, "hand")] = tuple(node.get("hand_actions", []))
+        for i, k in enumerate(kids):
+            walk(k, path + (i,))
+
+    walk(structure, ())
+    return out
+
+
+def truth_nodes(structure: dict) -> dict[Path_, dict]:
+    out: dict[Path_, dict] = {}
+
+    def walk(node, path):
+        out[path] = node
+        for i, k in enumerate(node.get("children", [])):
+            walk(k, path + (i,))
+
+    walk(structure, ())
+    return out
+
+
+def robot_fields(root) -> tuple[dict[tuple[Path_, str], object], dict[int, Path_]]:
+    """The answers the robot holds, by (path, field), and each node id's path."""
+    out: dict[tuple[Path_, str], object] = {}
+    paths: dict[int, Path_] = {}
+
+    def walk(node, path):
+        paths[node.id] = path
+        if node.name is not None:
+            out[(path, "name")] = node.name
+        if node.child_count is not None:
+            out[(path, "steps")] = node.child_count
+        if node.child_count == 0 and node.hand_actions is not None:
+            out[(path, "hand")] = tuple(node.hand_actions)
+        for i, k in enumerate(sorted(node.children, key=lambda c: c.position)):
+            walk(k, path + (i,))
+
+    walk(root, ())
+    return out, paths
+
+
+def stored_errors(robot: dict, truth: dict) -> int:
+    """Answers the robot stored that differ from the true tree (fields of subtasks it should not have included)."""
+    return sum(1 for key, value in robot.items() if truth.get(key, _MISSING) != value)
+
+
+_MISSING = object()
+
+
+@dataclass
+class RobotView:
+    """What the teacher can tell from the robot after a turn."""
+
+    fields: dict
+    changed: set
+    asking: tuple[Path_, str] | None
+    pending: list | None
+    proposed: bool
+    undoable: bool
+
+
+# ---------------------------------------------------------------------------------------------- teacher
+@dataclass
+class TeacherStats:
+    noticed: int = 0
+    missed: int = 0
+    corrections: int = 0
+
+
+class CarefulTeacher:
+    """Answers from the true tree, checks the robot's read-backs and questions, misses ``miss_rate`` of wrong ones."""
+
+    def __init__(self, structure: dict, miss_rate: float, rng: random.Random, *, misses_questions: bool = True) -> None:
+        """``misses_questions``: the misses apply to "… is this right?" as well as to read-backs said in passing
+        (the block's rows); ``False``: a direct question is always answered with care (the ``_passing`` rows)."""
+        self.misses_questions = misses_questions
+        self.truth = truth_fields(structure)
+        self.nodes = truth_nodes(structure)
+        self.miss_rate = miss_rate
+        self.rng = rng
+        self.ignored: set = set()  # (path, field, value) the teacher did not notice
+        self.fixing: set = set()  # wrong (path, field) it is taking back
+        self.attempts = 0
+        self.last: str | None = None
+        self.stats = TeacherStats()
+
+    def _wrong(self, key, value) -> bool:
+        return self.truth.get(key, _MISSING) != value
+
+    def _notices(self, asked: bool = False) -> bool:
+        noticed = self.rng.random() >= self.miss_rate or (asked and not self.misses_questions)
+        if noticed:
+            self.stats.noticed += 1
+        else:
+            self.stats.missed += 1
+        return noticed
+
+    def _say(self, sentence: str) -> str:
+        self.last = sentence
+        if sentence == CORRECTION:
+            self.stats.corrections += 1
+        return sentence
+
+    def next(self, view: RobotView) -> str:
+        fresh = {k for k in view.changed if self._wrong(k, view.fields[k])
+                 and (k, view.fields[k]) not in self.ignored}
+        still = {k for k in self.fixing if k in view.fields and self._wrong(k, view.fields[k])}
+        if not still:
+            self.fixing, self.attempts = set(), 0
+        if fresh:
+            if self._notices():
+                self.fixing, self.attempts = self.fixing | fresh, 1
+                return self._say(CORRECTION)
+            self.ignored.update((k, view.fields[k]) for k in fresh)
+        elif still and view.undoable and self.attempts < 3:
+            self.attempts += 1
+            return self._say(CORRECTION)
+        elif still:
+            self.ignored.update((k, view.fields[k]) for k in still)
+            self.fixing, self.attempts = set(), 0
+        if view.pending is not None and view.asking is not None:
+            path = view.asking[0]
+            wrong = [(f, v) for f, v in view.pending if self._wrong((path, f), _value(f, v))]
+            if view.proposed:
+                return self._say("yes" if not wrong else self._answer(path, "hand"))
+            if wrong and not all(((path, f), _value(f, v)) in self.ignored for f, v in wrong):
+                if self._notices(asked=True):
+                    return self._say(CORRECTION)
+                self.ignored.update(((path, f), _value(f, v)) for f, v in wrong)
+            return self._say(YES)
+        if view.asking is None:
+            return self._say(YES)
+        return self._say(self._answer(*view.asking))
+
+    def _answer(self, path: Path_, f: str) -> str:
+        node = self.nodes.get(path)
+        if node is None:  # a subtask that exists only because an error was missed
+            if f == "name":
+                return name_answer({"name": FALLBACK_NAME}, False)
+            if f == "steps":
+                return steps_answer({"name": FALLBACK_NAME, "hand_actions": []})
+            return hand_answer([])
+        if f == "name":
+            return name_answer(node, path == ())
+        if f == "steps":
+            return steps_answer(node)
+        return hand_answer(node.get("hand_actions", []) if "children" not in node else [])
+
+
+def _value(f: str, v):
+    return tuple(v) if f == "hand" else v
+
+
+# ---------------------------------------------------------------------------------------------- runs
+@dataclass
+class Environment:
+    """What every run shares: one grammar, a seeded knowledge-base file to copy, parsed sentences."""
+
+    grammar: object
+    template: Path
+    tmp: Path
+    parsed: dict = field(default_factory=dict)
+    runs: int = 0
+
+    @classmethod
+    def build(cls) -> "Environment":
+        from teachbot.app import open_knowledge_base
+        from teachbot.grammar import Grammar
+
+        shm = Path("/dev/shm")  # in memory where there is one: a run commits every answer, and disks sync
+        tmp = Path(tempfile.mkdtemp(prefix="teachbot-bench-misheard-", dir=shm if shm.is_dir() else None))
+        template = tmp / "template.db"
+        open_knowledge_base(template).close()
+        return cls(Grammar(), template, tmp)
+
+    def close(self) -> None:
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def intent(self, text: str | None):
+        if text is None:
+            return None
+        if text not in self.parsed:
+            self.parsed[text] = self.grammar.parse(text, "introduction")
+        return self.parsed[text]
+
+    def manager(self, policy: str):
+        from teachbot.dialogue.manager import DialogueManager
+        from teachbot.knowledge.base import KnowledgeBase
+
+        self.runs += 1
+        path = self.tmp / f"run{self.runs}.db"
+        shutil.copyfile(self.template, path)
+        manager = DialogueManager(KnowledgeBase(path), grammar=self.grammar)
+        manager.set_option("confirm", policy)
+        return manager, path
+
+
+def _view(manager, before: dict) -> tuple[RobotView, dict]:
+    ctx = manager.ctx
+    root = ctx.kb.task(ctx.task_id).root
+    fields, paths = robot_fields(root)
+    state = ctx.memory.introduction
+    asking = None
+    if state is not None and state.asking is not None and state.asking[0] in paths:
+        asking = (paths[state.asking[0]], state.asking[1])
+    changed = {k for k, v in fields.items() if before.get(k, _MISSING) != v}
+    return RobotView(fields=fields, changed=changed, asking=asking,
+                     pending=list(state.pending) if state is not None and state.pending is not None else None,
+                     proposed=bool(state is not None and state.proposed),
+                     undoable=bool(state is not None and state.undo)), fields
+
+
+def run_once(env: Environment, structure: dict, policy: str, hear: Callable[[str], Heard],
+             teacher: CarefulTeacher) -> dict:
+    """One introduction through the channel ``hear``; the counts of one run."""
+    from teachbot.intents import Hearing
+
+    manager, path = env.manager(policy)
+    try:
+        for line in OPENING:
+            manager.handle_text(line)
+        before: dict = {}
+        turns = misheard = 0
+        while manager.current == "introduction" and turns < MAX_TURNS:
+            view, before = _view(manager, before)
+            heard = hear(teacher.next(view))
+            misheard += heard.misheard
+            turns += 1
+            manager.handle_heard(env.intent(heard.text), Hearing(spoken=True, score=heard.score))
+        finished = manager.current != "introduction"
+        task = manager.kb.tasks(named_only=False)[-1] if manager.ctx.task_id is None else \
+            manager.kb.task(manager.ctx.task_id)
+        fields, _ = robot_fields(task.root)
+        truth = truth_fields(structure)
+        errors = stored_errors(fields, truth)
+        exact = finished and errors == 0 and set(fields) == set(truth)
+        return {"responses": turns, "exact": exact, "stored_errors": errors, "finished": finished,
+                "misheard": misheard, "noticed": teacher.stats.noticed, "missed": teacher.stats.missed,
+                "corrections": teacher.stats.corrections}
+    finally:
+        manager.kb.close()
+        path.unlink(missing_ok=True)
+
+
+def summarize(runs: list[dict], clean_typed: int, clean_spoken: float | None = None) -> dict:
+    """``clean_typed``: the policy's responses with typed answers (the brief's ``dialogue`` figure);
+    ``clean_spoken``: its mean responses through the channel at 0 % errors (confidence scores drawn from right
+    recognitions, so low-confidence answers are asked even there)."""
+    n = len(runs)
+    responses = sum(r["responses"] for r in runs) / n
+    return {
+        "runs": n,
+        "responses": responses,
+        "responses_max": max(r["responses"] for r in runs),
+        "responses_over_clean": responses / clean_typed if clean_typed else None,
+        "responses_over_clean_spoken": responses / clean_spoken if clean_spoken else None,
+        "trees_exactly_right": sum(r["exact"] for r in runs) / n,
+        "stored_errors": sum(r["stored_errors"] for r in runs),
+        "stored_errors_per_run": sum(r["stored_errors"] for r in runs) / n,
+        "runs_with_stored_errors": sum(1 for r in runs if r["stored_errors"]),
+        "unfinished": sum(1 for r in runs if not r["finished"]),
+        "misheard_per_run": sum(r["misheard"] for r in runs) / n,
+        "corrections_per_run": sum(r["corrections"] for r in runs) / n,
+        "missed_per_run": sum(r["missed"] for r in runs) / n,
+        "teacher_minutes": responses * TURN_S / 60.0,
+    }
+
+
+# ---------------------------------------------------------------------------------------------- the block
+ERROR_RATES = (0.05, 0.10, 0.20)
+MISS_RATES = (0.0, 0.10)
+POLICIES = ("always", "adaptive")
+
+
+def confusion_model(env: Environment, data: dict | None = None) -> ConfusionModel:
+    from teachbot.bench.confusions import load
+    from teachbot.speech.understanding import describe_intent
+
+    data = data if data is not None else load()
+    cache: dict = {}
+
+    def meaning(text):
+        if text not in cache:
+            cache[text] = "none" if text is None else describe_intent(env.intent(text))
+        return cache[text]
+
+    return ConfusionModel(data["held_out"], meaning)
+
+
+def measure_block(structures: dict[str, dict], clean_typed: dict[str, dict], *, seeds: int,
+                  error_rates=ERROR_RATES, miss_rates=MISS_RATES, progress=None) -> dict:
+    """Per task, policy, error rate and miss rate: ``seeds`` runs through the confusion channel."""
+    from teachbot.bench.confusions import load
+
+    data = load()
+    env = Environment.build()
+    try:
+        model = confusion_model(env, data)
+        out: dict = {"channel": "confusion", "seeds": seeds, "turn_seconds": TURN_S,
+                     "confusions": {**model.summary(), "provenance": data["provenance"]}, "tasks": {}}
+        for task, structure in structures.items():
+            per_task: dict = {}
+            for policy in POLICIES:
+                cells: dict = {}
+                rows = [(0.0, 0.0, True)] + [(r, m, True) for r in error_rates for m in miss_rates]
+                rows += [(r, m, False) for r in error_rates for m in miss_rates if r == 0.10 and m > 0]
+                for rate, miss, questions in rows:
+                    runs = []
+                    for seed in range(seeds):
+                        channel = ConfusionChannel(model, rate, random.Random(f"channel-{task}-{seed}-{rate}"))
+                        teacher = CarefulTeacher(structure, miss, random.Random(f"teacher-{task}-{seed}-{miss}"),
+                                                 misses_questions=questions)
+                        runs.append(run_once(env, structure, policy, channel.hear, teacher))
+                    key = "clean" if not rate else f"errors_{round(rate * 100)}_miss_{round(miss * 100)}" + \
+                        ("" if questions else "_passing")
+                    spoken = cells["clean"]["responses"] if "clean" in cells else None
+                    cells[key] = summarize(runs, clean_typed[task][policy], spoken)
+                    if progress:
+                        c = cells[key]
+                        progress(f"misheard {task} {policy} {key}: {c['responses']:.1f} responses, "
+                                 f"{100 * c['trees_exactly_right']:.0f} % right, {c['stored_errors']} stored errors")
+                per_task[policy] = cells
+            out["tasks"][task] = per_task
+        return out
+    finally:
+        env.close()
+
+
+def report_block(block: dict) -> str:
+    conf = block["confusions"]
+    lines = [f"Misheard teacher ({block['channel']} channel, {block['seeds']} seeded runs per row; confusions measured "
+             f"on held-out voices: {conf['clips']} clips, {conf['misheard']} misheard, of them {conf['rejected']} "
+             f"rejected; teacher time = responses x {block['turn_seconds']:.0f} s):",
+             f"  {'task':14}{'policy':10}{'errors':>7}{'miss':>6}{'responses':>11}{'x typed':>8}{'x 0 %':>7}{'right':>8}"
+             f"{'stored errors':>15}{'minutes':>9}"]
+    for task, per in block["tasks"].items():
+        for policy, cells in per.items():
+            for key, c in cells.items():
+                if key == "clean":
+                    err, miss = "0 %", "-"
+                else:
+                    parts = key.split("_")
+                    err, miss = f"{parts[1]} %", f"{parts[3]} %" + ("p" if len(parts) > 4 else "")
+                ratio = "-" if c["responses_over_clean"] is None else f"{c['responses_over_clean']:.2f}"
+                spoken = "-" if c.get("responses_over_clean_spoken") is None else \
+                    f"{c['responses_over_clean_spoken']:.2f}"
+                lines.append(f"  {task:14}{policy:10}{err:>7}{miss:>6}{c['responses']:>11.1f}{ratio:>8}{spoken:>7}"
+                             f"{100 * c['trees_exactly_right']:>7.0f}%{c['stored_errors']:>8} in {c['runs_with_stored_errors']:>2}"
+                             f"{c['teacher_minutes']:>9.1f}")
+    lines.append("  miss 'p': the teacher misses only read-backs said in passing, never a direct 'is this right?'")
+    lines.append("  targets: at 10 % errors and a teacher who misses none, adaptive >= 99 % right and <= 1.3 x its "
+                 "clean (typed) responses; at 10 % with 10 % missed, adaptive stores no more errors than always")
+    return "\n".join(lines)
