@@ -43,6 +43,7 @@ MAX_TURNS = 400
 OPENING = ("hi robot", "i would like to teach you a task", "it is ready", "no")
 FALLBACK_NAME = "approach table"  # a subtask the true tree does not have (only after a missed error)
 YES = "yes it is"
+PARENT = "go to its parent subtask"
 
 
 def sentence_kind(sentence: str) -> str:
@@ -56,6 +57,8 @@ def sentence_kind(sentence: str) -> str:
         return "yes"
     if sentence.startswith("no"):
         return "no"
+    if sentence.startswith("go to"):
+        return "navigation"
     return "hand"
 
 
@@ -182,8 +185,10 @@ def robot_fields(root) -> tuple[dict[tuple[Path_, str], object], dict[int, Path_
 
 
 def stored_errors(robot: dict, truth: dict) -> int:
-    """Answers the robot stored that differ from the true tree (fields of subtasks it should not have included)."""
-    return sum(1 for key, value in robot.items() if truth.get(key, _MISSING) != value)
+    """Answers the robot stored for the true tree's nodes that differ from it (a wrong step count is one, whatever
+    subtasks it added or dropped; what was answered about added subtasks is not counted again)."""
+    nodes = {path for path, _ in truth}
+    return sum(1 for (path, f), value in robot.items() if path in nodes and truth.get((path, f), _MISSING) != value)
 
 
 _MISSING = object()
@@ -196,6 +201,7 @@ class RobotView:
     fields: dict
     changed: set
     asking: tuple[Path_, str] | None
+    review: Path_ | None
     pending: list | None
     proposed: bool
     undoable: bool
@@ -224,10 +230,14 @@ class CarefulTeacher:
         self.fixing: set = set()  # wrong (path, field) it is taking back
         self.attempts = 0
         self.last: str | None = None
+        self.wrong_questions: set = set()  # parents whose wrong step count the teacher has noticed (or missed)
+        self.view_fields: dict = {}
         self.stats = TeacherStats()
 
     def _wrong(self, key, value) -> bool:
-        return self.truth.get(key, _MISSING) != value
+        """An answer about a true node that differs from the truth (about an added subtask, the teacher's own
+        stand-in answers are never wrong to it: it has already said what it thinks of that subtask)."""
+        return key[0] in self.nodes and self.truth.get(key, _MISSING) != value
 
     def _notices(self, asked: bool = False) -> bool:
         noticed = self.rng.random() >= self.miss_rate or (asked and not self.misses_questions)
@@ -244,6 +254,7 @@ class CarefulTeacher:
         return sentence
 
     def next(self, view: RobotView) -> str:
+        self.view_fields = view.fields
         fresh = {k for k in view.changed if self._wrong(k, view.fields[k])
                  and (k, view.fields[k]) not in self.ignored}
         still = {k for k in self.fixing if k in view.fields and self._wrong(k, view.fields[k])}
@@ -260,6 +271,15 @@ class CarefulTeacher:
         elif still:
             self.ignored.update((k, view.fields[k]) for k in still)
             self.fixing, self.attempts = set(), 0
+        if view.review is not None:  # the robot reads a node back after "go to its parent subtask"
+            wrong = [k for k, v in view.fields.items() if k[0] == view.review and self._wrong(k, v)]
+            return self._say(CORRECTION if wrong else YES)
+        if view.pending is None and view.asking is not None and view.asking[0] not in self.nodes \
+                and view.asking[0][:-1] not in self.wrong_questions:
+            # a wrong question: the robot asks about a subtask the task does not have (a step count was wrong)
+            self.wrong_questions.add(view.asking[0][:-1])
+            if self._notices():
+                return self._say(PARENT)
         if view.pending is not None and view.asking is not None:
             path = view.asking[0]
             wrong = [(f, v) for f, v in view.pending if self._wrong((path, f), _value(f, v))]
@@ -283,6 +303,9 @@ class CarefulTeacher:
                 return steps_answer({"name": FALLBACK_NAME, "hand_actions": []})
             return hand_answer([])
         if f == "name":
+            stored = self.view_fields.get((path, "steps"))
+            if "children" in node and stored is not None and stored != len(node["children"]):
+                return f"{name_answer(node, path == ())} and {steps_answer(node)}"  # the count put right as well
             return name_answer(node, path == ())
         if f == "steps":
             return steps_answer(node)
@@ -346,7 +369,8 @@ def _view(manager, before: dict) -> tuple[RobotView, dict]:
     if state is not None and state.asking is not None and state.asking[0] in paths:
         asking = (paths[state.asking[0]], state.asking[1])
     changed = {k for k, v in fields.items() if before.get(k, _MISSING) != v}
-    return RobotView(fields=fields, changed=changed, asking=asking,
+    review = paths.get(state.review) if state is not None and state.review is not None else None
+    return RobotView(fields=fields, changed=changed, asking=asking, review=review,
                      pending=list(state.pending) if state is not None and state.pending is not None else None,
                      proposed=bool(state is not None and state.proposed),
                      undoable=bool(state is not None and state.undo)), fields
