@@ -26,6 +26,16 @@ def test_quick_mode_prints_the_briefs_keys(name, capsys):
         assert set(keys) <= set(entry), (name, block, sorted(entry))
     if name == "dialogue":
         assert result["lay_out_table"]["adaptive"] < result["lay_out_table"]["always"]
+        misheard = result["misheard"]
+        assert misheard["channel"] == "confusion" and misheard["seeds"] >= 1
+        for task in ("lay_out_table", "pour_liquid"):
+            for policy in ("always", "adaptive"):
+                cells = misheard["tasks"][task][policy]
+                assert cells["clean"]["trees_exactly_right"] == 1.0 and cells["clean"]["misheard_per_run"] == 0
+                noisy = cells["errors_20_miss_0"]
+                assert noisy["misheard_per_run"] > 0  # the channel did mishear ...
+                assert noisy["responses"] > cells["clean"]["responses"]  # ... and putting it right cost responses
+                assert {"errors_5_miss_10", "errors_10_miss_0", "errors_10_miss_10_passing"} <= set(cells)
     if name == "sim":
         assert result["steps_per_s"] > 0 and result["real_time_factor_beads"] > 0
     if name == "latency":

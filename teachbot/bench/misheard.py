@@ -377,8 +377,10 @@ def _view(manager, before: dict) -> tuple[RobotView, dict]:
 
 
 def run_once(env: Environment, structure: dict, policy: str, hear: Callable[[str], Heard],
-             teacher: CarefulTeacher) -> dict:
-    """One introduction through the channel ``hear``; the counts of one run."""
+             teacher: CarefulTeacher, max_turns: int | None = None) -> dict:
+    """One introduction through the channel ``hear``; the counts of one run (``max_turns``: give up after so many
+    teacher turns, default ``MAX_TURNS``; such a run counts as unfinished and not right)."""
+    max_turns = MAX_TURNS if max_turns is None else max_turns
     from teachbot.intents import Hearing
 
     manager, path = env.manager(policy)
@@ -387,7 +389,7 @@ def run_once(env: Environment, structure: dict, policy: str, hear: Callable[[str
             manager.handle_text(line)
         before: dict = {}
         turns = misheard = 0
-        while manager.current == "introduction" and turns < MAX_TURNS:
+        while manager.current == "introduction" and turns < max_turns:
             view, before = _view(manager, before)
             heard = hear(teacher.next(view))
             misheard += heard.misheard
