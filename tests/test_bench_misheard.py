@@ -173,3 +173,15 @@ def test_the_confusions_are_regenerated_by_their_command(tmp_path):
     assert {r["said"] for r in data["held_out"]} >= {CORRECTION}
     held = set(data["provenance"]["held_out_voices"])
     assert all(r["condition"].split("@")[0] in held for r in data["held_out"])
+
+
+def test_the_real_channel_quick_mode_speaks_and_recognizes_the_answers(capsys):
+    from teachbot.bench.misheard_real import main
+
+    assert main(["--quick"]) == 0
+    out = capsys.readouterr().out
+    result = json.loads(out)
+    cell = result["tasks"]["pour_liquid"]["adaptive"]
+    assert result["channel"] == "real" and cell["runs"] == 1
+    assert 1 <= cell["responses"] <= 6  # at most the answers the quick mode allows
+    assert 0.0 <= cell["measured_utterance_error_rate"] <= 1.0

@@ -4,6 +4,11 @@ A scripted teacher answers the robot's questions from a ``teachbot-task/1`` file
 one answer per question (a primitive's steps and hand action together), and says
 "yes" to every correct read-back or proposal. It is run with both confirmation
 policies; the count is what the introduction stage itself counted.
+
+The ``misheard`` block (``bench.misheard``) runs a careful teacher whose answers are misheard as the recognizer
+misheard them on the speech benchmark's held-out voices, at 5, 10 and 20 % utterance errors, catching every wrong
+read-back or missing 10 % of them; the real channel (every answer synthesized and recognized) is
+``python -m teachbot.bench.misheard_real``.
 """
 
 from __future__ import annotations

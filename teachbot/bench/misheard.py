@@ -456,8 +456,10 @@ def confusion_model(env: Environment, data: dict | None = None) -> ConfusionMode
 
 
 def measure_block(structures: dict[str, dict], clean_typed: dict[str, dict], *, seeds: int,
-                  error_rates=ERROR_RATES, miss_rates=MISS_RATES, progress=None) -> dict:
-    """Per task, policy, error rate and miss rate: ``seeds`` runs through the confusion channel."""
+                  error_rates=ERROR_RATES, miss_rates=MISS_RATES, first_seed: int = 0, clean: bool = True,
+                  progress=None) -> dict:
+    """Per task, policy, error rate and miss rate: ``seeds`` runs (seeds ``first_seed`` on) through the confusion
+    channel; ``clean``: also the runs at 0 % errors."""
     from teachbot.bench.confusions import load
 
     data = load()
@@ -470,11 +472,12 @@ def measure_block(structures: dict[str, dict], clean_typed: dict[str, dict], *, 
             per_task: dict = {}
             for policy in POLICIES:
                 cells: dict = {}
-                rows = [(0.0, 0.0, True)] + [(r, m, True) for r in error_rates for m in miss_rates]
+                rows = [(0.0, 0.0, True)] if clean else []
+                rows += [(r, m, True) for r in error_rates for m in miss_rates]
                 rows += [(r, m, False) for r in error_rates for m in miss_rates if r == 0.10 and m > 0]
                 for rate, miss, questions in rows:
                     runs = []
-                    for seed in range(seeds):
+                    for seed in range(first_seed, first_seed + seeds):
                         channel = ConfusionChannel(model, rate, random.Random(f"channel-{task}-{seed}-{rate}"))
                         teacher = CarefulTeacher(structure, miss, random.Random(f"teacher-{task}-{seed}-{miss}"),
                                                  misses_questions=questions)
