@@ -35,6 +35,42 @@ from typing import Callable
 
 from teachbot.bench.confusions import CORRECTION, hand_answer, name_answer, steps_answer
 
+MEASURED = """
+``teachbot bench dialogue --json`` (2026-12-23 17:37-17:59 UTC, commit 0c22817's code for this block, load ~9 on 2
+shared cores). Confusion channel, 50 seeded runs per row; confusions: 216 held-out clips of the teacher's 27
+sentences (8 held-out voices), 156 of them misheard (105 rejected, 51 heard as something else): the measured
+held-out utterance error rate of the introduction grammar is 72 %, the rows below scale it to 5/10/20 %. Teacher
+time at 6 s a turn. "x typed": responses over the policy's typed count (48 / 26, 16 / 10); "x 0 %": over its
+count through the channel at 0 % errors (the confidence bar asks some right answers too).
+
+ Lay out Table        always                             adaptive (confidence-aware)
+ errors miss   resp  x typed right stored        resp  x typed  x 0 %  right stored
+   0 %    -    48.0   1.00   100 %   0           35.2   1.35     -    100 %   0
+   5 %   0 %   51.0   1.06   100 %   0           37.8   1.45   1.07   100 %   0
+   5 %  10 %   51.0   1.06    98 %   1           37.7   1.45   1.07    94 %   3
+  10 %   0 %   55.4   1.15   100 %   0           43.0   1.65   1.22   100 %   0
+  10 %  10 %   55.4   1.15    82 %  10           42.7   1.64   1.21    90 %   6
+  20 %   0 %   65.8   1.37   100 %   0           51.2   1.97   1.45   100 %   0
+  20 %  10 %   64.7   1.35    60 %  23           49.8   1.92   1.41    76 %  13
+  10 %  10 %p  55.4   1.15   100 %   0           42.8   1.65   1.21    96 %   2
+
+ Pour Liquid
+   0 %    -    16.0   1.00   100 %   0           11.7   1.17     -    100 %   0
+   5 %   0 %   17.1   1.07   100 %   0           12.5   1.25   1.07   100 %   0
+   5 %  10 %   17.0   1.06    98 %   1           12.5   1.25   1.07   100 %   0
+  10 %   0 %   18.1   1.13   100 %   0           13.7   1.37   1.18   100 %   0
+  10 %  10 %   18.1   1.13    94 %   3           13.5   1.35   1.16    94 %   3
+  20 %   0 %   22.1   1.38   100 %   0           16.7   1.67   1.43   100 %   0
+  20 %  10 %   21.8   1.36    90 %   5           16.6   1.66   1.42    94 %   3
+  10 %  10 %p  18.1   1.13   100 %   0           13.6   1.36   1.17    96 %   2
+
+"10 % p": the teacher misses only read-backs said in passing and answers every "is this right?" with care.
+Targets at 10 %: >= 99 % right with no misses: met (100 %, both tasks). <= 1.3 x clean: met against the count at
+0 % errors through the channel (1.22, 1.18), not against the typed count (1.65, 1.37). Stored errors with 10 %
+missed, no more than always: met at 10 % (6 vs 10, 3 vs 3) and 20 % (13 vs 23, 3 vs 5), not at 5 % on Lay out
+Table (3 vs 1; counts this small are noisy), and not when the teacher never misses a direct question ("p": 2 vs
+0 on both tasks), because the policy still reads answers back that the recognizer was sure of and got wrong.
+"""
 TURN_S = 6.0
 """A typical exchange: the teacher's answer (about 2 s as synthesized), the endpointer's wait and recognition
 (about 0.5 s, ``bench asr``), and the robot's spoken read-back or question (about 3 s at 170 wpm). An assumed

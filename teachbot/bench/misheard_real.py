@@ -23,6 +23,20 @@ from pathlib import Path
 
 from teachbot.bench.misheard import CarefulTeacher, Environment, Heard, confusion_model, run_once, summarize
 
+MEASURED = """
+``python -m teachbot.bench.misheard_real --runs 2 --task pour_liquid`` (2026-12-23 17:45-18:10 UTC, load ~9-12):
+every answer spoken by the next held-out voice at 130-200 wpm, noise floor or 20 dB SNR, recognized through the
+introduction grammar; the teacher misses nothing.
+
+ Pour Liquid   utterances misheard   responses (runs)   x typed   trees right   stored errors
+ always              61 %             57.5 (50, 65)      3.6        2 / 2            0
+ adaptive            60 %             51.0 (42, 60)      5.1        2 / 2            0
+
+At these voices the recognizer mishears about 60 % of the answers (the confusion file's 72 % includes 10 dB SNR),
+far above the 5-20 % of the confusion channel's rows: every tree still ends right, at three to five times the
+typed responses.
+"""
+
 NOISES = ("floor", "snr20")
 
 
