@@ -70,6 +70,11 @@ Targets at 10 %: >= 99 % right with no misses: met (100 %, both tasks). <= 1.3 x
 missed, no more than always: met at 10 % (6 vs 10, 3 vs 3) and 20 % (13 vs 23, 3 vs 5), not at 5 % on Lay out
 Table (3 vs 1; counts this small are noisy), and not when the teacher never misses a direct question ("p": 2 vs
 0 on both tasks), because the policy still reads answers back that the recognizer was sure of and got wrong.
+
+A check with 200 more seeds (50-249; Lay out Table, 10 % of wrong read-backs missed; the same seeds for both
+policies), run apart because small counts are noisy: at 5 % errors always stored 13 errors (94 % of trees right),
+adaptive 11 (95 %); at 10 %, always 35 (86 %), adaptive 19 (92 %). So the 5 % row above (3 vs 1) is within noise;
+on the larger sample the adaptive policy stores fewer.
 """
 TURN_S = 6.0
 """A typical exchange: the teacher's answer (about 2 s as synthesized), the endpointer's wait and recognition
