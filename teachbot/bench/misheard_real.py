@@ -32,6 +32,11 @@ introduction grammar; the teacher misses nothing.
  always              61 %             57.5 (50, 65)      3.6        2 / 2            0
  adaptive            60 %             51.0 (42, 60)      5.1        2 / 2            0
 
+``python -m teachbot.bench.misheard_real --runs 1 --task lay_out_table`` (18:10-18:26 UTC, same conditions):
+
+ Lay out Table  always     52 %             109 (1 run)          2.3        1 / 1            0
+                adaptive   58 %              93 (1 run)          3.6        1 / 1            0
+
 At these voices the recognizer mishears about 60 % of the answers (the confusion file's 72 % includes 10 dB SNR),
 far above the 5-20 % of the confusion channel's rows: every tree still ends right, at three to five times the
 typed responses.
