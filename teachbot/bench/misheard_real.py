@@ -38,7 +38,7 @@ introduction grammar; the teacher misses nothing.
                 adaptive   58 %              93 (1 run)          3.6        1 / 1            0
 
 At these voices the recognizer mishears about 60 % of the answers (the confusion file's 72 % includes 10 dB SNR),
-far above the 5-20 % of the confusion channel's rows: every tree still ends right, at three to five times the
+far above the 5-20 % of the confusion channel's rows: every tree still ends right, at 2.3 to 5.1 times the
 typed responses.
 """
 
