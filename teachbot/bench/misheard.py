@@ -36,7 +36,7 @@ from typing import Callable
 from teachbot.bench.confusions import CORRECTION, hand_answer, name_answer, steps_answer
 
 MEASURED = """
-``teachbot bench dialogue --json`` (2026-12-23 17:37-17:59 UTC, commit 0c22817's code for this block, load ~9 on 2
+``teachbot bench dialogue --json`` (2026-12-23 17:37-17:59 UTC, commit ab9de50, the block's code as then, load ~9 on 2
 shared cores). Confusion channel, 50 seeded runs per row; confusions: 216 held-out clips of the teacher's 27
 sentences (8 held-out voices), 156 of them misheard (105 rejected, 51 heard as something else): the measured
 held-out utterance error rate of the introduction grammar is 72 %, the rows below scale it to 5/10/20 %. Teacher
