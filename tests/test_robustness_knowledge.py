@@ -250,3 +250,18 @@ def test_an_older_schema_is_read_from_a_migrated_copy_and_left_as_it_was(tmp_pat
     assert kb.find_task("pour juice").root.relationship == "sequential"
     kb.close()
     assert _folder_bytes(tmp_path) == before
+
+
+@pytest.mark.parametrize("page", [2, 5])
+def test_a_base_with_a_damaged_page_is_refused_and_left_untouched(tmp_path, page):
+    db = tmp_path / "kb.sqlite"
+    open_knowledge_base(db).close()
+    data = bytearray(db.read_bytes())
+    size = int.from_bytes(data[16:18], "big")  # the page size, from the file's header
+    assert len(data) >= page * size
+    data[(page - 1) * size:page * size] = bytes(size)  # a page the opening itself may never read
+    db.write_bytes(bytes(data))
+    before = _folder_bytes(tmp_path)
+    with pytest.raises(KnowledgeBaseError, match="damaged"):
+        open_knowledge_base(db)
+    assert _folder_bytes(tmp_path) == before

@@ -318,6 +318,10 @@ class KnowledgeBase:
                 raise KnowledgeBaseError(f"{path} is not a teachbot knowledge base (it has no schema version); "
                                          "it was left untouched. Use --db to choose another file.")
             row = con.execute("SELECT value FROM schema_info WHERE key='version'").fetchone()
+            # every page, not only those opening reads: a damaged table would fail a later turn instead
+            verdict = con.execute("PRAGMA quick_check(1)").fetchone()
+            if verdict is None or verdict[0] != "ok":
+                raise sqlite3.DatabaseError("SQLite's own check of its pages found damage")
         except sqlite3.DatabaseError as exc:
             raise KnowledgeBaseError(f"{path} is not a teachbot knowledge base or is damaged ({exc}); "
                                      "it was left untouched. Use --db to choose another file.") from None
