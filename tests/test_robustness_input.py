@@ -197,7 +197,8 @@ def _replay(tmp_path: Path, text: str):
     ("@wait nan", "from 0 to 3600"), ("@wait inf", "from 0 to 3600"), ("@wait forever", "@wait takes"),
     ("@wait 1e9", "from 0 to 3600"), ("@scene nope", "there is no scene called 'nope'"),
     ("T@99999: next step", "a time from 0 to 3600"), ("T@1e9: next step", "cannot read this line"),
-    ("@nonsense", "a known directive"),
+    ("@nonsense", "a known directive"), ("@teleop nowhere.csv", "a hand-pose file at nowhere.csv"),
+    ("T: " + "a" * 20_000, "at most 10000 characters"),
 ])
 def test_a_bad_directive_fails_the_replay_at_its_line(tmp_path, directive, expected):
     outcome = _replay(tmp_path, f"T: hi robot\n{directive}\nT: hi robot\n")

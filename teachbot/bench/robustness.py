@@ -175,6 +175,9 @@ def run_driver(db: Path, transcript: Path = KILL_TRANSCRIPT,
         if kill is not None and line.split(" ")[:2] == [kill[0], str(kill[1])]:
             time.sleep(kill[2])
             proc.send_signal(signal.SIGKILL)
+            proc.wait(timeout=600)
+            # what it printed while we waited to kill it was told before it died: it counts too
+            lines += [(time.monotonic() - start, rest) for rest in proc.stdout.read().splitlines()]
             break
     proc.wait(timeout=600)
     err = proc.stderr.read()

@@ -31,6 +31,9 @@ class TranscriptError(TeachbotError):
         self.line = line  # the line that cannot be read (0: the file as a whole)
 
 
+MAX_LINE_CHARS = 10_000  # far beyond any utterance (the grammar reads 40 words) or directive
+
+
 def parse_transcript(path: Path) -> list[Item]:
     items: list[Item] = []
     try:
@@ -38,6 +41,9 @@ def parse_transcript(path: Path) -> list[Item]:
     except UnicodeDecodeError:
         raise TranscriptError(f"{path} is not a UTF-8 text file.") from None
     for number, raw in enumerate(lines, start=1):
+        if len(raw) > MAX_LINE_CHARS:
+            raise TranscriptError(f"{path}:{number}: a line may have at most {MAX_LINE_CHARS} characters; "
+                                  f"this one has {len(raw)}", number)
         line = raw.rstrip()
         stripped = line.strip()
         if not stripped or stripped.startswith("#"):
@@ -275,6 +281,8 @@ class Replayer:
                     if not passed:
                         raise _Mismatch(item, f"@expect {item.text}", [measured])
                 elif item.kind == "@teleop":
+                    if not (path.parent / item.text).is_file():
+                        raise _Mismatch(item, f"a hand-pose file at {item.text}", ["no such file"])
                     feed = getattr(ensure_manager(), item.kind[1:], None)
                     if feed is None:
                         raise _Mismatch(item, f"{item.kind} support", ["not available yet in this build"])
