@@ -225,7 +225,9 @@ def run_held_out(exp, clips: list[Clip], progress) -> list[dict]:
             gname = exp.speech.grammar_name(clip.stage)
             exp.speech.set_stage(clip.stage)
             heard = Listener(exp.recognizer, main_grammar=gname).listen_once(WavFileSource(path))
-            rec = heard.recognition if heard is not None else Recognition(text=None, rejected="no_speech")
+            # through the dialogue's own understanding (a weak "yes" or "no" is rejected there)
+            rec = exp.speech.understand(heard.recognition).recognition if heard is not None else \
+                Recognition(text=None, rejected="no_speech")
             latency = None if heard is None else heard.detected_s - end + rec.timings.finalize_s
             rows.append({"clip": clip, "recognition": rec, "latency_eos_s": latency,
                          "detected": heard is not None})
@@ -312,7 +314,11 @@ def summarize_held_out(grammar, rows: list[dict]) -> dict:
 
 
 def summarize_calibration(exp, trials) -> dict:
+    from dataclasses import replace
+
     cache: dict = {}
+    # through the dialogue's own understanding, as the held-out clips are
+    trials = [replace(t, recognition=exp.speech.understand(t.recognition).recognition) for t in trials]
     ins = [t for t in trials if t.in_grammar]
     oogs = [t for t in trials if not t.in_grammar]
     stage_of = {v: k for k, v in ((s, exp.speech.grammar_name(s)) for s in STAGES)}
@@ -364,10 +370,12 @@ def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
             listener = Listener(exp.recognizer, main_grammar=exp.speech.grammar_name(stage))
             for heard in listener.utterances(WavFileSource(AudioClip(block, 16000))):
                 utterances += 1
-                if heard.recognition.accepted:
-                    family = _family(exp.grammar, heard.recognition.text)
+                understood = exp.speech.understand(heard.recognition)
+                if understood.intent is not None:
+                    family = getattr(understood.intent, "family", None)
                     yes_no += family in ("yes", "no")
-                    false.append({"stage": stage, "heard": heard.recognition.text, "at_s": round(heard.start_s, 1)})
+                    false.append({"stage": stage, "heard": understood.recognition.text,
+                                  "at_s": round(heard.start_s, 1)})
         del blocks
     progress(f"asr {kind}: {seconds:.0f} s, {utterances} utterances, {len(false)} false intents")
     return {"seconds": seconds, "utterances": utterances, "false_intents": len(false), "yes_no_false_accepts": yes_no,

@@ -105,7 +105,7 @@ def _walk(node: dict, out: list[str]) -> None:
 @dataclass(frozen=True)
 class Condition:
     voice: VoiceSpec
-    noise: str  # "floor" or "snr20"
+    noise: str  # "floor", or "snrNN": noise at NN dB SNR ("snr20", "snr10") over the floor
 
     @property
     def label(self) -> str:
@@ -146,8 +146,8 @@ def make_clip(text: str, voice: VoiceSpec, noise: str, *, seed: int, lead_s: flo
     raw = resample(EspeakSynthesizer(voice).synthesize(text))
     end = speech_end(raw, lead_s)
     clip = pad(raw, lead_s, tail_s)
-    if noise == "snr20":
-        clip = add_noise_snr(clip, 20.0, seed=seed)
+    if noise.startswith("snr"):
+        clip = add_noise_snr(clip, float(noise[3:]), seed=seed)
     clip = add_noise_floor(clip, MIC_FLOOR_DBFS, seed=seed + 1)
     return clip, end
 

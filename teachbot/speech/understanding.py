@@ -7,7 +7,7 @@ pronunciation first), and turns a recognition into an intent through the same ``
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Iterable
 
 from teachbot.hardware.audio.base import Recognition, Recognizer
@@ -16,6 +16,29 @@ from teachbot.speech.jsgf import JsgfGrammar, JsgfOptions
 
 if TYPE_CHECKING:  # pragma: no cover
     from teachbot.grammar import Grammar
+
+
+@dataclass(frozen=True)
+class ConfirmationEvidence:
+    """What a heard "yes" or "no" needs beyond any other sentence: they confirm what the robot is about to keep,
+    and a false "yes" costs more than a missed one (the teacher only has to say it again).
+
+    ``min_score``: the recognizer's score (``Recognition.score``) a confirmation must reach, stricter than the
+    recognizer's own threshold; ``min_word_share``: the share of the utterance its words must take (a short
+    word in a long stretch of noise or of someone else's speech is not an answer). ``None``: no such check.
+    The values are calibrated (``teachbot.bench.asr_calibration``) on the calibration voices only."""
+
+    families: tuple[str, ...] = ("yes", "no")
+    min_score: float | None = None
+    min_word_share: float | None = None
+
+    def weak(self, recognition: Recognition, family: str | None) -> bool:
+        if family not in self.families:
+            return False
+        if self.min_score is not None and recognition.score < self.min_score:
+            return True
+        share = recognition.word_share
+        return self.min_word_share is not None and share is not None and share < self.min_word_share
 
 
 @dataclass(frozen=True)
@@ -30,8 +53,9 @@ class SpeechInput:
     """A recognizer kept in step with the dialogue's stage and vocabulary."""
 
     def __init__(self, grammar: "Grammar", recognizer: Recognizer, *, names: Iterable[str] = (),
-                 options: JsgfOptions | None = None) -> None:
+                 options: JsgfOptions | None = None, confirmation: ConfirmationEvidence | None = None) -> None:
         self.grammar = grammar
+        self.confirmation = confirmation if confirmation is not None else ConfirmationEvidence()
         self.recognizer = recognizer
         self.grammars = SpeechGrammars(grammar, tuple(names), options or speech_options())
         self.stage: str | None = None
@@ -76,9 +100,14 @@ class SpeechInput:
         return added
 
     def understand(self, recognition: Recognition) -> Understood:
+        """The intent of what was heard; a "yes" or "no" without the evidence ``confirmation`` asks for is
+        rejected (``rejected="weak_confirmation"``, no intent)."""
         if recognition.text is None:
             return Understood(recognition, None)
-        return Understood(recognition, self.grammar.parse(recognition.text, self.stage))
+        intent = self.grammar.parse(recognition.text, self.stage)
+        if self.confirmation.weak(recognition, getattr(intent, "family", None)):
+            return Understood(replace(recognition, text=None, rejected="weak_confirmation"), None)
+        return Understood(recognition, intent)
 
 
 def describe_intent(intent: Any) -> str:

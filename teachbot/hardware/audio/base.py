@@ -69,6 +69,9 @@ class Recognition:
     word_share: float | None = None
     """The share of the utterance's frames that the hypothesis' words take (the rest is silence and fillers);
     ``None`` where the engine does not say."""
+    snr_db: float | None = None
+    """How far the utterance's speech stands above its background (``signal.LevelMeter.snr_db``, dB); ``None``
+    where the engine does not measure it."""
 
     @property
     def accepted(self) -> bool:

@@ -18,8 +18,9 @@ from dataclasses import dataclass, field
 from typing import Iterable, Mapping
 
 from teachbot.hardware.audio.base import AudioError, AudioUnavailable, Recognition, Timings
+from teachbot.hardware.audio.denoise import DenoiseConfig, NoiseSuppressor
 from teachbot.hardware.audio.pronounce import VARIANTS, Pronouncer, valid_word
-from teachbot.hardware.audio.signal import SAMPLE_RATE
+from teachbot.hardware.audio.signal import SAMPLE_RATE, LevelMeter
 
 FRAME_S = 0.01
 """PocketSphinx computes one feature frame per 10 ms."""
@@ -148,6 +149,14 @@ class PocketSphinxConfig:
     """espeak-ng voices whose pronunciation of every grammar word is added as a variant where it differs from
     the dictionary's (``pronounce.espeak_pronunciations``): accents the US dictionary lacks (non-rhotic "pour"
     P AO, "tasks" T AA S K S, New York "first" F OY S T). Empty: none."""
+    min_score_by_snr: tuple[tuple[float, float], ...] = ()
+    """(SNR dB, threshold) anchors: where the utterance's SNR (``Recognition.snr_db``) is known, the threshold
+    is interpolated between them (held at the ends) instead of ``min_score``. Noise raises every path's score per
+    frame (the noise fits the silence and filler models well), so one threshold passes nearly everything at
+    10 dB SNR and rejects good speech in a quiet room. Empty: ``min_score`` everywhere."""
+    denoise: DenoiseConfig | None = None
+    """Short-time Wiener noise suppression of the audio before the decoder (``denoise.NoiseSuppressor``): off
+    where the noise is as quiet as a microphone's floor, on over steady noise. ``None``: off."""
     phone_loop: bool = False
     """Score against a free phone loop decoded alongside (the best any phone sequence fits the audio):
     ``score`` becomes grammar words' ln score per frame minus the phone loop's. Off by default: with the strict
@@ -196,6 +205,8 @@ class PocketSphinxRecognizer:
                 self._phones = pocketsphinx.Decoder(**phone_kwargs)
             except (RuntimeError, ValueError) as exc:
                 raise AudioUnavailable(f"PocketSphinx's phone loop could not start ({exc}).") from None
+        self._meter = LevelMeter(SAMPLE_RATE)
+        self._suppressor = NoiseSuppressor(self.config.denoise) if self.config.denoise is not None else None
         self._pronouncer = Pronouncer(lookup=self._decoder.lookup_word, use_espeak=self.config.use_espeak_for_new_words)
         self._grammars: dict[str, str] = {}
         self._fsgs: dict[str, object] = {}
@@ -374,6 +385,9 @@ class PocketSphinxRecognizer:
         self._decoder.start_utt()
         if self._phones is not None:
             self._phones.start_utt()
+        if self._suppressor is not None:
+            self._suppressor.reset()
+        self._meter.reset()
         self._in_utt = True
         self._decode_s = 0.0
         self._samples = 0
@@ -382,15 +396,25 @@ class PocketSphinxRecognizer:
         if not self._in_utt:
             self.start()
         t0 = time.perf_counter()
+        self._samples += len(data) // 2
+        self._meter.feed(data)
+        if self._suppressor is not None:
+            data = self._suppressor.process(data)
+        self._process(data)
+        self._decode_s += time.perf_counter() - t0
+
+    def _process(self, data: bytes) -> None:
+        if not data:
+            return
         self._decoder.process_raw(data, False, False)
         if self._phones is not None:
             self._phones.process_raw(data, False, False)
-        self._decode_s += time.perf_counter() - t0
-        self._samples += len(data) // 2
 
     def finish(self) -> Recognition:
         t0 = time.perf_counter()
         if self._in_utt:
+            if self._suppressor is not None:
+                self._process(self._suppressor.flush())
             self._decoder.end_utt()
             if self._phones is not None:
                 self._phones.end_utt()
@@ -417,6 +441,9 @@ class PocketSphinxRecognizer:
         this audio (a fresh decoder's default mean costs the first utterance dearly)."""
         if self._in_utt:
             raise AudioError("cannot prime the recognizer in the middle of an utterance.")
+        if self._suppressor is not None:  # the decoder hears suppressed audio, so its mean is that audio's
+            self._suppressor.reset()
+            data = self._suppressor.process(data) + self._suppressor.flush()
         for decoder in (self._decoder, self._phones):
             if decoder is None:
                 continue
@@ -456,18 +483,28 @@ class PocketSphinxRecognizer:
             return None
         return total / count if count else None
 
+    def threshold_for(self, snr_db: float | None) -> float | None:
+        """The score threshold for an utterance of this SNR (``min_score_by_snr``, else ``min_score``)."""
+        anchors = self.config.min_score_by_snr
+        if self.config.min_score is None or not anchors or snr_db is None:
+            return self.config.min_score
+        xs, ys = zip(*sorted(anchors))
+        import numpy as np
+
+        return float(np.interp(snr_db, xs, ys))
+
     def _judge(self, hyp, frames: int) -> Recognition:
         grammar = self._active or ""
+        snr = self._meter.snr_db()
         if hyp is None or not hyp.hypstr.strip():
-            return Recognition(text=None, rejected="no_hypothesis", grammar=grammar)
+            return Recognition(text=None, rejected="no_hypothesis", grammar=grammar, snr_db=snr)
         words = " ".join(re.sub(r"\(\d+\)", "", hyp.hypstr.lower()).split())  # "first(21)": a variant
         score = self._word_score(hyp, frames)
         share = self._word_share(frames)
-        if GARBAGE_PREFIX in words:
-            return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar)
-        if not self.accepts(words, grammar):
-            return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar)
-        low, high = self.config.min_score, self.config.min_score_contested
+        if GARBAGE_PREFIX in words or not self.accepts(words, grammar):
+            return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar,
+                               snr_db=snr)
+        low, high = self.threshold_for(snr), self.config.min_score_contested
         # The N-best list costs up to ~0.1 s on a long utterance: it is read only where it decides (a score
         # between the two thresholds) or where nothing is decided on the score (calibration, min_score=None).
         contested = False
@@ -477,14 +514,12 @@ class PocketSphinxRecognizer:
         threshold = low
         if threshold is not None and contested and high is not None:
             threshold = max(threshold, high)
-        if threshold is not None and score < threshold:
-            return Recognition(text=None, score=score, hypothesis=words, rejected="low_score", grammar=grammar,
-                               contested=contested, word_share=share)
-        if self.config.min_word_share is not None and share is not None and share < self.config.min_word_share:
-            return Recognition(text=None, score=score, hypothesis=words, rejected="low_score", grammar=grammar,
-                               contested=contested, word_share=share)
-        return Recognition(text=words, score=score, hypothesis=words, grammar=grammar, contested=contested,
-                           word_share=share)
+        weak = threshold is not None and score < threshold
+        weak = weak or (self.config.min_word_share is not None and share is not None
+                        and share < self.config.min_word_share)
+        return Recognition(text=None if weak else words, score=score, hypothesis=words,
+                           rejected="low_score" if weak else None, grammar=grammar, contested=contested,
+                           word_share=share, snr_db=snr)
 
     def _word_share(self, frames: int) -> float | None:
         """Frames of the hypothesis' words over all frames of the utterance."""

@@ -259,6 +259,42 @@ def add_noise_snr(clip: Clip, snr_db: float, *, seed: int = 0, coloured: bool = 
     return Clip(_to_int16(x + noise), clip.rate)
 
 
+class LevelMeter:
+    """The energy of every 10 ms frame of an utterance as it streams in, and from them a signal-to-noise ratio.
+
+    ``snr_db``: the mean power of the loudest 30 % of frames (speech) over that of the quietest 15 % (the pauses
+    and the pre-roll before the speech: the background), in dB. An index of how noisy the utterance is, not a
+    measurement of the speech's own SNR; the rejection thresholds that depend on it are calibrated against it.
+    Bounded memory: the last ``max_frames`` frames.
+    """
+
+    def __init__(self, rate: int = SAMPLE_RATE, max_frames: int = 6000) -> None:
+        from collections import deque
+
+        self.frame = rate // 100
+        self._energies: deque[float] = deque(maxlen=max_frames)
+        self._rest = np.zeros(0)
+
+    def reset(self) -> None:
+        self._energies.clear()
+        self._rest = np.zeros(0)
+
+    def feed(self, data: bytes) -> None:
+        x = np.concatenate([self._rest, np.frombuffer(data, dtype="<i2").astype(np.float64)])
+        n = len(x) // self.frame
+        if n:
+            self._energies.extend((x[: n * self.frame].reshape(n, self.frame) ** 2).mean(axis=1).tolist())
+        self._rest = x[n * self.frame:]
+
+    def snr_db(self) -> float | None:
+        if len(self._energies) < 20:
+            return None
+        e = np.sort(np.asarray(self._energies))
+        noise = float(e[: max(1, int(0.15 * len(e)))].mean())
+        speech = float(e[int(0.7 * len(e)):].mean())
+        return 10.0 * float(np.log10(max(speech, 1e-9) / max(noise, 1e-9)))
+
+
 def frames(data: bytes, frame_bytes: int):
     """Split raw 16-bit audio into blocks of ``frame_bytes`` (the last may be shorter)."""
     for start in range(0, len(data), frame_bytes):
