@@ -95,14 +95,15 @@ def test_a_weak_yes_is_refused_but_the_same_score_passes_for_another_sentence():
         def set_grammar(self, jsgf, name="main"):
             pass
 
-    speech = SpeechInput(load_grammar(), Words(), confirmation=ConfirmationEvidence(min_score=-0.002,
+    speech = SpeechInput(load_grammar(), Words(), confirmation=ConfirmationEvidence(min_margin=0.0005,
                                                                                   min_word_share=0.4))
-    weak_yes = Recognition(text="yes", score=-0.0025, hypothesis="yes", word_share=0.6)
+    weak_yes = Recognition(text="yes", score=-0.0025, hypothesis="yes", word_share=0.6, threshold=-0.0028)
     assert speech.understand(weak_yes).intent is None
     assert speech.understand(weak_yes).recognition.rejected == "weak_confirmation"
-    short_no = Recognition(text="no", score=-0.001, hypothesis="no", word_share=0.2)
+    short_no = Recognition(text="no", score=-0.001, hypothesis="no", word_share=0.2, threshold=-0.0028)
     assert speech.understand(short_no).intent is None
-    strong_yes = Recognition(text="yes", score=-0.0015, hypothesis="yes", word_share=0.6)
+    strong_yes = Recognition(text="yes", score=-0.0015, hypothesis="yes", word_share=0.6, threshold=-0.0028)
     assert speech.understand(strong_yes).intent.family == "yes"
-    other = Recognition(text="move more left", score=-0.0025, hypothesis="move more left", word_share=0.6)
+    other = Recognition(text="move more left", score=-0.0025, hypothesis="move more left", word_share=0.6,
+                        threshold=-0.0028)
     assert speech.understand(other).intent.family == "feedback"

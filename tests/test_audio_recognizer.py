@@ -44,14 +44,15 @@ def test_out_of_grammar_speech_is_rejected_not_guessed():
 
 
 def test_score_threshold_rejects_and_keeps_the_hypothesis():
-    strict = PocketSphinxRecognizer(PocketSphinxConfig(min_score=-1e-6))
+    strict = PocketSphinxRecognizer(PocketSphinxConfig(min_score=-1e-6, min_score_by_snr=()))
     strict.set_grammar(SMALL_JSGF)
     result = strict.recognize(spoken("hello robot").to_bytes())
     assert result.text is None and result.rejected == "low_score" and result.hypothesis == "hello robot"
 
 
 def test_a_contested_hypothesis_needs_the_stricter_threshold(monkeypatch):
-    rec = PocketSphinxRecognizer(PocketSphinxConfig(min_score=-1.0, min_score_contested=-1e-6))
+    rec = PocketSphinxRecognizer(PocketSphinxConfig(min_score=-1.0, min_score_contested=-1e-6,
+                                                    min_score_by_snr=()))
     rec.set_grammar(SMALL_JSGF)
     audio = spoken("hello robot").to_bytes()
     calls = []

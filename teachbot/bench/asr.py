@@ -460,7 +460,7 @@ def measure(args) -> dict:
     cal = Experiment.build(min_score=DEFAULT_MIN_SCORE, stage_families=families, per_stage=1 if quick else None,
                            oog=1 if quick else None)
     cal_voices = CALIBRATION_VOICES[:1] if quick else CALIBRATION_VOICES
-    conditions = [Condition(v, n) for v in cal_voices for n in (("floor",) if quick else ("floor", "snr20"))]
+    conditions = [Condition(v, n) for v in cal_voices for n in (("floor",) if quick else ("floor", "snr20", "snr10"))]
     stderr_progress(f"asr calibration: {len(cal.sentences)} sentences x {len(conditions)} conditions")
     calibration = summarize_calibration(cal, cal.run(conditions, progress=stderr_progress))
     calibration["threshold"] = DEFAULT_MIN_SCORE

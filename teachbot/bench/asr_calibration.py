@@ -183,11 +183,14 @@ CONTESTED = tuple(round(-0.0020 - 0.0002 * k, 4) for k in range(14))  # -0.0020 
 ``THRESHOLDS``; the higher of the pair applies to a contested hypothesis."""
 
 
+SNR_THRESHOLDS = tuple(round(-0.0010 - 0.0001 * k, 4) for k in range(0, 51))  # -0.0010 … -0.0060
+
 MIN_REJECTION = 0.90
 """Out-of-grammar rejection the threshold must reach (issue 6's target)."""
 
 
-def choose(rows: list[dict[str, float]], min_rejection: float = MIN_REJECTION) -> dict[str, float]:
+def choose(rows: list[dict[str, float]], min_rejection: float = MIN_REJECTION, *,
+           per_voice: bool = True) -> dict[str, float]:
     """The threshold with the best intent accuracy among those rejecting at least ``min_rejection`` with
     every voice of the sweep (``worst_voice_rejection``), else over all voices together.
 
@@ -196,20 +199,80 @@ def choose(rows: list[dict[str, float]], min_rejection: float = MIN_REJECTION) -
     If no threshold reaches it, the best balanced rate (intent + rejection).
     """
     for good in ([r for r in rows[1:] if r["oog_rejection"] >= min_rejection
-                  and r.get("worst_voice_rejection", 1.0) >= min_rejection],
+                  and (not per_voice or r.get("worst_voice_rejection", 1.0) >= min_rejection)],
                  [r for r in rows[1:] if r["oog_rejection"] >= min_rejection]):
         if good:
             return max(good, key=lambda r: (r["intent_accuracy"], r["oog_rejection"]))
     return max(rows[1:], key=lambda r: (round(r["intent_accuracy"] + r["oog_rejection"], 2), r["intent_accuracy"]))
 
 
+def by_noise(trials) -> dict[str, list]:
+    """The trials of each noise condition (``Condition.label`` after the "/")."""
+    out: dict[str, list] = {}
+    for t in trials:
+        out.setdefault(t.condition.split("/")[1], []).append(t)
+    return out
+
+
+SNR_MIN_REJECTION = 0.95
+"""Out-of-grammar rejection each noise condition's threshold must reach over the calibration voices together
+(issue 15's target; asking it of every voice, with 30 sentences each, left 0.63 intent accuracy)."""
+
+
+def choose_by_snr(trials, intent_of, thresholds=SNR_THRESHOLDS,
+                  min_rejection: float = SNR_MIN_REJECTION) -> tuple[tuple[float, float], ...]:
+    """(SNR dB, threshold) anchors for ``PocketSphinxConfig.min_score_by_snr``: for each noise condition of the
+    sweep, the threshold ``choose`` picks on that condition's clips alone (rejecting ``min_rejection`` of the
+    out-of-grammar clips of all voices together), at the median SNR the recognizer
+    measured on them (``Recognition.snr_db``). Conditions whose SNRs overlap are not told apart by the
+    recognizer either, so their anchors are merged (the stricter threshold)."""
+    import statistics
+
+    anchors: list[tuple[float, float]] = []
+    for noise, group in sorted(by_noise(trials).items()):
+        snrs = [t.recognition.snr_db for t in group if t.recognition.snr_db is not None]
+        if not snrs:
+            continue
+        best = choose(sweep(group, intent_of, thresholds), min_rejection, per_voice=False)
+        anchors.append((round(statistics.median(snrs), 1), best["threshold"]))
+    anchors.sort()
+    merged: list[tuple[float, float]] = []
+    for snr, thr in anchors:
+        if merged and snr - merged[-1][0] < 3.0:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], thr))
+        else:
+            merged.append((snr, thr))
+    return tuple(merged)
+
+
+def confirmation_margins(trials, intent_of, threshold_at) -> dict[str, list[float]]:
+    """Score minus the threshold that applies (``threshold_at(snr_db)``) for every hypothesis heard as "yes" or
+    "no": ``true`` where a yes or no was said, ``false`` where something else was (another sentence or
+    out-of-grammar speech)."""
+    out: dict[str, list[float]] = {"true": [], "false": []}
+    for t in trials:
+        text = t.recognition.hypothesis if t.recognition.rejected in (None, "low_score") else None
+        if text is None:
+            continue
+        family = intent_of(text).split()[0]
+        if family not in ("yes", "no"):
+            continue
+        said = intent_of(t.sentence).split()[0] if t.in_grammar else "out_of_grammar"
+        margin = t.recognition.score - threshold_at(t.recognition.snr_db)
+        out["true" if said == family else "false"].append(round(margin, 5))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="two voices (four conditions) instead of six (twelve)")
+    parser.add_argument("--noises", default="floor,snr20",
+                        help="noise conditions, comma-separated (floor, snrNN); with more than one SNR the "
+                             "SNR-dependent thresholds are chosen too (default: floor,snr20)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     voices = CALIBRATION_VOICES if args.quick else VOICES
-    conditions = [Condition(v, n) for v in voices for n in ("floor", "snr20")]
+    conditions = [Condition(v, n) for v in voices for n in args.noises.split(",")]
     from teachbot.stages.machine import accepted_families
 
     exp = Experiment.build(min_score=None, stage_families=accepted_families())
@@ -217,8 +280,9 @@ def main(argv: list[str] | None = None) -> int:
     plain = sweep(trials, exp.intent, THRESHOLDS)
     rows = sweep(trials, exp.intent, THRESHOLDS, CONTESTED)
     best = choose(rows)
+    anchors = choose_by_snr(trials, exp.intent)
     if args.json:
-        print(json.dumps({"plain": plain, "rows": rows, "chosen": best}))
+        print(json.dumps({"plain": plain, "rows": rows, "chosen": best, "snr_anchors": anchors}))
     else:
         print("one threshold for every hypothesis:")
         _print(plain)
@@ -227,6 +291,7 @@ def main(argv: list[str] | None = None) -> int:
                       key=lambda r: (r["intent_accuracy"], r["oog_rejection"]), reverse=True)
         _print(good[:12])
         print(f"chosen: {best['threshold']:.4f} / contested {best['contested_threshold']:.4f}")
+        print(f"thresholds by SNR (dB, threshold): {anchors}")
     return 0
 
 

@@ -30,7 +30,7 @@ def run(args) -> int:
     stage = getattr(args, "stage", None) or "greeting"
     speech.set_stage(stage)
     result = recognize_file(recognizer, path, grammar=speech.main_grammar)
-    understood = speech.understand(result)
-    print(result.text or "")
+    understood = speech.understand(result)  # a weak "yes" or "no" is refused here, as in the dialogue
+    print(understood.recognition.text or "")
     print(describe_intent(understood.intent))
     return 0

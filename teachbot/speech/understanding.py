@@ -23,22 +23,34 @@ class ConfirmationEvidence:
     """What a heard "yes" or "no" needs beyond any other sentence: they confirm what the robot is about to keep,
     and a false "yes" costs more than a missed one (the teacher only has to say it again).
 
-    ``min_score``: the recognizer's score (``Recognition.score``) a confirmation must reach, stricter than the
-    recognizer's own threshold; ``min_word_share``: the share of the utterance its words must take (a short
-    word in a long stretch of noise or of someone else's speech is not an answer). ``None``: no such check.
-    The values are calibrated (``teachbot.bench.asr_calibration``) on the calibration voices only."""
+    ``min_margin``: how far its score must stand above the threshold the recognizer applied to that utterance
+    (``Recognition.score - Recognition.threshold``); ``min_word_share``: the share of the utterance its words
+    must take (a short word in a long stretch of noise or of someone else's speech is not an answer). ``None``:
+    no such check. Calibrated on the calibration voices only (``teachbot.bench.asr_calibration``;
+    ``DEFAULT_CONFIRMATION``)."""
 
     families: tuple[str, ...] = ("yes", "no")
-    min_score: float | None = None
+    min_margin: float | None = None
     min_word_share: float | None = None
 
     def weak(self, recognition: Recognition, family: str | None) -> bool:
         if family not in self.families:
             return False
-        if self.min_score is not None and recognition.score < self.min_score:
+        if self.min_margin is not None and recognition.threshold is not None \
+                and recognition.score - recognition.threshold < self.min_margin:
             return True
         share = recognition.word_share
         return self.min_word_share is not None and share is not None and share < self.min_word_share
+
+
+DEFAULT_CONFIRMATION = ConfirmationEvidence(min_margin=0.0005)
+"""Measured on the calibration voices only (espeak-ng en-us@150, en-gb@165; floor, 20 and 10 dB SNR; 522 clips,
+thresholds of ``pocketsphinx_engine.DEFAULT_MIN_SCORE_BY_SNR``): 36 hypotheses were a "yes" or "no" that was said,
+margins 0.00003 to 0.00197 (every "yes" 0.00082 or more); 13 were heard where something else was said, four of
+them a "yes" ("it is ready" as "exactly", "that is right", "yeah it is": margins -0.00086 to 0.00001), nine a "no"
+("not really", "no undo": up to 0.0012). 0.0005 lets no false "yes" through, keeps every true one, and costs four
+true "no" of 18 (0.00003 to 0.00034); three false "no" stay. The word share was left out: at 10 dB SNR true
+answers take 0.15 to 0.37 of the utterance, as false ones do."""
 
 
 @dataclass(frozen=True)
@@ -55,7 +67,7 @@ class SpeechInput:
     def __init__(self, grammar: "Grammar", recognizer: Recognizer, *, names: Iterable[str] = (),
                  options: JsgfOptions | None = None, confirmation: ConfirmationEvidence | None = None) -> None:
         self.grammar = grammar
-        self.confirmation = confirmation if confirmation is not None else ConfirmationEvidence()
+        self.confirmation = confirmation if confirmation is not None else DEFAULT_CONFIRMATION
         self.recognizer = recognizer
         self.grammars = SpeechGrammars(grammar, tuple(names), options or speech_options())
         self.stage: str | None = None

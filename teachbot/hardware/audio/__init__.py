@@ -43,7 +43,9 @@ def make_recognizer(vosk_model: str | None = None, environ: Mapping[str, str] | 
     from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE, PocketSphinxConfig, \
         PocketSphinxRecognizer
 
-    return PocketSphinxRecognizer(PocketSphinxConfig(min_score=DEFAULT_MIN_SCORE if min_score is None else min_score))
+    if min_score is None:  # the calibrated thresholds, by the utterance's SNR
+        return PocketSphinxRecognizer(PocketSphinxConfig(min_score=DEFAULT_MIN_SCORE))
+    return PocketSphinxRecognizer(PocketSphinxConfig(min_score=min_score, min_score_by_snr=()))  # as given
 
 
 def make_speaker(*, text_only: bool = False):

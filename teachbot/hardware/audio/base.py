@@ -69,6 +69,9 @@ class Recognition:
     word_share: float | None = None
     """The share of the utterance's frames that the hypothesis' words take (the rest is silence and fillers);
     ``None`` where the engine does not say."""
+    threshold: float | None = None
+    """The score threshold the engine applied to this utterance (``None``: none), so that ``score - threshold``
+    is the margin by which it passed or failed."""
     snr_db: float | None = None
     """How far the utterance's speech stands above its background (``signal.LevelMeter.snr_db``, dB); ``None``
     where the engine does not measure it."""

@@ -35,6 +35,15 @@ sweep's figures are in ``teachbot.bench.asr_calibration.CALIBRATION``. Never tun
 ``teachbot bench asr``.
 """
 
+DEFAULT_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0018), (23.8, -0.0031), (33.3, -0.0031))
+"""(SNR dB as ``Recognition.snr_db`` measures it, threshold): chosen by ``asr_calibration.choose_by_snr`` on the
+calibration voices only (espeak-ng en-us@150 and en-gb@165, the fixed corpus and its out-of-grammar sentences,
+noise floor, 20 dB and 10 dB SNR: 522 clips), for each noise condition the most accurate threshold rejecting 95 %
+of its out-of-grammar clips, at the median SNR measured on its clips (13.4, 23.8 and 33.3 dB; 5th to 95th
+percentiles 11.6-14.2, 22.9-24.2, 31.5-34.5). Over those clips: intent 0.754, rejection 0.950 (floor 0.851 /
+0.950, 20 dB 0.860 / 0.950, 10 dB 0.553 / 0.950), where ``DEFAULT_MIN_SCORE`` alone gave 10 dB 0.737 / 0.300:
+noise fits the silence and filler models so well that every path's score per frame rises with it."""
+
 DEFAULT_MIN_SCORE_CONTESTED: float | None = None
 """The threshold for a contested hypothesis (another word sequence among the first ``NBEST`` of the lattice),
 ``None``: none. Swept with ``DEFAULT_MIN_SCORE`` (``calibrate.CALIBRATION``): with the utterance score
@@ -149,7 +158,7 @@ class PocketSphinxConfig:
     """espeak-ng voices whose pronunciation of every grammar word is added as a variant where it differs from
     the dictionary's (``pronounce.espeak_pronunciations``): accents the US dictionary lacks (non-rhotic "pour"
     P AO, "tasks" T AA S K S, New York "first" F OY S T). Empty: none."""
-    min_score_by_snr: tuple[tuple[float, float], ...] = ()
+    min_score_by_snr: tuple[tuple[float, float], ...] = DEFAULT_MIN_SCORE_BY_SNR
     """(SNR dB, threshold) anchors: where the utterance's SNR (``Recognition.snr_db``) is known, the threshold
     is interpolated between them (held at the ends) instead of ``min_score``. Noise raises every path's score per
     frame (the noise fits the silence and filler models well), so one threshold passes nearly everything at
@@ -519,7 +528,7 @@ class PocketSphinxRecognizer:
                         and share < self.config.min_word_share)
         return Recognition(text=None if weak else words, score=score, hypothesis=words,
                            rejected="low_score" if weak else None, grammar=grammar, contested=contested,
-                           word_share=share, snr_db=snr)
+                           word_share=share, snr_db=snr, threshold=threshold)
 
     def _word_share(self, frames: int) -> float | None:
         """Frames of the hypothesis' words over all frames of the utterance."""
