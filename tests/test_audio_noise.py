@@ -107,3 +107,27 @@ def test_a_weak_yes_is_refused_but_the_same_score_passes_for_another_sentence():
     other = Recognition(text="move more left", score=-0.0025, hypothesis="move more left", word_share=0.6,
                         threshold=-0.0028)
     assert speech.understand(other).intent.family == "feedback"
+
+
+def test_snr_anchors_take_each_noise_conditions_own_threshold():
+    """Quiet clips: in-grammar -0.0030, out-of-grammar -0.0045; noisy clips score higher, -0.0015 and -0.0022.
+    One threshold per condition separates both; anchors sit at each condition's median SNR."""
+    from teachbot.bench.asr_calibration import choose_by_snr, confirmation_margins
+    from teachbot.speech.evaluation import Trial
+
+    def trial(sentence, in_grammar, noise, score, snr, hyp=None):
+        text = hyp or sentence
+        rec = Recognition(text=text, score=score, hypothesis=text, snr_db=snr)
+        return Trial(sentence, "stage_practice", in_grammar, f"v@150/{noise}", rec, 1.0, 1.0, 0.4)
+
+    trials = []
+    for k in range(20):
+        trials.append(trial("move more left", True, "floor", -0.0030, 33.0 + 0.1 * k))
+        trials.append(trial("how old are you", False, "floor", -0.0045, 33.0, hyp="move more right"))
+        trials.append(trial("move more left", True, "snr10", -0.0015, 13.0 + 0.1 * k))
+        trials.append(trial("how old are you", False, "snr10", -0.0022, 13.0, hyp="no undo"))
+    intent_of = {"move more left": "feedback left", "move more right": "feedback right", "no undo": "no"}.get
+    anchors = choose_by_snr(trials, lambda s: intent_of(s) or "none")
+    assert anchors == ((13.0, -0.0015), (33.0, -0.003))
+    margins = confirmation_margins(trials, lambda s: intent_of(s) or "none", lambda snr: -0.0015)
+    assert margins["true"] == [] and margins["false"] == [pytest.approx(-0.0007)] * 20
