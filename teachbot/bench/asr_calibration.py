@@ -29,6 +29,25 @@ CHOSEN_SCORE = -0.0031
 """The threshold the latest sweep chose (``choose``), as ``pocketsphinx_engine.DEFAULT_MIN_SCORE`` took it."""
 
 CALIBRATION = """
+Fifth run (2026-12-23, the calibration voices en-us@150 and en-gb@165 as ``--quick --noises floor,snr20,snr10``:
+522 clips, 57 in-grammar sentences of ``evaluation.CORPUS`` and 30 out-of-grammar, load ~9 on 2 cores), the stage
+grammars of the 180-action vocabulary. The utterance's SNR as the recognizer measures it (``Recognition.snr_db``)
+tells the three conditions apart (5th-95th percentiles 31.5-34.5, 22.9-24.2, 11.6-14.2 dB) and the scores move
+with it, so one threshold cannot serve all three:
+
+ one threshold (``DEFAULT_MIN_SCORE`` -0.0031)    floor 0.851 / 0.950   20 dB 0.860 / 0.950   10 dB 0.737 / 0.300
+ best single threshold for 95 % over all clips   0.503 intent (-0.0021)
+ thresholds by SNR (``choose_by_snr``, 95 %)     floor 0.851 / 0.950   20 dB 0.860 / 0.950   10 dB 0.553 / 0.950
+   anchors (13.4 dB, -0.0018), (23.8, -0.0031), (33.3, -0.0031); all clips 0.754 / 0.950
+ (asking 95 % of every voice: anchors -0.0016 / -0.0026 / -0.0027, 0.626 / 0.972; not taken)
+
+Measured on the same material, not taken: PocketSphinx's ``remove_noise`` (floor and 10 dB: every figure the same
+to four places), the phone loop of ``PocketSphinxConfig.phone_loop`` (best intent at 95 % over floor and 10 dB
+0.544 against 0.478 for the plain score, but real-time factor 0.70 against 0.31: over the target), the Wiener
+suppressor of ``denoise.py`` (10 dB without threshold 0.737 -> 0.693 intent, rejection at -0.0031 0.35 -> 0.62),
+the word insertion penalty ``wip`` (floor only, best intent at 90 % / 95 % rejection: PocketSphinx's 0.65
+0.886 / 0.842, 0.1 0.904 / 0.860, 0.02 0.877 / 0.833; 0.1 is promising and was not calibrated at 20 and 10 dB).
+
 Fourth run (2026-12-23, ``--quick``: the calibration voices en-us@150 and en-gb@165, noise floor and 20 dB SNR,
 348 clips: 57 in-grammar sentences of ``evaluation.CORPUS``, 30 out-of-grammar; load ~8 on 2 cores), with the
 stage grammars generated from the typed Lark grammar (every typed wording of the families each stage takes;

@@ -3,7 +3,8 @@
 Rejection, in order: the engine proposes nothing; the proposal is a partial path
 the grammar does not accept; ln(acoustic score) per 10 ms frame of the whole
 path (words, and the pauses and fillers around them: ``PocketSphinxConfig.score_span``)
-is under ``min_score``, or, when ``min_score_contested`` is set, under that
+is under the threshold for the utterance's SNR (``min_score_by_snr``, interpolated; ``min_score`` where the SNR
+is unknown or no anchors are given), or, when ``min_score_contested`` is set, under that
 stricter threshold when the N-best list holds another word sequence. The
 thresholds come from the measured sweep in ``teachbot/bench/asr_calibration.py``
 (see ``DEFAULT_MIN_SCORE``).
