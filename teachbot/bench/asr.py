@@ -429,7 +429,8 @@ def _write_long(path: Path, kind: str, seconds: float) -> None:
 
 def yes_no_false_accepts(grammar, held_rows, noise: dict, babble: dict) -> dict:
     """Clips heard as "yes" or "no" when neither was said: held-out in-grammar and out-of-grammar clips, and the
-    utterances of the noise and babble streams."""
+    utterances of the noise and babble streams; ``said_and_heard``: what the extra evidence they need costs (a
+    "yes" or "no" said and taken as said, of the held-out clips saying one)."""
     in_false = sum(1 for r in held_rows if r["clip"].in_grammar
                    and _family(grammar, r["clip"].sentence) not in ("yes", "no")
                    and _family(grammar, r["recognition"].text) in ("yes", "no"))
@@ -437,6 +438,8 @@ def yes_no_false_accepts(grammar, held_rows, noise: dict, babble: dict) -> dict:
     oog_false = sum(1 for r in held_rows if not r["clip"].in_grammar
                     and _family(grammar, r["recognition"].text) in ("yes", "no"))
     oog_n = sum(1 for r in held_rows if not r["clip"].in_grammar)
+    said = [r for r in held_rows if r["clip"].in_grammar and _family(grammar, r["clip"].sentence) in ("yes", "no")]
+    kept = sum(1 for r in said if _family(grammar, r["recognition"].text) == _family(grammar, r["clip"].sentence))
     stream_false = noise["yes_no_false_accepts"] + babble["yes_no_false_accepts"]
     stream_n = noise["utterances"] + babble["utterances"]
     total_n = in_n + oog_n + stream_n
@@ -444,7 +447,8 @@ def yes_no_false_accepts(grammar, held_rows, noise: dict, babble: dict) -> dict:
             "false_accept_rate": (in_false + oog_false + stream_false) / total_n if total_n else None,
             "in_grammar_other_intents": {"false": in_false, "n": in_n},
             "out_of_grammar": {"false": oog_false, "n": oog_n},
-            "noise_and_babble_utterances": {"false": stream_false, "n": stream_n}}
+            "noise_and_babble_utterances": {"false": stream_false, "n": stream_n},
+            "said_and_heard": {"heard": kept, "n": len(said)}}
 
 
 def measure(args) -> dict:
@@ -536,7 +540,9 @@ def report(result: dict) -> str:
         f"{ms(result['latency_end_of_speech_ms'])} (<= 500 ms)",
         f"  noise: {held['noise']['false_intents']} false intents in {held['noise']['seconds']:.0f} s; babble: "
         f"{held['babble']['false_intents']} in {held['babble']['seconds']:.0f} s (target 0 and 0)",
-        f"  yes/no false accepts: {result['yes_no']['false_accepts']} of {result['yes_no']['opportunities']}",
+        f"  yes/no false accepts: {result['yes_no']['false_accepts']} of {result['yes_no']['opportunities']}; "
+        f"said and heard: {result['yes_no'].get('said_and_heard', {}).get('heard')} of "
+        f"{result['yes_no'].get('said_and_heard', {}).get('n')}",
         "  reference: users rated the response 'without delay' 3.8/5 (thesis user study)",
     ]
     for title, key in (("per stage", "per_stage"), ("per voice family", "per_voice_family"), ("per voice", "per_voice")):
