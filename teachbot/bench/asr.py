@@ -29,32 +29,46 @@ from pathlib import Path
 import numpy as np
 
 MEASURED = """
-``teachbot bench asr --json`` (2026-12-23, commit after "Noise taken for speech", load ~7.4 on 2 shared cores,
-580 s). Calibration: the threshold's own material (348 clips); held out: 304 clips, 132 typed-grammar and
-Appendix A.1 sentences x 2 conditions + 20 out-of-grammar sentences x 2; never used for any choice.
+Re-measured 2026-12-23 on main 42e0c69 (180-action vocabulary), ``teachbot bench asr --json``, load ~10.8 on 2
+shared cores, 779 s: calibration (floor, 20 dB; 348 clips) 84.6 % intent / 95.0 % rejection; held out (304
+clips) 66.3 % intent, 58.0 % sentence, 75.0 % rejection (floor 81.1 %, 20 dB 81.6 %, 10 dB 35.6 % intent with
+23.1 % rejection); noise 1 false intent, babble 17; yes/no false accepts 4 of 784; RTF 0.320.
 
-                           calibration   held out    target
- intent accuracy              92.1 %      69.7 %     >= 95 %
- sentence accuracy            82.9 %      61.0 %
- out-of-grammar rejection     94.2 %      75.0 %     >= 95 %
+Then thresholds by the utterance's SNR (``pocketsphinx_engine.DEFAULT_MIN_SCORE_BY_SNR``) and the extra margin
+for "yes" and "no" (``understanding.DEFAULT_CONFIRMATION``), both chosen on calibration material only. Held
+out: the held-out half of this benchmark (``held_out_clips``, ``run_held_out``, the noise and babble streams: the
+same functions, run apart; 837 s, load ~11.6). Calibration: the calibration sweep's 522 recognitions (floor, 20
+and 10 dB SNR, ``asr_calibration.CALIBRATION``'s fifth run) with those thresholds applied as the engine applies
+them, through ``summarize_calibration``.
 
- per stage          calibration   held out        per voice (held out)
- greeting           93.1 % (72)   73.1 % (26)     flite awb 75.8, kal16 90.9, rms 66.7, slt 54.5 (33 each)
- background         86.4 % (44)   66.1 % (56)     espeak-ng en-029 72.7, en-gb-scotland 51.5,
- introduction       87.5 % (40)   54.8 % (42)       en-gb-x-gbclan 75.8, en-us+f4 69.7 (33 each)
- stepwise           95.0 % (20)   73.7 % (38)     per family: flite 72.0 % (132), espeak-ng 67.4 % (132)
- demonstration     100.0 % (12)   77.8 % (36)     calibration voices: en-us@150 96.5 %, en-gb@165 87.7 %
- learning          100.0 % (12)   86.7 % (30)
- practice           96.4 % (28)   63.9 % (36)
+                           calibration   held out    target     (held out before)
+ intent accuracy              74.9 %      56.4 %     >= 95 %      66.3 %
+ sentence accuracy            68.4 %      49.6 %                  58.0 %
+ out-of-grammar rejection     96.7 %     100.0 %     >= 95 %      75.0 %
 
-Held out by noise: floor 85.6 % intent / 100 % rejection, 20 dB 83.9 % / 100 %, 10 dB 39.1 % / 23.1 %.
-By rate: 130 wpm 71.2 %, 155 72.7 %, 175 62.1 %, 200 72.7 %; by file rate: 16 kHz 68.1 %, 22.05 69.2 %,
-44.1 72.3 %, 48 69.2 %; mono 70.7 %, stereo 68.7 %. Ten minutes of noise: 1 false intent ("no"; 83 before
-``PocketSphinxConfig.min_word_share``); ten minutes of babble: 19 false intents (long made-up commands such as
-"please do the task lay out table please"). Yes/no false accepts: 4 of 784 opportunities (3 in-grammar clips
-of other intents, 1 in noise). RTF 0.218, last sample -> text 6 ms, end of speech -> text 401 ms (p90 1041 ms).
-The held-out targets are not met: 10 dB SNR and sentences the calibration corpus never had (all wordings of
-the typed grammar, e.g. "can you we are to teach you task") are where it fails.
+ per stage          calibration    held out        per voice (held out, 33 clips each)
+ greeting           83.3 % (108)   65.4 % (26)     flite awb 63.6, kal16 69.7, rms 54.5, slt 51.5
+ background         54.5 % (66)    44.6 % (56)     espeak-ng en-029 54.5, en-gb-scotland 39.4,
+ introduction       51.7 % (60)    35.7 % (42)       en-gb-x-gbclan 57.6, en-us+f4 60.6
+ stepwise           93.3 % (30)    63.2 % (38)     per family: flite 59.8 % (132), espeak-ng 53.0 % (132)
+ demonstration      83.3 % (18)    66.7 % (36)     calibration voices: en-us@150 81.3 %, en-gb@165 68.4 %
+ learning           94.4 % (18)    76.7 % (30)       (171 clips each)
+ practice           92.9 % (42)    58.3 % (36)
+
+By noise, calibration | held out: floor 85.1 | 80.0 %, 20 dB 85.1 | 78.2 %, 10 dB 54.4 | 10.3 % intent; every
+held-out condition rejects all its out-of-grammar clips. Of the 264 held-out in-grammar clips 10 were taken for
+a wrong intent (floor 2, 20 dB 6, 10 dB 2); the rest that failed were refused (the robot asks again): at 10 dB 58
+under the threshold, 17 with no hypothesis. By rate: 130 wpm 59.1 %, 155 60.6 %, 175 47.0 %, 200 59.1 %; by file
+rate 16 kHz 55.1 %, 22.05 / 44.1 / 48 kHz 56.9 %; mono 57.9 %, stereo 55.0 %; typed-grammar sentences 58.9 %,
+Appendix A.1 wordings 42.5 %. Ten minutes of noise: 0 false intents (1 before); ten minutes of babble: 17 (17
+before: long made-up commands, "can you show me place knife onto placemat for me"). Yes/no false accepts: 1 of
+785 (4 of 784 before; the one left: an in-grammar clip of another intent). RTF 0.235, last sample -> text 2 ms,
+end of speech -> text 400 ms (p90 1036 ms).
+
+Not met: intent accuracy (held out and calibration), babble. The trade is deliberate and was set on calibration
+material (95 % rejection per noise condition, the issue's target): at 10 dB SNR one threshold took nearly
+everything, right or wrong; the SNR's threshold refuses most of it, the held-out voices far more than the
+calibration ones (10.3 % against 54.4 % intent).
 """
 
 REFERENCE = {"intent_accuracy": 0.95, "oog_rejection": 0.95, "rtf": 0.3, "latency_last_sample_ms": 50.0,

@@ -46,7 +46,8 @@ to four places), the phone loop of ``PocketSphinxConfig.phone_loop`` (best inten
 0.544 against 0.478 for the plain score, but real-time factor 0.70 against 0.31: over the target), the Wiener
 suppressor of ``denoise.py`` (10 dB without threshold 0.737 -> 0.693 intent, rejection at -0.0031 0.35 -> 0.62),
 the word insertion penalty ``wip`` (floor only, best intent at 90 % / 95 % rejection: PocketSphinx's 0.65
-0.886 / 0.842, 0.1 0.904 / 0.860, 0.02 0.877 / 0.833; 0.1 is promising and was not calibrated at 20 and 10 dB).
+0.886 / 0.842, 0.1 0.904 / 0.860, 0.02 0.877 / 0.833; but 0.1 over the three conditions with its own thresholds by
+SNR, -0.0019 / -0.0033 / -0.0034: 0.728 / 0.950, floor 0.860, 20 dB 0.825, 10 dB 0.500, under the 0.754 of 0.65).
 
 Fourth run (2026-12-23, ``--quick``: the calibration voices en-us@150 and en-gb@165, noise floor and 20 dB SNR,
 348 clips: 57 in-grammar sentences of ``evaluation.CORPUS``, 30 out-of-grammar; load ~8 on 2 cores), with the
