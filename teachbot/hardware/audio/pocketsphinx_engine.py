@@ -165,8 +165,9 @@ class PocketSphinxConfig:
     frame (the noise fits the silence and filler models well), so one threshold passes nearly everything at
     10 dB SNR and rejects good speech in a quiet room. Empty: ``min_score`` everywhere."""
     denoise: DenoiseConfig | None = None
-    """Short-time Wiener noise suppression of the audio before the decoder (``denoise.NoiseSuppressor``): off
-    where the noise is as quiet as a microphone's floor, on over steady noise. ``None``: off."""
+    """Short-time Wiener noise suppression of the audio before the decoder (``denoise.NoiseSuppressor``; it leaves
+    audio whose noise is as quiet as a microphone's floor alone). ``None``: off, the default: on the calibration
+    clips at 10 dB SNR it cost intent accuracy (0.737 -> 0.693 without threshold; ``asr_calibration.CALIBRATION``)."""
     phone_loop: bool = False
     """Score against a free phone loop decoded alongside (the best any phone sequence fits the audio):
     ``score`` becomes grammar words' ln score per frame minus the phone loop's. Off by default: with the strict
