@@ -111,3 +111,22 @@ def test_voice_side_hears_names_taught_after_it_started():
     assert not speech.recognizer.accepts("the next subtask is grasp bottle")
     assert side._speech_for(grammar, ["pick up knife", "Grasp  Bottle"]) is speech  # same input, names added
     assert speech.recognizer.accepts("the next subtask is grasp bottle")
+
+
+def test_listen_prints_nothing_for_a_yes_without_its_margin(tmp_path, capsys, monkeypatch):
+    """A "yes" that passes the recognizer's threshold by less than the confirmation margin is refused by the
+    understanding, and `listen` shows what the dialogue would take: nothing."""
+    from teachbot.hardware.audio import microphone
+    from teachbot.hardware.audio.base import Recognition
+    from teachbot.speech.understanding import DEFAULT_CONFIRMATION
+
+    path = write_wav(tmp_path / "quiet.wav", Clip(np.zeros(16000, dtype=np.int16), 16000))
+    margin = DEFAULT_CONFIRMATION.min_margin
+    thin = Recognition(text="yes", score=-0.0030, hypothesis="yes", threshold=-0.0030 - margin / 2, word_share=0.5)
+    monkeypatch.setattr(microphone, "recognize_file", lambda *a, **k: thin)
+    assert main(["listen", str(path), "--stage", "introduction"]) == 0
+    assert capsys.readouterr().out.split("\n")[:2] == ["", "none"]
+    sure = Recognition(text="yes", score=-0.0030, hypothesis="yes", threshold=-0.0030 - 2 * margin, word_share=0.5)
+    monkeypatch.setattr(microphone, "recognize_file", lambda *a, **k: sure)
+    assert main(["listen", str(path), "--stage", "introduction"]) == 0
+    assert capsys.readouterr().out.split("\n")[:2] == ["yes", "yes"]
