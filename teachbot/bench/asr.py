@@ -35,11 +35,9 @@ clips) 66.3 % intent, 58.0 % sentence, 75.0 % rejection (floor 81.1 %, 20 dB 81.
 23.1 % rejection); noise 1 false intent, babble 17; yes/no false accepts 4 of 784; RTF 0.320.
 
 Then thresholds by the utterance's SNR (``pocketsphinx_engine.DEFAULT_MIN_SCORE_BY_SNR``) and the extra margin
-for "yes" and "no" (``understanding.DEFAULT_CONFIRMATION``), both chosen on calibration material only. Held
-out: the held-out half of this benchmark (``held_out_clips``, ``run_held_out``, the noise and babble streams: the
-same functions, run apart; 837 s, load ~11.6). Calibration: the calibration sweep's 522 recognitions (floor, 20
-and 10 dB SNR, ``asr_calibration.CALIBRATION``'s fifth run) with those thresholds applied as the engine applies
-them, through ``summarize_calibration``.
+for "yes" and "no" (``understanding.DEFAULT_CONFIRMATION``), both chosen on calibration material only;
+``teachbot bench asr --json`` (2026-12-23, load ~3.2, 551 s; the held-out half run apart first at load ~11.6 gave
+the same accuracy and rejection figures). Calibration: voices en-us@150 and en-gb@165 at floor, 20 and 10 dB SNR.
 
                            calibration   held out    target     (held out before)
  intent accuracy              74.9 %      56.4 %     >= 95 %      66.3 %
@@ -62,8 +60,9 @@ under the threshold, 17 with no hypothesis. By rate: 130 wpm 59.1 %, 155 60.6 %,
 rate 16 kHz 55.1 %, 22.05 / 44.1 / 48 kHz 56.9 %; mono 57.9 %, stereo 55.0 %; typed-grammar sentences 58.9 %,
 Appendix A.1 wordings 42.5 %. Ten minutes of noise: 0 false intents (1 before); ten minutes of babble: 17 (17
 before: long made-up commands, "can you show me place knife onto placemat for me"). Yes/no false accepts: 1 of
-785 (4 of 784 before; the one left: an in-grammar clip of another intent). RTF 0.235, last sample -> text 2 ms,
-end of speech -> text 400 ms (p90 1036 ms).
+785 (4 of 784 before; the one left: an in-grammar clip of another intent); a yes or no said was taken as said
+in 15 of 30 held-out clips (the margin refused 2, the threshold 10, 2 gave no hypothesis, 1 a wrong intent).
+RTF 0.107 (0.235 at load ~11.6), last sample -> text 2 ms, end of speech -> text 400 ms (p90 1036 ms).
 
 Not met: intent accuracy (held out and calibration), babble. The trade is deliberate and was set on calibration
 material (95 % rejection per noise condition, the issue's target): at 10 dB SNR one threshold took nearly
