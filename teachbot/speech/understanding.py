@@ -46,10 +46,10 @@ class ConfirmationEvidence:
 DEFAULT_CONFIRMATION = ConfirmationEvidence(min_margin=0.0005)
 """Measured on the calibration voices only (espeak-ng en-us@150, en-gb@165; floor, 20 and 10 dB SNR; 522 clips,
 thresholds of ``pocketsphinx_engine.DEFAULT_MIN_SCORE_BY_SNR``): 36 hypotheses were a "yes" or "no" that was said,
-margins 0.00003 to 0.00197 (every "yes" 0.00082 or more); 13 were heard where something else was said, four of
+margins -0.00002 to 0.00187 (every "yes" 0.00082 or more); 13 were heard where something else was said, four of
 them a "yes" ("it is ready" as "exactly", "that is right", "yeah it is": margins -0.00086 to 0.00001), nine a "no"
-("not really", "no undo": up to 0.0012). 0.0005 lets no false "yes" through, keeps every true one, and costs four
-true "no" of 18 (0.00003 to 0.00034); three false "no" stay. The word share was left out: at 10 dB SNR true
+("not really", "no undo": up to 0.00102). 0.0005 lets no false "yes" through, keeps every true one, and costs four
+true "no" of 18 (-0.00002 to 0.00034); three false "no" stay (0.00053 to 0.00102). The word share was left out: at 10 dB SNR true
 answers take 0.15 to 0.37 of the utterance, as false ones do."""
 
 
