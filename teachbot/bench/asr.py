@@ -29,32 +29,45 @@ from pathlib import Path
 import numpy as np
 
 MEASURED = """
-``teachbot bench asr --json`` (2026-12-23, commit after "Noise taken for speech", load ~7.4 on 2 shared cores,
-580 s). Calibration: the threshold's own material (348 clips); held out: 304 clips, 132 typed-grammar and
-Appendix A.1 sentences x 2 conditions + 20 out-of-grammar sentences x 2; never used for any choice.
+Re-measured 2026-12-23 on main 42e0c69 (180-action vocabulary), ``teachbot bench asr --json``, load ~10.8 on 2
+shared cores, 779 s: calibration (floor, 20 dB; 348 clips) 84.6 % intent / 95.0 % rejection; held out (304
+clips) 66.3 % intent, 58.0 % sentence, 75.0 % rejection (floor 81.1 %, 20 dB 81.6 %, 10 dB 35.6 % intent with
+23.1 % rejection); noise 1 false intent, babble 17; yes/no false accepts 4 of 784; RTF 0.320.
 
-                           calibration   held out    target
- intent accuracy              92.1 %      69.7 %     >= 95 %
- sentence accuracy            82.9 %      61.0 %
- out-of-grammar rejection     94.2 %      75.0 %     >= 95 %
+Then thresholds by the utterance's SNR (``pocketsphinx_engine.DEFAULT_MIN_SCORE_BY_SNR``) and the extra margin
+for "yes" and "no" (``understanding.DEFAULT_CONFIRMATION``), both chosen on calibration material only;
+``teachbot bench asr --json`` (2026-12-23, load ~3.2, 551 s; the held-out half run apart first at load ~11.6 gave
+the same accuracy and rejection figures). Calibration: voices en-us@150 and en-gb@165 at floor, 20 and 10 dB SNR.
 
- per stage          calibration   held out        per voice (held out)
- greeting           93.1 % (72)   73.1 % (26)     flite awb 75.8, kal16 90.9, rms 66.7, slt 54.5 (33 each)
- background         86.4 % (44)   66.1 % (56)     espeak-ng en-029 72.7, en-gb-scotland 51.5,
- introduction       87.5 % (40)   54.8 % (42)       en-gb-x-gbclan 75.8, en-us+f4 69.7 (33 each)
- stepwise           95.0 % (20)   73.7 % (38)     per family: flite 72.0 % (132), espeak-ng 67.4 % (132)
- demonstration     100.0 % (12)   77.8 % (36)     calibration voices: en-us@150 96.5 %, en-gb@165 87.7 %
- learning          100.0 % (12)   86.7 % (30)
- practice           96.4 % (28)   63.9 % (36)
+                           calibration   held out    target     (held out before)
+ intent accuracy              74.9 %      56.4 %     >= 95 %      66.3 %
+ sentence accuracy            68.4 %      49.6 %                  58.0 %
+ out-of-grammar rejection     96.7 %     100.0 %     >= 95 %      75.0 %
 
-Held out by noise: floor 85.6 % intent / 100 % rejection, 20 dB 83.9 % / 100 %, 10 dB 39.1 % / 23.1 %.
-By rate: 130 wpm 71.2 %, 155 72.7 %, 175 62.1 %, 200 72.7 %; by file rate: 16 kHz 68.1 %, 22.05 69.2 %,
-44.1 72.3 %, 48 69.2 %; mono 70.7 %, stereo 68.7 %. Ten minutes of noise: 1 false intent ("no"; 83 before
-``PocketSphinxConfig.min_word_share``); ten minutes of babble: 19 false intents (long made-up commands such as
-"please do the task lay out table please"). Yes/no false accepts: 4 of 784 opportunities (3 in-grammar clips
-of other intents, 1 in noise). RTF 0.218, last sample -> text 6 ms, end of speech -> text 401 ms (p90 1041 ms).
-The held-out targets are not met: 10 dB SNR and sentences the calibration corpus never had (all wordings of
-the typed grammar, e.g. "can you we are to teach you task") are where it fails.
+ per stage          calibration    held out        per voice (held out, 33 clips each)
+ greeting           83.3 % (108)   65.4 % (26)     flite awb 63.6, kal16 69.7, rms 54.5, slt 51.5
+ background         54.5 % (66)    44.6 % (56)     espeak-ng en-029 54.5, en-gb-scotland 39.4,
+ introduction       51.7 % (60)    35.7 % (42)       en-gb-x-gbclan 57.6, en-us+f4 60.6
+ stepwise           93.3 % (30)    63.2 % (38)     per family: flite 59.8 % (132), espeak-ng 53.0 % (132)
+ demonstration      83.3 % (18)    66.7 % (36)     calibration voices: en-us@150 81.3 %, en-gb@165 68.4 %
+ learning           94.4 % (18)    76.7 % (30)       (171 clips each)
+ practice           92.9 % (42)    58.3 % (36)
+
+By noise, calibration | held out: floor 85.1 | 80.0 %, 20 dB 85.1 | 78.2 %, 10 dB 54.4 | 10.3 % intent; every
+held-out condition rejects all its out-of-grammar clips. Of the 264 held-out in-grammar clips 10 were taken for
+a wrong intent (floor 2, 20 dB 6, 10 dB 2); the rest that failed were refused (the robot asks again): at 10 dB 58
+under the threshold, 17 with no hypothesis. By rate: 130 wpm 59.1 %, 155 60.6 %, 175 47.0 %, 200 59.1 %; by file
+rate 16 kHz 55.1 %, 22.05 / 44.1 / 48 kHz 56.9 %; mono 57.9 %, stereo 55.0 %; typed-grammar sentences 58.9 %,
+Appendix A.1 wordings 42.5 %. Ten minutes of noise: 0 false intents (1 before); ten minutes of babble: 17 (17
+before: long made-up commands, "can you show me place knife onto placemat for me"). Yes/no false accepts: 1 of
+785 (4 of 784 before; the one left: an in-grammar clip of another intent); a yes or no said was taken as said
+in 15 of 30 held-out clips (the margin refused 2, the threshold 10, 2 gave no hypothesis, 1 a wrong intent).
+RTF 0.107 (0.235 at load ~11.6), last sample -> text 2 ms, end of speech -> text 400 ms (p90 1036 ms).
+
+Not met: intent accuracy (held out and calibration), babble. The trade is deliberate and was set on calibration
+material (95 % rejection per noise condition, the issue's target): at 10 dB SNR one threshold took nearly
+everything, right or wrong; the SNR's threshold refuses most of it, the held-out voices far more than the
+calibration ones (10.3 % against 54.4 % intent).
 """
 
 REFERENCE = {"intent_accuracy": 0.95, "oog_rejection": 0.95, "rtf": 0.3, "latency_last_sample_ms": 50.0,
@@ -225,7 +238,9 @@ def run_held_out(exp, clips: list[Clip], progress) -> list[dict]:
             gname = exp.speech.grammar_name(clip.stage)
             exp.speech.set_stage(clip.stage)
             heard = Listener(exp.recognizer, main_grammar=gname).listen_once(WavFileSource(path))
-            rec = heard.recognition if heard is not None else Recognition(text=None, rejected="no_speech")
+            # through the dialogue's own understanding (a weak "yes" or "no" is rejected there)
+            rec = exp.speech.understand(heard.recognition).recognition if heard is not None else \
+                Recognition(text=None, rejected="no_speech")
             latency = None if heard is None else heard.detected_s - end + rec.timings.finalize_s
             rows.append({"clip": clip, "recognition": rec, "latency_eos_s": latency,
                          "detected": heard is not None})
@@ -312,7 +327,11 @@ def summarize_held_out(grammar, rows: list[dict]) -> dict:
 
 
 def summarize_calibration(exp, trials) -> dict:
+    from dataclasses import replace
+
     cache: dict = {}
+    # through the dialogue's own understanding, as the held-out clips are
+    trials = [replace(t, recognition=exp.speech.understand(t.recognition).recognition) for t in trials]
     ins = [t for t in trials if t.in_grammar]
     oogs = [t for t in trials if not t.in_grammar]
     stage_of = {v: k for k, v in ((s, exp.speech.grammar_name(s)) for s in STAGES)}
@@ -364,10 +383,12 @@ def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
             listener = Listener(exp.recognizer, main_grammar=exp.speech.grammar_name(stage))
             for heard in listener.utterances(WavFileSource(AudioClip(block, 16000))):
                 utterances += 1
-                if heard.recognition.accepted:
-                    family = _family(exp.grammar, heard.recognition.text)
+                understood = exp.speech.understand(heard.recognition)
+                if understood.intent is not None:
+                    family = getattr(understood.intent, "family", None)
                     yes_no += family in ("yes", "no")
-                    false.append({"stage": stage, "heard": heard.recognition.text, "at_s": round(heard.start_s, 1)})
+                    false.append({"stage": stage, "heard": understood.recognition.text,
+                                  "at_s": round(heard.start_s, 1)})
         del blocks
     progress(f"asr {kind}: {seconds:.0f} s, {utterances} utterances, {len(false)} false intents")
     return {"seconds": seconds, "utterances": utterances, "false_intents": len(false), "yes_no_false_accepts": yes_no,
@@ -421,7 +442,8 @@ def _write_long(path: Path, kind: str, seconds: float) -> None:
 
 def yes_no_false_accepts(grammar, held_rows, noise: dict, babble: dict) -> dict:
     """Clips heard as "yes" or "no" when neither was said: held-out in-grammar and out-of-grammar clips, and the
-    utterances of the noise and babble streams."""
+    utterances of the noise and babble streams; ``said_and_heard``: what the extra evidence they need costs (a
+    "yes" or "no" said and taken as said, of the held-out clips saying one)."""
     in_false = sum(1 for r in held_rows if r["clip"].in_grammar
                    and _family(grammar, r["clip"].sentence) not in ("yes", "no")
                    and _family(grammar, r["recognition"].text) in ("yes", "no"))
@@ -429,6 +451,8 @@ def yes_no_false_accepts(grammar, held_rows, noise: dict, babble: dict) -> dict:
     oog_false = sum(1 for r in held_rows if not r["clip"].in_grammar
                     and _family(grammar, r["recognition"].text) in ("yes", "no"))
     oog_n = sum(1 for r in held_rows if not r["clip"].in_grammar)
+    said = [r for r in held_rows if r["clip"].in_grammar and _family(grammar, r["clip"].sentence) in ("yes", "no")]
+    kept = sum(1 for r in said if _family(grammar, r["recognition"].text) == _family(grammar, r["clip"].sentence))
     stream_false = noise["yes_no_false_accepts"] + babble["yes_no_false_accepts"]
     stream_n = noise["utterances"] + babble["utterances"]
     total_n = in_n + oog_n + stream_n
@@ -436,7 +460,8 @@ def yes_no_false_accepts(grammar, held_rows, noise: dict, babble: dict) -> dict:
             "false_accept_rate": (in_false + oog_false + stream_false) / total_n if total_n else None,
             "in_grammar_other_intents": {"false": in_false, "n": in_n},
             "out_of_grammar": {"false": oog_false, "n": oog_n},
-            "noise_and_babble_utterances": {"false": stream_false, "n": stream_n}}
+            "noise_and_babble_utterances": {"false": stream_false, "n": stream_n},
+            "said_and_heard": {"heard": kept, "n": len(said)}}
 
 
 def measure(args) -> dict:
@@ -452,7 +477,7 @@ def measure(args) -> dict:
     cal = Experiment.build(min_score=DEFAULT_MIN_SCORE, stage_families=families, per_stage=1 if quick else None,
                            oog=1 if quick else None)
     cal_voices = CALIBRATION_VOICES[:1] if quick else CALIBRATION_VOICES
-    conditions = [Condition(v, n) for v in cal_voices for n in (("floor",) if quick else ("floor", "snr20"))]
+    conditions = [Condition(v, n) for v in cal_voices for n in (("floor",) if quick else ("floor", "snr20", "snr10"))]
     stderr_progress(f"asr calibration: {len(cal.sentences)} sentences x {len(conditions)} conditions")
     calibration = summarize_calibration(cal, cal.run(conditions, progress=stderr_progress))
     calibration["threshold"] = DEFAULT_MIN_SCORE
@@ -528,7 +553,9 @@ def report(result: dict) -> str:
         f"{ms(result['latency_end_of_speech_ms'])} (<= 500 ms)",
         f"  noise: {held['noise']['false_intents']} false intents in {held['noise']['seconds']:.0f} s; babble: "
         f"{held['babble']['false_intents']} in {held['babble']['seconds']:.0f} s (target 0 and 0)",
-        f"  yes/no false accepts: {result['yes_no']['false_accepts']} of {result['yes_no']['opportunities']}",
+        f"  yes/no false accepts: {result['yes_no']['false_accepts']} of {result['yes_no']['opportunities']}; "
+        f"said and heard: {result['yes_no'].get('said_and_heard', {}).get('heard')} of "
+        f"{result['yes_no'].get('said_and_heard', {}).get('n')}",
         "  reference: users rated the response 'without delay' 3.8/5 (thesis user study)",
     ]
     for title, key in (("per stage", "per_stage"), ("per voice family", "per_voice_family"), ("per voice", "per_voice")):
