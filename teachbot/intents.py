@@ -47,8 +47,12 @@ class TeachTask(Intent):
 
 @dataclass(frozen=True)
 class PerformTask(Intent):
+    """"please perform the task X for me", "please perform SUBTASK": ``kind`` is "subtask" when the
+    teacher said so, "task" when they said "the task", None when the name alone must tell."""
+
     family: ClassVar[str] = "perform"
     name: str = ""
+    kind: Literal["task", "subtask"] | None = None
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ from teachbot.dialogue.confirmation import ConfirmationPolicy
 from teachbot.dialogue.tree_view import task_tree
 from teachbot.dialogue.wording import STAGE_TITLES, Wording
 from teachbot.execution.learned import has_learned_motion
+from teachbot.execution.subtasks import find_learned_subtask
 from teachbot.errors import describe
 from teachbot.grammar import Grammar, Vocabulary, normalize
 from teachbot.knowledge.base import KnowledgeBase
@@ -280,7 +281,7 @@ class DialogueManager:
                 self._transition(target)
             return
         if isinstance(intent, I.PerformTask):
-            self._perform(intent.name)
+            self._perform(intent.name, intent.kind)
             return
         if isinstance(intent, I.Unparsed):
             meant = self._spelling_offer(intent)
@@ -311,11 +312,13 @@ class DialogueManager:
         first = unknown[0]
         return meant, first, fixes[first]
 
-    def _perform(self, name: str) -> None:
-        """"please perform the task X for me" (§4.2.6): a learned task on the current setup, outside teaching."""
-        task = self.kb.find_task(name)
-        if task is None:
-            self._say("unknown_task", name=name)
+    def _perform(self, name: str, kind: str | None = None) -> None:
+        """"please perform the task X for me" (§4.2.6): a learned task on the current setup, outside teaching;
+        "please perform SUBTASK": a learned subtask on its own, in any stage (the teaching goes on after it)."""
+        task = self.kb.find_task(name) if kind != "subtask" else None
+        if task is None or (not has_learned_motion(self.kb, task.id)
+                            and find_learned_subtask(self.kb, name, self.ctx.task_id) is not None):
+            self._perform_subtask(name)
             return
         if not has_learned_motion(self.kb, task.id):
             self._say("perform_not_learned", name=name)
@@ -331,10 +334,31 @@ class DialogueManager:
             return
         self._start_perform(task.id, name)
 
-    def _start_perform(self, task_id: int, name: str) -> None:
+    def _perform_subtask(self, name: str) -> None:
+        found = find_learned_subtask(self.kb, name, self.ctx.task_id)
+        if found is None:
+            self._say("unknown_task", name=name)
+            return
+        if found.span is None:
+            self._say("subtask_not_learned", name=name, task=found.task.name or "this task")
+            return
+        if found.needs_first:
+            self._say("subtask_needs_first", name=name, first=found.needs_first)
+            return
+        if self.robot is None:
+            self._say("no_workcell")
+            return
+        back = self.current if self.ctx.session is not None and self.current not in ("greeting", "perform") else None
+        self._start_perform(found.task.id, name, span=found.span, back=back)
+
+    def _start_perform(self, task_id: int, name: str, span=None, back: str | None = None) -> None:
         if self.current != "perform" and not self.stage.may_leave(self.ctx):
             return
-        self.ctx.memory.perform_task_id, self.ctx.memory.perform_task_name = task_id, name
+        memory = self.ctx.memory
+        memory.perform_task_id, memory.perform_task_name = task_id, name
+        memory.perform_span = span
+        if self.current != "perform":
+            memory.perform_return = back
         self._say("perform_set_up", name=name)
         self._leave_to("perform")
 

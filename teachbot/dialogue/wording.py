@@ -439,6 +439,18 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "teaching_goes_on": "All right, we go on with the teaching.",
     "perform_set_up": lambda name: (f"I will perform {name}. Please put its objects in my workspace and say "
                                     "'it is ready'."),
+    "performing_subtask": lambda name, task: (f"I am performing {name}, a part of {task}, and will name each "
+                                              "step as I start it. Say 'stop' to stop me."),
+    "performed_subtask": lambda name, corrections: (
+        f"I have finished {name}." + (f" I kept your {plural(corrections, 'correction')} in the task it belongs to."
+                                      if corrections else "")),
+    "subtask_needs_first": lambda name, first: (
+        f"{name} starts with the hand holding what {first} picked up, so {first} must come first. Ask me to "
+        f"perform {first}, or a subtask that includes both."),
+    "subtask_not_learned": lambda name, task: (
+        f"I know {name} as a part of {task}, but I have not learned its motion yet"
+        + (", or it was changed after I learned it" if task else "") + ". It needs a new demonstration."),
+    "back_to_stage": lambda stage: f"We go back to the {STAGE_TITLES.get(stage, stage)} stage.",
     # dialogue manager
     "cant_now": lambda examples: f"I can't do that now; here you can say: {listing(examples, 'or')}.",
     "not_understood": "Sorry, I did not understand that. Say 'what can I say' to hear what works here.",

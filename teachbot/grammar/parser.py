@@ -420,6 +420,17 @@ def _build_compound(t: Tree, norm: str, vocab: Vocabulary) -> I.Intent:
     return I.Compound(text=norm, parts=tuple(parts))
 
 
+def _build_perform(t: Tree, norm: str, vocab: Vocabulary) -> I.Intent:
+    words = [str(c) for c in t.children if isinstance(c, Token)]
+    name = _free(t)
+    kind = "subtask" if "subtask" in words else "task" if "task" in words else None
+    for lead, said in (("the subtask ", "subtask"), ("subtask ", "subtask"), ("the task ", "task"), ("task ", "task")):
+        if name.startswith(lead) and len(name) > len(lead):
+            name, kind = name[len(lead):], said
+            break
+    return I.PerformTask(text=norm, name=name, kind=kind)
+
+
 def _build_teach_word(t: Tree, norm: str, vocab: Vocabulary) -> I.Intent:
     cat = _find(t, "wc_object", "wc_action", "wc_dir_prep", "wc_modifier", "wc_color")
     category = cat.data[3:]
@@ -432,7 +443,7 @@ _BUILDERS: dict[str, Callable[[Tree, str, Vocabulary], I.Intent]] = {
     "i_stop": lambda t, n, v: I.Stop(text=n),
     "i_greeting": lambda t, n, v: I.Greeting(text=n),
     "i_teach": lambda t, n, v: I.TeachTask(text=n),
-    "i_perform": lambda t, n, v: I.PerformTask(text=n, name=_free(t)),
+    "i_perform": _build_perform,
     "i_yes": lambda t, n, v: I.Yes(text=n),
     "i_no": lambda t, n, v: I.No(text=n, redo=_find(t, "no_wrong") is not None),
     "i_ready": lambda t, n, v: I.Ready(text=n),

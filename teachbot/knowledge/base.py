@@ -603,6 +603,32 @@ class KnowledgeBase:
             for pos in range(len(children), count or 0):
                 TaskNode.create(task=node.task_id, parent=node, position=pos)
 
+    def copy_subtree(self, source_id: int, target_id: int) -> None:
+        """Make node ``target_id`` (of any task) a copy of node ``source_id`` and everything below it:
+        names, slots, steps, hand actions and relationships; the target's own children are replaced."""
+        with self._tx():
+            source = TaskNode.get_by_id(source_id)
+            target = TaskNode.get_by_id(target_id)
+
+            def fill(src: TaskNode, dst: TaskNode) -> None:
+                dst.name, dst.slots, dst.child_count = src.name, src.slots, src.child_count
+                dst.hand_actions, dst.relationship = src.hand_actions, src.relationship
+                dst.save()
+                for old in TaskNode.select().where(TaskNode.parent == dst):
+                    old.delete_instance(recursive=True)
+                for child in TaskNode.select().where(TaskNode.parent == src).order_by(TaskNode.position, TaskNode.id):
+                    fill(child, TaskNode.create(task=dst.task_id, parent=dst, position=child.position))
+
+            fill(source, target)
+
+    def node_arrays(self, task_id: int, kind: str) -> list[tuple[int | None, Any, dict | None]]:
+        """(node id, array, meta) of every artefact of ``kind`` of the task, oldest first."""
+        with self.bound():
+            rows = list(Artefact.select().where((Artefact.task == task_id) & (Artefact.kind == kind))
+                        .order_by(Artefact.id))
+        return [(r.node_id, np.load(io.BytesIO(r.data), allow_pickle=False) if r.data is not None else None, r.meta)
+                for r in rows]
+
     def set_hand_actions(self, node_id: int, actions: list[str] | None) -> None:
         with self._tx():
             TaskNode.update(hand_actions=actions).where(TaskNode.id == node_id).execute()

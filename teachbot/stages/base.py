@@ -85,6 +85,8 @@ class StageMemory:
     # performing a task on request
     perform_task_id: int | None = None
     perform_task_name: str | None = None
+    perform_span: Any = None  # a learned subtask performed on its own (learning.subtask.SubtaskSpan)
+    perform_return: str | None = None  # the teaching stage to go back to after performing a subtask
     perform_offer: tuple[int, str] | None = None  # "perform X" said in a teaching: asked whether to leave
     #: an utterance with a misspelt word, as the robot thinks it was meant: a "yes" takes it
     spelling_offer: str | None = None

@@ -29,6 +29,7 @@ from teachbot.learning.feedback import (
     source_weights,
 )
 from teachbot.learning.storage import LearnedTask
+from teachbot.learning.subtask import SubtaskSpan, learned_part, whole_weights
 from teachbot.stages.base import StageContext
 from teachbot.stages.structure import task_structure
 
@@ -43,6 +44,9 @@ class Run:
     speed: float
     announce: bool
     corrections: int = 0
+    #: a subtask run on its own: the whole learned task its part was cut from, and the part's samples
+    whole: LearnedTask | None = None
+    span: SubtaskSpan | None = None
 
     @property
     def path(self) -> TaskPath:
@@ -85,15 +89,24 @@ class TaskExecution:
         self._policy: FeedbackPolicy | None = None
 
     # ------------------------------------------------------------------ before a run
-    def prepare(self, ctx: StageContext, task_id: int, speed: float, announce: bool) -> Run | None:
-        """Explore, plan, check and start. Says what is wrong and returns None when it cannot run."""
+    def prepare(self, ctx: StageContext, task_id: int, speed: float, announce: bool,
+                span: SubtaskSpan | None = None) -> Run | None:
+        """Explore, plan, check and start. Says what is wrong and returns None when it cannot run.
+
+        With ``span`` only that part of the learned task runs (a learned subtask on its own,
+        :func:`teachbot.learning.subtask.learned_part`), from wherever the arm is."""
         robot = ctx.robot_side() if ctx.robot_side else None
         if robot is None:
             ctx.say("no_workcell")
             return None
-        task = load_learned(ctx.kb, task_id)
-        if task is None:
+        whole = load_learned(ctx.kb, task_id)
+        if whole is None:
             ctx.say("not_learned_yet")
+            return None
+        try:
+            task = learned_part(whole, span) if span is not None else whole
+        except AdaptationError as exc:
+            ctx.say("cannot_adapt", problem=str(exc))
             return None
         report = robot.explore(ctx.known_features())
         try:
@@ -109,7 +122,7 @@ class TaskExecution:
             ctx.say("objects_unreachable", names=objects_engaged(task, plan.path, check.unreachable_critical)
                     or ["objects"])
             return None
-        run = Run(task_id, task, plan, speed, announce)
+        run = Run(task_id, task, plan, speed, announce, whole=whole if span is not None else None, span=span)
         verdict = robot.start_task(plan.path, plan.skills, plan.primitives, speed, reachability=check)
         if not verdict:
             ctx.say("cannot_start_run", reason=verdict.reason)
@@ -144,7 +157,10 @@ class TaskExecution:
         ws = fade_in(source_weights(w, source, run.task.n), run.task.generalization.t, int(source[at]),
                      policy.steps.fade_in_s)
         refine_learned(run.task, ws, correction, factor)
-        remember_correction(ctx.kb, run.task_id, run.task, ws, correction, factor)  # committed at once
+        if run.whole is not None and run.span is not None:  # a subtask's run refines the task it belongs to
+            ws = whole_weights(ws, run.span, run.whole.n)
+            refine_learned(run.whole, ws, correction, factor)
+        remember_correction(ctx.kb, run.task_id, run.whole or run.task, ws, correction, factor)  # committed at once
         run.corrections += 1
         if correction is not None:
             rotational = correction.motion != "move"
@@ -157,4 +173,4 @@ class TaskExecution:
     def finish(self, ctx: StageContext, run: Run) -> None:
         """The run is over: the refined knowledge is saved whole (re-generalized, new blending weights)."""
         if run.corrections:
-            save_learned(ctx.kb, run.task_id, run.task)
+            save_learned(ctx.kb, run.task_id, run.whole or run.task)

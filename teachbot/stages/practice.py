@@ -248,14 +248,19 @@ class PerformStage(PracticeStage):
         if state.phase in ("running", "paused"):
             ctx.say("already_running")
             return None
-        task_id = ctx.memory.perform_task_id
+        task_id, span = ctx.memory.perform_task_id, ctx.memory.perform_span
         if task_id is None:
             return "greeting"
-        run = self.execution.prepare(ctx, task_id, FULL_SPEED, announce=False)
+        # a subtask on its own names each primitive as it starts, as practice does
+        run = self.execution.prepare(ctx, task_id, FULL_SPEED, announce=span is not None, span=span)
         if run is None:
             return None
         state.run, state.phase = run, "running"
-        ctx.say("performing", name=ctx.memory.perform_task_name or "the task")
+        name = ctx.memory.perform_task_name or "the task"
+        if span is not None:
+            ctx.say("performing_subtask", name=name, task=ctx.kb.task(task_id).name or "a task")
+        else:
+            ctx.say("performing", name=name)
         return None
 
     def _ended(self, ctx: StageContext, state: _State, completed: bool) -> str | None:
@@ -263,8 +268,25 @@ class PerformStage(PracticeStage):
         self.execution.finish(ctx, run)
         state.run = None
         state.phase = "setup"
-        ctx.say("performed" if completed else "run_interrupted", corrections=run.corrections)
-        return "greeting" if completed else None
+        if not completed:
+            ctx.say("run_interrupted", corrections=run.corrections)
+            return None
+        if run.span is not None:
+            ctx.say("performed_subtask", name=ctx.memory.perform_task_name or "the subtask",
+                    corrections=run.corrections)
+        else:
+            ctx.say("performed", corrections=run.corrections)
+        return self._back(ctx)
+
+    @staticmethod
+    def _back(ctx: StageContext) -> str:
+        """Where a performance leads: back to the teaching stage it was asked for in, or the greeting."""
+        back, ctx.memory.perform_return = ctx.memory.perform_return, None
+        ctx.memory.perform_span = None
+        if back is not None and ctx.session is not None:
+            ctx.say("back_to_stage", stage=back)
+            return back
+        return "greeting"
 
     def _yes(self, ctx: StageContext, state: _State) -> str | None:
         if state.phase in ("paused", "stopped"):
@@ -273,5 +295,7 @@ class PerformStage(PracticeStage):
         return None
 
     def _no(self, ctx: StageContext, state: _State) -> str | None:
+        if ctx.memory.perform_return is not None and ctx.session is not None:
+            return self._back(ctx)
         ctx.say("what_can_i_do")
         return "greeting"
