@@ -260,6 +260,16 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         (f"I think the involved robot hand action is {hand_phrase(actions)}. " if actions
          else "I think there is no hand action in this subtask. ") + "Is this right?"),
     "confirm_answers": lambda answers, kind: f"{_answer_phrase(answers, kind)}. Is this right?",
+    "reuse_offer": lambda name, learned, task, steps: (
+        f"I have learned {learned} before, as a part of {task}"
+        + (f" (its steps: {listing(list(steps))})" if steps else ", as a primitive subtask")
+        + (f". It sounds the same as {name}" if learned != name else "")
+        + ". Shall I use what I learned?"),
+    "reused": lambda name, steps, task: (
+        f"Good, {name} is the one I learned in {task}"
+        + (f", with its {plural(steps, 'step')}" if steps else "")
+        + ". I copied what I learned, so we need not introduce it again."),
+    "reuse_declined": lambda name: f"All right, we introduce {name} afresh.",
     "read_back": lambda answers, kind: f"{_answer_phrase(answers, kind)}.",
     "nothing_to_confirm": "There is nothing to confirm just now.",
     "nothing_to_undo": "There is no answer to take back just now.",

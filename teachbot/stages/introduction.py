@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from teachbot import intents as I
 from teachbot.knowledge.base import NodeRecord
 from teachbot.stages.base import Stage, StageContext
+from teachbot.stages.reuse import copy_reused, find_reusable
 
 # Hand actions proposed from the verb of a primitive's name, for the teacher to confirm.
 PROPOSED_HAND_ACTIONS: dict[str, tuple[str, ...]] = {
@@ -68,6 +69,7 @@ class _IntroState:
     unknown: dict | None = None  # {"answers": [...], "words": [...]} waiting for a word to be taught
     review: int | None = None  # node the teacher navigated to, awaiting "is this right?"
     asking: tuple[int, str] | None = None  # (node id, field) of the question last asked
+    reuse: tuple | None = None  # (node id, answers, LearnedSubtask): "shall I use what I learned?" asked
 
 
 class IntroductionStage(Stage):
@@ -117,6 +119,10 @@ class IntroductionStage(Stage):
             return self._teach_unknown_word(intent, ctx)
         if state.review is not None and isinstance(intent, (I.Yes, I.No)):
             return self._answer_review(isinstance(intent, I.Yes), ctx)
+        if state.reuse is not None:
+            offer, state.reuse = state.reuse, None
+            if isinstance(intent, (I.Yes, I.No)):
+                return self._answer_reuse(offer, isinstance(intent, I.Yes), ctx)
         if isinstance(intent, I.Yes):
             if state.pending is None:
                 ctx.say("nothing_to_confirm")
@@ -239,6 +245,13 @@ class IntroductionStage(Stage):
         elif "steps" in fields and steps == 0 and name is not None:
             if self._primitive_name_problem(name, ctx):
                 return self._ask(ctx, again=True)
+        if "name" in fields and node.id != root.id:
+            found = find_reusable(ctx.kb, name, ctx.name_slots(name), ctx.task_id)
+            if found is not None:  # learned before: offered, and the answer waits for yes or no
+                state.reuse = (node.id, answers, found)
+                ctx.say("reuse_offer", name=name, learned=found.node.name, task=found.task.name or "another task",
+                        steps=[c.name for c in found.node.children])
+                return None
         if ctx.confirmation.should_confirm():
             state.pending = answers
             ctx.say("confirm_answers", answers=answers, kind=self._kind(node, root))
@@ -324,6 +337,22 @@ class IntroductionStage(Stage):
                 ctx.kb.set_hand_actions(node_id, old)
         state.undo = []
         ctx.say("undone")
+
+    def _answer_reuse(self, offer: tuple, yes: bool, ctx: StageContext) -> str | None:
+        """Yes: the learned subtask is copied onto the node (structure and learned motion, see
+        :mod:`teachbot.stages.reuse`); no: the name is kept and the subtask is introduced afresh."""
+        node_id, answers, found = offer
+        name = dict(answers)["name"]
+        if not yes:
+            self._commit(answers, ctx, undoable=True)
+            ctx.say("reuse_declined", name=name)
+            return self._ask(ctx)
+        ctx.confirmation.confirmed()
+        copy_reused(ctx.kb, ctx.task_id, node_id, found, name, ctx.name_slots(name))
+        ctx.save_progress(cursor_id=node_id)
+        self._state(ctx).undo = []
+        ctx.say("reused", name=name, steps=found.node.child_count or 0, task=found.task.name or "another task")
+        return self._ask(ctx)
 
     # ---------------------------------------------------------------- tree navigation
     def _navigate(self, where: str, ctx: StageContext) -> str | None:

@@ -1,0 +1,98 @@
+"""Teach once, reuse (issue 20): a learned subtask named in a new introduction is offered; yes copies it
+with its learned part, no introduces it afresh; a learned subtask is found for "please perform X"."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from teachbot.app import build_manager, open_knowledge_base
+from teachbot.execution.learned import save_learned
+from teachbot.execution.subtasks import find_learned_subtask
+from teachbot.grammar import Grammar
+from teachbot.learning.storage import learned_task_from_result
+from teachbot.stages.reuse import reused_parts
+
+TASKS = Path(__file__).resolve().parents[1] / "teachbot" / "data" / "tasks"
+STRUCTURE = json.loads((TASKS / "lay_out_table.json").read_text(encoding="utf-8"))
+
+
+@pytest.fixture
+def base(tmp_path, learned_lay_out_table):
+    """A knowledge base that holds Lay out Table (the reference's Fig 6-1 tree) with its learned motion."""
+    grammar = Grammar()
+    kb = open_knowledge_base(tmp_path / "kb.sqlite")
+    slots = lambda name: (s.as_dict() if (s := grammar.parse_name(name)) else None)  # noqa: E731
+    task = kb.import_structure(STRUCTURE, slots=slots, learned=True)
+    save_learned(kb, task.id, learned_task_from_result(learned_lay_out_table))
+    return kb, task.id
+
+
+def _say(manager, text):
+    return " ".join(manager.handle_text(text).utterances).lower()
+
+
+def _new_introduction(kb):
+    manager = build_manager(kb)
+    for line in ("hi robot", "i would like to teach you a task", "it is ready", "no"):
+        manager.handle_text(line)
+    assert manager.current == "introduction"
+    _say(manager, "the task name is set table and it has two steps")
+    _say(manager, "yes")
+    return manager
+
+
+def _node(kb, task_id, name):
+    return next(n for n in kb.task(task_id).root.walk() if n.name == name)
+
+
+def test_a_learned_subtask_is_offered_and_yes_copies_it_with_its_learned_part(base):
+    kb, source_id = base
+    manager = _new_introduction(kb)
+    said = _say(manager, "the subtask name is lay out knife")
+    assert "learned lay out knife before" in said and "shall i use what i learned" in said
+    said = _say(manager, "yes")
+    assert "second step" in said  # nothing more is asked about lay out knife
+    new_id = manager.ctx.task_id
+    assert new_id != source_id
+    copied = _node(kb, new_id, "lay out knife").to_structure()
+    assert copied == STRUCTURE["children"][0]  # the whole subtree, as the file describes it
+    assert _node(kb, new_id, "lay out knife").id != _node(kb, source_id, "lay out knife").id  # a copy
+    parts = reused_parts(kb, new_id)
+    assert [(p.name, p.source_task) for p in parts] == [("lay out knife", "lay out table")]
+    assert [s.kind for s in parts[0].learned.skills] == ["close", "open"]
+    assert parts[0].learned.engaged_objects() == ["knife", "placemat"]
+    assert _node(kb, source_id, "lay out knife").to_structure() == STRUCTURE["children"][0]  # the source is intact
+
+
+def test_no_introduces_the_subtask_afresh(base):
+    kb, _ = base
+    manager = _new_introduction(kb)
+    assert "shall i use what i learned" in _say(manager, "the subtask name is lay out fork")
+    said = _say(manager, "no")
+    assert "afresh" in said and "how many steps" in said
+    node = _node(kb, manager.ctx.task_id, "lay out fork")
+    assert node.child_count is None and node.children == []
+    assert reused_parts(kb, manager.ctx.task_id) == []
+
+
+def test_a_name_with_the_same_slots_is_offered_too(base):
+    kb, _ = base
+    manager = _new_introduction(kb)
+    said = _say(manager, "the subtask name is lay out the knife")
+    assert "learned lay out knife before" in said and "sounds the same" in said
+
+
+def test_another_object_is_not_the_same_subtask(base):
+    kb, _ = base
+    manager = _new_introduction(kb)
+    said = _say(manager, "the subtask name is lay out spoon")
+    assert "shall i use" not in said and "lay out spoon" in said
+
+
+def test_a_subtask_that_starts_holding_says_what_comes_first(base):
+    kb, source_id = base
+    found = find_learned_subtask(kb, "place knife", None)
+    assert found.task.id == source_id and found.needs_first == "pick up knife"
+    assert find_learned_subtask(kb, "lay out fork", None).needs_first is None
+    assert find_learned_subtask(kb, "lay out table", None) is None  # a whole task is not a subtask
