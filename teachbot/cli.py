@@ -11,7 +11,7 @@ import sys
 
 from teachbot.stages.names import NAMED_STAGES as STAGE_NAMES
 
-BENCH_NAMES = ("dialogue", "segmentation", "adaptation", "asr", "sim", "vision", "latency", "robustness", "knowledge")
+BENCH_NAMES = ("dialogue", "segmentation", "adaptation", "asr", "sim", "vision", "latency", "robustness", "knowledge", "reuse")
 
 
 #: the options a subcommand uses, accepted after it as well as before it (brief, "Command line")

@@ -218,6 +218,15 @@ class NextSubtaskIs(Intent):
 
 
 @dataclass(frozen=True)
+class RobotDoes(Intent):
+    """"you do pick up knife" while demonstrating: the robot performs a reused subtask itself, inside
+    the recording (issue 20)."""
+
+    family: ClassVar[str] = "you_do"
+    name: str = ""
+
+
+@dataclass(frozen=True)
 class SegmentationCue(Intent):
     family: ClassVar[str] = "cue"
     cue: str = "next step"

@@ -363,6 +363,38 @@ class RobotSide:
             self.sim.workcell.window.show_path(path.positions)
         return verdict
 
+    # ------------------------------------------------------------------ a part done by the robot inside a demonstration
+    def check_part_path(self, path, skills=()):
+        """Reachability of a path from the arm's present joints, without ending the following."""
+        return self.performer.check(path, self.sim.arm.commanded_joints(), skills)
+
+    def perform_part(self, text: str, path, skills, primitives, speed_scale: float, reachability=None):
+        """"you do X" while following: the teleoperation hands the arm over (its recording goes on)
+        and the performer runs ``path``; if it cannot start, the teacher's hand has the arm again."""
+        from teachbot.execution.following import FollowerSettings
+
+        verdict = self.sim.teleop.hand_over(text)
+        if not verdict:
+            return verdict
+        self.performer.drain_events()
+        verdict = self.performer.start(path, skills, primitives, FollowerSettings(speed_scale=speed_scale),
+                                       reachability=reachability)
+        if not verdict:
+            self.sim.teleop.take_back(text)
+        return verdict
+
+    def end_part(self, text: str):
+        """The robot's part is over (finished, refused or stopped): the teacher's hand follows again."""
+        if self._performer is not None and self._performer.running:
+            self._performer.abort()
+        return self.sim.teleop.take_back(text)
+
+    def add_robot_cue(self, text: str, at: float) -> None:
+        """A cue the robot itself gives where a step it performs inside a demonstration began
+        (``at``: simulated time, as the performer's events carry it)."""
+        teleop = self.sim.teleop
+        teleop.add_event("cue", text, t=max(0.0, teleop.elapsed() - (self.sim.time - float(at))), by="robot")
+
     def task_events(self) -> list:
         return self._performer.drain_events() if self._performer is not None else []
 

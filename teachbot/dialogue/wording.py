@@ -261,14 +261,20 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
          else "I think there is no hand action in this subtask. ") + "Is this right?"),
     "confirm_answers": lambda answers, kind: f"{_answer_phrase(answers, kind)}. Is this right?",
     "reuse_offer": lambda name, learned, task, steps: (
-        f"I have learned {learned} before, as a part of {task}"
+        f"I have learned {learned} before" + ("" if learned == task else f", as a part of {task}")
         + (f" (its steps: {listing(list(steps))})" if steps else ", as a primitive subtask")
         + (f". It sounds the same as {name}" if learned != name else "")
         + ". Shall I use what I learned?"),
     "reused": lambda name, steps, task: (
-        f"Good, {name} is the one I learned in {task}"
+        (f"Good, {name} is the task I learned" if name == task else f"Good, {name} is the one I learned in {task}")
         + (f", with its {plural(steps, 'step')}" if steps else "")
         + ". I copied what I learned, so we need not introduce it again."),
+    "analogy_offer": lambda name, learned, steps: (
+        f"I have learned {learned} before. Shall {name} have the same steps, {listing(list(steps))}? You "
+        "would still demonstrate it."),
+    "analogy_taken": lambda name, steps: (f"Good, {name} has the steps {listing(list(steps))}, with the hand "
+                                          "actions I learned for them. I will learn its motion from your "
+                                          "demonstration."),
     "reuse_declined": lambda name: f"All right, we introduce {name} afresh.",
     "read_back": lambda answers, kind: f"{_answer_phrase(answers, kind)}.",
     "nothing_to_confirm": "There is nothing to confirm just now.",
@@ -460,6 +466,23 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "subtask_not_learned": lambda name, task: (
         f"I know {name} as a part of {task}, but I have not learned its motion yet"
         + (", or it was changed after I learned it" if task else "") + ". It needs a new demonstration."),
+    "you_do_started": lambda name: (f"I am doing {name} myself now; I record it as part of the demonstration. "
+                                    "Hold your hand still until I have finished."),
+    "you_do_done": lambda name: (f"I have done {name}. I am going back to where your hand is; please go on "
+                                 "demonstrating."),
+    "you_do_stopped": lambda name, reason: (f"I stopped doing {name}" + (f": {reason}" if reason else "")
+                                            + ". Your hand has the arm again."),
+    "you_do_needs_following": lambda name: (f"I can do {name} myself inside the demonstration once I am "
+                                            "following you. Say 'teleoperation system follow me' first."),
+    "you_do_not_reused": lambda name, names: (
+        "I can only do a subtask of this task that I learned before and you let me reuse"
+        + (f", such as {listing(list(names), 'or')}" if names else "; this task has none")
+        + f". Please demonstrate {name} yourself."),
+    "reuse_report": lambda reused, performed, new: (
+        f"I reused {listing(list(reused))}"
+        + (f"; I did {listing(list(performed))} myself in the demonstration, and the steps I started there "
+           "counted as your cues" if performed else "")
+        + (f". I learned {listing(list(new))} new from your demonstration." if new else ".")),
     "back_to_stage": lambda stage: f"We go back to the {STAGE_TITLES.get(stage, stage)} stage.",
     # dialogue manager
     "cant_now": lambda examples: f"I can't do that now; here you can say: {listing(examples, 'or')}.",

@@ -240,6 +240,7 @@ class TeleoperationAgent:
         self._record: dict[str, Any] | None = None
         self._next_sample = 0.0
         self._last_grip: int | None = None
+        self._robot_turn = False  # the robot performs a part itself; the recording goes on
         self.refusals: list[str] = []
         self.workcell.add_controller(self._control, first=True)
 
@@ -292,9 +293,51 @@ class TeleoperationAgent:
         self._next_sample = self._time_offset
         return Verdict(True)
 
+    @property
+    def robot_turn(self) -> bool:
+        return self._following and self._robot_turn
+
+    def hand_over(self, text: str) -> Verdict:
+        """"you do X" while following: the arm is released for the robot's own controller, the
+        recording goes on (the arm's poses are recorded as they come), and a ``performed`` event
+        with ``action`` start marks where the robot's part begins."""
+        if not self._following:
+            return Verdict(False, "I am not following you")
+        if self._robot_turn:
+            return Verdict(False, "I am already doing a part myself")
+        self.pour.stop()
+        self.arm.halt()
+        self.arm.release(self.NAME)
+        self._robot_turn = True
+        self.add_event("performed", text, action="start")
+        return Verdict(True)
+
+    def take_back(self, text: str) -> Verdict:
+        """The robot's part is over: the teacher's hand has the arm again, and the end is marked. The
+        hand's mapping onto the arm is the one before the part, so the arm first goes back (in a
+        straight line, within the arm's limits) to where the teacher's hand holds it; the hand's
+        grip takes over only when it changes (a part that ends holding an object keeps holding it)."""
+        if not self._robot_turn:
+            return Verdict(True)
+        self._robot_turn = False
+        self.add_event("performed", text, action="end")
+        if not self._following:
+            return Verdict(True)
+        if not self.arm.acquire(self.NAME):
+            self._following = False
+            return Verdict(False, f"the arm is busy ({self.arm.controller} controls it)")
+        sample = self.source.sample_at(self.stream_time()) if self.source is not None else None
+        self._last_grip = sample.grip if sample is not None else None
+        return Verdict(True)
+
     def stop_following(self) -> None:
         """"teleoperation system stop following me": halt, release the arm, close the record."""
         if not self._following:
+            return
+        if self._robot_turn:
+            self._robot_turn = False
+            self.add_event("performed", "", action="end")
+            self._following = False
             return
         self._following = False
         self.pour.stop()
@@ -348,6 +391,9 @@ class TeleoperationAgent:
     # ------------------------------------------------------------------ control period
 
     def _control(self, _t: float) -> None:
+        if self._following and self._robot_turn:  # the robot moves itself: only recorded
+            self._record_sample()
+            return
         if not self._following or self.source is None:
             return
         dt = self.workcell.control_period

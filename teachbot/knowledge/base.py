@@ -621,6 +621,12 @@ class KnowledgeBase:
 
             fill(source, target)
 
+    def find_node_in(self, node_id: int) -> NodeRecord:
+        """The node ``node_id`` with everything below it."""
+        with self.bound():
+            task_id = TaskNode.get_by_id(node_id).task_id
+        return self.task(task_id).root.find(node_id)
+
     def node_arrays(self, task_id: int, kind: str) -> list[tuple[int | None, Any, dict | None]]:
         """(node id, array, meta) of every artefact of ``kind`` of the task, oldest first."""
         with self.bound():

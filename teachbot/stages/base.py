@@ -72,6 +72,7 @@ class StageMemory:
     explore_offer: bool = False  # "it is ready" while following: "shall I stop following and look again?" asked
     continue_demonstration: bool = False  # the next following continues the last recording
     step_subtask: int | None = None  # the node taught step by step
+    robot_part: str | None = None  # "you do X": the reused subtask the robot performs inside the demonstration
     stepwise_warned: bool = False
     # each stage's own state (the stage's class says its type)
     introduction: Any = None

@@ -13,6 +13,7 @@ from typing import Any
 
 from teachbot import intents as I
 from teachbot.stages.base import Stage, StageContext
+from teachbot.stages.robot_part import poll_part, start_part, stop_part
 
 
 class _TeleoperatedStage(Stage):
@@ -155,9 +156,19 @@ class DemonstrationStage(_TeleoperatedStage):
 
     name = "demonstration"
     title = "demonstrate task in whole"
-    accepts = frozenset({"ready", "follow", "stop_following", "cue", "pour", "stop_pouring", "yes", "no"})
+    accepts = frozenset({"ready", "follow", "stop_following", "cue", "pour", "stop_pouring", "yes", "no", "you_do"})
     examples = ("it is ready", "teleoperation system follow me", "first step", "next step",
                 "start to pour to right", "stop pouring", "teleoperation system stop following me")
+
+    def poll(self, ctx: StageContext) -> str | None:
+        poll_part(ctx)  # "you do X": the robot's own part of the demonstration
+        return None
+
+    def on_stop(self, ctx: StageContext) -> None:
+        stop_part(ctx)
+
+    def leave(self, ctx: StageContext) -> None:
+        stop_part(ctx)
 
     def enter(self, ctx: StageContext) -> None:
         ctx.memory.exploration, ctx.memory.satisfaction = None, False
@@ -177,6 +188,11 @@ class DemonstrationStage(_TeleoperatedStage):
             return "next"
         if answer is False:
             return None
+        if isinstance(intent, I.RobotDoes):
+            start_part(ctx, intent.name)
+            return None
+        if isinstance(intent, I.StopFollowing):
+            stop_part(ctx)
         if self._handle_teleoperation(intent, ctx):
             return None
         ctx.say("demonstration_what_next")

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from teachbot import intents as I
 from teachbot.knowledge.base import NodeRecord
 from teachbot.stages.base import Stage, StageContext
-from teachbot.stages.reuse import copy_reused, find_reusable
+from teachbot.stages.reuse import Analogy, copy_analogous, copy_reused, find_analogous, find_reusable
 
 # Hand actions proposed from the verb of a primitive's name, for the teacher to confirm.
 PROPOSED_HAND_ACTIONS: dict[str, tuple[str, ...]] = {
@@ -252,6 +252,11 @@ class IntroductionStage(Stage):
                 ctx.say("reuse_offer", name=name, learned=found.node.name, task=found.task.name or "another task",
                         steps=[c.name for c in found.node.children])
                 return None
+            analogy = find_analogous(ctx.kb, ctx.name_slots(name), ctx.task_id) if "steps" not in given else None
+            if analogy is not None:  # the same action on another object: its steps offered as a start
+                state.reuse = (node.id, answers, analogy)
+                ctx.say("analogy_offer", name=name, learned=analogy.node.name, steps=analogy.step_names())
+                return None
         if ctx.confirmation.should_confirm():
             state.pending = answers
             ctx.say("confirm_answers", answers=answers, kind=self._kind(node, root))
@@ -348,6 +353,12 @@ class IntroductionStage(Stage):
             ctx.say("reuse_declined", name=name)
             return self._ask(ctx)
         ctx.confirmation.confirmed()
+        if isinstance(found, Analogy):
+            copy_analogous(ctx.kb, node_id, found, name, ctx.name_slots)
+            ctx.save_progress(cursor_id=node_id)
+            self._state(ctx).undo = []
+            ctx.say("analogy_taken", name=name, steps=found.step_names())
+            return self._ask(ctx)
         copy_reused(ctx.kb, ctx.task_id, node_id, found, name, ctx.name_slots(name))
         ctx.save_progress(cursor_id=node_id)
         self._state(ctx).undo = []

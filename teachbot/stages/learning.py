@@ -101,6 +101,7 @@ class LearningStage(Stage):
             ctx.say("learned_report", segments=len(result.episodes), seconds=result.seconds,
                     skills=[(s.skill, s.t) for s in result.skills],
                     objects=[(o.name or "an object", o.engaged_at) for o in result.objects])
+            self._report_reuse(ctx, root, entries[-1])
             with ctx.kb.transaction():  # all that one learning produced, or nothing
                 self._save(ctx, review, result)
             if result.structure is not None:
@@ -113,6 +114,22 @@ class LearningStage(Stage):
             ctx.say("learning_needs_help", primitives=len(review.spans))
             review.position = 0
             self._announce(ctx, review)
+
+    @staticmethod
+    def _report_reuse(ctx: StageContext, root, record: dict) -> None:
+        """Which subtasks were reused (and which of those the robot did itself in the demonstration,
+        its cues there counting as the teacher's), and which were learned new (issue 20)."""
+        from teachbot.stages.reuse import reused_parts
+
+        reused = [p.name for p in reused_parts(ctx.kb, ctx.task_id)]
+        if not reused:
+            return
+        performed = [e.get("text") for e in record.get("events", [])
+                     if e.get("kind") == "performed" and e.get("action") == "start"]
+        tops = [node for node in root.walk() if node.name in reused]
+        inside = {below.id for node in tops for below in node.walk()}
+        new = [n.name for n in root.children if n.id not in inside]
+        ctx.say("reuse_report", reused=reused, performed=[n for n in reused if n in performed], new=new)
 
     def poll(self, ctx: StageContext) -> str | None:
         """Entering can finish the stage (learned, nothing to confirm): then the teaching moves on."""

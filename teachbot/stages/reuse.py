@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from teachbot.execution.learned import load_learned
 from teachbot.execution.subtasks import LearnedSubtask, primitive_names
-from teachbot.knowledge.base import KnowledgeBase, NodeRecord
+from teachbot.knowledge.base import KnowledgeBase, NodeRecord, TaskRecord
 from teachbot.learning.storage import LearnedTask, from_arrays, to_arrays
 from teachbot.learning.subtask import learned_part, subtask_span
 
@@ -50,15 +50,15 @@ def _same_slots(a: dict | None, b: dict | None) -> bool:
 
 
 def find_reusable(kb: KnowledgeBase, name: str, slots: dict | None, exclude_task: int | None) -> LearnedSubtask | None:
-    """A learned subtask (not a whole task, not of ``exclude_task``) called ``name``, or else one whose
-    name has the same slots (§3.2.2); newest task first. Only subtasks whose motion is learned."""
+    """A learned task or subtask (not of ``exclude_task``) called ``name``, or else one whose name has
+    the same slots (§3.2.2); newest task first. Only those whose motion is learned."""
     by_slots: LearnedSubtask | None = None
     for task in reversed(kb.tasks()):
         if task.id == exclude_task:
             continue
         learned = None
         for node in task.root.walk():
-            if node.id == task.root.id or not node.complete:
+            if not node.complete:
                 continue
             named = node.name == name
             if not named and (by_slots is not None or not _same_slots(node.slots, slots)):
@@ -72,6 +72,57 @@ def find_reusable(kb: KnowledgeBase, name: str, slots: dict | None, exclude_task
                 return found
             by_slots = found
     return by_slots
+
+
+@dataclass(frozen=True)
+class Analogy:
+    """A learned subtask with the same action as a new one but another object (lay out knife for lay
+    out fork): its steps, with the object's word changed, are offered as the new one's structure."""
+
+    task: TaskRecord
+    node: NodeRecord
+    old_object: str
+    new_object: str
+
+    def renamed(self, name: str | None) -> str | None:
+        if name is None:
+            return None
+        return " ".join(self.new_object if w == self.old_object else w for w in name.split())
+
+    def step_names(self) -> list[str]:
+        return [self.renamed(c.name) or "" for c in self.node.children]
+
+
+def find_analogous(kb: KnowledgeBase, slots: dict | None, exclude_task: int | None) -> Analogy | None:
+    """A learned, non-primitive task or subtask whose name has the same action, preposition and target
+    as ``slots`` but another single-word object that its steps' names use; newest task first."""
+    if not slots or not slots.get("action") or not slots.get("object") or len(str(slots["object"]).split()) != 1:
+        return None
+    for task in reversed(kb.tasks()):
+        if task.id == exclude_task or load_learned(kb, task.id) is None:
+            continue
+        for node in task.root.walk():
+            other = node.slots or {}
+            old = _slot(other, "object")
+            if (node.is_primitive or not node.complete or not old or old == _slot(slots, "object")
+                    or len(old.split()) != 1 or any(_slot(other, k) != _slot(slots, k)
+                                                     for k in ("action", "dir_prep", "target", "source"))):
+                continue
+            below = [n.name or "" for n in node.walk() if n.id != node.id]
+            if below and all(n.complete for n in node.walk()) and any(old in name.split() for name in below):
+                return Analogy(task, node, old, str(slots["object"]))
+    return None
+
+
+def copy_analogous(kb: KnowledgeBase, node_id: int, analogy: Analogy, name: str, slots_of) -> None:
+    """Copy the analogous subtree onto ``node_id`` under ``name``, every name below with the new object
+    (``slots_of(name)``: its §3.2.2 slots); nothing learned is copied: it needs a demonstration."""
+    with kb.transaction():
+        kb.copy_subtree(analogy.node.id, node_id)
+        copied = kb.find_node_in(node_id)
+        for node in copied.walk():
+            new = name if node.id == node_id else analogy.renamed(node.name)
+            kb.set_node_name(node.id, new, slots_of(new) if new else None)
 
 
 def copy_reused(kb: KnowledgeBase, task_id: int, node_id: int, found: LearnedSubtask, name: str,
