@@ -227,6 +227,23 @@ class RobotDoes(Intent):
 
 
 @dataclass(frozen=True)
+class InsertStep(Intent):
+    """"insert a step after pick up knife" (or before): a new, empty step beside ``anchor``, in any stage."""
+
+    family: ClassVar[str] = "insert_step"
+    anchor: str = ""
+    where: Literal["after", "before"] = "after"
+
+
+@dataclass(frozen=True)
+class DeleteStep(Intent):
+    """"delete the step move up knife": the step and everything below it leave the task, in any stage."""
+
+    family: ClassVar[str] = "delete_step"
+    name: str = ""
+
+
+@dataclass(frozen=True)
 class SegmentationCue(Intent):
     family: ClassVar[str] = "cue"
     cue: str = "next step"
@@ -277,4 +294,4 @@ class TeachWord(Intent):
 
 
 ALWAYS_ACCEPTED: frozenset[str] = frozenset({"stop", "help", "go_stage", "show_structure", "quit", "greeting",
-                                             "teach", "perform"})
+                                             "teach", "perform", "insert_step", "delete_step"})

@@ -19,6 +19,7 @@ from teachbot.dialogue.tree_view import task_tree
 from teachbot.dialogue.wording import STAGE_TITLES, Wording
 from teachbot.execution.learned import has_learned_motion
 from teachbot.execution.subtasks import find_learned_subtask
+from teachbot.stages.editing import delete_step, insert_step
 from teachbot.errors import describe
 from teachbot.grammar import Grammar, Vocabulary, normalize
 from teachbot.knowledge.base import KnowledgeBase
@@ -267,6 +268,9 @@ class DialogueManager:
         if (isinstance(intent, I.Feedback) and normalize(intent.text) == "go back"
                 and "feedback" not in stage.accepts and "no" in stage.accepts):
             intent = I.No(text=intent.text, redo=True)  # "go back" where nothing moves: take the answer back
+        if isinstance(intent, (I.InsertStep, I.DeleteStep)):
+            self._edit(intent)
+            return
         if intent.family in stage.accepts:
             target = stage.handle(intent, self.ctx)
             if target is not None:
@@ -361,6 +365,23 @@ class DialogueManager:
             memory.perform_return = back
         self._say("perform_set_up", name=name)
         self._leave_to("perform")
+
+    def _edit(self, intent: I.InsertStep | I.DeleteStep) -> None:
+        """"insert a step after X" / "delete the step X" in any teaching stage (issue 20): the structure
+        changes, a learned part it touches is marked as needing a new demonstration; an inserted step is
+        asked about in the introduction."""
+        if self.ctx.session is None:
+            self._say("no_teaching_yet")
+            return
+        moving = self.robot is not None and (self.robot.following() or self.robot.task_follower() is not None)
+        if self.current == "perform" or moving:
+            self._say("edit_while_moving")
+            return
+        if isinstance(intent, I.InsertStep):
+            if insert_step(self.ctx, intent.anchor, intent.where):
+                self._transition("introduction")
+        elif delete_step(self.ctx, intent.name) and self.current == "introduction":
+            self._transition("introduction")  # asked again from what the tree holds now
 
     def poll(self) -> Reply:
         """What the robot says by itself since the last turn (announcements, the end of a run)."""

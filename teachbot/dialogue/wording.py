@@ -483,6 +483,24 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         + (f"; I did {listing(list(performed))} myself in the demonstration, and the steps I started there "
            "counted as your cues" if performed else "")
         + (f". I learned {listing(list(new))} new from your demonstration." if new else ".")),
+    "step_inserted": lambda where, anchor, parent, learned: (
+        f"I have inserted a new step {where} {anchor} in {parent}."
+        + (f" {parent} was learned, so it needs a new demonstration; what I learned of everything else is kept."
+           if learned else "") + " Let us describe the new step."),
+    "step_deleted": lambda name, parent, heir, learned: (
+        f"I have deleted {name} from {parent}."
+        + (f" The part of the motion I learned for it now belongs to {heir}." if heir else "")
+        + (f" {parent} needs a new demonstration; what I learned of everything else is kept." if learned else "")),
+    "edit_not_the_task": lambda name: (f"{name} is the whole task, not a step of it. Name one of its steps, for "
+                                       "example 'insert a step after pick up knife'."),
+    "only_step": lambda name, parent: (f"{name} is the only step of {parent}, so I cannot delete it. You can "
+                                       f"delete {parent} instead."),
+    "edit_while_moving": "I cannot change the task's steps while I am moving. Say 'stop' first, or wait until I "
+                         "have finished.",
+    "parts_need_demonstration": lambda parts: (
+        f"{listing(list(parts))} changed after I learned {'it' if len(parts) == 1 else 'them'}, so "
+        f"{'it needs' if len(parts) == 1 else 'they need'} a new demonstration; I practise what I learned "
+        "until then."),
     "back_to_stage": lambda stage: f"We go back to the {STAGE_TITLES.get(stage, stage)} stage.",
     # dialogue manager
     "cant_now": lambda examples: f"I can't do that now; here you can say: {listing(examples, 'or')}.",

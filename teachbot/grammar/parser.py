@@ -487,6 +487,9 @@ _BUILDERS: dict[str, Callable[[Tree, str, Vocabulary], I.Intent]] = {
     "i_next_subtask": lambda t, n, v: I.NextSubtaskIs(text=n, name=_free(t)),
     "i_cue": lambda t, n, v: I.SegmentationCue(text=n, cue=n),
     "i_you_do": lambda t, n, v: I.RobotDoes(text=n, name=_free(t)),
+    "i_insert_step": lambda t, n, v: I.InsertStep(text=n, anchor=_free(t),
+                                                  where="before" if _find(t, "ins_before") is not None else "after"),
+    "i_delete_step": lambda t, n, v: I.DeleteStep(text=n, name=_free(t)),
     "i_pause": lambda t, n, v: I.PauseHere(text=n),
     "i_segmentation_move": lambda t, n, v: I.SegmentationMove(
         text=n, direction="forward" if _find(t, "seg_forward") is not None else "backward"),
@@ -511,7 +514,7 @@ def _build(tree: Tree, norm: str, vocab: Vocabulary) -> I.Intent:
 FAMILY_ORDER: tuple[str, ...] = (
     # Tried in this order; the first family that parses the whole utterance wins.
     "i_stop_following", "i_stop_pouring", "i_pause", "i_stop", "i_ready", "i_cue", "i_compound", "i_follow",
-    "i_pour", "i_go_stage", "i_tree_nav", "i_next_subtask", "i_you_do", "i_segmentation_move", "i_assign_segment",
+    "i_pour", "i_go_stage", "i_tree_nav", "i_next_subtask", "i_you_do", "i_insert_step", "i_delete_step", "i_segmentation_move", "i_assign_segment",
     "i_feedback", "i_speed", "i_yes", "i_no", "i_focus", "i_help", "i_show_structure", "i_quit",
     "i_list_objects", "i_list_tasks", "i_steps", "i_hand_actions", "i_teach_word", "i_ask_attribute",
     "i_set_attribute", "i_name_is", "i_involved_objects", "i_greeting", "i_teach", "i_perform", "i_ask_about")
@@ -521,7 +524,7 @@ FAMILY_RULES: dict[str, str] = {cls.family: "i_" + cls.family for cls in (
     I.StopPour, I.GoToStage, I.SwitchFocus, I.Help, I.ShowStructure, I.Quit, I.ListObjects, I.ListTasks, I.AskAbout,
     I.AskAttribute, I.SetAttribute, I.NameIs, I.StepsAre, I.HandActionsAre, I.InvolvedObjectsAre, I.Compound,
     I.TreeNavigate, I.NextSubtaskIs, I.SegmentationCue, I.PauseHere, I.SegmentationMove, I.AssignSegment,
-    I.Feedback, I.SpeedChange, I.TeachWord, I.RobotDoes)}
+    I.Feedback, I.SpeedChange, I.TeachWord, I.RobotDoes, I.InsertStep, I.DeleteStep)}
 """Intent family → the Lark rule (``i_<family>``) that produces it, for speech-grammar generation."""
 
 

@@ -621,6 +621,34 @@ class KnowledgeBase:
 
             fill(source, target)
 
+    def insert_node(self, parent_id: int, position: int) -> int:
+        """A new, empty child of ``parent_id`` at ``position`` (the later ones move one on); its id."""
+        with self._tx():
+            parent = TaskNode.get_by_id(parent_id)
+            later = list(TaskNode.select().where((TaskNode.parent == parent) & (TaskNode.position >= position)))
+            for node in later:
+                node.position += 1
+                node.save()
+            row = TaskNode.create(task=parent.task_id, parent=parent, position=position)
+            parent.child_count = (parent.child_count or 0) + 1
+            parent.hand_actions = None
+            parent.save()
+            return row.id
+
+    def delete_node(self, node_id: int) -> None:
+        """Remove a node and everything below it; its parent counts one step less, the later ones move up."""
+        with self._tx():
+            node = TaskNode.get_by_id(node_id)
+            parent = TaskNode.get_by_id(node.parent_id)
+            node.delete_instance(recursive=True)
+            siblings = list(TaskNode.select().where(TaskNode.parent == parent).order_by(TaskNode.position, TaskNode.id))
+            for i, sibling in enumerate(siblings):
+                if sibling.position != i:
+                    sibling.position = i
+                    sibling.save()
+            parent.child_count = len(siblings)
+            parent.save()
+
     def find_node_in(self, node_id: int) -> NodeRecord:
         """The node ``node_id`` with everything below it."""
         with self.bound():

@@ -73,7 +73,8 @@ known task, subtask and object names. ``new_name`` is for naming sentences where
 SLOT_OF_RULE: dict[str, str] = {
     "i_name_is": "new_name",
     "i_perform": "known_name", "i_next_subtask": "known_name", "i_assign_segment": "known_name",
-    "i_you_do": "known_name", "count_subject": "known_name",
+    "i_you_do": "known_name", "i_insert_step": "known_name", "i_delete_step": "known_name",
+    "count_subject": "known_name",
     "subject": "thing", "object_list": "thing",
     "i_set_attribute": "value",
     "word_subject": "word",

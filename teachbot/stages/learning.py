@@ -17,6 +17,7 @@ from typing import Any
 from teachbot import intents as I
 from teachbot.execution.learned import has_learned_motion, save_learned
 from teachbot.stages.base import Stage, StageContext
+from teachbot.stages.editing import clear_needing_demonstration
 from teachbot.stages.structure import task_structure
 
 SEGMENT_SHIFT_S = 0.5  # "segmentation move forward/backward" moves the boundary by this much
@@ -104,6 +105,7 @@ class LearningStage(Stage):
             self._report_reuse(ctx, root, entries[-1])
             with ctx.kb.transaction():  # all that one learning produced, or nothing
                 self._save(ctx, review, result)
+                clear_needing_demonstration(ctx)  # learned again from a demonstration of the whole
             if result.structure is not None:
                 review.proposals = [(n, r) for n, r in result.structure.relationships.items() if r != "sequential"]
             if self._next_proposal(ctx, review) == "next":

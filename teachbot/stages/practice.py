@@ -20,6 +20,7 @@ from teachbot import intents as I
 from teachbot.stages.base import Stage, StageContext
 from teachbot.execution.learned import has_learned_motion
 from teachbot.learning.storage import PrimitiveStretch
+from teachbot.stages.editing import needing_demonstration
 from teachbot.stages.execution import Run, TaskExecution
 
 HALF_SPEED, FULL_SPEED = 0.5, 1.0
@@ -58,6 +59,9 @@ class PracticeStage(Stage):
         if ctx.task_id is None or not has_learned_motion(ctx.kb, ctx.task_id):
             ctx.say("not_learned_yet")
             return
+        changed = needing_demonstration(ctx)
+        if changed:
+            ctx.say("parts_need_demonstration", parts=changed)
         ctx.say("set_up_objects", again=False)
 
     def leave(self, ctx: StageContext) -> None:
