@@ -58,6 +58,21 @@ def lay_out_table() -> None:
           "end", round(float(starts[-1]), 1))
 
 
+def fork_after_robot_part() -> None:
+    """Issue 20, "you do lay out knife": a hand that holds still (while the robot lays out the knife
+    and the arm comes back to it), then lays out the fork as in ``lay_out_table``; and a hand that
+    only holds still, followed while the robot does its part."""
+    scene = load_scene("lay_out_table_demo")
+    poses = {o.model: o.pose for o in scene.objects}
+    fork_place = block_grasp_pose(_on_placemat(poses["placemat"], 0.07))
+    plan = [hold(scene.robot_start, 2.0, 0), *pick_and_place(block_grasp_pose(poses["fork"]), fork_place)]
+    write_csv(HERE / "fork_after_robot_part_hand.csv", waypoint_stream(scene.robot_start, plan))
+    write_csv(HERE / "hand_still.csv", waypoint_stream(scene.robot_start, [hold(scene.robot_start, 1.0, 0)]))
+    starts = np.cumsum([0.0] + [w.duration for w in plan])
+    print("fork_after_robot_part cues at", [round(float(starts[i]) + 0.3, 1) for i in (1, 6)],
+          "end", round(float(starts[-1]), 1))
+
+
 def pour_liquid() -> None:
     """Fig 6-9: pick up the bottle from the side, hold it beside the cup for the pour, put it back."""
     scene = load_scene("pour_liquid_demo")
@@ -101,3 +116,4 @@ if __name__ == "__main__":
     lay_out_table()
     pour_liquid()
     point_at_spatula()
+    fork_after_robot_part()
