@@ -599,7 +599,7 @@ class KnowledgeBase:
             node.save()
             children = list(TaskNode.select().where(TaskNode.parent == node).order_by(TaskNode.position))
             for extra in children[count or 0:]:
-                extra.delete_instance(recursive=True)
+                _delete_subtree(extra)
             for pos in range(len(children), count or 0):
                 TaskNode.create(task=node.task_id, parent=node, position=pos)
 
@@ -615,7 +615,7 @@ class KnowledgeBase:
                 dst.hand_actions, dst.relationship = src.hand_actions, src.relationship
                 dst.save()
                 for old in TaskNode.select().where(TaskNode.parent == dst):
-                    old.delete_instance(recursive=True)
+                    _delete_subtree(old)
                 for child in TaskNode.select().where(TaskNode.parent == src).order_by(TaskNode.position, TaskNode.id):
                     fill(child, TaskNode.create(task=dst.task_id, parent=dst, position=child.position))
 
@@ -640,7 +640,7 @@ class KnowledgeBase:
         with self._tx():
             node = TaskNode.get_by_id(node_id)
             parent = TaskNode.get_by_id(node.parent_id)
-            node.delete_instance(recursive=True)
+            _delete_subtree(node)
             siblings = list(TaskNode.select().where(TaskNode.parent == parent).order_by(TaskNode.position, TaskNode.id))
             for i, sibling in enumerate(siblings):
                 if sibling.position != i:
@@ -802,6 +802,14 @@ _RESTORED = ("schema_version", "add_word", "learned_words", "objects", "get_obje
              "session", "unfinished_session", "unfinished_sessions", "update_session", "claim_task", "task_holder")
 for _name in _RESTORED:
     setattr(KnowledgeBase, _name, _restored_on_loss(getattr(KnowledgeBase, _name)))
+
+
+def _delete_subtree(node: TaskNode) -> None:
+    """Delete a node with everything below it, by the database's own ON DELETE rules (children, their
+    artefacts and step demonstrations go with it; a session's cursor on it is cleared). peewee's
+    ``delete_instance(recursive=True)`` would instead set the nullable references to NULL, which made
+    the children of a removed node roots of their own and a removed node's step demonstration a whole one."""
+    TaskNode.delete().where(TaskNode.id == node.id).execute()
 
 
 def _usable_schema_version(value, where) -> int:
