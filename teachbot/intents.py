@@ -22,6 +22,22 @@ class Subject:
 
 
 @dataclass(frozen=True)
+class Hearing:
+    """How one teacher turn reached the dialogue: typed (certain) or spoken, with the recognizer's confidence.
+
+    ``score`` is the engine's confidence in what it accepted (``Recognition.score``: for PocketSphinx ln(path
+    score) per 10 ms frame, 0 is perfect and more negative is worse); ``None`` for typed input. The confirmation
+    policy branches on it (``dialogue.confirmation``).
+    """
+
+    spoken: bool = False
+    score: float | None = None
+
+
+TYPED = Hearing()
+
+
+@dataclass(frozen=True)
 class Intent:
     family: ClassVar[str] = "intent"
     text: str = ""
@@ -291,6 +307,14 @@ class TeachWord(Intent):
     family: ClassVar[str] = "teach_word"
     word: str | None = None
     category: Literal["object", "action", "dir_prep", "modifier", "color"] = "object"
+
+
+@dataclass(frozen=True)
+class Meant(Intent):
+    """"I meant X": X replaces the last name given, or the word of the same kind in it (``said`` is X)."""
+
+    family: ClassVar[str] = "meant"
+    said: str = ""
 
 
 ALWAYS_ACCEPTED: frozenset[str] = frozenset({"stop", "help", "go_stage", "show_structure", "quit", "greeting",

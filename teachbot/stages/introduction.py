@@ -66,6 +66,7 @@ class _IntroState:
     pending: list[Answer] | None = None  # answers read back, awaiting "yes"
     proposed: bool = False  # the pending answer is the robot's own proposal
     undo: list[tuple[int, str, object]] = field(default_factory=list)  # last committed group (adaptive)
+    undo_answers: list[Answer] = field(default_factory=list)  # the answers of that group, for "I meant X"
     unknown: dict | None = None  # {"answers": [...], "words": [...]} waiting for a word to be taught
     review: int | None = None  # node the teacher navigated to, awaiting "is this right?"
     asking: tuple[int, str] | None = None  # (node id, field) of the question last asked
@@ -76,7 +77,7 @@ class IntroductionStage(Stage):
     name = "introduction"
     title = "overall task introduction"
     accepts = frozenset({"yes", "no", "name_is", "steps", "hand_actions", "compound", "tree_nav", "teach_word",
-                         "involved_objects"})
+                         "involved_objects", "meant"})
     examples = ("the task name is lay out table", "it has two steps", "it is a primitive subtask",
                 "the hand action is close gripper", "go to its parent subtask")
 
@@ -132,18 +133,22 @@ class IntroductionStage(Stage):
             self._commit(answers, ctx, undoable=False)
             return self._ask(ctx)
         if isinstance(intent, I.No):
-            ctx.confirmation.rejected()
             if state.pending is not None:
                 proposed, state.pending, state.proposed = state.proposed, None, False
+                ctx.confirmation.rejected(misheard=not proposed)  # a proposal is the robot's guess, not a mishearing
                 if proposed:
                     ctx.say("ask_hand_actions")
                     return None
                 return self._ask(ctx, again=True)
             if state.undo:
+                ctx.confirmation.rejected(misheard=True)  # a read-back answer taken back
                 self._undo(ctx)
                 return self._ask(ctx, again=True)
+            ctx.confirmation.rejected()
             ctx.say("nothing_to_undo")
             return self._ask(ctx)
+        if isinstance(intent, I.Meant):
+            return self._meant(intent.said, ctx)
         if isinstance(intent, I.TreeNavigate):
             return self._navigate(intent.where, ctx)
         if isinstance(intent, I.TeachWord):
@@ -257,7 +262,7 @@ class IntroductionStage(Stage):
                 state.reuse = (node.id, answers, analogy)
                 ctx.say("analogy_offer", name=name, learned=analogy.node.name, steps=analogy.step_names())
                 return None
-        if ctx.confirmation.should_confirm():
+        if ctx.confirmation.should_confirm([f for f, _ in answers], ctx.hearing):
             state.pending = answers
             ctx.say("confirm_answers", answers=answers, kind=self._kind(node, root))
             return None
@@ -329,9 +334,36 @@ class IntroductionStage(Stage):
                     ctx.kb.set_hand_actions(node.id, list(value))
             ctx.save_progress(cursor_id=node.id)
         state.undo = undo if undoable else []
+        state.undo_answers = list(answers) if undoable else []
         state.proposed = False
 
-    def _undo(self, ctx: StageContext) -> None:
+    def _meant(self, said: str, ctx: StageContext) -> str | None:
+        """"I meant X": X replaces the name last given (still read back, waiting for a word, or just
+        committed by the adaptive policy), or the word of its kind in that name; the corrected
+        answers then go the way of a new answer (checked, read back or confirmed)."""
+        state = self._state(ctx)
+        if state.pending is not None and not state.proposed and "name" in dict(state.pending):
+            answers, committed = state.pending, False
+        elif state.unknown is not None:
+            answers, committed = state.unknown["answers"], False
+        elif state.undo and "name" in dict(state.undo_answers):
+            answers, committed = state.undo_answers, True
+        else:
+            ctx.say("nothing_meant")
+            return self._ask(ctx)
+        name = dict(answers)["name"]
+        meant = ctx.meant_name(name, said)
+        if meant is None:
+            ctx.say("meant_does_not_fit", said=said, name=name)
+            return None
+        if committed:
+            self._undo(ctx, quiet=True)
+            question = self._next_question(self._tree(ctx))  # the node taken back is asked about again
+            state.asking = (question[0].id, question[1]) if question else None
+        state.pending, state.unknown = None, None
+        return self._receive([(f, meant if f == "name" else v) for f, v in answers], ctx)
+
+    def _undo(self, ctx: StageContext, quiet: bool = False) -> None:
         state = self._state(ctx)
         for node_id, f, old in reversed(state.undo):
             if f == "name":
@@ -340,8 +372,9 @@ class IntroductionStage(Stage):
                 ctx.kb.set_child_count(node_id, old)
             elif f == "hand":
                 ctx.kb.set_hand_actions(node_id, old)
-        state.undo = []
-        ctx.say("undone")
+        state.undo, state.undo_answers = [], []
+        if not quiet:
+            ctx.say("undone")
 
     def _answer_reuse(self, offer: tuple, yes: bool, ctx: StageContext) -> str | None:
         """Yes: the learned subtask is copied onto the node (structure and learned motion, see
