@@ -63,8 +63,12 @@ class TeachTask(Intent):
 
 @dataclass(frozen=True)
 class PerformTask(Intent):
+    """"please perform the task X for me", "please perform SUBTASK": ``kind`` is "subtask" when the
+    teacher said so, "task" when they said "the task", None when the name alone must tell."""
+
     family: ClassVar[str] = "perform"
     name: str = ""
+    kind: Literal["task", "subtask"] | None = None
 
 
 @dataclass(frozen=True)
@@ -230,6 +234,32 @@ class NextSubtaskIs(Intent):
 
 
 @dataclass(frozen=True)
+class RobotDoes(Intent):
+    """"you do pick up knife" while demonstrating: the robot performs a reused subtask itself, inside
+    the recording (issue 20)."""
+
+    family: ClassVar[str] = "you_do"
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class InsertStep(Intent):
+    """"insert a step after pick up knife" (or before): a new, empty step beside ``anchor``, in any stage."""
+
+    family: ClassVar[str] = "insert_step"
+    anchor: str = ""
+    where: Literal["after", "before"] = "after"
+
+
+@dataclass(frozen=True)
+class DeleteStep(Intent):
+    """"delete the step move up knife": the step and everything below it leave the task, in any stage."""
+
+    family: ClassVar[str] = "delete_step"
+    name: str = ""
+
+
+@dataclass(frozen=True)
 class SegmentationCue(Intent):
     family: ClassVar[str] = "cue"
     cue: str = "next step"
@@ -288,4 +318,4 @@ class Meant(Intent):
 
 
 ALWAYS_ACCEPTED: frozenset[str] = frozenset({"stop", "help", "go_stage", "show_structure", "quit", "greeting",
-                                             "teach", "perform"})
+                                             "teach", "perform", "insert_step", "delete_step"})

@@ -18,6 +18,8 @@ from teachbot.dialogue.confirmation import ConfirmationPolicy
 from teachbot.dialogue.tree_view import task_tree
 from teachbot.dialogue.wording import STAGE_TITLES, Wording
 from teachbot.execution.learned import has_learned_motion
+from teachbot.execution.subtasks import find_learned_subtask
+from teachbot.stages.editing import delete_step, insert_step
 from teachbot.errors import describe
 from teachbot.grammar import Grammar, Vocabulary, normalize
 from teachbot.knowledge.base import KnowledgeBase
@@ -274,6 +276,9 @@ class DialogueManager:
         if (isinstance(intent, I.Feedback) and normalize(intent.text) == "go back"
                 and "feedback" not in stage.accepts and "no" in stage.accepts):
             intent = I.No(text=intent.text, redo=True)  # "go back" where nothing moves: take the answer back
+        if isinstance(intent, (I.InsertStep, I.DeleteStep)):
+            self._edit(intent)
+            return
         if intent.family in stage.accepts:
             target = stage.handle(intent, self.ctx)
             if target is not None:
@@ -292,7 +297,7 @@ class DialogueManager:
                 self._transition(target)
             return
         if isinstance(intent, I.PerformTask):
-            self._perform(intent.name)
+            self._perform(intent.name, intent.kind)
             return
         if isinstance(intent, I.Unparsed):
             meant = self._spelling_offer(intent)
@@ -323,11 +328,13 @@ class DialogueManager:
         first = unknown[0]
         return meant, first, fixes[first]
 
-    def _perform(self, name: str) -> None:
-        """"please perform the task X for me" (§4.2.6): a learned task on the current setup, outside teaching."""
-        task = self.kb.find_task(name)
-        if task is None:
-            self._say("unknown_task", name=name)
+    def _perform(self, name: str, kind: str | None = None) -> None:
+        """"please perform the task X for me" (§4.2.6): a learned task on the current setup, outside teaching;
+        "please perform SUBTASK": a learned subtask on its own, in any stage (the teaching goes on after it)."""
+        task = self.kb.find_task(name) if kind != "subtask" else None
+        if task is None or (not has_learned_motion(self.kb, task.id)
+                            and find_learned_subtask(self.kb, name, self.ctx.task_id) is not None):
+            self._perform_subtask(name)
             return
         if not has_learned_motion(self.kb, task.id):
             self._say("perform_not_learned", name=name)
@@ -343,12 +350,50 @@ class DialogueManager:
             return
         self._start_perform(task.id, name)
 
-    def _start_perform(self, task_id: int, name: str) -> None:
+    def _perform_subtask(self, name: str) -> None:
+        found = find_learned_subtask(self.kb, name, self.ctx.task_id)
+        if found is None:
+            self._say("unknown_task", name=name)
+            return
+        if found.span is None:
+            self._say("subtask_not_learned", name=name, task=found.task.name or "this task")
+            return
+        if found.needs_first:
+            self._say("subtask_needs_first", name=name, first=found.needs_first)
+            return
+        if self.robot is None:
+            self._say("no_workcell")
+            return
+        back = self.current if self.ctx.session is not None and self.current not in ("greeting", "perform") else None
+        self._start_perform(found.task.id, name, span=found.span, back=back)
+
+    def _start_perform(self, task_id: int, name: str, span=None, back: str | None = None) -> None:
         if self.current != "perform" and not self.stage.may_leave(self.ctx):
             return
-        self.ctx.memory.perform_task_id, self.ctx.memory.perform_task_name = task_id, name
+        memory = self.ctx.memory
+        memory.perform_task_id, memory.perform_task_name = task_id, name
+        memory.perform_span = span
+        if self.current != "perform":
+            memory.perform_return = back
         self._say("perform_set_up", name=name)
         self._leave_to("perform")
+
+    def _edit(self, intent: I.InsertStep | I.DeleteStep) -> None:
+        """"insert a step after X" / "delete the step X" in any teaching stage (issue 20): the structure
+        changes, a learned part it touches is marked as needing a new demonstration; an inserted step is
+        asked about in the introduction."""
+        if self.ctx.session is None:
+            self._say("no_teaching_yet")
+            return
+        moving = self.robot is not None and (self.robot.following() or self.robot.task_follower() is not None)
+        if self.current == "perform" or moving:
+            self._say("edit_while_moving")
+            return
+        if isinstance(intent, I.InsertStep):
+            if insert_step(self.ctx, intent.anchor, intent.where):
+                self._transition("introduction")
+        elif delete_step(self.ctx, intent.name) and self.current == "introduction":
+            self._transition("introduction")  # asked again from what the tree holds now
 
     def poll(self) -> Reply:
         """What the robot says by itself since the last turn (announcements, the end of a run)."""

@@ -470,6 +470,17 @@ def _build_compound(t: Tree, norm: str, vocab: Vocabulary) -> I.Intent:
     return I.Compound(text=norm, parts=tuple(parts))
 
 
+def _build_perform(t: Tree, norm: str, vocab: Vocabulary) -> I.Intent:
+    words = [str(c) for c in t.children if isinstance(c, Token)]
+    name = _free(t)
+    kind = "subtask" if "subtask" in words else "task" if "task" in words else None
+    for lead, said in (("the subtask ", "subtask"), ("subtask ", "subtask"), ("the task ", "task"), ("task ", "task")):
+        if name.startswith(lead) and len(name) > len(lead):
+            name, kind = name[len(lead):], said
+            break
+    return I.PerformTask(text=norm, name=name, kind=kind)
+
+
 def _build_teach_word(t: Tree, norm: str, vocab: Vocabulary) -> I.Intent:
     cat = _find(t, "wc_object", "wc_action", "wc_dir_prep", "wc_modifier", "wc_color")
     category = cat.data[3:]
@@ -482,7 +493,7 @@ _BUILDERS: dict[str, Callable[[Tree, str, Vocabulary], I.Intent]] = {
     "i_stop": lambda t, n, v: I.Stop(text=n),
     "i_greeting": lambda t, n, v: I.Greeting(text=n),
     "i_teach": lambda t, n, v: I.TeachTask(text=n),
-    "i_perform": lambda t, n, v: I.PerformTask(text=n, name=_free(t)),
+    "i_perform": _build_perform,
     "i_yes": lambda t, n, v: I.Yes(text=n),
     "i_no": lambda t, n, v: I.No(text=n, redo=_find(t, "no_wrong") is not None),
     "i_ready": lambda t, n, v: I.Ready(text=n),
@@ -525,6 +536,10 @@ _BUILDERS: dict[str, Callable[[Tree, str, Vocabulary], I.Intent]] = {
     "tree_nav_parent": lambda t, n, v: I.TreeNavigate(text=n, where="parent"),
     "i_next_subtask": lambda t, n, v: I.NextSubtaskIs(text=n, name=_free(t)),
     "i_cue": lambda t, n, v: I.SegmentationCue(text=n, cue=n),
+    "i_you_do": lambda t, n, v: I.RobotDoes(text=n, name=_free(t)),
+    "i_insert_step": lambda t, n, v: I.InsertStep(text=n, anchor=_free(t),
+                                                  where="before" if _find(t, "ins_before") is not None else "after"),
+    "i_delete_step": lambda t, n, v: I.DeleteStep(text=n, name=_free(t)),
     "i_pause": lambda t, n, v: I.PauseHere(text=n),
     "i_segmentation_move": lambda t, n, v: I.SegmentationMove(
         text=n, direction="forward" if _find(t, "seg_forward") is not None else "backward"),
@@ -550,7 +565,7 @@ def _build(tree: Tree, norm: str, vocab: Vocabulary) -> I.Intent:
 FAMILY_ORDER: tuple[str, ...] = (
     # Tried in this order; the first family that parses the whole utterance wins.
     "i_stop_following", "i_stop_pouring", "i_pause", "i_stop", "i_ready", "i_cue", "i_compound", "i_follow",
-    "i_pour", "i_go_stage", "i_tree_nav", "i_next_subtask", "i_segmentation_move", "i_assign_segment",
+    "i_pour", "i_go_stage", "i_tree_nav", "i_next_subtask", "i_you_do", "i_insert_step", "i_delete_step", "i_segmentation_move", "i_assign_segment",
     "i_feedback", "i_speed", "i_yes", "i_no", "i_focus", "i_help", "i_show_structure", "i_quit",
     "i_list_objects", "i_list_tasks", "i_steps", "i_hand_actions", "i_teach_word", "i_meant", "i_ask_attribute",
     "i_set_attribute", "i_name_is", "i_involved_objects", "i_greeting", "i_teach", "i_perform", "i_ask_about")
@@ -560,7 +575,7 @@ FAMILY_RULES: dict[str, str] = {cls.family: "i_" + cls.family for cls in (
     I.StopPour, I.GoToStage, I.SwitchFocus, I.Help, I.ShowStructure, I.Quit, I.ListObjects, I.ListTasks, I.AskAbout,
     I.AskAttribute, I.SetAttribute, I.NameIs, I.StepsAre, I.HandActionsAre, I.InvolvedObjectsAre, I.Compound,
     I.TreeNavigate, I.NextSubtaskIs, I.SegmentationCue, I.PauseHere, I.SegmentationMove, I.AssignSegment,
-    I.Feedback, I.SpeedChange, I.TeachWord, I.Meant)}
+    I.Feedback, I.SpeedChange, I.TeachWord, I.Meant, I.RobotDoes, I.InsertStep, I.DeleteStep)}
 """Intent family → the Lark rule (``i_<family>``) that produces it, for speech-grammar generation."""
 
 

@@ -603,9 +603,69 @@ class KnowledgeBase:
             node.save()
             children = list(TaskNode.select().where(TaskNode.parent == node).order_by(TaskNode.position))
             for extra in children[count or 0:]:
-                extra.delete_instance(recursive=True)
+                _delete_subtree(extra)
             for pos in range(len(children), count or 0):
                 TaskNode.create(task=node.task_id, parent=node, position=pos)
+
+    def copy_subtree(self, source_id: int, target_id: int) -> None:
+        """Make node ``target_id`` (of any task) a copy of node ``source_id`` and everything below it:
+        names, slots, steps, hand actions and relationships; the target's own children are replaced."""
+        with self._tx():
+            source = TaskNode.get_by_id(source_id)
+            target = TaskNode.get_by_id(target_id)
+
+            def fill(src: TaskNode, dst: TaskNode) -> None:
+                dst.name, dst.slots, dst.child_count = src.name, src.slots, src.child_count
+                dst.hand_actions, dst.relationship = src.hand_actions, src.relationship
+                dst.save()
+                for old in TaskNode.select().where(TaskNode.parent == dst):
+                    _delete_subtree(old)
+                for child in TaskNode.select().where(TaskNode.parent == src).order_by(TaskNode.position, TaskNode.id):
+                    fill(child, TaskNode.create(task=dst.task_id, parent=dst, position=child.position))
+
+            fill(source, target)
+
+    def insert_node(self, parent_id: int, position: int) -> int:
+        """A new, empty child of ``parent_id`` at ``position`` (the later ones move one on); its id."""
+        with self._tx():
+            parent = TaskNode.get_by_id(parent_id)
+            later = list(TaskNode.select().where((TaskNode.parent == parent) & (TaskNode.position >= position)))
+            for node in later:
+                node.position += 1
+                node.save()
+            row = TaskNode.create(task=parent.task_id, parent=parent, position=position)
+            parent.child_count = (parent.child_count or 0) + 1
+            parent.hand_actions = None
+            parent.save()
+            return row.id
+
+    def delete_node(self, node_id: int) -> None:
+        """Remove a node and everything below it; its parent counts one step less, the later ones move up."""
+        with self._tx():
+            node = TaskNode.get_by_id(node_id)
+            parent = TaskNode.get_by_id(node.parent_id)
+            _delete_subtree(node)
+            siblings = list(TaskNode.select().where(TaskNode.parent == parent).order_by(TaskNode.position, TaskNode.id))
+            for i, sibling in enumerate(siblings):
+                if sibling.position != i:
+                    sibling.position = i
+                    sibling.save()
+            parent.child_count = len(siblings)
+            parent.save()
+
+    def find_node_in(self, node_id: int) -> NodeRecord:
+        """The node ``node_id`` with everything below it."""
+        with self.bound():
+            task_id = TaskNode.get_by_id(node_id).task_id
+        return self.task(task_id).root.find(node_id)
+
+    def node_arrays(self, task_id: int, kind: str) -> list[tuple[int | None, Any, dict | None]]:
+        """(node id, array, meta) of every artefact of ``kind`` of the task, oldest first."""
+        with self.bound():
+            rows = list(Artefact.select().where((Artefact.task == task_id) & (Artefact.kind == kind))
+                        .order_by(Artefact.id))
+        return [(r.node_id, np.load(io.BytesIO(r.data), allow_pickle=False) if r.data is not None else None, r.meta)
+                for r in rows]
 
     def set_hand_actions(self, node_id: int, actions: list[str] | None) -> None:
         with self._tx():
@@ -752,6 +812,14 @@ _RESTORED = ("schema_version", "add_word", "learned_words", "objects", "get_obje
              "session", "unfinished_session", "unfinished_sessions", "update_session", "claim_task", "task_holder")
 for _name in _RESTORED:
     setattr(KnowledgeBase, _name, _restored_on_loss(getattr(KnowledgeBase, _name)))
+
+
+def _delete_subtree(node: TaskNode) -> None:
+    """Delete a node with everything below it, by the database's own ON DELETE rules (children, their
+    artefacts and step demonstrations go with it; a session's cursor on it is cleared). peewee's
+    ``delete_instance(recursive=True)`` would instead set the nullable references to NULL, which made
+    the children of a removed node roots of their own and a removed node's step demonstration a whole one."""
+    TaskNode.delete().where(TaskNode.id == node.id).execute()
 
 
 def _usable_schema_version(value, where) -> int:

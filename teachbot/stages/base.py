@@ -72,6 +72,7 @@ class StageMemory:
     explore_offer: bool = False  # "it is ready" while following: "shall I stop following and look again?" asked
     continue_demonstration: bool = False  # the next following continues the last recording
     step_subtask: int | None = None  # the node taught step by step
+    robot_part: str | None = None  # "you do X": the reused subtask the robot performs inside the demonstration
     stepwise_warned: bool = False
     # each stage's own state (the stage's class says its type)
     introduction: Any = None
@@ -85,6 +86,8 @@ class StageMemory:
     # performing a task on request
     perform_task_id: int | None = None
     perform_task_name: str | None = None
+    perform_span: Any = None  # a learned subtask performed on its own (learning.subtask.SubtaskSpan)
+    perform_return: str | None = None  # the teaching stage to go back to after performing a subtask
     perform_offer: tuple[int, str] | None = None  # "perform X" said in a teaching: asked whether to leave
     #: an utterance with a misspelt word, as the robot thinks it was meant: a "yes" takes it
     spelling_offer: str | None = None
