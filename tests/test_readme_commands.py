@@ -62,7 +62,7 @@ RUNS: dict[str, list[tuple[list[str], str | None, str]]] = {
         (["knowledge", "export", "pour juice", "-o", "{tmp}/pour_juice.bundle.json"], None, "wrote"),
         (["knowledge", "import", "{tmp}/pour_juice.bundle.json", "--db", "{tmp}/other.sqlite", "--replace"], None,
          "imported 'pour juice'")],
-    "teachbot bench dialogue|segmentation|adaptation|asr|sim|vision|latency|robustness|knowledge [--json] [--quick]": [
+    "teachbot bench dialogue|segmentation|adaptation|asr|sim|vision|latency|robustness|knowledge|reuse [--json] [--quick]": [
         (["bench", "dialogue", "--quick", "--json"], None, '"lay_out_table"')],
     "teachbot --debug …": [(["--debug", "knowledge", "task", "nothing", "--db", "{tmp}/debug.sqlite"], None,
                              "Traceback")],
