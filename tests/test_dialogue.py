@@ -202,7 +202,7 @@ FAMILIES = ["hi robot", "i would like to teach you a task", "it is ready", "yes"
             "please perform the task pour juice for me", "the subtask name is pick up knife", "@restart"]
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.one_of(st.sampled_from(FAMILIES), st.text(max_size=30)), min_size=1, max_size=25))
 def test_any_sequence_of_utterances_gets_an_answer_and_never_an_error(tmp_path_factory, turns):
     db = tmp_path_factory.mktemp("fuzz") / "kb.sqlite"

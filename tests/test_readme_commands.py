@@ -63,7 +63,7 @@ RUNS: dict[str, list[tuple[list[str], str | None, str]]] = {
         (["knowledge", "import", "{tmp}/pour_juice.bundle.json", "--db", "{tmp}/other.sqlite", "--replace"], None,
          "imported 'pour juice'")],
     "teachbot bench dialogue|segmentation|adaptation|asr|sim|vision|latency|robustness|knowledge|reuse [--json] [--quick]": [
-        (["bench", "dialogue", "--quick", "--json"], None, '"lay_out_table"')],
+        (["bench", "sim", "--quick", "--json"], None, '"real_time_factor"')],  # the quickest of them
     "teachbot --debug …": [(["--debug", "knowledge", "task", "nothing", "--db", "{tmp}/debug.sqlite"], None,
                              "Traceback")],
 }

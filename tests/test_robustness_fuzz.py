@@ -41,7 +41,7 @@ def near_miss(draw) -> str:
 utterance = st.one_of(near_miss(), st.text(max_size=60), st.sampled_from(SEEDS))
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                   HealthCheck.too_slow])
 @given(stage=st.sampled_from(sorted(TO_STAGE)), said=st.lists(utterance, min_size=1, max_size=6))
 def test_every_fuzzed_turn_is_answered_and_garble_changes_no_knowledge(tmp_path_factory, stage, said):

@@ -65,7 +65,7 @@ def test_fold_ignores_case_spacing_and_final_punctuation():
 def test_replay_command_prints_the_closing_line_and_exit_code(tmp_path):
     bad = tmp_path / "bad.transcript"
     bad.write_text("T: hi robot\nR: nothing like this\n")
-    out = subprocess.run([sys.executable, "-m", "teachbot.cli", "replay", str(TRANSCRIPTS[0]), str(bad)],
+    out = subprocess.run([sys.executable, "-m", "teachbot.cli", "replay", str(ROOT / "transcripts" / "bad_input.transcript"), str(bad)],
                          capture_output=True, text=True, cwd=ROOT)
     lines = out.stdout.strip().splitlines()
     assert lines[-1] == "1 passed, 1 failed" and out.returncode == 1
