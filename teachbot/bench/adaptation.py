@@ -563,6 +563,26 @@ def _mean(values) -> float | None:
     return float(np.mean(values)) if values else None
 
 
+def practise_setups(taught: Taught, setups: list[int], label: str) -> list[dict]:
+    """Perform ``taught`` on each of ``setups`` (Scheme II), one run record per setup, timed and logged."""
+    runs = []
+    for setup in setups:
+        t0 = time.perf_counter()
+        run = run_setup(taught, setup, "II")
+        run["wall_s"] = round(time.perf_counter() - t0, 1)
+        print(f"{label} setup {setup}: {'success' if run['success'] else 'FAILED'} "
+              f"({run.get('problem', '')}) {run['wall_s']} s", file=sys.stderr)
+        runs.append(run)
+    return runs
+
+
+def mean_alignment_differences(runs: list[dict]) -> tuple[float | None, float | None]:
+    """Mean |alignment difference| of Lay out Table runs: (mm over x and y, degrees over yaw)."""
+    mm = [abs(v) for r in runs if "differences" in r for d in r["differences"].values() for v in d[:2]]
+    deg = [abs(d[2]) for r in runs if "differences" in r for d in r["differences"].values()]
+    return _mean(mm), _mean(deg)
+
+
 def _task_bench(task: str, setups: list[int], scheme_one: int, seed: int, any_order: bool = False) -> dict:
     import tempfile
 
@@ -573,14 +593,7 @@ def _task_bench(task: str, setups: list[int], scheme_one: int, seed: int, any_or
         taught = teach(task, seed, Path(tmp), any_order=any_order)
         try:
             own = run_setup(taught, None)  # the demonstration's own setup: full speed is the taught speed
-            runs = []
-            for setup in setups:
-                t0 = time.perf_counter()
-                run = run_setup(taught, setup, "II")
-                run["wall_s"] = round(time.perf_counter() - t0, 1)
-                print(f"adaptation: {label} setup {setup}: {'success' if run['success'] else 'FAILED'} "
-                      f"({run.get('problem', '')}) {run['wall_s']} s", file=sys.stderr)
-                runs.append(run)
+            runs = practise_setups(taught, setups, f"adaptation: {label}")
             scheme_runs = []
             if scheme_one in setups and not any_order:
                 run = run_setup(taught, scheme_one, "I")
@@ -604,10 +617,7 @@ def _task_bench(task: str, setups: list[int], scheme_one: int, seed: int, any_or
            "reordered_setups": [r["setup"] for r in runs if r.get("order")],
            "per_setup": runs, "scheme_I": scheme_runs, "seconds": round(time.perf_counter() - started, 1)}
     if task == "lay_out_table":
-        mm = [abs(v) for r in runs if "differences" in r for d in r["differences"].values() for v in d[:2]]
-        deg = [abs(d[2]) for r in runs if "differences" in r for d in r["differences"].values()]
-        out["mean_abs_mm"] = _mean(mm)
-        out["mean_abs_deg"] = _mean(deg)
+        out["mean_abs_mm"], out["mean_abs_deg"] = mean_alignment_differences(runs)
         out["taught_alignment"] = {k: [round(v, 2) for v in taught.demo_truth[k]] for k in ("knife", "fork")}
     else:
         for key in ("grasp_mm", "grasp_deg", "pour_mm", "pour_deg", "grasp_mm_vs_estimate", "grasp_deg_vs_estimate",

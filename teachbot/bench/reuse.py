@@ -30,8 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from teachbot.bench.adaptation import (QUICK_SETUP, Taught, _lay_out_table_plan, _mean, _say, _truth_after_demo,
-                                       run_setup)
+from teachbot.bench.adaptation import (QUICK_SETUP, Taught, _lay_out_table_plan, _say, _truth_after_demo,
+                                       mean_alignment_differences, practise_setups)
 
 KNIFE = {"name": "lay out knife", "children": [{"name": "pick up knife", "hand_actions": ["close"]},
                                                 {"name": "place knife onto placemat", "hand_actions": ["open"]}]}
@@ -193,18 +193,10 @@ def _taught(manager, robot, record: dict) -> Taught:
 
 
 def _practise(taught: Taught, setups: list[int], label: str) -> dict:
-    runs = []
-    for setup in setups:
-        t0 = time.perf_counter()
-        run = run_setup(taught, setup, "II")
-        run["wall_s"] = round(time.perf_counter() - t0, 1)
-        print(f"reuse: {label} setup {setup}: {'success' if run['success'] else 'FAILED'} "
-              f"{run.get('problem', '')}", file=sys.stderr)
-        runs.append(run)
-    mm = [abs(v) for r in runs if "differences" in r for d in r["differences"].values() for v in d[:2]]
-    deg = [abs(d[2]) for r in runs if "differences" in r for d in r["differences"].values()]
-    return {"setups": len(runs), "successes": sum(1 for r in runs if r["success"]), "mean_abs_mm": _mean(mm),
-            "mean_abs_deg": _mean(deg), "per_setup": runs}
+    runs = practise_setups(taught, setups, f"reuse: {label}")
+    mm, deg = mean_alignment_differences(runs)
+    return {"setups": len(runs), "successes": sum(1 for r in runs if r["success"]), "mean_abs_mm": mm,
+            "mean_abs_deg": deg, "per_setup": runs}
 
 
 def _manager(workdir: Path, robot=None):
