@@ -44,6 +44,18 @@ def test_every_stage_declares_examples_it_accepts():
             assert intent.family in stage.accepts or intent.family in I.ALWAYS_ACCEPTED, (name, example)
 
 
+def test_the_greeting_answers_what_tasks_and_objects_the_robot_knows(tmp_path):
+    kb = open_knowledge_base(tmp_path / "kb.sqlite")
+    kb.create_task("stack cups")  # an unfinished teaching, named
+    manager = build_manager(kb)
+    manager.handle_text("hi robot")
+    tasks = " ".join(manager.handle_text("what tasks do you know").utterances).lower()
+    assert "stack cups" in tasks and "can't do that" not in tasks
+    objects = " ".join(manager.handle_text("what objects do you know").utterances).lower()
+    assert "placemat" in objects and "can't do that" not in objects  # the seeded base knows the placemat
+    assert manager.stage.name == "greeting"
+
+
 def _count_nodes(structure):
     kids = structure.get("children")
     if kids is None:

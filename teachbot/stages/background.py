@@ -156,10 +156,7 @@ class BackgroundStage(Stage):
 
     # ---------------------------------------------------------------- objects
     def _list_objects(self, ctx: StageContext) -> None:
-        objects = ctx.kb.objects()
-        named = [o.name for o in objects if o.identifiable]
-        unnamed = [o.name for o in objects if not o.identifiable]
-        ctx.say("objects_known", count=len(named), names=named, other_count=len(unnamed), others=unnamed)
+        say_known_objects(ctx)
 
     def _describe_object(self, obj: ObjectRecord, ctx: StageContext) -> None:
         ctx.say("object_summary", name=obj.name, roles=obj.roles, places=obj.places,
@@ -293,10 +290,7 @@ class BackgroundStage(Stage):
 
     # ---------------------------------------------------------------- tasks
     def _list_tasks(self, ctx: StageContext) -> None:
-        tasks = ctx.kb.tasks()
-        learned = [t.name for t in tasks if t.learned]
-        unfinished = [t.name for t in tasks if not t.learned]
-        ctx.say("tasks_known", count=len(learned), names=learned, unfinished=unfinished)
+        say_known_tasks(ctx)
 
     def _describe_node(self, task: TaskRecord, node: NodeRecord, ctx: StageContext) -> None:
         goal = task.goal if node.parent_id is None else None
@@ -359,3 +353,19 @@ class BackgroundStage(Stage):
 
 def _other(focus: str) -> str:
     return "tasks" if focus == "objects" else "objects"
+
+
+def say_known_objects(ctx: StageContext) -> None:
+    """Names the objects the robot knows: those it can identify, then the others (A.1 "what objects do you know")."""
+    objects = ctx.kb.objects()
+    named = [o.name for o in objects if o.identifiable]
+    unnamed = [o.name for o in objects if not o.identifiable]
+    ctx.say("objects_known", count=len(named), names=named, other_count=len(unnamed), others=unnamed)
+
+
+def say_known_tasks(ctx: StageContext) -> None:
+    """Names the learned tasks, then the ones whose teaching is unfinished."""
+    tasks = ctx.kb.tasks()
+    learned = [t.name for t in tasks if t.learned]
+    unfinished = [t.name for t in tasks if not t.learned]
+    ctx.say("tasks_known", count=len(learned), names=learned, unfinished=unfinished)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from teachbot import intents as I
 from teachbot.execution.learned import has_learned_motion
 from teachbot.knowledge.errors import TaskInUse
+from teachbot.stages.background import say_known_objects, say_known_tasks
 from teachbot.stages.base import Stage, StageContext
 
 
@@ -13,7 +14,7 @@ class GreetingStage(Stage):
 
     name = "greeting"
     title = "greeting"
-    accepts = frozenset({"greeting", "teach", "yes", "no"})
+    accepts = frozenset({"greeting", "teach", "yes", "no", "list_tasks", "list_objects"})
     examples = ("hi robot", "I would like to teach you a task")
 
     def enter(self, ctx: StageContext) -> None:
@@ -34,6 +35,12 @@ class GreetingStage(Stage):
             return None
         if isinstance(intent, I.TeachTask):
             return self._teach(ctx)
+        if isinstance(intent, I.ListTasks):  # asked before deciding what to teach or which task to perform
+            say_known_tasks(ctx)
+            return None
+        if isinstance(intent, I.ListObjects):
+            say_known_objects(ctx)
+            return None
         if offer is not None and isinstance(intent, I.Yes):
             ctx.memory.resume_offer = None
             session = ctx.kb.session(offer)
