@@ -264,3 +264,40 @@ def test_a_descent_running_straight_into_the_fine_place_ends_where_the_descent_s
     result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
     end = ends(result)["move knife down to placemat"]
     assert abs(end - s.marks["descent_end"]) <= 0.3
+
+
+def test_a_reach_whose_slow_correction_creeps_on_then_rests_ends_in_that_rest():
+    """The reach stops short, its correction creeps the last 8 mm on at the level of the tracking
+    noise (2 mm/s: no movement of its own), then the hand rests before the fine adjustment closes
+    in: that creep is the reach's own slow end, so the approach ends in the rest after it, not
+    where the fast part stopped."""
+    s = table_scene(Script())
+    g = grasp_point()
+    s.hold(1.0).move(g + [0.0, -0.0357, 0.1357], 3.0).mark("fast_end")
+    s.move(g + [0.0, -0.03, 0.13], 4.0).mark("reach_end").hold(2.0).mark("fine_start")
+    s.move(g + [0.0, 0.0, 0.05], 4.0).hold(0.6).move(g, 3.0).hold(0.4).close()
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = s.marks
+    assert m["reach_end"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
+
+
+def test_a_reach_that_backs_off_from_the_object_before_docking_is_still_the_reach():
+    """The hand comes in fast to 1 cm above the knife, then backs slowly off 6 cm (to where it
+    docks), rests, and closes in slowly: the fine adjustment begins with the closing in, so the
+    approach ends after the backing off, though it began next to the object."""
+    s = table_scene(Script())
+    g = grasp_point()
+    s.hold(1.0).move(g + [0.0, 0.0, 0.01], 3.5).hold(0.3)
+    s.move(g + [0.0, -0.03, 0.06], 4.0).mark("backed_off").hold(1.2).mark("fine_start")  # as slow as the fine steps
+    s.move(g + [0.0, 0.0, 0.03], 4.0).hold(0.5).move(g, 2.0).hold(0.4).close()
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = s.marks
+    assert m["backed_off"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15

@@ -63,6 +63,15 @@ class PhaseParameters:
     #: object is still the reach or the transport)
     fine_free_m: float = 0.03
     fine_progress_share: float = 0.25
+    #: a movement that takes the hand this much (m) farther from where it acts is no fine
+    #: adjustment, however near it starts (a reach that passed the object backs off to dock)
+    fine_retreat_m: float = 0.03
+    #: a movement at least this many times faster than every movement after it before the hand
+    #: acts still belongs to the gross motion (a descent before slow fine steps)
+    fine_gross_ratio: float = 2.0
+    #: the fine adjustment begins after a gross movement's slow end has come to rest
+    #: (``phases.settle_point``) when that end brought the hand at most this share of the way closer
+    settle: float = 0.2
     #: another reading of a fine adjustment's onset (``phases._fine_options``) is offered where the
     #: movement leading into it is at least this many times faster than anything after it
     option_slowdown: float = 2.0

@@ -22,7 +22,10 @@ slow — below half the stretch's fastest movement and below twice the teacher's
 speed (the last movement before each hand action) — and begin near where the hand
 acts. A quick corrective sub-movement after an undershoot thus stays with its reach.
 A fine adjustment that creeps on at the level of the tracking noise is found by its
-progress toward where the hand acts (``progress_knee``), not by its speed.
+progress toward where the hand acts (``progress_knee``), not by its speed; a gross movement's
+own slow end that creeps a little closer and then rests (``settle_point``) is not one, nor is a
+movement that takes the hand away from where it acts, nor one much faster than every fine
+step after it (a descent running into the fine place).
 
 After a hand action the change is the action's own instant (the reference segments at
 gripper events, §3.3.1.1, and the execution keeps each hand action at the end of its
@@ -264,6 +267,28 @@ def transition(speed: np.ndarray, a: Movement | None, b: Movement | None, lo: in
     return (start, max(start, leave))
 
 
+def _hinge_fit(tt: np.ndarray, d: np.ndarray, settle: bool) -> tuple[int, float, float] | None:
+    """Least-squares hinge fits of d(tt), one per knee tt[k] (k < n − 2): d ≈ c − s · max(0, tt − tt_k)
+    (level, then closing in) or, with ``settle``, d ≈ c + s · max(0, tt_k − tt) (closing in, then
+    level), s > 0. Returns (best k, its s, its residual sum of squares), or None when no fit has s > 0."""
+    knots = tt[:-2]
+    h = np.maximum(0.0, knots[:, None] - tt[None, :]) if settle else np.maximum(0.0, tt[None, :] - knots[:, None])
+    n = len(tt)
+    sh, shh = h.sum(axis=1), (h * h).sum(axis=1)
+    sd, shd = d.sum(), (h * d[None, :]).sum(axis=1)
+    det = n * shh - sh * sh
+    ok = det > 1e-12
+    slope = np.where(ok, (n * shd - sh * sd) / np.where(ok, det, 1.0), 0.0)
+    icpt = (sd - slope * sh) / n
+    resid = ((d[None, :] - icpt[:, None] - slope[:, None] * h) ** 2).sum(axis=1)
+    good = ok & ((slope > 0) if settle else (slope < 0))
+    resid = np.where(good, resid, np.inf)
+    if not np.isfinite(resid).any():
+        return None
+    k = int(np.argmin(resid))
+    return k, float(abs(slope[k])), float(resid[k])
+
+
 def progress_knee(t: np.ndarray, distance: np.ndarray, lo: int, hi: int, min_drop: float) -> int | None:
     """Where the hand starts to close in on a point within lo..hi: the knee of a hinge fit
     d(t) ≈ c − s · max(0, t − t_k) (s > 0) to the distance d, or None when the distance does
@@ -273,23 +298,30 @@ def progress_knee(t: np.ndarray, distance: np.ndarray, lo: int, hi: int, min_dro
     if hi - lo < 4:
         return None
     tt = t[lo:hi + 1] - t[lo]
-    d = distance[lo:hi + 1]
-    knots = tt[:-2]
-    h = np.maximum(0.0, tt[None, :] - knots[:, None])  # (k, n) hinge basis per knee
-    n = len(tt)
-    sh, shh = h.sum(axis=1), (h * h).sum(axis=1)
-    sd, shd = d.sum(), (h * d[None, :]).sum(axis=1)
-    det = n * shh - sh * sh
-    ok = det > 1e-12
-    slope = np.where(ok, (n * shd - sh * sd) / np.where(ok, det, 1.0), 0.0)
-    icpt = (sd - slope * sh) / n
-    resid = ((d[None, :] - icpt[:, None] - slope[:, None] * h) ** 2).sum(axis=1)
-    resid = np.where(ok & (slope < 0), resid, np.inf)
-    if not np.isfinite(resid).any():
+    fit = _hinge_fit(tt, distance[lo:hi + 1], settle=False)
+    if fit is None:
         return None
-    k = int(np.argmin(resid))
-    drop = -slope[k] * (tt[-1] - knots[k])
-    return lo + k if drop >= min_drop else None
+    k, s, _ = fit
+    return lo + k if s * (tt[-1] - tt[k]) >= min_drop else None
+
+
+def settle_point(t: np.ndarray, distance: np.ndarray, lo: int, hi: int, min_drop: float) -> int | None:
+    """Where a gross movement's slow end (its last corrective creep toward the point) comes to
+    rest within lo..hi, when the distance d first falls and then stays level — it fits
+    d(t) ≈ c + s · max(0, t_k − t) better than the knee of ``progress_knee`` and falls by
+    ``min_drop`` before t_k; None otherwise (the hand closes in from a rest, or rests)."""
+    if hi - lo < 4:
+        return None
+    tt = t[lo:hi + 1] - t[lo]
+    d = distance[lo:hi + 1]
+    settle = _hinge_fit(tt, d, settle=True)
+    if settle is None:
+        return None
+    k, s, resid = settle
+    knee = _hinge_fit(tt, d, settle=False)
+    if knee is not None and knee[2] <= resid:
+        return None
+    return lo + k if s * tt[k] >= min_drop else None
 
 
 def middle(zone: tuple[int, int]) -> int:
@@ -408,16 +440,24 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
     def progresses(m: Movement) -> bool:
         """Near where the hand acts any movement is fine; farther, it brings the hand closer to it
         (or to where a re-grasp first tried) by ``fine_progress_share`` of its displacement."""
+        away = float(np.linalg.norm(positions[m.last] - where)) - float(np.linalg.norm(positions[m.first] - where))
+        if away >= params.fine_retreat_m:
+            return False
         if np.linalg.norm(positions[m.first] - where) <= params.fine_free_m:
             return True
         need = params.fine_progress_share * float(np.linalg.norm(positions[m.last] - positions[m.first]))
         return any(float(np.linalg.norm(positions[m.first] - w)) - float(np.linalg.norm(positions[m.last] - w))
                    >= need for w in (where, *tried))
 
+    def much_faster(split: int) -> bool:
+        later = max(m.peak for m in moves[split + 1:])
+        return moves[split].peak >= params.fine_gross_ratio * later
+
     def first_progressing(split: int) -> int:
-        # slow movements that open the fine run without closing in (past or around the object)
-        # still belong to the gross movement before
-        while split < len(moves) - 1 and not progresses(moves[split]):
+        # slow movements that open the fine run without closing in (past, around or away from the
+        # object), and a movement much faster than all the fine steps after it (a descent), still
+        # belong to the gross movement before
+        while split < len(moves) - 1 and (not progresses(moves[split]) or much_faster(split)):
             split += 1
         return split
 
@@ -436,15 +476,24 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
 def _fine_start(t, pos, speed, gross: Movement, fine: Movement | None, lo: int, event: int, floor: float,
                 rate: float, params: PhaseParameters) -> tuple[int, int]:
     """The zone where the fine adjustment before the hand action at ``event`` begins: from where
-    the last gross movement stopped to where the hand starts to close in on the point where it
-    acts (``progress_knee``), or to the first fine movement (or the hand action) when it rests."""
+    the last gross movement stopped — or, when it crept on a little further and then rested, from
+    where that creep came to rest (``settle_point``) — to where the hand starts to close in on the
+    point where it acts (``progress_knee``), or to the first fine movement (or the hand action)
+    when it rests."""
     zone = transition(speed, gross, fine, lo, event, floor, rate, params)
     end = onset(speed, fine) if fine is not None else event
     if end > zone[0]:
         d = np.linalg.norm(pos - pos[event], axis=1)
-        knee = progress_knee(t, d, zone[0], end, params.creep_min_m)
+        start = zone[0]
+        if params.settle:
+            # the gross movement's own slow end (a correction creeping on, then a rest) is no fine step
+            settled = settle_point(t, d, start, end, params.creep_min_m)
+            if settled is not None and d[start] - d[settled] <= params.settle * d[start]:
+                start = settled
+                zone = (start, max(start, zone[1]))
+        knee = progress_knee(t, d, start, end, params.creep_min_m)
         if knee is not None:
-            return (zone[0], max(zone[0], knee))
+            return (start, max(start, knee))
     return zone
 
 
