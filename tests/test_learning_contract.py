@@ -301,3 +301,21 @@ def test_a_reach_that_backs_off_from_the_object_before_docking_is_still_the_reac
     result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
     m = s.marks
     assert m["backed_off"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
+
+
+def test_a_slow_backing_off_below_the_tracking_noise_is_still_the_reach():
+    """The reach ends 2 cm above the knife, then the hand drifts 1.2 cm back up as slowly as the
+    tracking noise (2 mm/s: no movement of its own), rests, and closes in: the fine adjustment
+    begins after the drift, not where the fast reach stopped."""
+    s = table_scene(Script())
+    g = grasp_point()
+    s.hold(1.0).move(g + [0.0, 0.0, 0.02], 3.5).mark("fast_end")
+    s.move(g + [0.0, 0.0, 0.032], 6.0).mark("backed_off").hold(1.5).mark("fine_start")
+    s.move(g + [0.0, 0.0, 0.01], 3.0).hold(0.5).move(g, 2.0).hold(0.4).close()
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = s.marks
+    assert m["backed_off"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15

@@ -69,6 +69,9 @@ class PhaseParameters:
     #: a movement at least this many times faster than every movement after it before the hand
     #: acts still belongs to the gross motion (a descent before slow fine steps)
     fine_gross_ratio: float = 2.0
+    #: where the hand backs off this much (m) from where it acts after a gross movement has stopped
+    #: (too slowly to be a movement of its own), the fine adjustment begins only after the backing off
+    fine_backoff_m: float = 0.01
     #: the fine adjustment begins after a gross movement's slow end has come to rest
     #: (``phases.settle_point``) when that end brought the hand at most this share of the way closer
     settle: float = 0.2

@@ -476,8 +476,9 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
 def _fine_start(t, pos, speed, gross: Movement, fine: Movement | None, lo: int, event: int, floor: float,
                 rate: float, params: PhaseParameters) -> tuple[int, int]:
     """The zone where the fine adjustment before the hand action at ``event`` begins: from where
-    the last gross movement stopped — or, when it crept on a little further and then rested, from
-    where that creep came to rest (``settle_point``) — to where the hand starts to close in on the
+    the last gross movement stopped — or from where the hand stops backing off from the point where
+    it acts (``fine_backoff_m``), or, when the movement crept on a little further and then rested,
+    from where that creep came to rest (``settle_point``) — to where the hand starts to close in on the
     point where it acts (``progress_knee``), or to the first fine movement (or the hand action)
     when it rests."""
     zone = transition(speed, gross, fine, lo, event, floor, rate, params)
@@ -485,6 +486,11 @@ def _fine_start(t, pos, speed, gross: Movement, fine: Movement | None, lo: int, 
     if end > zone[0]:
         d = np.linalg.norm(pos - pos[event], axis=1)
         start = zone[0]
+        far = start + int(np.argmax(d[start:end + 1]))
+        if d[far] - d[start] >= params.fine_backoff_m:
+            # the hand still backs off from where it acts: the fine adjustment begins after that
+            start = far
+            zone = (start, max(start, zone[1]))
         if params.settle:
             # the gross movement's own slow end (a correction creeping on, then a rest) is no fine step
             settled = settle_point(t, d, start, end, params.creep_min_m)
