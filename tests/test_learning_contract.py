@@ -319,3 +319,22 @@ def test_a_slow_backing_off_below_the_tracking_noise_is_still_the_reach():
     result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
     m = s.marks
     assert m["backed_off"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
+
+
+def test_a_descent_twice_as_fast_as_the_fine_steps_it_runs_into_is_still_the_descent():
+    """The descent (6 cm at 80 mm/s at its peak) runs without a pause into the fine place (two 2 cm
+    steps at 35 mm/s): slow against the transport, but more than twice as fast as every fine step
+    after it, so "move knife down to placemat" ends where the descent stops, not where it starts."""
+    s = table_scene(Script())
+    g, r = grasp_point(), release_point()
+    s.hold(1.0).move(g + [0.0, -0.04, 0.14], 3.0).hold(1.0).move(g + [0.0, 0.0, 0.03], 3.0)
+    s.hold(0.6).move(g, 1.125).hold(0.4).close()  # the grasp's last step: 50 mm/s at its peak
+    lift(s)
+    here = np.array(s.pos[-1])
+    s.move([r[0], r[1], r[2] + 0.10], 3.0).mark("transport_end").hold(0.8)
+    s.move(r + [0.0, 0.0, 0.04], 1.4).mark("descent_end")  # 80 mm/s at its peak, straight on
+    s.move(r + [0.0, 0.0, 0.02], 1.07).hold(0.5).move(r, 1.07).hold(0.4).open()  # 35 mm/s
+    retreat(s)
+    assert np.linalg.norm(here[:2] - r[:2]) > 0.3
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    assert abs(ends(result)["move knife down to placemat"] - s.marks["descent_end"]) <= 0.3
