@@ -30,6 +30,7 @@ from teachbot.learning.generalization import critical_offsets, generalize_trajec
 from teachbot.learning.matching import (MOTION_TABLE, EpisodeScene, MotionExpectation, match_probability,
                                        phase_log_odds, task_expectations)
 from teachbot.learning.phases import PhaseTimeline, detect_phases
+from teachbot.learning.prior import SubtaskPrior, prior_support
 from teachbot.learning.stepwise import (StepRecording, StepResult, expectations_with_steps, learn_steps,
                                        step_hints)
 from teachbot.learning.objective import AssignmentProblem, evaluate
@@ -268,13 +269,16 @@ def episode_scene(votes: Votes, episodes: list[Episode], params: LearningParamet
 def build_problem(votes: Votes, episodes: list[Episode], engagements: list[Engagement],
                   task: TaskStructure, params: LearningParameters, table=MOTION_TABLE,
                   expectations: Sequence[MotionExpectation] | None = None,
-                  phases: PhaseModel | None = None) -> AssignmentProblem:
+                  phases: PhaseModel | None = None, priors: Sequence[SubtaskPrior] = (),
+                  events: Sequence[KeyEvent] = ()) -> AssignmentProblem:
     """Tabulate P(E_i, S_j) (eq. 3-7), hand actions, cue boundaries and named engagements.
 
     With ``phases`` (the contract applies), P(S_j | E_i) of a primitive whose verb the
     contract knows comes from the phases the episode lies in (``phase_log_odds``) and the
     cues support the phase changes they fit (``cue_phase_boundaries``); primitives with
     unknown verbs keep the reference's motion expectations (``match_probability``).
+    ``priors`` (subtasks learned before, ``prior``) add their votes to the cue boundaries, anchored on
+    the hand actions among ``events``.
     """
     demo = votes.context.demo
     prims = task.primitives
@@ -298,12 +302,18 @@ def build_problem(votes: Votes, episodes: list[Episode], engagements: list[Engag
             names = set(p.slots.object_names())
             named[i, j] = sum(1 for nm in engaged_in[i] if nm and nm in names)
     joint = likelihood * np.array([e.p_valid for e in episodes])[:, None] if n else likelihood
+    cue_after = (cue_phase_boundaries(votes, episodes, phases, params.cue_timing) if phases is not None
+                 else cue_boundaries(votes, episodes, params.cue_window_s)).astype(float)
+    if priors and n > 1:
+        shown = [(e.kind, float(demo.t[e.index])) for e in events if e.kind in ("close", "open")]
+        support = prior_support(priors, [p.name for p in prims], [tuple(p.hand_actions) for p in prims], shown,
+                                np.array([e.t_end for e in episodes[:-1]]), params.prior_window_s,
+                                params.prior_weight)
+        cue_after[: n - 1] = np.minimum(1.0, cue_after[: n - 1] + support)
     return AssignmentProblem(joint=joint, hands=[tuple(h for h in e.events if h in ("close", "open"))
                                                  for e in episodes],
                              required=[tuple(p.hand_actions) for p in prims],
-                             cue_after=(cue_phase_boundaries(votes, episodes, phases, params.cue_timing)
-                                        if phases is not None else
-                                        cue_boundaries(votes, episodes, params.cue_window_s)), named=named,
+                             cue_after=cue_after, named=named,
                              kappa=params.kappa, likelihood=likelihood)
 
 
@@ -331,7 +341,7 @@ class Learner:
 
     def learn(self, demo: Demonstration, task: TaskStructure,
               stepwise_ends: Sequence[tuple[str, float]] = (),
-              steps: Sequence[StepRecording] = ()) -> LearningResult:
+              steps: Sequence[StepRecording] = (), priors: Sequence[SubtaskPrior] = ()) -> LearningResult:
         """Learn ``task`` from the whole demonstration ``demo`` and any step recordings.
 
         Segment, eliminate, assign; on J(χ*) < −κ2/2 lower δ_T and retry (§3.3.2);
@@ -341,12 +351,14 @@ class Learner:
         and as a coarse hypothesis (see ``stepwise``); the results are in
         ``LearningResult.steps``. ``stepwise_ends`` are (primitive name, time in this
         demonstration) pairs known otherwise; they become one more coarse hypothesis.
+        ``priors`` are what earlier demonstrations showed of subtasks this task reuses (``prior``):
+        votes for the partition, anchored on this demonstration's hand actions.
         """
         started = time.perf_counter()
         step_results = learn_steps(self, task, steps) if steps else []
         expectations = expectations_with_steps(task_expectations(task.primitives, self.motion_table),
                                                [s for s in step_results if s.success])
-        out = self._learn(demo, task, stepwise_ends, expectations, step_results, self.generalize)
+        out = self._learn(demo, task, stepwise_ends, expectations, step_results, self.generalize, priors)
         out.steps = step_results
         out.seconds = time.perf_counter() - started
         return out
@@ -360,7 +372,7 @@ class Learner:
 
     def _learn(self, demo: Demonstration, task: TaskStructure, stepwise_ends: Sequence[tuple[str, float]],
                expectations: Sequence[MotionExpectation], step_results: Sequence[StepResult],
-               generalize: bool) -> LearningResult:
+               generalize: bool, priors: Sequence[SubtaskPrior] = ()) -> LearningResult:
         p = self.params
         votes = compute_votes(demo, p, self.signals)
         phases = phase_model(votes, task, p)
@@ -375,7 +387,8 @@ class Learner:
             keep = frozenset(phases.points) if phases is not None else frozenset()
             elim = eliminate_false_episodes(votes, candidates, events, p.episode_threshold_factor, keep)
             episodes = self._episodes(votes, elim.points, events, phases)
-            problem = build_problem(votes, episodes, engagements, task, p, self.motion_table, expectations, phases)
+            problem = build_problem(votes, episodes, engagements, task, p, self.motion_table, expectations, phases,
+                                    priors, events)
             ends = list(stepwise_ends)
             if step_results and self.optimizer != "dp":
                 first = _spans(task, episodes, dynamic_program(problem).assignment, demo)
@@ -385,7 +398,7 @@ class Learner:
             attempt = Attempt(factor, points, elim.points, elim.removed, episodes, problem, result)
             if phases is not None and phases.timeline.option_points:
                 attempt = self._without_unused_options(votes, events, engagements, task, expectations, phases,
-                                                       attempt)
+                                                       attempt, priors)
             attempts.append(attempt)
             result, problem = attempt.result, attempt.problem
             if result.score >= limit and strained_subtasks(problem, result.assignment, p.strained_likelihood) == 0:
@@ -393,7 +406,7 @@ class Learner:
         final = _chosen(attempts, limit, p.strained_likelihood)
         success = final.result.score >= limit
         if success and p.refine_boundaries and phases is None:
-            refined = self._refine(votes, events, engagements, task, final, expectations)
+            refined = self._refine(votes, events, engagements, task, final, expectations, priors)
             if refined is not None:
                 attempts.append(refined)
                 final = refined
@@ -416,7 +429,8 @@ class Learner:
 
     def _without_unused_options(self, votes: Votes, events: list[KeyEvent], engagements: list[Engagement],
                                 task: TaskStructure, expectations: Sequence[MotionExpectation],
-                                phases: PhaseModel, attempt: Attempt) -> Attempt:
+                                phases: PhaseModel, attempt: Attempt,
+                                priors: Sequence[SubtaskPrior] = ()) -> Attempt:
         """The attempt's episodes with only the options (``PhaseChange.options``) the assignment put a
         subtask boundary at: the others were only offered for the cues to choose from, and the
         episodes (the critical ones of the generalization among them) stay those the change's
@@ -437,7 +451,8 @@ class Learner:
         ends = np.array([episodes[i].end for i in range(len(episodes))])
         new_assignment = tuple(int(assignment[min(int(np.searchsorted(ends, e.end, side="left")), len(ends) - 1)])
                                for e in new_episodes)
-        problem = build_problem(votes, new_episodes, engagements, task, p, self.motion_table, expectations, phases)
+        problem = build_problem(votes, new_episodes, engagements, task, p, self.motion_table, expectations, phases,
+                                priors, events)
         try:
             result = replace(attempt.result, assignment=new_assignment, terms=evaluate(problem, new_assignment))
         except ValueError:
@@ -517,7 +532,8 @@ class Learner:
         return out
 
     def _refine(self, votes: Votes, events: list[KeyEvent], engagements: list[Engagement], task: TaskStructure,
-                attempt: Attempt, expectations: Sequence[MotionExpectation]) -> Attempt | None:
+                attempt: Attempt, expectations: Sequence[MotionExpectation],
+                priors: Sequence[SubtaskPrior] = ()) -> Attempt | None:
         """The second pass (``refinement``): free subtask boundaries move to the candidate
         instants that best explain their subtasks; J is evaluated on the result."""
         p = self.params
@@ -538,7 +554,8 @@ class Learner:
         episodes = build_episodes(votes, kept, events)
         for e, pv in zip(episodes, episode_validity(episodes, votes.mean_speed, p.eta)):
             e.p_valid = float(pv)
-        problem = build_problem(votes, episodes, engagements, task, p, self.motion_table, expectations)
+        problem = build_problem(votes, episodes, engagements, task, p, self.motion_table, expectations,
+                                priors=priors, events=events)
         bounds = np.array(ref.after)
         assignment = tuple(int(np.searchsorted(bounds, e.end, side="left")) for e in episodes)
         result = AssignmentResult(assignment, evaluate(problem, assignment),

@@ -139,6 +139,10 @@ class LearningParameters:
     episode_threshold_factor: float = 0.3
     #: a segmentation point is "very close" to a vocal cue within this time (eq. 3-11)
     cue_window_s: float = 2.5
+    #: prior evidence of a reused subtask (``prior``): a boundary its old timing predicts supports the
+    #: candidate nearest to it within this window, with this Φ weight (a fraction of κ3, below a cue's)
+    prior_window_s: float = 1.0
+    prior_weight: float = 0.35
     #: κ1..κ4 of eq. 3-8
     kappa: tuple[float, float, float, float] = (10000.0, 100.0, 1.0, 5.0)
     #: rotations smaller than this inside a critical episode are unintended (§6.2.1)
