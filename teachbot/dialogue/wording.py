@@ -270,12 +270,19 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         (f"Good, {name} is the task I learned" if name == task else f"Good, {name} is the one I learned in {task}")
         + (f", with its {plural(steps, 'step')}" if steps else "")
         + ". I copied what I learned, so we need not introduce it again."),
-    "analogy_offer": lambda name, learned, steps: (
-        f"I have learned {learned} before. Shall {name} have the same steps, {listing(list(steps))}? You "
-        "would still demonstrate it."),
-    "analogy_taken": lambda name, steps: (f"Good, {name} has the steps {listing(list(steps))}, with the hand "
-                                          "actions I learned for them. I will learn its motion from your "
-                                          "demonstration."),
+    "analogy_offer": lambda name, learned, steps, hands=None: (
+        (f"I have learned {learned} before. Shall {name} have the same steps, {listing(list(steps))}? You "
+         "would still demonstrate it.") if hands is None else
+        (f"I have learned {learned} before. Shall {name} be a primitive subtask like it, with "
+         + (f"the hand action {hand_phrase(hands)}" if hands else "no hand action")
+         + "? You would still demonstrate it.")),
+    "analogy_taken": lambda name, steps, hands=(), learned="", anchored=False, new_object="": (
+        (f"Good, {name} has the steps {listing(list(steps))}, with the hand actions I learned for them. "
+         if steps else f"Good, {name} is a primitive subtask with "
+         + (f"the hand action {hand_phrase(list(hands))}. " if hands else "no hand action. "))
+        + (f"I moved what I learned of {learned} onto the {new_object} as a start; your demonstration still "
+           f"teaches it, and I will compare it with how {learned} went." if anchored
+           else "I will learn its motion from your demonstration.")),
     "reuse_declined": lambda name: f"All right, we introduce {name} afresh.",
     "read_back": lambda answers, kind: f"{_answer_phrase(answers, kind)}.",
     "nothing_to_confirm": "There is nothing to confirm just now.",
@@ -482,11 +489,15 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         "I can only do a subtask of this task that I learned before and you let me reuse"
         + (f", such as {listing(list(names), 'or')}" if names else "; this task has none")
         + f". Please demonstrate {name} yourself."),
-    "reuse_report": lambda reused, performed, new: (
-        f"I reused {listing(list(reused))}"
+    "reuse_report": lambda reused, performed, new, voted=(), anchored=(): (
+        (f"I reused {listing(list(reused))}" if reused else "I reused nothing I had learned as it was")
         + (f"; I did {listing(list(performed))} myself in the demonstration, and the steps I started there "
            "counted as your cues" if performed else "")
-        + (f". I learned {listing(list(new))} new from your demonstration." if new else ".")),
+        + (f"; you demonstrated {listing(list(voted))} yourself, and where its hand actions fell last time "
+           "helped me divide your demonstration" if voted else "")
+        + (f". I learned {listing(list(new))} new from your demonstration" if new else "")
+        + "".join(f"; for {name} I compared it with how {old} went when I learned it" for name, old in anchored)
+        + "."),
     "step_inserted": lambda where, anchor, parent, learned: (
         f"I have inserted a new step {where} {anchor} in {parent}."
         + (f" {parent} was learned, so it needs a new demonstration; what I learned of everything else is kept."

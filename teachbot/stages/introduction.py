@@ -260,7 +260,8 @@ class IntroductionStage(Stage):
             analogy = find_analogous(ctx.kb, ctx.name_slots(name), ctx.task_id) if "steps" not in given else None
             if analogy is not None:  # the same action on another object: its steps offered as a start
                 state.reuse = (node.id, answers, analogy)
-                ctx.say("analogy_offer", name=name, learned=analogy.node.name, steps=analogy.step_names())
+                ctx.say("analogy_offer", name=name, learned=analogy.node.name, steps=analogy.step_names(),
+                        hands=list(analogy.node.hand_actions or []) if analogy.is_primitive else None)
                 return None
         if ctx.confirmation.should_confirm([f for f, _ in answers], ctx.hearing):
             state.pending = answers
@@ -387,10 +388,11 @@ class IntroductionStage(Stage):
             return self._ask(ctx)
         ctx.confirmation.confirmed()
         if isinstance(found, Analogy):
-            copy_analogous(ctx.kb, node_id, found, name, ctx.name_slots)
+            anchored = copy_analogous(ctx.kb, ctx.task_id, node_id, found, name, ctx.name_slots)
             ctx.save_progress(cursor_id=node_id)
             self._state(ctx).undo = []
-            ctx.say("analogy_taken", name=name, steps=found.step_names())
+            ctx.say("analogy_taken", name=name, steps=found.step_names(), hands=list(found.node.hand_actions or []),
+                    learned=found.node.name, anchored=anchored, new_object=found.new_object)
             return self._ask(ctx)
         copy_reused(ctx.kb, ctx.task_id, node_id, found, name, ctx.name_slots(name))
         ctx.save_progress(cursor_id=node_id)

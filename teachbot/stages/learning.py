@@ -86,7 +86,10 @@ class LearningStage(Stage):
             # step-by-step recordings (stage 3): a coarse hypothesis and more data for their subtasks
             steps = [StepRecording(node.name, demonstration_from_dict(rec)) for node_id, rec in all_entries
                      if node_id is not None and (node := root.find(node_id)) is not None]
-            result = self.learner.learn(demo, task_structure(root), steps=steps)
+            from teachbot.stages.reuse import task_priors
+
+            # what earlier demonstrations showed of the reused and re-anchored subtasks: votes (issue 20)
+            result = self.learner.learn(demo, task_structure(root), steps=steps, priors=task_priors(ctx.kb, ctx.task_id))
         except Exception as exc:  # a broken record must not end the teaching
             from teachbot.errors import describe
 
@@ -120,18 +123,27 @@ class LearningStage(Stage):
     @staticmethod
     def _report_reuse(ctx: StageContext, root, record: dict) -> None:
         """Which subtasks were reused (and which of those the robot did itself in the demonstration,
-        its cues there counting as the teacher's), and which were learned new (issue 20)."""
-        from teachbot.stages.reuse import reused_parts
+        its cues there counting as the teacher's; the others' key events voted for the partition of the
+        teacher's demonstration), and which were learned new (those re-anchored from a learned one with
+        its old demonstration as prior evidence) (issue 20)."""
+        from teachbot.stages.reuse import ANCHORED_KIND, reused_parts
 
-        reused = [p.name for p in reused_parts(ctx.kb, ctx.task_id)]
-        if not reused:
+        parts = reused_parts(ctx.kb, ctx.task_id)
+        anchored = reused_parts(ctx.kb, ctx.task_id, ANCHORED_KIND)
+        if not parts and not anchored:
             return
+        reused = [p.name for p in parts]
         performed = [e.get("text") for e in record.get("events", [])
                      if e.get("kind") == "performed" and e.get("action") == "start"]
         tops = [node for node in root.walk() if node.name in reused]
         inside = {below.id for node in tops for below in node.walk()}
         new = [n.name for n in root.children if n.id not in inside]
-        ctx.say("reuse_report", reused=reused, performed=[n for n in reused if n in performed], new=new)
+        if not reused:  # only re-anchored ones: the new subtasks are whatever the task has
+            new = [n.name for n in root.children]
+        new += [p.name for p in anchored if p.name not in new and p.node_id not in inside]
+        ctx.say("reuse_report", reused=reused, performed=[n for n in reused if n in performed], new=new,
+                voted=[p.name for p in parts if p.name not in performed and p.prior is not None],
+                anchored=[(p.name, p.source_node) for p in anchored if p.prior is not None])
 
     def poll(self, ctx: StageContext) -> str | None:
         """Entering can finish the stage (learned, nothing to confirm): then the teaching moves on."""

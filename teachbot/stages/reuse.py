@@ -7,6 +7,15 @@ practice of one task silently refine (or a deletion of that task remove) what an
 a copy keeps each task whole in itself (it exports, practises and is deleted on its own), and
 records where it came from (``reused_from``) so learning can say which subtasks were reused and
 use their key events.
+
+A subtask of the same kind on another object ("lay out fork" where "lay out knife" was learned,
+"pick up spoon" where "pick up knife" was: utensils on the same foam block) is offered as a starting
+point (:class:`Analogy`): its steps with the object's word changed, and its learned part with its
+frames re-anchored on the new object (the object frames name the new object; the motion relative to
+it is the old one), kept as ``ANCHORED_KIND``. It is not counted as learned: it still needs a
+demonstration, in which learning uses the old demonstration as prior evidence (its key events,
+episode counts and durations, ``learning.prior``). A reused subtask carries the same prior: when the
+teacher demonstrates everything, its key events vote for the partition (the reference's approach 2).
 """
 
 from __future__ import annotations
@@ -16,10 +25,12 @@ from dataclasses import dataclass
 from teachbot.execution.learned import load_learned
 from teachbot.execution.subtasks import LearnedSubtask, primitive_names
 from teachbot.knowledge.base import KnowledgeBase, NodeRecord, TaskRecord
+from teachbot.learning.prior import SubtaskPrior, prior_from_json, prior_from_learning
 from teachbot.learning.storage import LearnedTask, from_arrays, to_arrays
 from teachbot.learning.subtask import learned_part, subtask_span
 
 REUSED_KIND = "reused_subtask"  # an artefact of the new task, on the copied node: the learned part
+ANCHORED_KIND = "anchored_subtask"  # likewise, re-anchored on another object: a starting point, not learned
 SLOT_KEYS = ("action", "dir_prep", "modifier", "object", "source", "target")
 
 
@@ -32,6 +43,10 @@ class ReusedPart:
     learned: LearnedTask
     source_task: str
     source_node: str
+    #: what the old demonstration showed of it, on this node's primitives (None: nothing kept)
+    prior: SubtaskPrior | None = None
+    #: re-anchored from this object onto another one (``ANCHORED_KIND``); None for a reused part
+    old_object: str | None = None
 
 
 ARTICLES = frozenset({"the", "a", "an"})
@@ -92,10 +107,26 @@ class Analogy:
     def step_names(self) -> list[str]:
         return [self.renamed(c.name) or "" for c in self.node.children]
 
+    @property
+    def is_primitive(self) -> bool:
+        return self.node.is_primitive
+
+
+def same_kind(kb: KnowledgeBase, old: str, new: str) -> bool:
+    """Whether ``new`` is an object of the same kind as ``old`` for re-anchoring what was learned on
+    ``old``: both in the knowledge base, of the same symmetry (the footprint that the grasp and the
+    frames depend on), and ``old`` grasped or docked on (it has grasping or docking poses; the
+    utensils on their foam blocks). Knife, fork, spoon and spatula are; a cup is not a knife."""
+    a, b = kb.get_object(old), kb.get_object(new)
+    if a is None or b is None:
+        return False
+    return (a.symmetry or "none") == (b.symmetry or "none") and bool(a.grasping_poses or a.docking_poses)
+
 
 def find_analogous(kb: KnowledgeBase, slots: dict | None, exclude_task: int | None) -> Analogy | None:
-    """A learned, non-primitive task or subtask whose name has the same action, preposition and target
-    as ``slots`` but another single-word object that its steps' names use; newest task first."""
+    """A learned task or subtask whose name has the same action, preposition and target as ``slots``
+    but another single-word object of the same kind (``same_kind``), which its steps' names use (a
+    primitive: its own name); newest task first."""
     if not slots or not slots.get("action") or not slots.get("object") or len(str(slots["object"]).split()) != 1:
         return None
     for task in reversed(kb.tasks()):
@@ -104,25 +135,63 @@ def find_analogous(kb: KnowledgeBase, slots: dict | None, exclude_task: int | No
         for node in task.root.walk():
             other = node.slots or {}
             old = _slot(other, "object")
-            if (node.is_primitive or not node.complete or not old or old == _slot(slots, "object")
+            new = str(slots["object"])
+            if (not node.complete or not old or old == _slot(slots, "object")
                     or len(old.split()) != 1 or any(_slot(other, k) != _slot(slots, k)
                                                      for k in ("action", "dir_prep", "target", "source"))):
                 continue
+            if node.is_primitive:
+                if node.id != task.root.id and same_kind(kb, old, new):
+                    return Analogy(task, node, old, new)
+                continue
             below = [n.name or "" for n in node.walk() if n.id != node.id]
-            if below and all(n.complete for n in node.walk()) and any(old in name.split() for name in below):
-                return Analogy(task, node, old, str(slots["object"]))
+            if (below and all(n.complete for n in node.walk()) and any(old in name.split() for name in below)
+                    and same_kind(kb, old, new)):
+                return Analogy(task, node, old, new)
     return None
 
 
-def copy_analogous(kb: KnowledgeBase, node_id: int, analogy: Analogy, name: str, slots_of) -> None:
+def _prior_of(kb: KnowledgeBase, task: TaskRecord, node: NodeRecord) -> dict | None:
+    """What the demonstration ``task`` was learned from showed of ``node`` (``learning.prior``), as JSON."""
+    record = kb.load_record(task.id, "learning_result")
+    if not record:
+        return None
+    prior = prior_from_learning(record, primitive_names(node), source=f"{node.name} in {task.name}")
+    return prior.to_json() if prior is not None else None
+
+
+def reanchored(part: LearnedTask, old: str, new: str) -> LearnedTask:
+    """``part`` with its object frames on ``new`` where they were on ``old`` (the frames name objects
+    through ``object_names``: the motion relative to the object stays the one learned)."""
+    names = [new if n == old else n for n in part.object_names]
+    return LearnedTask(task_name=part.task_name, generalization=part.generalization, object_names=names,
+                       engagement_samples=list(part.engagement_samples), skills=list(part.skills),
+                       primitives=list(part.primitives), speed_factor=part.speed_factor,
+                       refinements=part.refinements, relationships=dict(part.relationships))
+
+
+def copy_analogous(kb: KnowledgeBase, task_id: int, node_id: int, analogy: Analogy, name: str, slots_of) -> bool:
     """Copy the analogous subtree onto ``node_id`` under ``name``, every name below with the new object
-    (``slots_of(name)``: its §3.2.2 slots); nothing learned is copied: it needs a demonstration."""
+    (``slots_of(name)``: its §3.2.2 slots), and its learned part re-anchored on the new object with
+    the old demonstration's prior (``ANCHORED_KIND``): a starting point, not learned — it needs a
+    demonstration. Returns whether the learned part was there to re-anchor."""
+    learned = load_learned(kb, analogy.task.id)
+    span = subtask_span(learned, primitive_names(analogy.node)) if learned is not None else None
     with kb.transaction():
         kb.copy_subtree(analogy.node.id, node_id)
         copied = kb.find_node_in(node_id)
         for node in copied.walk():
             new = name if node.id == node_id else analogy.renamed(node.name)
             kb.set_node_name(node.id, new, slots_of(new) if new else None)
+        if span is None:
+            return False
+        part = reanchored(learned_part(learned, span, name), analogy.old_object, analogy.new_object)
+        array, meta = to_arrays(part)
+        meta["anchored_from"] = {"task": analogy.task.name, "node": analogy.node.name, "task_id": analogy.task.id,
+                                 "object": analogy.old_object, "on": analogy.new_object}
+        meta["prior"] = _prior_of(kb, analogy.task, analogy.node)
+        kb.save_array(task_id, ANCHORED_KIND, array, node_id=node_id, meta=meta)
+    return True
 
 
 def copy_reused(kb: KnowledgeBase, task_id: int, node_id: int, found: LearnedSubtask, name: str,
@@ -134,23 +203,36 @@ def copy_reused(kb: KnowledgeBase, task_id: int, node_id: int, found: LearnedSub
     part = learned_part(learned, found.span, name)
     array, meta = to_arrays(part)
     meta["reused_from"] = {"task": found.task.name, "node": found.node.name, "task_id": found.task.id}
+    meta["prior"] = _prior_of(kb, found.task, found.node)
     with kb.transaction():
         kb.copy_subtree(found.node.id, node_id)
         kb.set_node_name(node_id, name, slots)
         kb.save_array(task_id, REUSED_KIND, array, node_id=node_id, meta=meta)
 
 
-def reused_parts(kb: KnowledgeBase, task_id: int) -> list[ReusedPart]:
-    """The reused subtasks of a task that are still in its tree under the name they were copied with."""
+def reused_parts(kb: KnowledgeBase, task_id: int, kind: str = REUSED_KIND) -> list[ReusedPart]:
+    """The reused subtasks of a task (``kind`` ANCHORED_KIND: the re-anchored ones) that are still in its
+    tree under the name they were copied with; each with its prior when its primitives are still as
+    many as the old subtask's."""
     root = kb.task(task_id).root
     nodes = {n.id: n for n in root.walk()}
     out: list[ReusedPart] = []
-    for node_id, array, meta in kb.node_arrays(task_id, REUSED_KIND):
+    for node_id, array, meta in kb.node_arrays(task_id, kind):
         node: NodeRecord | None = nodes.get(node_id) if node_id is not None else None
         if node is None or array is None or meta is None or node.name != meta.get("task"):
             continue
-        source = meta.get("reused_from") or {}
+        source = meta.get("reused_from") or meta.get("anchored_from") or {}
+        prior = None
+        if meta.get("prior") and len(primitive_names(node)) == len(meta["prior"].get("durations_s", [])):
+            prior = prior_from_json(meta["prior"], primitive_names(node))
         out = [p for p in out if p.node_id != node_id]  # the newest copy of a node counts
         out.append(ReusedPart(node_id, node.name or "", from_arrays(array, meta), str(source.get("task", "")),
-                              str(source.get("node", ""))))
+                              str(source.get("node", "")), prior,
+                              str(source["object"]) if kind == ANCHORED_KIND and source.get("object") else None))
     return out
+
+
+def task_priors(kb: KnowledgeBase, task_id: int) -> list[SubtaskPrior]:
+    """The prior evidence of every reused and re-anchored subtask of a task (``learning.prior``)."""
+    return [p.prior for kind in (REUSED_KIND, ANCHORED_KIND) for p in reused_parts(kb, task_id, kind)
+            if p.prior is not None]
