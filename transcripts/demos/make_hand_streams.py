@@ -73,6 +73,18 @@ def fork_after_robot_part() -> None:
           "end", round(float(starts[-1]), 1))
 
 
+def lay_out_knife() -> None:
+    """Issue 20, reuse on another object: the knife laid out alone, as in ``lay_out_table`` (the task
+    learned first, whose pick up and place the fork then starts from)."""
+    scene = load_scene("lay_out_table_demo")
+    poses = {o.model: o.pose for o in scene.objects}
+    plan = pick_and_place(block_grasp_pose(poses["knife"]), block_grasp_pose(_on_placemat(poses["placemat"], -0.07)))
+    write_csv(HERE / "lay_out_knife_hand.csv", waypoint_stream(scene.robot_start, plan))
+    starts = np.cumsum([0.0] + [w.duration for w in plan])
+    print("lay_out_knife cues at", [round(float(starts[i]) + 0.3, 1) for i in (0, 5)],
+          "end", round(float(starts[-1]), 1))
+
+
 def pour_liquid() -> None:
     """Fig 6-9: pick up the bottle from the side, hold it beside the cup for the pour, put it back."""
     scene = load_scene("pour_liquid_demo")
@@ -117,3 +129,4 @@ if __name__ == "__main__":
     pour_liquid()
     point_at_spatula()
     fork_after_robot_part()
+    lay_out_knife()
