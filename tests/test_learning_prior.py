@@ -123,3 +123,77 @@ def test_a_prior_whose_hand_actions_the_demonstration_does_not_show_says_nothing
     assert predicted_boundaries(prior, ["a", "b", "c"], [(), ("close",), ("open",)], [("close", 5.0)]) == []
     assert predicted_boundaries(prior, ["a", "b", "c"], [(), ("close",), ("open",)],
                                 [("open", 5.0), ("close", 7.0)]) == []
+
+
+# ---------------------------------------------------------------- approach 2: a whole demonstration
+
+AT = {"knife": (0.60, 0.20, 0.10), "fork": (0.66, 0.05, 0.10)}
+MAT = {"knife": (0.50, -0.30, 0.11), "fork": (0.62, -0.30, 0.11)}
+
+
+def _pick_and_place_prims(objs):
+    out = []
+    for o in objs:
+        out += [(f"pick up {o}", Slots("pick", "up", None, o), ("close",)),
+                (f"place {o} onto placemat", Slots("place", "onto", None, o, None, "placemat"), ("open",))]
+    return out
+
+
+def _lay_out(objs, cues) -> Script:
+    """Each utensil: down onto it, grasp, lift, carry over the placemat, down, release, lift the hand
+    10 cm and wait a second; ``cues(marks)`` gives the (t, text) said."""
+    s = Script()
+    s.add_object("table", "platform", 0.58, 0.0, 0.0)
+    for o in objs:
+        s.add_object(o, o, AT[o][0], AT[o][1], AT[o][2] - 0.075)
+    s.add_object("placemat", "placemat", 0.55, -0.30, 0.03)
+    s.hold(0.5)
+    for o in objs:
+        g, r = np.asarray(AT[o]), np.asarray(MAT[o])
+        s.mark(o + "_start")
+        s.move(g + [0, 0, 0.12], 2.0).hold(0.5).move(g, 1.5).hold(0.3).close()
+        s.by(dz=0.12, seconds=1.2).mark(o + "_carry")
+        s.move(r + [0, 0, 0.12], 2.5).move(r, 1.4).hold(0.3).open().mark(o + "_released")
+        s.by(dz=0.10, seconds=1.1).mark(o + "_lifted").hold(1.0)
+    for at, text in cues(s.marks):
+        s.say(text, at=at)
+    return s
+
+
+def _knife_alone_prior() -> SubtaskPrior:
+    """Lay out knife demonstrated alone, a cue at each step: its release and the lift after it are
+    place knife onto placemat."""
+    old = _lay_out(["knife"], lambda m: [(m["knife_start"] + 0.3, "first step"), (m["knife_carry"] + 0.3, "next step")])
+    result = Learner(generalize=False).learn(old.demo(), task_from_primitives("lay out knife",
+                                                                              _pick_and_place_prims(["knife"])))
+    assert result.success
+    return prior_from_learning(result.to_json(), [n for n, _, _ in _pick_and_place_prims(["knife"])])
+
+
+def _knife_ends(script: Script, priors) -> float:
+    r = Learner(generalize=False).learn(script.demo(), task_from_primitives(
+        "lay out table", _pick_and_place_prims(["knife", "fork"])), priors=priors)
+    assert r.success
+    return {s.primitive: s.end for s in r.spans}["place knife onto placemat"]
+
+
+def test_the_reused_subtasks_key_events_partition_a_demonstration_of_everything():
+    """The teacher demonstrates lay out knife (reused) and lay out fork, saying only "first step". The
+    knife's old demonstration, anchored on this one's release, keeps the lift after the release in place
+    knife: the knife ends in the wait before the fork begins, where a cue at the fork would put it."""
+    new = _lay_out(["knife", "fork"], lambda m: [(m["knife_start"] + 0.3, "first step")])
+    end = _knife_ends(new, [_knife_alone_prior()])
+    assert new.marks["knife_lifted"] - 0.15 <= end <= new.marks["fork_start"] + 0.15
+    # this demonstration alone ends the knife at its release: the prior is what moved the boundary
+    assert abs(_knife_ends(new, []) - new.marks["knife_released"]) <= 0.15
+
+
+def test_a_wrong_prior_for_the_reused_subtask_does_not_override_a_cue_at_the_next_one():
+    """A prior whose place knife ended at the release (0.05 s after it) against a cue as the fork begins."""
+    new = _lay_out(["knife", "fork"], lambda m: [(m["knife_start"] + 0.3, "first step"),
+                                                 (m["fork_start"] + 0.3, "next step")])
+    right = _knife_alone_prior()
+    release = next(e.offset_s for e in right.key_events if e.kind == "open")
+    wrong = SubtaskPrior(right.primitives, (right.durations_s[0], release + 0.05), right.episodes, right.key_events)
+    end = _knife_ends(new, [wrong])
+    assert new.marks["knife_lifted"] - 0.15 <= end <= new.marks["fork_start"] + 0.15

@@ -493,8 +493,9 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         (f"I reused {listing(list(reused))}" if reused else "I reused nothing I had learned as it was")
         + (f"; I did {listing(list(performed))} myself in the demonstration, and the steps I started there "
            "counted as your cues" if performed else "")
-        + (f"; you demonstrated {listing(list(voted))} yourself, and where its hand actions fell last time "
-           "helped me divide your demonstration" if voted else "")
+        + (f"; you demonstrated {listing(list(voted))} yourself, and I divided your demonstration with the "
+           "help of how it went when I learned it (where its hand actions fell and how long its steps took)"
+           if voted else "")
         + (f". I learned {listing(list(new))} new from your demonstration" if new else "")
         + "".join(f"; for {name} I compared it with how {old} went when I learned it" for name, old in anchored)
         + "."),
