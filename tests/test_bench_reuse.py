@@ -40,3 +40,12 @@ def test_both_learned_tasks_lay_the_table(result):
         run = result[way]["per_setup"][0]
         assert run["success"] and run["on_placemat"], (way, run)
         assert run["violations"] == 0 and run["executed_flips"] == 0
+
+
+def test_the_fork_is_a_start_reanchored_from_the_knife_and_its_prior_is_measured(result):
+    effect = result["reused"]["prior_effect"]
+    assert effect["anchored"] == [{"name": "lay out fork", "from": "lay out knife", "object": "knife"}]
+    assert [p["on"][0] for p in effect["priors"]] == ["pick up knife", "pick up fork"]
+    with_prior, without = effect["with_prior"], effect["without_prior"]
+    assert with_prior["success"] and len(with_prior["boundary_errors_s"]) == len(effect["plan_boundaries_s"]) == 2
+    assert with_prior["max_error_s"] <= without["max_error_s"]

@@ -17,6 +17,11 @@ on the 10 Lay out Table setups (the reference's Table 5-1) judged on the simulat
 truth, as ``bench adaptation`` judges them. Targets (issue 20): the reused introduction ≤ 60 %
 of the fresh one's responses, the demonstration ≤ 60 % of its time, 10/10 with ≤ 2 mm, ≤ 0.5°.
 
+The re-anchored case: lay out fork is taken as a start from lay out knife (its steps with the fork, the
+learned part re-anchored on the fork, the old demonstration as prior evidence). ``prior_effect`` learns
+the kept recording again without the teacher's cues, with and without the priors, and reports each
+cued boundary's error against the hand plan (two learner runs, no simulation).
+
 Independent sources: the outcome is physics (where the simulator's blocks lie), not the program's
 estimates; the teaching material is our own scripted teacher and scripted hand (shaped by us, as
 in ``bench adaptation``), the same for both ways.
@@ -184,6 +189,38 @@ def _teacher_seconds(record: dict) -> float:
     return total - robot
 
 
+def _prior_effect(manager, record: dict) -> dict:
+    """The re-anchored lay out fork (a start from lay out knife, with its old demonstration as prior
+    evidence): the kept recording learned again without the teacher's cues, with and without the
+    priors, against the hand plan (each step of the scripted hand began 0.3 s before the teacher's cue
+    for it; the independent source). Reports the error of each boundary the teacher cued, in seconds.
+    Two more runs of the learner on the recording: no simulation."""
+    from teachbot.learning.demonstration import demonstration_from_dict
+    from teachbot.learning.learner import Learner
+    from teachbot.stages.reuse import ANCHORED_KIND, reused_parts, task_priors
+    from teachbot.stages.structure import task_structure
+
+    kb, task_id = manager.kb, manager.ctx.task_id
+    teacher = [float(e["t"]) for e in record["events"] if e.get("kind") == "cue" and e.get("by") != "robot"
+               and "first" not in str(e.get("text", "")).lower()]
+    quiet = dict(record, events=[e for e in record["events"] if not (e.get("kind") == "cue" and e.get("by") != "robot")])
+    task = task_structure(kb.task(task_id).root)
+    priors = task_priors(kb, task_id)
+    out: dict = {"anchored": [{"name": p.name, "from": p.source_node, "object": p.old_object}
+                              for p in reused_parts(kb, task_id, ANCHORED_KIND)],
+                 "priors": [{"on": list(p.primitives), "from": p.source} for p in priors], "plan_boundaries_s": [round(t - 0.3, 3) for t in teacher],
+                 "source": "the kept recording without the teacher's cues, learned again; truth: the hand plan's "
+                           "step starts (0.3 s before each cue the scripted teacher said)"}
+    for label, use in (("with_prior", priors), ("without_prior", [])):
+        result = Learner(generalize=False).learn(demonstration_from_dict(quiet), task, priors=use)
+        ends = [s.end for s in result.spans[:-1]]
+        errors = [min(abs(e - (t - 0.3)) for e in ends) if ends else None for t in teacher]
+        out[label] = {"success": bool(result.success), "boundary_errors_s": [None if e is None else round(e, 3)
+                                                                            for e in errors],
+                      "max_error_s": round(max(errors), 3) if errors and None not in errors else None}
+    return out
+
+
 def _taught(manager, robot, record: dict) -> Taught:
     from teachbot.execution.learned import load_learned
 
@@ -240,7 +277,7 @@ def _reused(setups: list[int]) -> dict:
                    "recording_s": float(record["samples"]["t"][-1]),
                    "performed_events": [e for e in record["events"] if e.get("kind") == "performed"],
                    "robot_cues": sum(1 for e in record["events"] if e.get("kind") == "cue" and e.get("by") == "robot"),
-                   "learning_said": record["learning_said"]}
+                   "learning_said": record["learning_said"], "prior_effect": _prior_effect(manager, record)}
             out.update(_practise(_taught(manager, robot, record), setups, "reused"))
         finally:
             manager.close()
@@ -313,5 +350,16 @@ def report(result: dict) -> str:
         f"{yes(met['alignment'])})",
         f"  first task ({r['first_task']['name']}): {r['first_task']['responses']} responses, "
         f"{_fmt(r['first_task']['demonstration_s'], '.1f')} s of demonstration",
+        _prior_line(r.get("prior_effect")),
         "  ground truth: the simulator's blocks; teaching material: our scripted teacher and hand",
     ])
+
+
+def _prior_line(effect: dict | None) -> str:
+    if not effect:
+        return "  prior evidence: none"
+    w, wo = effect["with_prior"], effect["without_prior"]
+    names = ", ".join(f"{a['name']} from {a['from']}" for a in effect["anchored"]) or "none"
+    return (f"  re-anchored ({names}); recording without the teacher's cues, largest boundary error vs the hand "
+            f"plan: with the priors {_fmt(w['max_error_s'])} s ({'learned' if w['success'] else 'NOT learned'}), "
+            f"without {_fmt(wo['max_error_s'])} s ({'learned' if wo['success'] else 'NOT learned'})")
