@@ -208,7 +208,8 @@ def _prior_effect(manager, record: dict) -> dict:
     priors = task_priors(kb, task_id)
     out: dict = {"anchored": [{"name": p.name, "from": p.source_node, "object": p.old_object}
                               for p in reused_parts(kb, task_id, ANCHORED_KIND)],
-                 "priors": [{"on": list(p.primitives), "from": p.source} for p in priors], "plan_boundaries_s": [round(t - 0.3, 3) for t in teacher],
+                 "priors": [{"on": list(p.primitives), "from": p.source, "durations_s": [round(d, 3) for d in p.durations_s],
+                             "episodes": list(p.episodes)} for p in priors], "plan_boundaries_s": [round(t - 0.3, 3) for t in teacher],
                  "source": "the kept recording without the teacher's cues, learned again; truth: the hand plan's "
                            "step starts (0.3 s before each cue the scripted teacher said)"}
     for label, use in (("with_prior", priors), ("without_prior", [])):

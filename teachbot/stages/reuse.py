@@ -20,7 +20,7 @@ teacher demonstrates everything, its key events vote for the partition (the refe
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from teachbot.execution.learned import load_learned
 from teachbot.execution.subtasks import LearnedSubtask, primitive_names
@@ -163,11 +163,7 @@ def _prior_of(kb: KnowledgeBase, task: TaskRecord, node: NodeRecord) -> dict | N
 def reanchored(part: LearnedTask, old: str, new: str) -> LearnedTask:
     """``part`` with its object frames on ``new`` where they were on ``old`` (the frames name objects
     through ``object_names``: the motion relative to the object stays the one learned)."""
-    names = [new if n == old else n for n in part.object_names]
-    return LearnedTask(task_name=part.task_name, generalization=part.generalization, object_names=names,
-                       engagement_samples=list(part.engagement_samples), skills=list(part.skills),
-                       primitives=list(part.primitives), speed_factor=part.speed_factor,
-                       refinements=part.refinements, relationships=dict(part.relationships))
+    return replace(part, object_names=[new if n == old else n for n in part.object_names])
 
 
 def copy_analogous(kb: KnowledgeBase, task_id: int, node_id: int, analogy: Analogy, name: str, slots_of) -> bool:
