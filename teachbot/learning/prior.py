@@ -4,8 +4,9 @@ When a new task contains a subtask the robot learned in another task — the sam
 one of the same kind re-anchored on another object ("pick up spoon" where "pick up knife" was
 learned) — the old demonstration says how that subtask went: which key events (hand actions) it
 had and where they fell inside its primitive subtasks, how long each primitive took and how many
-episodes each one needed. The learner uses that as *votes* for the partition of the new
-demonstration, never as a boundary of its own:
+episodes each one needed. The learner uses the key events and durations as *votes* for the partition
+of the new demonstration, never as a boundary of its own (the episode counts are kept for reports and
+do not vote):
 
 * the key events of the new demonstration that the reused subtask's hand actions match anchor it
   (the i-th introduced hand action of the task is the i-th one shown, as in the coarse

@@ -13,8 +13,8 @@ A subtask of the same kind on another object ("lay out fork" where "lay out knif
 point (:class:`Analogy`): its steps with the object's word changed, and its learned part with its
 frames re-anchored on the new object (the object frames name the new object; the motion relative to
 it is the old one), kept as ``ANCHORED_KIND``. It is not counted as learned: it still needs a
-demonstration, in which learning uses the old demonstration as prior evidence (its key events,
-episode counts and durations, ``learning.prior``). A reused subtask carries the same prior: when the
+demonstration, in which learning uses the old demonstration as prior evidence (its key events and
+durations vote for the partition; its episode counts are kept beside them, ``learning.prior``). A reused subtask carries the same prior: when the
 teacher demonstrates everything, its key events vote for the partition (the reference's approach 2).
 """
 
