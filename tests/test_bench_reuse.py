@@ -49,3 +49,14 @@ def test_the_fork_is_a_start_reanchored_from_the_knife_and_its_prior_is_measured
     with_prior, without = effect["with_prior"], effect["without_prior"]
     assert with_prior["success"] and len(with_prior["boundary_errors_s"]) == len(effect["plan_boundaries_s"]) == 2
     assert with_prior["max_error_s"] <= without["max_error_s"]
+
+
+def test_the_reused_ways_priors_partition_a_demonstration_of_everything(result):
+    """Approach 2: the fresh way's recording (the teacher's hand did everything), its cues taken away,
+    learned with the priors of lay out knife (reused) and lay out fork (re-anchored): each boundary
+    within half a second of where the scripted hand began the step."""
+    effect = result["fresh"]["whole_prior_effect"]
+    assert len(effect["plan_boundaries_s"]) == 3 and len(effect["priors"]) == 2
+    with_prior, without = effect["with_prior"], effect["without_prior"]
+    assert with_prior["success"] and with_prior["max_error_s"] <= 0.5
+    assert with_prior["max_error_s"] <= without["max_error_s"]

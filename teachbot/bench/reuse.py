@@ -20,7 +20,9 @@ of the fresh one's responses, the demonstration ≤ 60 % of its time, 10/10 with
 The re-anchored case: lay out fork is taken as a start from lay out knife (its steps with the fork, the
 learned part re-anchored on the fork, the old demonstration as prior evidence). ``prior_effect`` learns
 the kept recording again without the teacher's cues, with and without the priors, and reports each
-cued boundary's error against the hand plan (two learner runs, no simulation).
+cued boundary's error against the hand plan (two learner runs, no simulation). ``whole_prior_effect`` does
+the same with the fresh way's recording, where the teacher demonstrated everything, and the reused way's
+priors (lay out knife reused, lay out fork re-anchored): the reference's approach 2.
 
 Independent sources: the outcome is physics (where the simulator's blocks lie), not the program's
 estimates; the teaching material is our own scripted teacher and scripted hand (shaped by us, as
@@ -189,12 +191,13 @@ def _teacher_seconds(record: dict) -> float:
     return total - robot
 
 
-def _prior_effect(manager, record: dict) -> dict:
-    """The re-anchored lay out fork (a start from lay out knife, with its old demonstration as prior
-    evidence): the kept recording learned again without the teacher's cues, with and without the
-    priors, against the hand plan (each step of the scripted hand began 0.3 s before the teacher's cue
-    for it; the independent source). Reports the error of each boundary the teacher cued, in seconds.
-    Two more runs of the learner on the recording: no simulation."""
+def _prior_effect(manager, record: dict, priors=None) -> dict:
+    """What the priors change in the partition of ``record``, the kept recording of the task the session
+    ``manager`` taught: it is learned again without the teacher's cues, with the priors (``priors``, or
+    else the task's own: its reused and re-anchored subtasks') and without, against the hand plan (each
+    step of the scripted hand began 0.3 s before the teacher's cue for it; the independent source).
+    Reports the error of each boundary the teacher cued, in seconds. Two more runs of the learner on
+    the recording: no simulation."""
     from teachbot.learning.demonstration import demonstration_from_dict
     from teachbot.learning.learner import Learner
     from teachbot.stages.reuse import ANCHORED_KIND, reused_parts, task_priors
@@ -205,11 +208,12 @@ def _prior_effect(manager, record: dict) -> dict:
                and "first" not in str(e.get("text", "")).lower()]
     quiet = dict(record, events=[e for e in record["events"] if not (e.get("kind") == "cue" and e.get("by") != "robot")])
     task = task_structure(kb.task(task_id).root)
-    priors = task_priors(kb, task_id)
+    priors = task_priors(kb, task_id) if priors is None else priors
     out: dict = {"anchored": [{"name": p.name, "from": p.source_node, "object": p.old_object}
                               for p in reused_parts(kb, task_id, ANCHORED_KIND)],
                  "priors": [{"on": list(p.primitives), "from": p.source, "durations_s": [round(d, 3) for d in p.durations_s],
-                             "episodes": list(p.episodes)} for p in priors], "plan_boundaries_s": [round(t - 0.3, 3) for t in teacher],
+                             "episodes": list(p.episodes)} for p in priors],
+                 "plan_boundaries_s": [round(t - 0.3, 3) for t in teacher],
                  "source": "the kept recording without the teacher's cues, learned again; truth: the hand plan's "
                            "step starts (0.3 s before each cue the scripted teacher said)"}
     for label, use in (("with_prior", priors), ("without_prior", [])):
@@ -279,14 +283,19 @@ def _reused(setups: list[int]) -> dict:
                    "performed_events": [e for e in record["events"] if e.get("kind") == "performed"],
                    "robot_cues": sum(1 for e in record["events"] if e.get("kind") == "cue" and e.get("by") == "robot"),
                    "learning_said": record["learning_said"], "prior_effect": _prior_effect(manager, record)}
+            from teachbot.stages.reuse import task_priors
+
+            priors = task_priors(manager.kb, manager.ctx.task_id)
             out.update(_practise(_taught(manager, robot, record), setups, "reused"))
         finally:
             manager.close()
     out["seconds"] = round(time.perf_counter() - started, 1)
-    return out
+    return out, priors
 
 
-def _fresh(setups: list[int]) -> dict:
+def _fresh(setups: list[int], priors=()) -> dict:
+    """Lay out table taught from nothing; ``priors`` (the reused way's) are also tried on its recording,
+    where the teacher demonstrated everything (the reference's approach 2, ``whole_prior_effect``)."""
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="teachbot-reuse-fresh-") as tmp:
         work = Path(tmp)
@@ -296,7 +305,8 @@ def _fresh(setups: list[int]) -> dict:
             responses = _introduce(manager, TABLE)
             record = _demonstrate(manager, robot, work, ("knife", "fork"))
             out = {"responses": responses, "demonstration_s": _teacher_seconds(record),
-                   "recording_s": float(record["samples"]["t"][-1])}
+                   "recording_s": float(record["samples"]["t"][-1]),
+                   "whole_prior_effect": _prior_effect(manager, record, list(priors))}
             out.update(_practise(_taught(manager, robot, record), setups, "fresh"))
         finally:
             manager.close()
@@ -306,7 +316,8 @@ def _fresh(setups: list[int]) -> dict:
 
 def measure(args) -> dict:
     setups = [QUICK_SETUP] if getattr(args, "quick", False) else list(range(1, 11))
-    reused, fresh = _reused(setups), _fresh(setups)
+    reused, priors = _reused(setups)
+    fresh = _fresh(setups, priors)
     ratio = lambda a, b: (a / b) if b else None  # noqa: E731
     result = {
         "setups_run": setups, "reused": reused, "fresh": fresh,
@@ -352,15 +363,16 @@ def report(result: dict) -> str:
         f"  first task ({r['first_task']['name']}): {r['first_task']['responses']} responses, "
         f"{_fmt(r['first_task']['demonstration_s'], '.1f')} s of demonstration",
         _prior_line(r.get("prior_effect")),
+        _prior_line(f.get("whole_prior_effect"), "the fresh recording (everything by hand) with the reused way's priors"),
         "  ground truth: the simulator's blocks; teaching material: our scripted teacher and hand",
     ])
 
 
-def _prior_line(effect: dict | None) -> str:
+def _prior_line(effect: dict | None, what: str | None = None) -> str:
     if not effect:
         return "  prior evidence: none"
     w, wo = effect["with_prior"], effect["without_prior"]
     names = ", ".join(f"{a['name']} from {a['from']}" for a in effect["anchored"]) or "none"
-    return (f"  re-anchored ({names}); recording without the teacher's cues, largest boundary error vs the hand "
+    return (f"  {what or f're-anchored ({names})'}; recording without the teacher's cues, largest boundary error vs the hand "
             f"plan: with the priors {_fmt(w['max_error_s'])} s ({'learned' if w['success'] else 'NOT learned'}), "
             f"without {_fmt(wo['max_error_s'])} s ({'learned' if wo['success'] else 'NOT learned'})")
