@@ -1,11 +1,14 @@
-"""Insert and delete a step in any stage (issue 20), on a learned Lay out Table (the Fig 6-1 tree)."""
+"""Changing the structure in any stage (issue 20), on a learned Lay out Table (the Fig 6-1 tree): inserting
+and deleting a step, renaming a node, changing its hand actions or its objects."""
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
 
-from teachbot.app import build_manager, open_knowledge_base
+from teachbot.app import open_knowledge_base
+from teachbot.dialogue.manager import DialogueManager
 from teachbot.execution.learned import load_learned, save_learned
 from teachbot.grammar import Grammar
 from teachbot.learning.storage import learned_task_from_result
@@ -14,21 +17,34 @@ TASKS = Path(__file__).resolve().parents[1] / "teachbot" / "data" / "tasks"
 STRUCTURE = json.loads((TASKS / "lay_out_table.json").read_text(encoding="utf-8"))
 
 
-@pytest.fixture
-def taught(tmp_path, learned_lay_out_table):
-    """A dialogue back in the practice stage of a learned Lay out Table, and the stretches it learned."""
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory, learned_lay_out_table):
+    """A knowledge base file with a learned Lay out Table whose teaching stands in the practice stage, the
+    grammar, the task's id and the stretches it learned (made once: each test works on a copy)."""
     grammar = Grammar()
-    kb = open_knowledge_base(tmp_path / "kb.sqlite")
+    path = tmp_path_factory.mktemp("taught") / "kb.sqlite"
+    kb = open_knowledge_base(path)
     slots = lambda name: (s.as_dict() if (s := grammar.parse_name(name)) else None)  # noqa: E731
     task = kb.import_structure(STRUCTURE, slots=slots, learned=True)
     learned = learned_task_from_result(learned_lay_out_table)
     save_learned(kb, task.id, learned)
     kb.start_session(task.id, stage="practice")
-    manager = build_manager(kb)
+    kb.close()
+    return path, grammar, task.id, {p.name: (p.start, p.end) for p in learned.primitives}
+
+
+@pytest.fixture
+def taught(tmp_path, saved):
+    """A dialogue back in the practice stage of a learned Lay out Table, and the stretches it learned."""
+    path, grammar, task_id, stretches = saved
+    shutil.copy(path, tmp_path / "kb.sqlite")
+    manager = DialogueManager(open_knowledge_base(tmp_path / "kb.sqlite"), grammar=grammar)
     for line in ("hi robot", "i would like to teach you a task", "yes"):
         manager.handle_text(line)
     assert manager.current == "practice"
-    return manager, task.id, {p.name: (p.start, p.end) for p in learned.primitives}
+    manager.kb_path = tmp_path / "kb.sqlite"
+    yield manager, task_id, stretches
+    manager.close()
 
 
 def _say(manager, text):
@@ -79,3 +95,88 @@ def test_what_cannot_be_edited_is_refused_and_nothing_changes(taught):
     assert manager2_before != before  # lay out fork went
     assert "is the only step" in _say(manager, "delete the step lay out knife")
     assert manager.kb.task(task_id).root.to_structure() == manager2_before
+
+
+def _stored(manager, task_id):
+    """(the tree's nodes by name with their hand actions, the learned stretches by name, the parts marked as
+    needing a demonstration) as a second connection to the knowledge base file reads them."""
+    kb = open_knowledge_base(manager.kb_path)
+    try:
+        nodes = {n.name: n.hand_actions for n in kb.task(task_id).root.walk()}
+        stretches = {p.name: (p.start, p.end) for p in load_learned(kb, task_id).primitives}
+        marked = (kb.load_record(task_id, "needs_demonstration") or {}).get("parts", [])
+    finally:
+        kb.close()
+    return nodes, stretches, marked
+
+
+def test_a_rename_in_practice_keeps_the_learned_motion(taught):
+    manager, task_id, stretches = taught
+    assert "which step do you mean" in _say(manager, "the subtask name is grab knife")
+    said = _say(manager, "tell me about grasp knife")
+    assert "its name is grasp knife. it is a primitive subtask with close gripper" in said
+    said = _say(manager, "the subtask name is grab knife")
+    assert "the name has changed from grasp knife to grab knife" in said
+    assert "motion i learned for it stays" in said and "new demonstration" not in said
+    nodes, learned, marked = _stored(manager, task_id)
+    assert _children(manager, task_id, "pick up knife") == ["approach knife", "grab knife", "move up knife"]
+    assert nodes["grab knife"] == ["close"] and "grasp knife" not in nodes
+    assert learned["grab knife"] == stretches["grasp knife"] and "grasp knife" not in learned
+    assert {k: v for k, v in learned.items() if k != "grab knife"} == \
+        {k: v for k, v in stretches.items() if k != "grasp knife"}
+    assert marked == []
+    assert manager.current == "practice"
+    said = _say(manager, "go to the practice stage")
+    assert "changed after i learned" not in said
+
+
+def test_a_rename_is_checked_as_in_the_introduction(taught):
+    manager, task_id, _ = taught
+    before = _stored(manager, task_id)
+    _say(manager, "tell me about grasp knife")
+    assert "already has a step called lay out fork" in _say(manager, "the subtask name is lay out fork")
+    said = _say(manager, "the subtask name is put knife")  # a primitive putting something must say where
+    assert "put knife" in said and "name has changed" not in said
+    assert "do not know the word" in _say(manager, "the subtask name is grasp zorblat")
+    assert "already called grasp knife" in _say(manager, "the subtask name is grasp knife")
+    assert _stored(manager, task_id) == before
+
+
+def test_new_hand_actions_of_a_learned_step_need_a_new_demonstration(taught):
+    manager, task_id, stretches = taught
+    _say(manager, "go to the step by step stage")
+    assert manager.current == "stepwise"
+    _say(manager, "the next subtask is approach knife")
+    said = _say(manager, "the hand action is open gripper")
+    assert "the hand action of approach knife is now open gripper" in said
+    assert "approach knife with other hand actions, so it needs a new demonstration" in said
+    nodes, learned, marked = _stored(manager, task_id)
+    assert nodes["approach knife"] == ["open"] and nodes["grasp knife"] == ["close"]
+    assert learned == stretches  # nothing learned is lost
+    assert marked == ["approach knife"]
+    assert "only a primitive subtask has hand actions" in (_say(manager, "tell me about pick up knife")
+                                                           + _say(manager, "the hand action is close gripper"))
+    said = _say(manager, "go to the practice stage")
+    assert "approach knife changed after i learned it, so it needs a new demonstration" in said
+
+
+def test_other_objects_in_the_demonstration_stage_need_a_new_demonstration(taught):
+    manager, task_id, stretches = taught
+    _say(manager, "go to the demonstrate task in whole stage")
+    assert manager.current == "demonstration"
+    _say(manager, "tell me about place fork onto placemat")
+    said = _say(manager, "the involved objects are spoon and plate")
+    assert "the name has changed from place fork onto placemat to place spoon onto plate" in said
+    assert "involves other objects" in said and "needs a new demonstration" in said
+    nodes, learned, marked = _stored(manager, task_id)
+    assert nodes["place spoon onto plate"] == ["open"] and "place fork onto placemat" not in nodes
+    assert learned["place spoon onto plate"] == stretches["place fork onto placemat"]
+    assert marked == ["place spoon onto plate"]
+
+
+def test_you_do_outside_the_demonstration_says_where_it_works(taught):
+    manager, _, _ = taught
+    said = _say(manager, "you do pick up knife")
+    assert "only inside a demonstration of the whole task" in said and "please perform pick up knife" in said
+    assert "not a subtask i have learned" in _say(manager, "you do pick up spoon")
+    assert manager.current == "practice"

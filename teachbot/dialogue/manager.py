@@ -19,13 +19,13 @@ from teachbot.dialogue.tree_view import task_tree
 from teachbot.dialogue.wording import STAGE_TITLES, Wording
 from teachbot.execution.learned import has_learned_motion
 from teachbot.execution.subtasks import find_learned_subtask
-from teachbot.stages.editing import delete_step, insert_step
+from teachbot.stages.editing import EDIT_FAMILIES, EDITING_STAGES, change_in_stage, delete_step, insert_step
 from teachbot.errors import describe
 from teachbot.grammar import Grammar, Vocabulary, normalize
 from teachbot.knowledge.base import KnowledgeBase
 from teachbot.knowledge.errors import KnowledgeBaseConnectionLost
 from teachbot.stages.base import Options, StageContext, StageMemory
-from teachbot.stages.machine import FINISHED, build_stages, resolve
+from teachbot.stages.machine import FINISHED, build_stages, resolve, stage_families
 
 log = logging.getLogger("teachbot.dialogue")
 
@@ -89,7 +89,7 @@ class DialogueManager:
         learned = self.kb.learned_words()
         grammar = prebuilt if prebuilt is not None and not learned else \
             Grammar(self.base_vocabulary.with_words(learned))
-        grammar.stage_families = {name: stage.accepts | I.ALWAYS_ACCEPTED for name, stage in self.stages.items()}
+        grammar.stage_families = stage_families(self.stages)
         return grammar
 
     def _learn_word(self, word: str, category: str) -> None:
@@ -284,6 +284,14 @@ class DialogueManager:
             if target is not None:
                 self._transition(target)
             return
+        if intent.family in EDIT_FAMILIES and self.current in EDITING_STAGES and self.ctx.session is not None:
+            self._change(intent)
+            return
+        if isinstance(intent, I.RobotDoes):  # "you do X" outside the demonstration of the whole task
+            found = find_learned_subtask(self.kb, intent.name, self.ctx.task_id)
+            self._say("you_do_outside_demonstration", name=intent.name,
+                      learned=found is not None and found.span is not None)
+            return
         if isinstance(intent, I.Greeting) and self.current != "greeting" and self.ctx.session is not None:
             # a hello in the middle of a teaching is answered; it does not end the teaching
             self._say("greeting_during_teaching", title=STAGE_TITLES.get(self.current, self.current))
@@ -394,6 +402,15 @@ class DialogueManager:
                 self._transition("introduction")
         elif delete_step(self.ctx, intent.name) and self.current == "introduction":
             self._transition("introduction")  # asked again from what the tree holds now
+
+    def _change(self, intent: I.Intent) -> None:
+        """The introduction's answers (a node's name, hand actions, objects) and "tell me about X" in
+        the stages after it (issue 20); not while the arm moves."""
+        if not isinstance(intent, I.AskAbout) and self.robot is not None and (
+                self.robot.following() or self.robot.task_follower() is not None):
+            self._say("edit_while_moving")
+            return
+        change_in_stage(self.ctx, intent)
 
     def poll(self) -> Reply:
         """What the robot says by itself since the last turn (announcements, the end of a run)."""

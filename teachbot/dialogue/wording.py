@@ -242,10 +242,30 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
     "task_objects": lambda objects: f"The involved objects are {listing(objects)}.",
     "task_hand_actions": lambda actions: (f"The involved robot hand actions are {hand_phrase(actions)}." if actions
                                           else "No robot hand action is involved."),
-    "task_name_changed": lambda old, new: f"The name has changed from {old} to {new}.",
+    "task_name_changed": lambda old, new, learned=False, needs_demonstration=False: (
+        f"The name has changed from {old} to {new}."
+        + (" The motion I learned for it stays as it was." if learned else "")
+        + (f" {new} involves other objects than the ones I learned it with, so it needs a new demonstration; "
+           "what I learned of everything else is kept." if needs_demonstration else "")),
+    "name_unchanged": lambda name: f"It is already called {name}; nothing has changed.",
+    "name_in_use": lambda name, task: (f"{task} already has a step called {name}. Please choose another name, so "
+                                       "that I can tell the two apart."),
+    "which_step": ("Which step do you mean? Ask me about it first, for example 'tell me about pick up knife', "
+                   "then tell me its new name, hand action or objects."),
+    "no_such_step": lambda name, count: (f"{name} has no step there" + (f"; it has {plural(count, 'step')}."
+                                                                         if count else "; it is a primitive subtask.")),
+    "objects_in_background": ("I talk about objects and their names in the check background knowledge stage. "
+                              "Say 'go to the check background knowledge stage' to go there."),
+    "no_objects_to_change": lambda name: (f"The name {name} does not name an object I could replace. Tell me its "
+                                          "new name instead, for example 'the subtask name is pick up spoon'."),
     "hand_actions_only_primitive": lambda name: (f"Only a primitive subtask has hand actions, and {name} "
                                                  "has steps of its own."),
-    "hand_actions_changed": lambda name, actions: f"The hand action of {name} is now {hand_phrase(actions)}.",
+    "hand_actions_changed": lambda name, actions, needs_demonstration=False: (
+        (f"The hand action of {name} is now {hand_phrase(actions)}." if actions else f"{name} now has no hand action.")
+        + (f" I learned {name} with other hand actions, so it needs a new demonstration; what I learned of "
+           "everything else is kept." if needs_demonstration else "")),
+    "hand_actions_unchanged": lambda name, actions: (f"The hand action of {name} is already "
+                                                     f"{hand_phrase(actions)}; nothing has changed."),
     "cannot_change_steps": "I cannot change the number of subtasks of a task I already know.",
     # stage 2
     "introduction_entered": ("We are now in the overall task introduction stage. You will describe the task's "
@@ -478,6 +498,10 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
                                             + ". Your hand has the arm again."),
     "you_do_needs_following": lambda name: (f"I can do {name} myself inside the demonstration once I am "
                                             "following you. Say 'teleoperation system follow me' first."),
+    "you_do_outside_demonstration": lambda name, learned: (
+        "I do a part of the task myself only inside a demonstration of the whole task, while I follow your hand"
+        + (f". To see me do {name} on its own now, say 'please perform {name}'." if learned else
+           f"; and {name} is not a subtask I have learned, so I could not do it yet.")),
     "you_do_not_reused": lambda name, names: (
         "I can only do a subtask of this task that I learned before and you let me reuse"
         + (f", such as {listing(list(names), 'or')}" if names else "; this task has none")

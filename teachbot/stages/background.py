@@ -5,32 +5,10 @@ from __future__ import annotations
 from teachbot import intents as I
 from teachbot.knowledge.base import NodeRecord, ObjectRecord, TaskRecord
 from teachbot.stages.base import Stage, StageContext
+from teachbot.stages.editing import (change_hand_actions, change_objects, describe_node, involved_actions,
+                                     involved_hand_actions, involved_objects, rename_node)
 
 _TASK_ATTRIBUTES = {"steps", "actions", "hand_actions", "objects", "goal"}
-
-
-def involved_objects(node: NodeRecord) -> list[str]:
-    """Objects named in a node's subtree (object, source and target slots), in order of appearance."""
-    seen: list[str] = []
-    for n in node.walk():
-        for key in ("object", "source", "target"):
-            word = (n.slots or {}).get(key)
-            if word and word not in seen:
-                seen.append(word)
-    return seen
-
-
-def involved_actions(node: NodeRecord) -> list[str]:
-    seen: list[str] = []
-    for n in node.walk():
-        word = (n.slots or {}).get("action")
-        if word and word not in seen:
-            seen.append(word)
-    return seen
-
-
-def involved_hand_actions(node: NodeRecord) -> list[str]:
-    return [a for n in node.walk() if n.is_primitive for a in (n.hand_actions or [])]
 
 
 class BackgroundStage(Stage):
@@ -260,14 +238,7 @@ class BackgroundStage(Stage):
         if intent.kind in ("task", "subtask") or (intent.kind is None and focus_tasks and pointed is None):
             found = self._resolve_node(I.Subject(), ctx)
             if found:
-                _, node = found
-                slots = ctx.name_slots(intent.name)
-                if slots is None:
-                    ctx.say("name_syntax_help", name=intent.name)
-                    return
-                ctx.kb.set_node_name(node.id, intent.name, slots)
-                ctx.memory.last_task = intent.name
-                ctx.say("task_name_changed", old=node.name, new=intent.name)
+                rename_node(ctx, found[0].id, found[1], intent.name)
             return
         if pointed is not None:
             features = [ctx.robot_side().features_of(pointed)]
@@ -299,10 +270,7 @@ class BackgroundStage(Stage):
         ctx.say("tasks_known", count=len(learned), names=learned, unfinished=unfinished)
 
     def _describe_node(self, task: TaskRecord, node: NodeRecord, ctx: StageContext) -> None:
-        goal = task.goal if node.parent_id is None else None
-        ctx.say("task_summary", name=node.name, goal=goal, children=[c.name for c in node.children],
-                hand_count=len(involved_hand_actions(node)), object_count=len(involved_objects(node)),
-                primitive=node.is_primitive, hand_actions=node.hand_actions or [])
+        describe_node(ctx, task, node)
 
     def _answer_task_attribute(self, attr: str, task: TaskRecord, node: NodeRecord, ctx: StageContext) -> None:
         if attr == "steps":
@@ -322,39 +290,14 @@ class BackgroundStage(Stage):
 
     def _teach_hand_actions(self, intent: I.HandActionsAre, ctx: StageContext) -> None:
         found = self._resolve_node(I.Subject(), ctx)
-        if not found:
-            return
-        _, node = found
-        if not node.is_primitive:
-            ctx.say("hand_actions_only_primitive", name=node.name)
-            return
-        ctx.kb.set_hand_actions(node.id, list(intent.actions))
-        ctx.say("hand_actions_changed", name=node.name, actions=list(intent.actions))
+        if found:
+            change_hand_actions(ctx, found[0].id, found[1], list(intent.actions))
 
     def _teach_objects(self, intent: I.InvolvedObjectsAre, ctx: StageContext) -> None:
         """Replace the objects a (sub)task names, in the order they appear in its name."""
         found = self._resolve_node(I.Subject(), ctx)
-        if not found:
-            return
-        _, node = found
-        slots = dict(node.slots or {})
-        keys = [k for k in ("object", "target") if slots.get(k)]
-        if not keys:
-            ctx.say("which_task")
-            return
-        words = node.name.split()
-        for key, new in zip(keys, intent.objects):
-            old = slots[key]
-            words = " ".join(words).replace(old, new, 1).split()
-            slots[key] = new
-        new_name = " ".join(words)
-        new_slots = ctx.name_slots(new_name)
-        if new_slots is None:
-            ctx.say("name_syntax_help", name=new_name)
-            return
-        ctx.kb.set_node_name(node.id, new_name, new_slots)
-        ctx.memory.last_task = new_name
-        ctx.say("task_name_changed", old=node.name, new=new_name)
+        if found:
+            change_objects(ctx, found[0].id, found[1], tuple(intent.objects))
 
 
 def _other(focus: str) -> str:

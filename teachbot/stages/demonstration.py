@@ -229,6 +229,7 @@ class StepwiseStage(_TeleoperatedStage):
                 ctx.say("teach_in_order", name=node.name, first=earlier.name)
                 return None
             ctx.memory.step_subtask = node.id
+            ctx.memory.last_task = node.name  # the node the introduction's answers now change (issue 20)
             ctx.say("step_subtask_known", name=node.name, primitive=node.is_primitive,
                     children=[c.name for c in node.children], hand_actions=node.hand_actions or [])
             ctx.say("step_demonstrate", name=node.name)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from teachbot import intents as I
 from teachbot.knowledge.base import NodeRecord
 from teachbot.stages.base import Stage, StageContext
+from teachbot.stages.naming import name_problem, primitive_target_missing
 from teachbot.stages.reuse import Analogy, copy_analogous, copy_reused, find_analogous, find_reusable
 
 # Hand actions proposed from the verb of a primitive's name, for the teacher to confirm.
@@ -24,8 +25,6 @@ PROPOSED_HAND_ACTIONS: dict[str, tuple[str, ...]] = {
     "approach": (), "move": (), "lift": (), "carry": (), "bring": (), "pour": (), "tilt": (), "rotate": (),
     "turn": (), "push": (), "pull": (),
 }
-# Verbs whose primitive subtask must say where the object goes (a primitive with a target names it).
-NEEDS_TARGET = frozenset({"place", "put", "insert", "stack", "set", "bring"})
 MAX_STEPS = 20  # steps of one task or subtask: more are grouped into subtasks
 MAX_NODES = 200  # nodes of one task tree, so no answer can make a tree too big to teach
 RESPONSES_PER_NON_PRIMITIVE = 4  # §5.5: name and steps, each answered and confirmed
@@ -240,7 +239,7 @@ class IntroductionStage(Stage):
             return self._ask(ctx, again=True)
         fields = list(given)
         if "name" in fields:
-            problem = self._check_name(name, steps, ctx)
+            problem = name_problem(name, steps == 0, ctx)
             if problem == "unknown":
                 state.unknown = {"answers": answers, "words": list(ctx.unknown_name_words(name))}
                 ctx.say("unknown_word", word=state.unknown["words"][0])
@@ -248,7 +247,7 @@ class IntroductionStage(Stage):
             if problem is not None:
                 return self._ask(ctx, again=True)
         elif "steps" in fields and steps == 0 and name is not None:
-            if self._primitive_name_problem(name, ctx):
+            if primitive_target_missing(name, ctx):
                 return self._ask(ctx, again=True)
         if "name" in fields and node.id != root.id:
             found = find_reusable(ctx.kb, name, ctx.name_slots(name), ctx.task_id)
@@ -273,23 +272,6 @@ class IntroductionStage(Stage):
     @staticmethod
     def _kind(node: NodeRecord, root: NodeRecord) -> str:
         return "task" if node.id == root.id else "subtask"
-
-    def _check_name(self, name: str, steps: int | None, ctx: StageContext) -> str | None:
-        if ctx.name_slots(name) is None:
-            if ctx.unknown_name_words(name):
-                return "unknown"
-            ctx.say("name_syntax_help", name=name, advice=ctx.name_advice(name))
-            return "syntax"
-        if steps == 0 and self._primitive_name_problem(name, ctx):
-            return "target"
-        return None
-
-    def _primitive_name_problem(self, name: str, ctx: StageContext) -> bool:
-        slots = ctx.name_slots(name) or {}
-        if slots.get("action") in NEEDS_TARGET and not slots.get("target"):
-            ctx.say("primitive_needs_target", name=name, action=slots.get("action"), object=slots.get("object"))
-            return True
-        return False
 
     def _teach_unknown_word(self, intent: I.Intent, ctx: StageContext) -> str | None:
         state = self._state(ctx)

@@ -42,9 +42,17 @@ def build_stages() -> dict[str, Stage]:
     return {s.name: s for s in stages}
 
 
-def accepted_families() -> dict[str, frozenset[str]]:
-    """Intent families each stage takes (its own and those every stage takes): what the typed grammar accepts in
-    that stage, and so what its speech grammar must let the teacher say (``Grammar.stage_families``)."""
+def stage_families(stages: dict[str, Stage]) -> dict[str, frozenset[str]]:
+    """Intent families each of ``stages`` takes: its own, those every stage takes, and in the stages after the
+    introduction the answers that change the structure (``editing.EDIT_FAMILIES``)."""
     from teachbot.intents import ALWAYS_ACCEPTED
+    from teachbot.stages.editing import EDIT_FAMILIES, EDITING_STAGES
 
-    return {name: stage.accepts | ALWAYS_ACCEPTED for name, stage in build_stages().items()}
+    return {name: stage.accepts | ALWAYS_ACCEPTED | (EDIT_FAMILIES if name in EDITING_STAGES else frozenset())
+            for name, stage in stages.items()}
+
+
+def accepted_families() -> dict[str, frozenset[str]]:
+    """Intent families each stage takes: what the typed grammar accepts in that stage, and so what its speech
+    grammar must let the teacher say (``Grammar.stage_families``)."""
+    return stage_families(build_stages())
