@@ -180,3 +180,20 @@ def test_you_do_outside_the_demonstration_says_where_it_works(taught):
     assert "only inside a demonstration of the whole task" in said and "please perform pick up knife" in said
     assert "not a subtask i have learned" in _say(manager, "you do pick up spoon")
     assert manager.current == "practice"
+
+
+
+def test_a_rename_in_the_introduction_keeps_the_learned_motion(taught):
+    manager, task_id, stretches = taught
+    for line in ("go to the overall task introduction stage", "go to its child subtask", "go to its child subtask",
+                 "go to its child subtask", "go to its next subtask"):
+        said = _say(manager, line)
+    assert "this subtask is grasp knife" in said
+    assert "tell me the name of this subtask" in _say(manager, "no")
+    _say(manager, "the subtask name is grab knife")
+    said = _say(manager, "yes")
+    assert "i had learned it under its old name; the motion i learned for it stays" in said
+    nodes, learned, marked = _stored(manager, task_id)
+    assert nodes["grab knife"] == ["close"] and "grasp knife" not in nodes
+    assert learned["grab knife"] == stretches["grasp knife"] and "grasp knife" not in learned
+    assert marked == []

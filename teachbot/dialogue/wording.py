@@ -247,6 +247,10 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         + (" The motion I learned for it stays as it was." if learned else "")
         + (f" {new} involves other objects than the ones I learned it with, so it needs a new demonstration; "
            "what I learned of everything else is kept." if needs_demonstration else "")),
+    "renamed_learned": lambda needs_demonstration: (
+        "It now involves other objects than the ones I learned it with, so it needs a new demonstration; what I "
+        "learned of everything else is kept." if needs_demonstration else
+        "I had learned it under its old name; the motion I learned for it stays as it was."),
     "name_unchanged": lambda name: f"It is already called {name}; nothing has changed.",
     "name_in_use": lambda name, task: (f"{task} already has a step called {name}. Please choose another name, so "
                                        "that I can tell the two apart."),

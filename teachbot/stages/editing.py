@@ -30,40 +30,16 @@ from teachbot import intents as I
 from teachbot.execution.learned import load_learned, save_learned
 from teachbot.execution.subtasks import primitive_names
 from teachbot.knowledge.base import NodeRecord, TaskRecord
-from teachbot.learning.storage import LearnedTask, PrimitiveStretch
+from teachbot.learning.storage import PrimitiveStretch
 from teachbot.stages.base import StageContext
 from teachbot.stages.introduction import MAX_STEPS
+from teachbot.stages.learned_parts import OBJECT_SLOTS, carry_rename, learned_part, mark_needing
 from teachbot.stages.naming import name_problem
 
-NEEDS_DEMONSTRATION_KIND = "needs_demonstration"  # record: {"parts": [names of parts changed since learning]}
 #: the introduction's answers that change the structure in the stages that do not take them themselves,
 #: and "tell me about X", which says which node they change
 EDIT_FAMILIES = frozenset({"name_is", "hand_actions", "involved_objects", "ask_about"})
 EDITING_STAGES = ("stepwise", "demonstration", "learning", "practice")
-OBJECT_SLOTS = ("object", "source", "target")
-
-
-def needing_demonstration(ctx: StageContext) -> list[str]:
-    """The parts of the task that were changed after they were learned."""
-    if ctx.task_id is None:
-        return []
-    return list((ctx.kb.load_record(ctx.task_id, NEEDS_DEMONSTRATION_KIND) or {}).get("parts", []))
-
-
-def _needing(ctx: StageContext, task_id: int) -> list[str]:
-    return list((ctx.kb.load_record(task_id, NEEDS_DEMONSTRATION_KIND) or {}).get("parts", []))
-
-
-def clear_needing_demonstration(ctx: StageContext) -> None:
-    if needing_demonstration(ctx):
-        ctx.kb.save_record(ctx.task_id, NEEDS_DEMONSTRATION_KIND, {"parts": []})
-
-
-def _mark(ctx: StageContext, part: str, task_id: int | None = None) -> None:
-    task_id = ctx.task_id if task_id is None else task_id
-    parts = _needing(ctx, task_id)
-    if part not in parts:
-        ctx.kb.save_record(task_id, NEEDS_DEMONSTRATION_KIND, {"parts": [*parts, part]})
 
 
 def _node(ctx: StageContext, name: str) -> tuple[NodeRecord, NodeRecord | None] | None:
@@ -92,7 +68,7 @@ def insert_step(ctx: StageContext, anchor: str, where: str) -> bool:
     with ctx.kb.transaction():
         ctx.kb.insert_node(parent.id, node.position + (1 if where == "after" else 0))
         if learned:
-            _mark(ctx, parent.name or "")
+            mark_needing(ctx, parent.name or "")
     ctx.say("step_inserted", where=where, anchor=anchor, parent=parent.name, learned=learned)
     return True
 
@@ -117,7 +93,7 @@ def delete_step(ctx: StageContext, name: str) -> bool:
             heir = _merge_stretches(learned, primitive_names(node))
             if heir is not None:
                 save_learned(ctx.kb, ctx.task_id, learned)
-            _mark(ctx, parent.name or "")
+            mark_needing(ctx, parent.name or "")
         ctx.kb.delete_node(node.id)
     ctx.say("step_deleted", name=name, parent=parent.name, heir=heir, learned=learned is not None)
     return True
@@ -176,18 +152,6 @@ def describe_node(ctx: StageContext, task: TaskRecord, node: NodeRecord) -> None
             primitive=node.is_primitive, hand_actions=node.hand_actions or [])
 
 
-def _learned_part(learned: LearnedTask | None, node: NodeRecord) -> bool:
-    """Whether the learned motion has a stretch of ``node`` (of one of its primitives)."""
-    if learned is None:
-        return False
-    names = set(primitive_names(node))
-    return any(p.name in names for p in learned.primitives)
-
-
-def _objects(slots: dict | None) -> tuple:
-    return tuple((slots or {}).get(k) for k in OBJECT_SLOTS)
-
-
 def rename_node(ctx: StageContext, task_id: int, node: NodeRecord, name: str) -> bool:
     """Give ``node`` of task ``task_id`` the name ``name`` (checked as in the introduction); True when renamed.
 
@@ -204,22 +168,9 @@ def rename_node(ctx: StageContext, task_id: int, node: NodeRecord, name: str) ->
         return False
     slots = ctx.name_slots(name)
     old = node.name or ""
-    learned = load_learned(ctx.kb, task_id)
-    was_learned = _learned_part(learned, node)
-    other_objects = was_learned and _objects(node.slots) != _objects(slots)
     with ctx.kb.transaction():
         ctx.kb.set_node_name(node.id, name, slots)
-        if learned is not None and (was_learned or node.parent_id is None):
-            learned.primitives = [PrimitiveStretch(name, p.start, p.end) if p.name == old else p
-                                  for p in learned.primitives]
-            if node.parent_id is None:
-                learned.task_name = name
-            save_learned(ctx.kb, task_id, learned)
-        parts = _needing(ctx, task_id)
-        if old in parts:
-            ctx.kb.save_record(task_id, NEEDS_DEMONSTRATION_KIND, {"parts": [name if p == old else p for p in parts]})
-        if other_objects:
-            _mark(ctx, name, task_id)
+        was_learned, other_objects = carry_rename(ctx, task_id, node, old, node.slots, name, slots)
     if ctx.memory.last_task == old:
         ctx.memory.last_task = name
     ctx.say("task_name_changed", old=old, new=name, learned=was_learned and not other_objects,
@@ -236,11 +187,11 @@ def change_hand_actions(ctx: StageContext, task_id: int, node: NodeRecord, actio
     if list(node.hand_actions or []) == list(actions):
         ctx.say("hand_actions_unchanged", name=node.name, actions=list(actions))
         return False
-    was_learned = _learned_part(load_learned(ctx.kb, task_id), node)
+    was_learned = learned_part(load_learned(ctx.kb, task_id), node)
     with ctx.kb.transaction():
         ctx.kb.set_hand_actions(node.id, list(actions))
         if was_learned:
-            _mark(ctx, node.name or "", task_id)
+            mark_needing(ctx, node.name or "", task_id)
     ctx.say("hand_actions_changed", name=node.name, actions=list(actions), needs_demonstration=was_learned)
     return True
 

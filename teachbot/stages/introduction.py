@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from teachbot import intents as I
 from teachbot.knowledge.base import NodeRecord
 from teachbot.stages.base import Stage, StageContext
+from teachbot.stages.learned_parts import carry_rename, unmark_needing
 from teachbot.stages.naming import name_problem, primitive_target_missing
 from teachbot.stages.reuse import Analogy, copy_analogous, copy_reused, find_analogous, find_reusable
 
@@ -70,6 +71,8 @@ class _IntroState:
     review: int | None = None  # node the teacher navigated to, awaiting "is this right?"
     asking: tuple[int, str] | None = None  # (node id, field) of the question last asked
     reuse: tuple | None = None  # (node id, answers, LearnedSubtask): "shall I use what I learned?" asked
+    #: (node id, its name, its slots): a named node the teacher said "no" to on review, renamed by the next name
+    renaming: tuple[int, str, dict | None] | None = None
 
 
 class IntroductionStage(Stage):
@@ -303,11 +306,18 @@ class IntroductionStage(Stage):
         if node is None:
             return
         undo = []
+        carried = None
         with ctx.kb.transaction():  # the answers of one confirmation are kept together or not at all
             for f, value in answers:
                 if f == "name":
                     undo.append((node.id, "name", (node.name, node.slots)))
                     ctx.kb.set_node_name(node.id, value, ctx.name_slots(value))
+                    renamed, state.renaming = state.renaming, None
+                    if renamed is not None and renamed[0] == node.id and renamed[1] != value:
+                        # a renamed node keeps what was learned of it (issue 20, ``learned_parts``)
+                        carried = carry_rename(ctx, ctx.task_id, node, renamed[1], renamed[2], value,
+                                               ctx.name_slots(value))
+                        undo.append((node.id, "renamed", (*renamed[1:], value, carried[1])))
                 elif f == "steps":
                     undo.append((node.id, "steps", node.child_count))
                     ctx.kb.set_child_count(node.id, int(value))
@@ -318,6 +328,8 @@ class IntroductionStage(Stage):
         state.undo = undo if undoable else []
         state.undo_answers = list(answers) if undoable else []
         state.proposed = False
+        if carried is not None and carried[0]:
+            ctx.say("renamed_learned", needs_demonstration=carried[1])
 
     def _meant(self, said: str, ctx: StageContext) -> str | None:
         """"I meant X": X replaces the name last given (still read back, waiting for a word, or just
@@ -348,7 +360,14 @@ class IntroductionStage(Stage):
     def _undo(self, ctx: StageContext, quiet: bool = False) -> None:
         state = self._state(ctx)
         for node_id, f, old in reversed(state.undo):
-            if f == "name":
+            if f == "renamed":  # the learned stretches go back to the old name, the node is renamed again
+                name, slots, value, marked = old
+                node = self._tree(ctx).find(node_id)
+                carry_rename(ctx, ctx.task_id, node, value, ctx.name_slots(value), name, slots)
+                if marked:
+                    unmark_needing(ctx, name)
+                state.renaming = (node_id, name, slots)
+            elif f == "name":
                 ctx.kb.set_node_name(node_id, old[0], old[1])
             elif f == "steps":
                 ctx.kb.set_child_count(node_id, old)
@@ -415,6 +434,9 @@ class IntroductionStage(Stage):
         if ok:
             return self._ask(ctx)
         # redo this node from its name: clear its answers, keeping any children already built
+        node = self._tree(ctx).find(node_id)
+        if node is not None and node.name:
+            state.renaming = (node_id, node.name, node.slots)
         ctx.kb.set_node_name(node_id, None, None)
         state.asking = (node_id, "name")
         ctx.say("ask_name", kind="subtask" if self._tree(ctx).parent_of(node_id) else "task")

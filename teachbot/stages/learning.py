@@ -17,7 +17,7 @@ from typing import Any
 from teachbot import intents as I
 from teachbot.execution.learned import has_learned_motion, save_learned
 from teachbot.stages.base import Stage, StageContext
-from teachbot.stages.editing import clear_needing_demonstration
+from teachbot.stages.learned_parts import clear_needing_demonstration
 from teachbot.stages.structure import task_structure
 
 SEGMENT_SHIFT_S = 0.5  # "segmentation move forward/backward" moves the boundary by this much

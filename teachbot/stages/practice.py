@@ -20,7 +20,7 @@ from teachbot import intents as I
 from teachbot.stages.base import Stage, StageContext
 from teachbot.execution.learned import has_learned_motion
 from teachbot.learning.storage import PrimitiveStretch
-from teachbot.stages.editing import needing_demonstration
+from teachbot.stages.learned_parts import needing_demonstration
 from teachbot.stages.execution import Run, TaskExecution
 
 HALF_SPEED, FULL_SPEED = 0.5, 1.0
