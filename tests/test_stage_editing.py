@@ -197,3 +197,4 @@ def test_a_rename_in_the_introduction_keeps_the_learned_motion(taught):
     assert nodes["grab knife"] == ["close"] and "grasp knife" not in nodes
     assert learned["grab knife"] == stretches["grasp knife"] and "grasp knife" not in learned
     assert marked == []
+
