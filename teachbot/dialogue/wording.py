@@ -251,6 +251,8 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
         "It now involves other objects than the ones I learned it with, so it needs a new demonstration; what I "
         "learned of everything else is kept." if needs_demonstration else
         "I had learned it under its old name; the motion I learned for it stays as it was."),
+    "not_in_this_task": lambda name: (f"{name} is not a step of the task we are teaching; I change other tasks "
+                                      "in the check background knowledge stage."),
     "name_unchanged": lambda name: f"It is already called {name}; nothing has changed.",
     "name_in_use": lambda name, task: (f"{task} already has a step called {name}. Please choose another name, so "
                                        "that I can tell the two apart."),

@@ -39,6 +39,11 @@ from teachbot.stages.naming import name_problem
 #: the introduction's answers that change the structure in the stages that do not take them themselves,
 #: and "tell me about X", which says which node they change
 EDIT_FAMILIES = frozenset({"name_is", "hand_actions", "involved_objects", "ask_about"})
+#: those of them the speech grammars of these stages let the teacher say. Not "name_is": its short forms
+#: ("it is …", "this is …") made the demonstration stage's grammar reject a clear "next step" (the en-gb clip
+#: of tests/test_audio_listen.py), and the cues are what a demonstration depends on. A spoken rename is
+#: taken in the introduction and background stages (the same rename, ``rename_node``); typed, in every stage.
+SPOKEN_EDIT_FAMILIES = EDIT_FAMILIES - {"name_is"}
 EDITING_STAGES = ("stepwise", "demonstration", "learning", "practice")
 
 
@@ -222,25 +227,16 @@ def _replace_word(text: str, old: str, new: str, last: bool) -> str:
 # ---------------------------------------------------------------- in the stages that do not take these answers
 
 def focused_node(ctx: StageContext) -> tuple[TaskRecord, NodeRecord] | None:
-    """The node the teacher talks about: the one last asked about or taught step by step, found in the
-    task being taught first."""
+    """The node the teacher talks about: the one last asked about or taught step by step, in the task
+    being taught (in any task when none is)."""
     name = ctx.memory.last_task
     if name is None:
         return None
-    if ctx.task_id is not None:
-        task = ctx.kb.task(ctx.task_id)
-        node = next((n for n in task.root.walk() if n.name == name), None)
-        if node is not None:
-            return task, node
-    return ctx.kb.find_node(name)
-
-
-def _named(ctx: StageContext, name: str) -> tuple[TaskRecord, NodeRecord] | None:
-    previous, ctx.memory.last_task = ctx.memory.last_task, name
-    found = focused_node(ctx)
-    if found is None:
-        ctx.memory.last_task = previous
-    return found
+    if ctx.task_id is None:
+        return ctx.kb.find_node(name)
+    task = ctx.kb.task(ctx.task_id)
+    node = next((n for n in task.root.walk() if n.name == name), None)
+    return (task, node) if node is not None else None
 
 
 def change_in_stage(ctx: StageContext, intent: I.Intent) -> None:
@@ -253,9 +249,16 @@ def change_in_stage(ctx: StageContext, intent: I.Intent) -> None:
             ctx.say("objects_in_background")
             return
         if subject.name:
-            found = _named(ctx, subject.name)
-            if found is None:
-                ctx.say("unknown_task", name=subject.name)
+            previous, ctx.memory.last_task = ctx.memory.last_task, subject.name
+            found = focused_node(ctx)
+            if found is None:  # another task's step is described, not changed here
+                ctx.memory.last_task = previous
+                found = ctx.kb.find_node(subject.name)
+                if found is None:
+                    ctx.say("unknown_task", name=subject.name)
+                    return
+                describe_node(ctx, *found)
+                ctx.say("not_in_this_task", name=subject.name)
                 return
         elif subject.kind == "task" and ctx.task_id is not None:
             task = ctx.kb.task(ctx.task_id)

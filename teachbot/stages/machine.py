@@ -44,11 +44,12 @@ def build_stages() -> dict[str, Stage]:
 
 def stage_families(stages: dict[str, Stage]) -> dict[str, frozenset[str]]:
     """Intent families each of ``stages`` takes: its own, those every stage takes, and in the stages after the
-    introduction the answers that change the structure (``editing.EDIT_FAMILIES``)."""
+    introduction the answers that change the structure that their speech grammars take
+    (``editing.SPOKEN_EDIT_FAMILIES``)."""
     from teachbot.intents import ALWAYS_ACCEPTED
-    from teachbot.stages.editing import EDIT_FAMILIES, EDITING_STAGES
+    from teachbot.stages.editing import EDITING_STAGES, SPOKEN_EDIT_FAMILIES
 
-    return {name: stage.accepts | ALWAYS_ACCEPTED | (EDIT_FAMILIES if name in EDITING_STAGES else frozenset())
+    return {name: stage.accepts | ALWAYS_ACCEPTED | (SPOKEN_EDIT_FAMILIES if name in EDITING_STAGES else frozenset())
             for name, stage in stages.items()}
 
 
