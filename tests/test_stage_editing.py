@@ -199,3 +199,22 @@ def test_a_rename_in_the_introduction_keeps_the_learned_motion(taught):
     assert learned["grab knife"] == stretches["grasp knife"] and "grasp knife" not in learned
     assert marked == []
 
+
+
+def test_the_background_and_learning_stages_change_the_structure_the_same_way(taught):
+    manager, task_id, stretches = taught
+    _say(manager, "go to the learning stage")
+    assert manager.current == "learning"
+    _say(manager, "tell me about pick up fork")
+    said = _say(manager, "there is no hand action")
+    assert "pick up fork now has no hand action" in said and "needs a new demonstration" in said
+    _say(manager, "go to the check background knowledge stage")
+    assert manager.current == "background"
+    _say(manager, "tell me about place fork onto placemat")
+    said = _say(manager, "the subtask name is put fork onto placemat")
+    assert "the name has changed from place fork onto placemat to put fork onto placemat" in said
+    assert "motion i learned for it stays" in said
+    nodes, learned, marked = _stored(manager, task_id)
+    assert nodes["pick up fork"] == [] and nodes["put fork onto placemat"] == ["open"]
+    assert learned["put fork onto placemat"] == stretches["place fork onto placemat"]
+    assert marked == ["pick up fork"]
