@@ -114,6 +114,7 @@ def test_a_rename_in_practice_keeps_the_learned_motion(taught):
     manager, task_id, stretches = taught
     assert "which step do you mean" in _say(manager, "the subtask name is grab knife")
     assert "do not know a task or subtask called pick up spoon" in _say(manager, "tell me about pick up spoon")
+    assert "knife is an object. i talk about objects" in _say(manager, "tell me about knife")
     said = _say(manager, "tell me about grasp knife")
     assert "its name is grasp knife. it is a primitive subtask with close gripper" in said
     said = _say(manager, "the subtask name is grab knife")

@@ -260,8 +260,10 @@ TEMPLATES: dict[str, str | Callable[..., str]] = {
                    "then tell me its new name, hand action or objects."),
     "no_such_step": lambda name, count: (f"{name} has no step there" + (f"; it has {plural(count, 'step')}."
                                                                          if count else "; it is a primitive subtask.")),
-    "objects_in_background": ("I talk about objects and their names in the check background knowledge stage. "
-                              "Say 'go to the check background knowledge stage' to go there."),
+    "objects_in_background": lambda name=None: (
+        (f"{name} is an object. " if name else "")
+        + "I talk about objects and their names in the check background knowledge stage. Say 'go to the check "
+          "background knowledge stage' to go there."),
     "no_objects_to_change": lambda name: (f"The name {name} does not name an object I could replace. Tell me its "
                                           "new name instead, for example 'the subtask name is pick up spoon'."),
     "hand_actions_only_primitive": lambda name: (f"Only a primitive subtask has hand actions, and {name} "

@@ -255,7 +255,8 @@ def change_in_stage(ctx: StageContext, intent: I.Intent) -> None:
                 ctx.memory.last_task = previous
                 found = ctx.kb.find_node(subject.name)
                 if found is None:
-                    ctx.say("unknown_task", name=subject.name)
+                    known_object = ctx.kb.get_object(subject.name) is not None
+                    ctx.say("objects_in_background" if known_object else "unknown_task", name=subject.name)
                     return
                 describe_node(ctx, *found)
                 ctx.say("not_in_this_task", name=subject.name)
