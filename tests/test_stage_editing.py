@@ -5,6 +5,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from teachbot.app import open_knowledge_base
@@ -110,8 +111,18 @@ def _stored(manager, task_id):
     return nodes, stretches, marked
 
 
+def _motion(manager, task_id):
+    """The learned motion's stored arrays (Γ_W, frames, speeds; names are in its metadata)."""
+    kb = open_knowledge_base(manager.kb_path)
+    try:
+        return kb.load_array_with_meta(task_id, "learned_task")[0]
+    finally:
+        kb.close()
+
+
 def test_a_rename_in_practice_keeps_the_learned_motion(taught):
     manager, task_id, stretches = taught
+    motion = _motion(manager, task_id)
     assert "which step do you mean" in _say(manager, "the subtask name is grab knife")
     assert "do not know a task or subtask called pick up spoon" in _say(manager, "tell me about pick up spoon")
     assert "knife is an object. i talk about objects" in _say(manager, "tell me about knife")
@@ -127,6 +138,7 @@ def test_a_rename_in_practice_keeps_the_learned_motion(taught):
     assert {k: v for k, v in learned.items() if k != "grab knife"} == \
         {k: v for k, v in stretches.items() if k != "grasp knife"}
     assert marked == []
+    assert np.array_equal(_motion(manager, task_id), motion)
     assert manager.current == "practice"
     said = _say(manager, "go to the practice stage")
     assert "changed after i learned" not in said
@@ -173,6 +185,8 @@ def test_other_objects_in_the_demonstration_stage_need_a_new_demonstration(taugh
     nodes, learned, marked = _stored(manager, task_id)
     assert nodes["place spoon onto plate"] == ["open"] and "place fork onto placemat" not in nodes
     assert learned["place spoon onto plate"] == stretches["place fork onto placemat"]
+    assert {k: v for k, v in learned.items() if k != "place spoon onto plate"} == \
+        {k: v for k, v in stretches.items() if k != "place fork onto placemat"}
     assert marked == ["place spoon onto plate"]
 
 
