@@ -132,7 +132,7 @@ class IntroductionStage(Stage):
                 return self._ask(ctx)
             answers, state.pending = state.pending, None
             ctx.confirmation.confirmed()
-            self._commit(answers, ctx, undoable=False)
+            self._say_renamed(self._commit(answers, ctx, undoable=False), ctx)
             return self._ask(ctx)
         if isinstance(intent, I.No):
             if state.pending is not None:
@@ -268,8 +268,9 @@ class IntroductionStage(Stage):
             state.pending = answers
             ctx.say("confirm_answers", answers=answers, kind=self._kind(node, root))
             return None
-        self._commit(answers, ctx, undoable=True)
+        committed = self._commit(answers, ctx, undoable=True)
         ctx.say("read_back", answers=answers, kind=self._kind(node, root))
+        self._say_renamed(committed, ctx)
         return self._ask(ctx)
 
     @staticmethod
@@ -296,7 +297,9 @@ class IntroductionStage(Stage):
         state.unknown = None
         return self._receive(answers, ctx)
 
-    def _commit(self, answers: list[Answer], ctx: StageContext, undoable: bool) -> None:
+    def _commit(self, answers: list[Answer], ctx: StageContext, undoable: bool) -> tuple[bool, bool]:
+        """Keep ``answers`` on the node being asked about; (a learned node was renamed, it now needs a
+        new demonstration) for :meth:`_say_renamed`."""
         state = self._state(ctx)
         root = self._tree(ctx)
         question = self._next_question(root)
@@ -304,7 +307,7 @@ class IntroductionStage(Stage):
         if node is None and question is not None:
             node = question[0]
         if node is None:
-            return
+            return False, False
         undo = []
         carried = None
         with ctx.kb.transaction():  # the answers of one confirmation are kept together or not at all
@@ -328,8 +331,14 @@ class IntroductionStage(Stage):
         state.undo = undo if undoable else []
         state.undo_answers = list(answers) if undoable else []
         state.proposed = False
-        if carried is not None and carried[0]:
-            ctx.say("renamed_learned", needs_demonstration=carried[1])
+        return carried is not None and carried[0], carried is not None and carried[1]
+
+    @staticmethod
+    def _say_renamed(committed: tuple[bool, bool], ctx: StageContext) -> None:
+        """After a committed rename of a learned node: what became of what was learned of it."""
+        learned, needs_demonstration = committed
+        if learned:
+            ctx.say("renamed_learned", needs_demonstration=needs_demonstration)
 
     def _meant(self, said: str, ctx: StageContext) -> str | None:
         """"I meant X": X replaces the name last given (still read back, waiting for a word, or just
@@ -383,8 +392,9 @@ class IntroductionStage(Stage):
         node_id, answers, found = offer
         name = dict(answers)["name"]
         if not yes:
-            self._commit(answers, ctx, undoable=True)
+            committed = self._commit(answers, ctx, undoable=True)
             ctx.say("reuse_declined", name=name)
+            self._say_renamed(committed, ctx)
             return self._ask(ctx)
         ctx.confirmation.confirmed()
         if isinstance(found, Analogy):
