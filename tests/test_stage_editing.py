@@ -233,3 +233,25 @@ def test_the_background_and_learning_stages_change_the_structure_the_same_way(ta
     assert nodes["pick up fork"] == [] and nodes["put fork onto placemat"] == ["open"]
     assert learned["put fork onto placemat"] == stretches["place fork onto placemat"]
     assert marked == ["pick up fork"]
+
+
+def test_a_rename_in_the_introduction_taken_back_gives_the_motion_its_old_name(taught):
+    from teachbot.dialogue.confirmation import ConfirmationPolicy
+
+    manager, task_id, stretches = taught
+    manager.ctx.confirmation = ConfirmationPolicy(streak=0)  # answers are read back and kept at once
+    _say(manager, "insert a step after approach knife")  # the introduction asks about the new step
+    assert "this subtask is approach knife" in _say(manager, "go to its previous subtask")
+    _say(manager, "no")
+    said = _say(manager, "the subtask name is carry knife")
+    assert "the subtask name is carry knife" in said and "motion i learned for it stays" in said
+    assert _stored(manager, task_id)[1]["carry knife"] == stretches["approach knife"]
+    _say(manager, "no")  # taken back: the node is asked about again, the motion has its old name
+    nodes, learned, _ = _stored(manager, task_id)
+    assert learned["approach knife"] == stretches["approach knife"] and "carry knife" not in learned
+    assert "is this right" in _say(manager, "the subtask name is lift knife")  # asked after a correction
+    assert "motion i learned for it stays" in _say(manager, "yes")
+    nodes, learned, marked = _stored(manager, task_id)
+    assert nodes["lift knife"] == [] and "approach knife" not in nodes
+    assert learned["lift knife"] == stretches["approach knife"] and "approach knife" not in learned
+    assert marked == ["pick up knife"]  # by the inserted step, not by the rename
