@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 from teachbot import intents as I
 from teachbot.knowledge.base import NodeRecord
 from teachbot.stages.base import Stage, StageContext
+from teachbot.stages.learned_parts import carry_rename, unmark_needing
+from teachbot.stages.naming import name_problem, primitive_target_missing
 from teachbot.stages.reuse import Analogy, copy_analogous, copy_reused, find_analogous, find_reusable
 
 # Hand actions proposed from the verb of a primitive's name, for the teacher to confirm.
@@ -24,8 +26,6 @@ PROPOSED_HAND_ACTIONS: dict[str, tuple[str, ...]] = {
     "approach": (), "move": (), "lift": (), "carry": (), "bring": (), "pour": (), "tilt": (), "rotate": (),
     "turn": (), "push": (), "pull": (),
 }
-# Verbs whose primitive subtask must say where the object goes (a primitive with a target names it).
-NEEDS_TARGET = frozenset({"place", "put", "insert", "stack", "set", "bring"})
 MAX_STEPS = 20  # steps of one task or subtask: more are grouped into subtasks
 MAX_NODES = 200  # nodes of one task tree, so no answer can make a tree too big to teach
 RESPONSES_PER_NON_PRIMITIVE = 4  # §5.5: name and steps, each answered and confirmed
@@ -71,6 +71,8 @@ class _IntroState:
     review: int | None = None  # node the teacher navigated to, awaiting "is this right?"
     asking: tuple[int, str] | None = None  # (node id, field) of the question last asked
     reuse: tuple | None = None  # (node id, answers, LearnedSubtask): "shall I use what I learned?" asked
+    #: (node id, its name, its slots): a named node the teacher said "no" to on review, renamed by the next name
+    renaming: tuple[int, str, dict | None] | None = None
 
 
 class IntroductionStage(Stage):
@@ -130,7 +132,7 @@ class IntroductionStage(Stage):
                 return self._ask(ctx)
             answers, state.pending = state.pending, None
             ctx.confirmation.confirmed()
-            self._commit(answers, ctx, undoable=False)
+            self._say_renamed(self._commit(answers, ctx, undoable=False), ctx)
             return self._ask(ctx)
         if isinstance(intent, I.No):
             if state.pending is not None:
@@ -240,7 +242,7 @@ class IntroductionStage(Stage):
             return self._ask(ctx, again=True)
         fields = list(given)
         if "name" in fields:
-            problem = self._check_name(name, steps, ctx)
+            problem = name_problem(name, steps == 0, ctx)
             if problem == "unknown":
                 state.unknown = {"answers": answers, "words": list(ctx.unknown_name_words(name))}
                 ctx.say("unknown_word", word=state.unknown["words"][0])
@@ -248,7 +250,7 @@ class IntroductionStage(Stage):
             if problem is not None:
                 return self._ask(ctx, again=True)
         elif "steps" in fields and steps == 0 and name is not None:
-            if self._primitive_name_problem(name, ctx):
+            if primitive_target_missing(name, ctx):
                 return self._ask(ctx, again=True)
         if "name" in fields and node.id != root.id:
             found = find_reusable(ctx.kb, name, ctx.name_slots(name), ctx.task_id)
@@ -267,30 +269,14 @@ class IntroductionStage(Stage):
             state.pending = answers
             ctx.say("confirm_answers", answers=answers, kind=self._kind(node, root))
             return None
-        self._commit(answers, ctx, undoable=True)
+        committed = self._commit(answers, ctx, undoable=True)
         ctx.say("read_back", answers=answers, kind=self._kind(node, root))
+        self._say_renamed(committed, ctx)
         return self._ask(ctx)
 
     @staticmethod
     def _kind(node: NodeRecord, root: NodeRecord) -> str:
         return "task" if node.id == root.id else "subtask"
-
-    def _check_name(self, name: str, steps: int | None, ctx: StageContext) -> str | None:
-        if ctx.name_slots(name) is None:
-            if ctx.unknown_name_words(name):
-                return "unknown"
-            ctx.say("name_syntax_help", name=name, advice=ctx.name_advice(name))
-            return "syntax"
-        if steps == 0 and self._primitive_name_problem(name, ctx):
-            return "target"
-        return None
-
-    def _primitive_name_problem(self, name: str, ctx: StageContext) -> bool:
-        slots = ctx.name_slots(name) or {}
-        if slots.get("action") in NEEDS_TARGET and not slots.get("target"):
-            ctx.say("primitive_needs_target", name=name, action=slots.get("action"), object=slots.get("object"))
-            return True
-        return False
 
     def _teach_unknown_word(self, intent: I.Intent, ctx: StageContext) -> str | None:
         state = self._state(ctx)
@@ -312,7 +298,9 @@ class IntroductionStage(Stage):
         state.unknown = None
         return self._receive(answers, ctx)
 
-    def _commit(self, answers: list[Answer], ctx: StageContext, undoable: bool) -> None:
+    def _commit(self, answers: list[Answer], ctx: StageContext, undoable: bool) -> tuple[bool, bool]:
+        """Keep ``answers`` on the node being asked about; (a learned node was renamed, it now needs a
+        new demonstration) for :meth:`_say_renamed`."""
         state = self._state(ctx)
         root = self._tree(ctx)
         question = self._next_question(root)
@@ -320,13 +308,20 @@ class IntroductionStage(Stage):
         if node is None and question is not None:
             node = question[0]
         if node is None:
-            return
+            return False, False
         undo = []
+        carried = None
         with ctx.kb.transaction():  # the answers of one confirmation are kept together or not at all
             for f, value in answers:
                 if f == "name":
                     undo.append((node.id, "name", (node.name, node.slots)))
                     ctx.kb.set_node_name(node.id, value, ctx.name_slots(value))
+                    renamed, state.renaming = state.renaming, None
+                    if renamed is not None and renamed[0] == node.id and renamed[1] != value:
+                        # a renamed node keeps what was learned of it (issue 20, ``learned_parts``)
+                        carried = carry_rename(ctx, ctx.task_id, node, renamed[1], renamed[2], value,
+                                               ctx.name_slots(value))
+                        undo.append((node.id, "renamed", (*renamed[1:], value, carried[1])))
                 elif f == "steps":
                     undo.append((node.id, "steps", node.child_count))
                     ctx.kb.set_child_count(node.id, int(value))
@@ -337,6 +332,14 @@ class IntroductionStage(Stage):
         state.undo = undo if undoable else []
         state.undo_answers = list(answers) if undoable else []
         state.proposed = False
+        return carried is not None and carried[0], carried is not None and carried[1]
+
+    @staticmethod
+    def _say_renamed(committed: tuple[bool, bool], ctx: StageContext) -> None:
+        """After a committed rename of a learned node: what became of what was learned of it."""
+        learned, needs_demonstration = committed
+        if learned:
+            ctx.say("renamed_learned", needs_demonstration=needs_demonstration)
 
     def _meant(self, said: str, ctx: StageContext) -> str | None:
         """"I meant X": X replaces the name last given (still read back, waiting for a word, or just
@@ -367,7 +370,14 @@ class IntroductionStage(Stage):
     def _undo(self, ctx: StageContext, quiet: bool = False) -> None:
         state = self._state(ctx)
         for node_id, f, old in reversed(state.undo):
-            if f == "name":
+            if f == "renamed":  # the learned stretches go back to the old name, the node is renamed again
+                name, slots, value, marked = old
+                node = self._tree(ctx).find(node_id)
+                carry_rename(ctx, ctx.task_id, node, value, ctx.name_slots(value), name, slots)
+                if marked:
+                    unmark_needing(ctx, name)
+                state.renaming = (node_id, name, slots)
+            elif f == "name":
                 ctx.kb.set_node_name(node_id, old[0], old[1])
             elif f == "steps":
                 ctx.kb.set_child_count(node_id, old)
@@ -383,8 +393,9 @@ class IntroductionStage(Stage):
         node_id, answers, found = offer
         name = dict(answers)["name"]
         if not yes:
-            self._commit(answers, ctx, undoable=True)
+            committed = self._commit(answers, ctx, undoable=True)
             ctx.say("reuse_declined", name=name)
+            self._say_renamed(committed, ctx)
             return self._ask(ctx)
         ctx.confirmation.confirmed()
         if isinstance(found, Analogy):
@@ -435,6 +446,9 @@ class IntroductionStage(Stage):
         if ok:
             return self._ask(ctx)
         # redo this node from its name: clear its answers, keeping any children already built
+        node = self._tree(ctx).find(node_id)
+        if node is not None and node.name:
+            state.renaming = (node_id, node.name, node.slots)
         ctx.kb.set_node_name(node_id, None, None)
         state.asking = (node_id, "name")
         ctx.say("ask_name", kind="subtask" if self._tree(ctx).parent_of(node_id) else "task")
