@@ -149,16 +149,25 @@ class RobotSide:
             failures = 0
             while not self._clock_stop.is_set():
                 period = 0.05
-                if self._sim is not None:
-                    with lock:
-                        period = self._sim.workcell.control_period
+                # The lock is waited for in short spells: whoever closes the robot may hold it (the REPL's
+                # exit does), and the clock must see the stop without waiting for that turn to end.
+                if not lock.acquire(timeout=0.1):
+                    continue
+                try:
+                    sim = self._sim  # read under the lock: close() clears it
+                    if self._clock_stop.is_set():
+                        return
+                    if sim is not None:
                         try:
-                            self._sim.workcell.step_period()
+                            period = sim.workcell.control_period
+                            sim.workcell.step_period()
                             failures = 0
                         except Exception as exc:
                             failures += 1
                             if not self._clock_failed(exc, failures, report):
                                 return
+                finally:
+                    lock.release()
                 next_tick += period
                 delay = next_tick - time.monotonic()
                 if delay > 0:

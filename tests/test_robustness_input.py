@@ -184,6 +184,26 @@ def test_a_failing_control_period_stops_the_robot_and_says_so_once():
         side.close()
 
 
+def test_closing_the_robot_while_a_turn_holds_the_clock_lock_ends_the_clock_cleanly(monkeypatch):
+    """The REPL closes the robot holding the turn lock; the clock, waiting for that lock, must end without
+    an exception of its own (it used to find the simulation gone and die with a traceback)."""
+    raised: list[type] = []
+    monkeypatch.setattr(threading, "excepthook", lambda args: raised.append(args.exc_type))
+    side = RobotSide("lay_out_table_demo", beads=0)
+    side.sim  # the workcell starts before the clock, as in the REPL
+    lock = threading.Lock()
+    side.run_in_real_time(lock)
+    clocks = [t for t in threading.enumerate() if t.name == "teachbot-sim-clock"]
+    assert clocks
+    with lock:
+        time.sleep(0.3)  # several control periods: the clock now waits for the lock
+        side.close()
+    for clock in clocks:
+        clock.join(timeout=10)
+        assert not clock.is_alive()
+    assert raised == []
+
+
 def _replay(tmp_path: Path, text: str):
     path = tmp_path / "case.transcript"
     path.write_text(text, encoding="utf-8")
