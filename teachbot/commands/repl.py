@@ -167,6 +167,8 @@ def _start_polling(manager, output, lock, recorder, console) -> threading.Event:
         while not stop.wait(0.1):
             try:
                 with lock:
+                    if stop.is_set():  # the session closed while this waited for the lock
+                        return
                     reply = manager.poll()
                 if reply.utterances or reply.displays:
                     output.reply(reply)
