@@ -96,3 +96,24 @@ def test_a_subtask_that_starts_holding_says_what_comes_first(base):
     assert found.task.id == source_id and found.needs_first == "pick up knife"
     assert find_learned_subtask(kb, "lay out fork", None).needs_first is None
     assert find_learned_subtask(kb, "lay out table", None) is None  # a whole task is not a subtask
+
+
+def test_a_rename_that_keeps_the_objects_keeps_the_reuse(base):
+    """After the introduction, renaming a reused subtask or one of its steps (same objects) keeps it reused
+    under the new names, so "you do" and the learning report still find it."""
+    kb, _ = base
+    manager = _new_introduction(kb)
+    for line in ("the subtask name is lay out knife", "yes", "the subtask name is lay out fork", "yes"):
+        _say(manager, line)
+    assert manager.current != "introduction"  # the structure is complete
+    new_id = manager.ctx.task_id
+    _say(manager, "tell me about lay out knife")
+    assert "changed from lay out knife to arrange knife" in _say(manager, "the subtask name is arrange knife")
+    _say(manager, "tell me about grasp knife")
+    assert "changed from grasp knife to grab knife" in _say(manager, "the subtask name is grab knife")
+    parts = {p.name: p for p in reused_parts(kb, new_id)}
+    assert set(parts) == {"arrange knife", "lay out fork"}
+    knife = parts["arrange knife"]
+    assert knife.learned.task_name == "arrange knife" and knife.source_task == "lay out table"
+    assert [p.name for p in knife.learned.primitives] == ["approach knife", "grab knife", "move up knife",
+                                                          "move knife down to placemat", "place knife onto placemat"]

@@ -12,6 +12,7 @@ from teachbot.execution.subtasks import primitive_names
 from teachbot.knowledge.base import NodeRecord
 from teachbot.learning.storage import LearnedTask, PrimitiveStretch
 from teachbot.stages.base import StageContext
+from teachbot.stages.reuse import carry_rename_into_reused
 
 NEEDS_DEMONSTRATION_KIND = "needs_demonstration"  # record: {"parts": [names of parts changed since learning]}
 OBJECT_SLOTS = ("object", "source", "target")
@@ -81,4 +82,6 @@ def carry_rename(ctx: StageContext, task_id: int, node: NodeRecord, old: str | N
         ctx.kb.save_record(task_id, NEEDS_DEMONSTRATION_KIND, {"parts": [new if p == old else p for p in parts]})
     if other_objects:
         mark_needing(ctx, new, task_id)
+    elif old:
+        carry_rename_into_reused(ctx.kb, task_id, old, new)
     return was_learned, other_objects

@@ -26,7 +26,7 @@ from teachbot.execution.learned import load_learned
 from teachbot.execution.subtasks import LearnedSubtask, primitive_names
 from teachbot.knowledge.base import KnowledgeBase, NodeRecord, TaskRecord
 from teachbot.learning.prior import SubtaskPrior, prior_from_json, prior_from_learning
-from teachbot.learning.storage import LearnedTask, from_arrays, to_arrays
+from teachbot.learning.storage import LearnedTask, PrimitiveStretch, from_arrays, to_arrays
 from teachbot.learning.subtask import learned_part, subtask_span
 
 REUSED_KIND = "reused_subtask"  # an artefact of the new task, on the copied node: the learned part
@@ -232,3 +232,24 @@ def task_priors(kb: KnowledgeBase, task_id: int) -> list[SubtaskPrior]:
     """The prior evidence of every reused and re-anchored subtask of a task (``learning.prior``)."""
     return [p.prior for kind in (REUSED_KIND, ANCHORED_KIND) for p in reused_parts(kb, task_id, kind)
             if p.prior is not None]
+
+
+def carry_rename_into_reused(kb: KnowledgeBase, task_id: int, old: str, new: str) -> None:
+    """A rename that keeps the objects keeps the reuse: the newest reused and re-anchored parts of the task
+    that call a subtask or one of its steps ``old`` call it ``new`` (saved again, with where they came
+    from and their prior), so "you do" and the learning report still find them. Called inside the
+    transaction that renames the node."""
+    for kind in (REUSED_KIND, ANCHORED_KIND):
+        newest = {node_id: (array, meta) for node_id, array, meta in kb.node_arrays(task_id, kind)}
+        for node_id, (array, meta) in newest.items():
+            if array is None or meta is None:
+                continue
+            part = from_arrays(array, meta)
+            if part.task_name != old and all(p.name != old for p in part.primitives):
+                continue
+            part = replace(part, task_name=new if part.task_name == old else part.task_name,
+                           primitives=[PrimitiveStretch(new, p.start, p.end) if p.name == old else p
+                                       for p in part.primitives])
+            renamed, renamed_meta = to_arrays(part)
+            renamed_meta.update({k: v for k, v in meta.items() if k not in renamed_meta})
+            kb.save_array(task_id, kind, renamed, node_id=node_id, meta=renamed_meta)
