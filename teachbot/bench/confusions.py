@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import subprocess
 import sys
 import tempfile
@@ -103,10 +104,21 @@ def _commit() -> str:
         return "unknown"
 
 
-def _row(sentence: str, rec, condition: str) -> dict:
-    score = rec.score if rec.score != float("-inf") else None
-    return {"said": sentence, "heard": rec.text, "hypothesis": rec.hypothesis, "rejected": rec.rejected,
-            "score": score, "condition": condition}
+def _finite(value):
+    return value if isinstance(value, float) and math.isfinite(value) else None
+
+
+def _row(sentence: str, rec, condition: str, speech=None) -> dict:
+    """One clip: ``heard`` is what the dialogue receives (the recognizer's accepted words after the speech input's
+    check of a "yes" or "no", ``SpeechInput.understand``), ``accepted`` what the recognizer accepted; ``margin``
+    is the score over the threshold the recognizer applied to this utterance (its SNR's)."""
+    understood = speech.understand(rec).recognition if speech is not None else rec
+    score, threshold = _finite(rec.score), _finite(rec.threshold)
+    return {"said": sentence, "heard": understood.text, "accepted": rec.text, "hypothesis": rec.hypothesis,
+            "rejected": understood.rejected, "score": score, "threshold": threshold,
+            "margin": score - threshold if score is not None and threshold is not None else None,
+            "snr_db": _finite(rec.snr_db), "word_share": _finite(rec.word_share), "contested": rec.contested,
+            "condition": condition}
 
 
 def measure_held_out(exp, sentences: list[str], conditions_per_sentence: int, progress) -> list[dict]:
@@ -125,7 +137,7 @@ def measure_held_out(exp, sentences: list[str], conditions_per_sentence: int, pr
                 _render(Clip(sentence, STAGE, True, cond, "teacher"), path, seed=7907 * k + 3)
                 heard = Listener(exp.recognizer, main_grammar=gname).listen_once(WavFileSource(path))
                 rec = heard.recognition if heard is not None else Recognition(text=None, rejected="no_speech")
-                rows.append(_row(sentence, rec, cond.label))
+                rows.append(_row(sentence, rec, cond.label, exp.speech))
                 k += 1
             progress(f"confusions held-out: {si + 1}/{len(sentences)} sentences")
     return rows
@@ -138,12 +150,12 @@ def measure_calibration(exp, sentences: list[str], progress, noises=("floor", "s
     conditions = [Condition(v, n) for v in CALIBRATION_VOICES for n in noises]
     trials = run_trials(exp.recognizer, exp.speech.grammar_name(STAGE), [(s, True) for s in sentences], conditions,
                         progress=progress)
-    return [_row(t.sentence, t.recognition, t.condition) for t in trials]
+    return [_row(t.sentence, t.recognition, t.condition, exp.speech) for t in trials]
 
 
 def measure(quick: bool = False, progress=None) -> dict:
     from teachbot.bench.asr import HELD_OUT_VOICES
-    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE
+    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE, DEFAULT_MIN_SCORE_BY_SNR
     from teachbot.speech.evaluation import CALIBRATION_VOICES, Experiment, stderr_progress
     from teachbot.stages.machine import accepted_families
 
@@ -165,7 +177,8 @@ def measure(quick: bool = False, progress=None) -> dict:
             "commit": _commit(),
             "date": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
             "recognizer": "PocketSphinx, the introduction stage's speech grammar, min_score "
-                          f"{DEFAULT_MIN_SCORE}",
+                          f"{DEFAULT_MIN_SCORE}, thresholds by SNR {list(DEFAULT_MIN_SCORE_BY_SNR)}, the speech "
+                          "input's yes/no evidence (DEFAULT_CONFIRMATION)",
             "stage": STAGE,
             "held_out_voices": [f"{e}:{v}" for e, v in HELD_OUT_VOICES],
             "calibration_voices": [f"espeak-ng:{v.voice}@{v.rate_wpm}" for v in CALIBRATION_VOICES],
