@@ -27,11 +27,14 @@ class Hearing:
 
     ``score`` is the engine's confidence in what it accepted (``Recognition.score``: for PocketSphinx ln(path
     score) per 10 ms frame, 0 is perfect and more negative is worse); ``None`` for typed input. The confirmation
-    policy branches on it (``dialogue.confirmation``).
+    policy branches on it (``dialogue.confirmation``). ``margin`` is how far that score stood above the threshold
+    the recognizer applied to the utterance (``Recognition.score - Recognition.threshold``; the threshold follows
+    the utterance's SNR), ``None`` where the engine applied none.
     """
 
     spoken: bool = False
     score: float | None = None
+    margin: float | None = None
 
 
 TYPED = Hearing()

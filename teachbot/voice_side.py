@@ -107,8 +107,13 @@ class VoiceSide:
 
 
 def hearing_of(recognition) -> Hearing:
-    """The dialogue's view of a recognition: spoken, with the engine's score (``None`` when it gave none)."""
+    """The dialogue's view of a recognition: spoken, with the engine's score and its margin over the threshold
+    applied (``None`` when the engine gave none)."""
     import math
 
-    score = getattr(recognition, "score", None)
-    return Hearing(spoken=True, score=score if isinstance(score, float) and math.isfinite(score) else None)
+    def finite(value):
+        return value if isinstance(value, float) and math.isfinite(value) else None
+
+    score, threshold = finite(getattr(recognition, "score", None)), finite(getattr(recognition, "threshold", None))
+    return Hearing(spoken=True, score=score,
+                   margin=score - threshold if score is not None and threshold is not None else None)

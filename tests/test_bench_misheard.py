@@ -2,7 +2,6 @@
 confidence-aware confirmation policy they exercise."""
 
 import json
-import random
 
 import pytest
 
@@ -49,6 +48,9 @@ class Draws:
     def __init__(self, values):
         self.values = list(values)
 
+    def draw(self, event):
+        return self
+
     def random(self):
         return self.values.pop(0) if self.values else 0.99
 
@@ -70,9 +72,9 @@ def test_the_stored_confusions_are_the_held_out_voices_on_the_teachers_sentences
 
 def test_the_channel_hears_right_at_no_errors_and_never_right_at_all_errors(model):
     sentences = teacher_sentences(LAY_OUT_TABLE)
-    clean = M.ConfusionChannel(model, 0.0, random.Random(1))
+    clean = M.ConfusionChannel(model, 0.0, "one")
     assert all(clean.hear(s).text == s for s in sentences)
-    broken = M.ConfusionChannel(model, 1.0, random.Random(2))
+    broken = M.ConfusionChannel(model, 1.0, "two")
     for s in sentences * 3:
         heard = broken.hear(s)
         assert heard.misheard
@@ -80,7 +82,7 @@ def test_the_channel_hears_right_at_no_errors_and_never_right_at_all_errors(mode
 
 
 def test_the_channel_mishears_at_about_the_rate_asked(model):
-    channel = M.ConfusionChannel(model, 0.10, random.Random(3))
+    channel = M.ConfusionChannel(model, 0.10, "three")
     sentences = teacher_sentences(LAY_OUT_TABLE)
     heard = [channel.hear(s) for _ in range(100) for s in sentences]
     rate = sum(h.misheard for h in heard) / len(heard)
@@ -185,3 +187,64 @@ def test_the_real_channel_quick_mode_speaks_and_recognizes_the_answers(capsys):
     assert result["channel"] == "real" and cell["runs"] == 1
     assert 1 <= cell["responses"] <= 6  # at most the answers the quick mode allows
     assert 0.0 <= cell["measured_utterance_error_rate"] <= 1.0
+
+
+# ------------------------------------------------------------------------------------------- common random numbers
+def test_the_same_key_gives_the_same_utterance_the_same_fate_whatever_was_said_before(model):
+    sentences = teacher_sentences(POUR_LIQUID)
+    one = M.ConfusionChannel(model, 0.5, "seed-7")
+    first = [one.hear(s) for s in sentences]
+    other = M.ConfusionChannel(model, 0.5, "seed-7")
+    other.hear("yes it is")  # another policy says more "yes" in between: the answers' fates do not move
+    other.hear("yes it is")
+    second = [other.hear(s) for s in sentences if s != "yes it is"]
+    assert [h for s, h in zip(sentences, first) if s != "yes it is"] == second
+    assert any(h.misheard for h in first) and not all(h.misheard for h in first)
+
+
+def test_a_higher_error_rate_mishears_every_utterance_a_lower_one_mishears(model):
+    sentences = teacher_sentences(LAY_OUT_TABLE) * 4
+    low_channel, high_channel = M.ConfusionChannel(model, 0.05, "k"), M.ConfusionChannel(model, 0.20, "k")
+    low = [low_channel.hear(s).misheard for s in sentences]
+    high = [high_channel.hear(s).misheard for s in sentences]
+    assert sum(high) > sum(low) > 0
+    assert all(h for lo, h in zip(low, high) if lo)
+
+
+def test_a_wrong_answer_is_missed_alike_read_back_or_asked():
+    # the same seeded teacher checks the same wrong answer: once read back (adaptive), once asked (always)
+    draws_a, draws_b = M.KeyedDraws("teacher-x"), M.KeyedDraws("teacher-x")
+    event = M._event({((1,), "name")}, {((1,), "name"): "lay out cable"})
+    asked = M._event({((1,), "name")}, {((1,), "name"): "lay out cable"})
+    draws_b.draw(("question", ()))  # other checks in between do not shift it
+    assert draws_a.draw(event).random() == draws_b.draw(asked).random()
+    assert draws_a.draw(event).random() != M.KeyedDraws("teacher-x").draw(event).random()  # a second check: new draw
+
+
+def test_the_paired_interval_is_students_t_over_the_per_seed_differences():
+    out = M.paired([0, 0, 0, 0], [1, 0, 1, 0])
+    # by hand: differences 1 0 1 0, mean 0.5, sd 0.57735, t(0.975, 3 df) = 3.1824, half width 0.9187
+    assert out["mean"] == 0.5 and out["runs"] == 4
+    assert out["ci95"][0] == pytest.approx(-0.4187, abs=1e-3) and out["ci95"][1] == pytest.approx(1.4187, abs=1e-3)
+    low, high = M.share_interval(50, 50)
+    assert high == 1.0 and low == pytest.approx(0.9289, abs=1e-3)  # Clopper-Pearson: 0.025 ** (1 / 50)
+
+
+def test_the_margin_over_the_recognizers_threshold_decides_when_there_is_one():
+    policy = ConfirmationPolicy(mode="adaptive", streak=0, low_margin=0.0001, low_margin_shape=0.0002,
+                                low_score=-0.0028, low_score_shape=-0.0025)
+    assert policy.should_confirm(["name"], Hearing(spoken=True, score=-0.001, margin=0.00005))
+    assert not policy.should_confirm(["name"], Hearing(spoken=True, score=-0.0035, margin=0.00015))
+    assert policy.should_confirm(["steps"], Hearing(spoken=True, score=-0.0035, margin=0.00015))
+    # no threshold applied (no margin): the score bar
+    assert policy.should_confirm(["name"], Hearing(spoken=True, score=-0.0030))
+    assert not policy.should_confirm(["name"], Hearing(spoken=True, score=-0.0020))
+
+
+def test_the_dialogue_hears_the_margin_of_the_recognition():
+    from teachbot.hardware.audio.base import Recognition
+    from teachbot.voice_side import hearing_of
+
+    heard = hearing_of(Recognition(text="yes", score=-0.0020, threshold=-0.0031))
+    assert heard.spoken and heard.score == -0.0020 and heard.margin == pytest.approx(0.0011)
+    assert hearing_of(Recognition(text=None)).margin is None

@@ -106,11 +106,13 @@ def sentence_kind(sentence: str) -> str:
 # ---------------------------------------------------------------------------------------------- channel
 @dataclass(frozen=True)
 class Heard:
-    """What the dialogue receives for one utterance: the accepted words (``None``: not caught) and the score."""
+    """What the dialogue receives for one utterance: the accepted words (``None``: not caught), the score and its
+    margin over the threshold the recognizer applied (``Hearing``)."""
 
     text: str | None
     score: float | None
     misheard: bool
+    margin: float | None = None
 
 
 class ConfusionModel:
@@ -118,18 +120,19 @@ class ConfusionModel:
 
     def __init__(self, rows: list[dict], meaning: Callable[[str | None], str]) -> None:
         self.meaning = meaning
-        self.right_scores: dict[str, list[float]] = {}
-        self.errors: dict[str, list[tuple[str | None, float | None]]] = {}
-        self.kind_errors: dict[str, list[tuple[str, str | None, float | None]]] = {}
+        self.right_scores: dict[str, list[tuple[float, float | None]]] = {}  # (score, margin)
+        self.errors: dict[str, list[tuple[str | None, float | None, float | None]]] = {}  # (heard, score, margin)
+        self.kind_errors: dict[str, list[tuple[str, str | None, float | None, float | None]]] = {}
         self.rows = len(rows)
         for r in rows:
             said, heard = r["said"], r["heard"]
             if heard is not None and meaning(heard) == meaning(said):
                 if r.get("score") is not None:
-                    self.right_scores.setdefault(said, []).append(r["score"])
+                    self.right_scores.setdefault(said, []).append((r["score"], r.get("margin")))
             else:
-                self.errors.setdefault(said, []).append((heard, r.get("score")))
-                self.kind_errors.setdefault(sentence_kind(said), []).append((said, heard, r.get("score")))
+                self.errors.setdefault(said, []).append((heard, r.get("score"), r.get("margin")))
+                self.kind_errors.setdefault(sentence_kind(said), []).append((said, heard, r.get("score"),
+                                                                             r.get("margin")))
         self.all_right_scores = [s for v in self.right_scores.values() for s in v]
 
     def measured_error_rate(self) -> float:
@@ -138,38 +141,60 @@ class ConfusionModel:
     def summary(self) -> dict:
         errors = [e for v in self.errors.values() for e in v]
         return {"clips": self.rows, "misheard": len(errors),
-                "rejected": sum(1 for h, _ in errors if h is None),
-                "misrecognized": sum(1 for h, _ in errors if h is not None),
+                "rejected": sum(1 for e in errors if e[0] is None),
+                "misrecognized": sum(1 for e in errors if e[0] is not None),
                 "measured_utterance_error_rate": self.measured_error_rate(),
                 "per_kind": {k: len(v) for k, v in sorted(self.kind_errors.items())}}
 
-    def wrong_for(self, sentence: str) -> list[tuple[str | None, float | None]]:
+    def wrong_for(self, sentence: str) -> list[tuple[str | None, float | None, float | None]]:
         own = self.errors.get(sentence, [])
         if len(own) >= 2:
             return own
         target = self.meaning(sentence)
-        borrowed = [(h, s) for said, h, s in self.kind_errors.get(sentence_kind(sentence), [])
+        borrowed = [(h, s, m) for said, h, s, m in self.kind_errors.get(sentence_kind(sentence), [])
                     if h is None or self.meaning(h) != target]
         return own + borrowed
 
 
-class ConfusionChannel:
-    """Utterances misheard at ``error_rate``, as the held-out measurements say they are misheard."""
+class KeyedDraws:
+    """Common random numbers: one uniform draw per named event, the same whoever asks and in whatever order.
 
-    def __init__(self, model: ConfusionModel, error_rate: float, rng: random.Random) -> None:
+    The channel asks for the ``k``-th utterance of a sentence, the teacher for the ``k``-th time it checks one
+    wrong answer, so both policies of one seed meet the same mishearings of the same utterances and the same
+    misses of the same wrong answers, and a higher error rate mishears every utterance a lower one mishears (the
+    draw is compared with the rate). Their responses and stored errors differ by what the policy does, not by
+    luck."""
+
+    def __init__(self, key: str) -> None:
+        self.key = key
+        self.seen: dict = {}
+
+    def draw(self, event) -> random.Random:
+        k = self.seen.get(event, 0)
+        self.seen[event] = k + 1
+        return random.Random(f"{self.key}|{event!r}|{k}")
+
+
+class ConfusionChannel:
+    """Utterances misheard at ``error_rate``, as the held-out measurements say they are misheard; ``key`` names
+    the draws (``KeyedDraws``): the same key gives the same fate to the same utterance."""
+
+    def __init__(self, model: ConfusionModel, error_rate: float, key: str) -> None:
         self.model = model
         self.error_rate = error_rate
-        self.rng = rng
+        self.draws = KeyedDraws(key)
 
     def hear(self, sentence: str) -> Heard:
-        if self.rng.random() >= self.error_rate:
+        rng = self.draws.draw(sentence)
+        if rng.random() >= self.error_rate:
             scores = self.model.right_scores.get(sentence) or self.model.all_right_scores
-            return Heard(sentence, self.rng.choice(scores) if scores else None, False)
+            score, margin = rng.choice(scores) if scores else (None, None)
+            return Heard(sentence, score, False, margin)
         pool = self.model.wrong_for(sentence)
         if not pool:
             return Heard(None, None, True)
-        heard, score = self.rng.choice(pool)
-        return Heard(heard, score, True)
+        heard, score, margin = rng.choice(pool)
+        return Heard(heard, score, True, margin)
 
 
 # ---------------------------------------------------------------------------------------------- the tree
@@ -259,14 +284,17 @@ class TeacherStats:
 class CarefulTeacher:
     """Answers from the true tree, checks the robot's read-backs and questions, misses ``miss_rate`` of wrong ones."""
 
-    def __init__(self, structure: dict, miss_rate: float, rng: random.Random, *, misses_questions: bool = True) -> None:
-        """``misses_questions``: the misses apply to "… is this right?" as well as to read-backs said in passing
-        (the block's rows); ``False``: a direct question is always answered with care (the ``_passing`` rows)."""
+    def __init__(self, structure: dict, miss_rate: float, draws, *, misses_questions: bool = True) -> None:
+        """``draws``: ``KeyedDraws`` (or anything whose ``draw(event)`` has a ``random()``): whether the teacher
+        notices a wrong answer is one draw per wrong answer and per time it is checked, so a wrong answer read
+        back in passing and the same wrong answer asked about are missed alike. ``misses_questions``: the misses
+        apply to "… is this right?" as well as to read-backs said in passing (the block's rows); ``False``: a
+        direct question is always answered with care (the ``_passing`` rows)."""
         self.misses_questions = misses_questions
         self.truth = truth_fields(structure)
         self.nodes = truth_nodes(structure)
         self.miss_rate = miss_rate
-        self.rng = rng
+        self.draws = draws
         self.ignored: set = set()  # (path, field, value) the teacher did not notice
         self.fixing: set = set()  # wrong (path, field) it is taking back
         self.attempts = 0
@@ -280,8 +308,8 @@ class CarefulTeacher:
         stand-in answers are never wrong to it: it has already said what it thinks of that subtask)."""
         return key[0] in self.nodes and self.truth.get(key, _MISSING) != value
 
-    def _notices(self, asked: bool = False) -> bool:
-        noticed = self.rng.random() >= self.miss_rate or (asked and not self.misses_questions)
+    def _notices(self, event, asked: bool = False) -> bool:
+        noticed = self.draws.draw(event).random() >= self.miss_rate or (asked and not self.misses_questions)
         if noticed:
             self.stats.noticed += 1
         else:
@@ -302,7 +330,7 @@ class CarefulTeacher:
         if not still:
             self.fixing, self.attempts = set(), 0
         if fresh:
-            if self._notices():
+            if self._notices(_event(fresh, view.fields)):
                 self.fixing, self.attempts = self.fixing | fresh, 1
                 return self._say(CORRECTION)
             self.ignored.update((k, view.fields[k]) for k in fresh)
@@ -319,7 +347,7 @@ class CarefulTeacher:
                 and view.asking[0][:-1] not in self.wrong_questions:
             # a wrong question: the robot asks about a subtask the task does not have (a step count was wrong)
             self.wrong_questions.add(view.asking[0][:-1])
-            if self._notices():
+            if self._notices(("question", view.asking[0][:-1])):
                 return self._say(PARENT)
         if view.pending is not None and view.asking is not None:
             path = view.asking[0]
@@ -327,7 +355,8 @@ class CarefulTeacher:
             if view.proposed:
                 return self._say("yes" if not wrong else self._answer(path, "hand"))
             if wrong and not all(((path, f), _value(f, v)) in self.ignored for f, v in wrong):
-                if self._notices(asked=True):
+                if self._notices(_event({(path, f) for f, _ in wrong}, {(path, f): _value(f, v) for f, v in wrong}),
+                                 asked=True):
                     return self._say(CORRECTION)
                 self.ignored.update(((path, f), _value(f, v)) for f, v in wrong)
             return self._say(YES)
@@ -351,6 +380,11 @@ class CarefulTeacher:
         if f == "steps":
             return steps_answer(node)
         return hand_answer(node.get("hand_actions", []) if "children" not in node else [])
+
+
+def _event(keys, values) -> tuple:
+    """The wrong answers a check is about, the same whether they were read back or asked about."""
+    return ("check",) + tuple(sorted((k, repr(values[k])) for k in keys))
 
 
 def _value(f: str, v):
@@ -389,7 +423,9 @@ class Environment:
             self.parsed[text] = self.grammar.parse(text, "introduction")
         return self.parsed[text]
 
-    def manager(self, policy: str):
+    def manager(self, policy):
+        """``policy``: the dialogue's ``confirm`` option, or a callable making a ``ConfirmationPolicy`` (a variant
+        being tuned)."""
         from teachbot.dialogue.manager import DialogueManager
         from teachbot.knowledge.base import KnowledgeBase
 
@@ -397,7 +433,11 @@ class Environment:
         path = self.tmp / f"run{self.runs}.db"
         shutil.copyfile(self.template, path)
         manager = DialogueManager(KnowledgeBase(path), grammar=self.grammar)
-        manager.set_option("confirm", policy)
+        if callable(policy):
+            manager.set_option("confirm", "adaptive")
+            manager.ctx.confirmation = policy()
+        else:
+            manager.set_option("confirm", policy)
         return manager, path
 
 
@@ -435,7 +475,7 @@ def run_once(env: Environment, structure: dict, policy: str, hear: Callable[[str
             heard = hear(teacher.next(view))
             misheard += heard.misheard
             turns += 1
-            manager.handle_heard(env.intent(heard.text), Hearing(spoken=True, score=heard.score))
+            manager.handle_heard(env.intent(heard.text), Hearing(spoken=True, score=heard.score, margin=heard.margin))
         finished = manager.current != "introduction"
         task = manager.kb.tasks(named_only=False)[-1] if manager.ctx.task_id is None else \
             manager.kb.task(manager.ctx.task_id)
@@ -464,6 +504,8 @@ def summarize(runs: list[dict], clean_typed: int, clean_spoken: float | None = N
         "responses_over_clean": responses / clean_typed if clean_typed else None,
         "responses_over_clean_spoken": responses / clean_spoken if clean_spoken else None,
         "trees_exactly_right": sum(r["exact"] for r in runs) / n,
+        "trees_exactly_right_ci95": share_interval(sum(r["exact"] for r in runs), n),
+        "responses_ci95": _mean_interval([r["responses"] for r in runs]),
         "stored_errors": sum(r["stored_errors"] for r in runs),
         "stored_errors_per_run": sum(r["stored_errors"] for r in runs) / n,
         "runs_with_stored_errors": sum(1 for r in runs if r["stored_errors"]),
@@ -473,6 +515,10 @@ def summarize(runs: list[dict], clean_typed: int, clean_spoken: float | None = N
         "missed_per_run": sum(r["missed"] for r in runs) / n,
         "teacher_minutes": responses * TURN_S / 60.0,
     }
+
+
+def _mean_interval(values: list[float]) -> list[float]:
+    return paired([0.0] * len(values), values)["ci95"]
 
 
 # ---------------------------------------------------------------------------------------------- the block
@@ -496,42 +542,90 @@ def confusion_model(env: Environment, data: dict | None = None) -> ConfusionMode
     return ConfusionModel(data["held_out"], meaning)
 
 
+REPORTED_FIRST_SEED = 1000
+"""The reported runs use seeds 1000 on; every policy parameter was chosen on seeds under 1000 (``TUNING``)."""
+
+
+def paired(a: list[float], b: list[float]) -> dict:
+    """The mean of ``b - a`` over paired runs (the same seed, so the same mishearings) and its 95 % confidence
+    interval (Student's t over the per-seed differences)."""
+    from scipy import stats
+
+    d = [y - x for x, y in zip(a, b)]
+    n = len(d)
+    mean = sum(d) / n
+    if n < 2:
+        return {"mean": mean, "ci95": [mean, mean], "runs": n}
+    sd = (sum((x - mean) ** 2 for x in d) / (n - 1)) ** 0.5
+    half = float(stats.t.ppf(0.975, n - 1)) * sd / n ** 0.5
+    return {"mean": mean, "ci95": [mean - half, mean + half], "runs": n}
+
+
+def share_interval(hits: int, n: int) -> list[float]:
+    """Clopper-Pearson 95 % interval of a share (trees exactly right)."""
+    from scipy import stats
+
+    low = 0.0 if hits == 0 else float(stats.beta.ppf(0.025, hits, n - hits + 1))
+    high = 1.0 if hits == n else float(stats.beta.ppf(0.975, hits + 1, n - hits))
+    return [low, high]
+
+
+def block_rows(error_rates=ERROR_RATES, miss_rates=MISS_RATES, clean: bool = True) -> list[tuple[float, float, bool]]:
+    rows = [(0.0, 0.0, True)] if clean else []
+    rows += [(r, m, True) for r in error_rates for m in miss_rates]
+    rows += [(r, m, False) for r in error_rates for m in miss_rates if r == 0.10 and m > 0]
+    return rows
+
+
+def row_key(rate: float, miss: float, questions: bool) -> str:
+    return "clean" if not rate else f"errors_{round(rate * 100)}_miss_{round(miss * 100)}" + \
+        ("" if questions else "_passing")
+
+
 def measure_block(structures: dict[str, dict], clean_typed: dict[str, dict], *, seeds: int,
-                  error_rates=ERROR_RATES, miss_rates=MISS_RATES, first_seed: int = 0, clean: bool = True,
-                  progress=None) -> dict:
+                  error_rates=ERROR_RATES, miss_rates=MISS_RATES, first_seed: int = REPORTED_FIRST_SEED,
+                  clean: bool = True, policies: dict[str, str] | None = None, progress=None,
+                  data: dict | None = None) -> dict:
     """Per task, policy, error rate and miss rate: ``seeds`` runs (seeds ``first_seed`` on) through the confusion
-    channel; ``clean``: also the runs at 0 % errors."""
+    channel; ``clean``: also the runs at 0 % errors. Both policies run on every seed with the same draws
+    (``KeyedDraws``), and ``paired`` gives adaptive minus always per seed with its confidence interval.
+    ``policies``: name -> the dialogue's ``confirm`` option (default both of ``POLICIES``)."""
     from teachbot.bench.confusions import load
 
-    data = load()
+    data = data if data is not None else load()
+    policies = policies or {p: p for p in POLICIES}
     env = Environment.build()
     try:
         model = confusion_model(env, data)
-        out: dict = {"channel": "confusion", "seeds": seeds, "turn_seconds": TURN_S,
-                     "confusions": {**model.summary(), "provenance": data["provenance"]}, "tasks": {}}
+        out: dict = {"channel": "confusion", "seeds": seeds, "first_seed": first_seed, "turn_seconds": TURN_S,
+                     "confusions": {**model.summary(), "provenance": data["provenance"]}, "tasks": {},
+                     "paired": {}}
         for task, structure in structures.items():
-            per_task: dict = {}
-            for policy in POLICIES:
-                cells: dict = {}
-                rows = [(0.0, 0.0, True)] if clean else []
-                rows += [(r, m, True) for r in error_rates for m in miss_rates]
-                rows += [(r, m, False) for r in error_rates for m in miss_rates if r == 0.10 and m > 0]
-                for rate, miss, questions in rows:
-                    runs = []
-                    for seed in range(first_seed, first_seed + seeds):
-                        channel = ConfusionChannel(model, rate, random.Random(f"channel-{task}-{seed}-{rate}"))
-                        teacher = CarefulTeacher(structure, miss, random.Random(f"teacher-{task}-{seed}-{miss}"),
+            per_task: dict = {name: {} for name in policies}
+            out["paired"][task] = {}
+            for rate, miss, questions in block_rows(error_rates, miss_rates, clean):
+                key = row_key(rate, miss, questions)
+                runs: dict = {name: [] for name in policies}
+                for seed in range(first_seed, first_seed + seeds):
+                    for name, confirm in policies.items():
+                        channel = ConfusionChannel(model, rate, f"channel-{task}-{seed}")
+                        teacher = CarefulTeacher(structure, miss, KeyedDraws(f"teacher-{task}-{seed}"),
                                                  misses_questions=questions)
-                        runs.append(run_once(env, structure, policy, channel.hear, teacher))
-                    key = "clean" if not rate else f"errors_{round(rate * 100)}_miss_{round(miss * 100)}" + \
-                        ("" if questions else "_passing")
-                    spoken = cells["clean"]["responses"] if "clean" in cells else None
-                    cells[key] = summarize(runs, clean_typed[task][policy], spoken)
+                        runs[name].append(run_once(env, structure, confirm, channel.hear, teacher))
+                for name in policies:
+                    spoken = per_task[name]["clean"]["responses"] if "clean" in per_task[name] else None
+                    per_task[name][key] = summarize(runs[name], clean_typed[task][name], spoken)
                     if progress:
-                        c = cells[key]
-                        progress(f"misheard {task} {policy} {key}: {c['responses']:.1f} responses, "
+                        c = per_task[name][key]
+                        progress(f"misheard {task} {name} {key}: {c['responses']:.1f} responses, "
                                  f"{100 * c['trees_exactly_right']:.0f} % right, {c['stored_errors']} stored errors")
-                per_task[policy] = cells
+                if "always" in runs and len(runs) > 1:
+                    others = [n for n in policies if n != "always"]
+                    out["paired"][task][key] = {n: {
+                        "stored_errors": paired([r["stored_errors"] for r in runs["always"]],
+                                                [r["stored_errors"] for r in runs[n]]),
+                        "responses": paired([r["responses"] for r in runs["always"]],
+                                            [r["responses"] for r in runs[n]])} for n in others}
             out["tasks"][task] = per_task
         return out
     finally:
@@ -559,6 +653,13 @@ def report_block(block: dict) -> str:
                 lines.append(f"  {task:14}{policy:10}{err:>7}{miss:>6}{c['responses']:>11.1f}{ratio:>8}{spoken:>7}"
                              f"{100 * c['trees_exactly_right']:>7.0f}%{c['stored_errors']:>8} in {c['runs_with_stored_errors']:>2}"
                              f"{c['teacher_minutes']:>9.1f}")
+    for task, per in block.get("paired", {}).items():
+        for key, by in per.items():
+            for name, d in by.items():
+                e, r = d["stored_errors"], d["responses"]
+                lines.append(f"  {task:14}{name} - always, {key} (paired, same draws, {e['runs']} seeds): stored errors "
+                             f"{e['mean']:+.3f} per run [95 % CI {e['ci95'][0]:+.3f}, {e['ci95'][1]:+.3f}], responses "
+                             f"{r['mean']:+.1f} [{r['ci95'][0]:+.1f}, {r['ci95'][1]:+.1f}]")
     lines.append("  miss 'p': the teacher misses only read-backs said in passing, never a direct 'is this right?'")
     lines.append("  targets: at 10 % errors and a teacher who misses none, adaptive >= 99 % right and <= 1.3 x its "
                  "clean (typed) responses; at 10 % with 10 % missed, adaptive stores no more errors than always")

@@ -21,7 +21,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from teachbot.bench.misheard import CarefulTeacher, Environment, Heard, confusion_model, run_once, summarize
+from teachbot.bench.misheard import CarefulTeacher, Environment, Heard, KeyedDraws, confusion_model, run_once, summarize
 
 MEASURED = """
 ``python -m teachbot.bench.misheard_real --runs 2 --task pour_liquid`` (2026-12-23 17:45-18:10 UTC, load ~9-12):
@@ -74,12 +74,15 @@ class RealChannel:
         self.k += 1
         gname = self.exp.speech.grammar_name("introduction")
         heard = Listener(self.exp.recognizer, main_grammar=gname).listen_once(WavFileSource(path))
-        rec = heard.recognition if heard is not None else None
+        # as the app hears it: a "yes" or "no" without the evidence the speech input asks for is not taken
+        rec = self.exp.speech.understand(heard.recognition).recognition if heard is not None else None
         text = rec.text if rec is not None else None
         score = rec.score if rec is not None and math.isfinite(rec.score) else None
+        threshold = rec.threshold if rec is not None and rec.threshold is not None else None
+        margin = score - threshold if score is not None and threshold is not None else None
         misheard = text is None or self.meaning(text) != self.meaning(sentence)
-        self.log.append({"said": sentence, "heard": text, "score": score, "condition": cond.label})
-        return Heard(text, score, misheard)
+        self.log.append({"said": sentence, "heard": text, "score": score, "margin": margin, "condition": cond.label})
+        return Heard(text, score, misheard, margin)
 
     def close(self) -> None:
         import shutil
@@ -106,7 +109,7 @@ def measure(tasks, policies, runs: int, *, miss_rate: float = 0.0, max_turns: in
                 for seed in range(runs):
                     channel = RealChannel(model.meaning, seed=seed, noises=noises)
                     try:
-                        teacher = CarefulTeacher(structure, miss_rate, random.Random(f"teacher-real-{seed}"))
+                        teacher = CarefulTeacher(structure, miss_rate, KeyedDraws(f"teacher-real-{task}-{seed}"))
                         results.append(run_once(env, structure, policy, channel.hear, teacher, max_turns=max_turns))
                         misheard_share.append(sum(h["heard"] is None or model.meaning(h["heard"]) != model.meaning(h["said"])
                                                   for h in channel.log) / max(1, len(channel.log)))

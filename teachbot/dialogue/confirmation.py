@@ -44,6 +44,13 @@ dialogue run: ``LOW_SCORE`` lies between the scores that put 60 % of the accepte
 SHAPE_FIELDS = frozenset({"steps"})
 
 
+LOW_MARGIN: float | None = None
+"""Margin over the recognizer's threshold for the utterance (``Hearing.margin``) under which an accepted spoken
+answer counts as unsure; ``None``: the margin is not used (see ``LOW_SCORE``)."""
+LOW_MARGIN_SHAPE: float | None = None
+"""The same for step counts."""
+
+
 @dataclass
 class ConfirmationPolicy:
     mode: str = "adaptive"
@@ -51,6 +58,8 @@ class ConfirmationPolicy:
     low_score: float | None = LOW_SCORE
     low_score_shape: float | None = LOW_SCORE_SHAPE
     after_correction: int = 3
+    low_margin: float | None = LOW_MARGIN
+    low_margin_shape: float | None = LOW_MARGIN_SHAPE
     _positives: int = 0
     _explicit_left: int = 0
 
@@ -67,9 +76,14 @@ class ConfirmationPolicy:
         if not hearing.spoken:
             return False
         shape = any(f in SHAPE_FIELDS for f in fields)
+        margin_bar = self.low_margin_shape if shape else self.low_margin
+        if margin_bar is not None and hearing.margin is not None:
+            return hearing.margin < margin_bar
         bar = self.low_score_shape if shape else self.low_score
-        if bar is None:
+        if bar is None and margin_bar is None:
             return False
+        if bar is None:  # a margin bar, but the engine applied no threshold: the answer counts as unsure
+            return True
         return hearing.score is None or hearing.score < bar
 
     def confirmed(self) -> None:
