@@ -6,9 +6,9 @@ The scripted teacher's answers pass through a recognition channel before the dia
   confusions measured once on the speech benchmark's held-out voices (``teachbot/data/speech_confusions.json``,
   made by ``python -m teachbot.bench.confusions``): with probability ``error_rate`` an utterance is misheard,
   and then what it became (a rejection, another name, another count, "yes" for "no" …) and the score the
-  recognizer gave it are drawn from that sentence's measured errors (from errors of sentences of the same kind
-  when the sentence itself was never misheard); otherwise it is heard right, with a score drawn from that
-  sentence's measured correct recognitions. The scores are what the confidence-aware policy sees.
+  recognizer gave it are drawn from that sentence's measured errors (with errors of sentences of the same kind
+  when the sentence itself was misheard fewer than twice); otherwise it is heard right, with a score drawn from
+  that sentence's measured correct recognitions (with those of its kind when it has fewer than two). The scores are what the confidence-aware policy sees.
 - the real channel (``bench.misheard_real``) synthesizes each answer and recognizes it.
 
 The careful teacher (``CarefulTeacher``) answers from the true task tree. It checks every read-back and every
@@ -134,6 +134,9 @@ class ConfusionModel:
                 self.kind_errors.setdefault(sentence_kind(said), []).append((said, heard, r.get("score"),
                                                                              r.get("margin")))
         self.all_right_scores = [s for v in self.right_scores.values() for s in v]
+        self.kind_right: dict[str, list[tuple[float, float | None]]] = {}
+        for said, v in self.right_scores.items():
+            self.kind_right.setdefault(sentence_kind(said), []).extend(v)
 
     def measured_error_rate(self) -> float:
         return sum(len(v) for v in self.errors.values()) / self.rows if self.rows else 0.0
@@ -145,6 +148,16 @@ class ConfusionModel:
                 "misrecognized": sum(1 for e in errors if e[0] is not None),
                 "measured_utterance_error_rate": self.measured_error_rate(),
                 "per_kind": {k: len(v) for k, v in sorted(self.kind_errors.items())}}
+
+    def right_for(self, sentence: str) -> list[tuple[float, float | None]]:
+        """The (score, margin) of the sentence's right recognitions; with fewer than two of them, those of every
+        sentence of its kind as well (as ``wrong_for`` borrows errors): one measurement alone would give every
+        utterance of the sentence the same score."""
+        own = self.right_scores.get(sentence, [])
+        if len(own) >= 2:
+            return own
+        return own + [s for s in self.kind_right.get(sentence_kind(sentence), []) if s not in own] or \
+            self.all_right_scores
 
     def wrong_for(self, sentence: str) -> list[tuple[str | None, float | None, float | None]]:
         own = self.errors.get(sentence, [])
@@ -187,7 +200,7 @@ class ConfusionChannel:
     def hear(self, sentence: str) -> Heard:
         rng = self.draws.draw(sentence)
         if rng.random() >= self.error_rate:
-            scores = self.model.right_scores.get(sentence) or self.model.all_right_scores
+            scores = self.model.right_for(sentence)
             score, margin = rng.choice(scores) if scores else (None, None)
             return Heard(sentence, score, False, margin)
         pool = self.model.wrong_for(sentence)
@@ -664,3 +677,35 @@ def report_block(block: dict) -> str:
     lines.append("  targets: at 10 % errors and a teacher who misses none, adaptive >= 99 % right and <= 1.3 x its "
                  "clean (typed) responses; at 10 % with 10 % missed, adaptive stores no more errors than always")
     return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    """``python -m teachbot.bench.misheard``: the block alone, with more seeds or fewer rows than ``bench dialogue``."""
+    import argparse
+    import json
+    import sys
+
+    from teachbot.bench.dialogue import DATA, count_responses
+
+    parser = argparse.ArgumentParser(prog="python -m teachbot.bench.misheard", description=main.__doc__)
+    parser.add_argument("--seeds", type=int, default=50, help="seeded runs per row (default 50)")
+    parser.add_argument("--first-seed", type=int, default=REPORTED_FIRST_SEED)
+    parser.add_argument("--task", action="append", choices=("lay_out_table", "pour_liquid"))
+    parser.add_argument("--rates", default=",".join(str(r) for r in ERROR_RATES), help="utterance error rates")
+    parser.add_argument("--miss", default=",".join(str(m) for m in MISS_RATES), help="miss rates of the teacher")
+    parser.add_argument("--json", action="store_true", help="print the block as one JSON object")
+    args = parser.parse_args(argv)
+    tasks = args.task or ["lay_out_table", "pour_liquid"]
+    structures = {t: json.loads((DATA / f"{t}.json").read_text(encoding="utf-8")) for t in tasks}
+    typed = {t: {p: count_responses(s, p)["responses"] for p in POLICIES} for t, s in structures.items()}
+    block = measure_block(structures, typed, seeds=args.seeds, first_seed=args.first_seed,
+                          error_rates=tuple(float(r) for r in args.rates.split(",") if r),
+                          miss_rates=tuple(float(m) for m in args.miss.split(",") if m),
+                          progress=lambda m: print(m, file=sys.stderr, flush=True))
+    block["command"] = "python -m teachbot.bench.misheard " + " ".join(argv if argv is not None else sys.argv[1:])
+    print(json.dumps(block) if args.json else report_block(block))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -46,7 +46,8 @@ def margin_variant(name_share: float, shape_share: float, after_correction: int)
 NO_BAR = {"low_score": None, "low_score_shape": None, "low_margin": None, "low_margin_shape": None}
 VARIANT_SPECS: dict[str, tuple] = {
     "no_bar_k1": ("none", 1), "no_bar_k3": ("none", 3), "score_bars_k3": ("score", 3),
-    "m10_k1": (0.10, 0.20, 1), "m15_k1": (0.15, 0.25, 1), "m15_k3": (0.15, 0.25, 3), "m25_k1": (0.25, 0.35, 1),
+    "m02_10_k1": (0.025, 0.10, 1), "m02_10_k3": (0.025, 0.10, 3), "m02_05_k3": (0.025, 0.05, 3), "m05_15_k3": (0.05, 0.15, 3),
+    "m10_k1": (0.10, 0.20, 1), "m10_20_k3": (0.10, 0.20, 3), "m15_k1": (0.15, 0.25, 1), "m15_k3": (0.15, 0.25, 3), "m25_k1": (0.25, 0.35, 1),
 }
 
 

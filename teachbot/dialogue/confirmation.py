@@ -7,18 +7,21 @@ the teacher can still take a read-back answer back ("no, that is wrong"). Speech
 read-back is where a teacher catches them (§7.1.2.4), so the policy also listens to how an answer was heard
 (``intents.Hearing``):
 
-- a spoken answer the recognizer accepted with low confidence (score under ``low_score``, or no score) is always
-  confirmed, however long the streak;
+- a spoken answer the recognizer accepted with low confidence is always confirmed, however long the streak. The
+  confidence is the margin by which the answer's score passed the threshold the recognizer applied to that
+  utterance (``Hearing.margin``; the threshold follows the utterance's SNR, so a raw score means different things
+  in different noise): under ``low_margin`` it counts as unsure. Where the engine applied no threshold the raw
+  score is compared with ``low_score`` instead; an answer with neither counts as unsure;
 - an answer that changes the tree's shape (a step count, "it is a primitive subtask") is confirmed more readily:
-  its bar is the higher ``low_score_shape``, because a wrong count adds or drops whole subtrees, which cost far
-  more to notice and repair than a name read back;
+  its bar is the higher ``low_margin_shape`` (``low_score_shape``), because a wrong count adds or drops whole
+  subtrees, which cost far more to notice and repair than a name read back;
 - a caught misrecognition (a read-back the teacher takes back) returns the policy to explicit confirmation for
   the next ``after_correction`` answers;
 - typed input counts as confident.
 
-The thresholds are read from the calibration voices' block of ``teachbot/data/speech_confusions.json``
-(``LOW_SCORE_MEASURED``), never from the held-out block that ``teachbot bench dialogue`` samples its misheard
-teacher from.
+The bars are read from the calibration voices' block of ``teachbot/data/speech_confusions.json``
+(``LOW_MARGIN_MEASURED``), never from the held-out block that ``teachbot bench dialogue`` samples its misheard
+teacher from; which bars and ``after_correction`` were chosen on tuning seeds only (``bench.misheard_tune``).
 """
 
 from __future__ import annotations
@@ -44,11 +47,29 @@ dialogue run: ``LOW_SCORE`` lies between the scores that put 60 % of the accepte
 SHAPE_FIELDS = frozenset({"steps"})
 
 
-LOW_MARGIN: float | None = None
-"""Margin over the recognizer's threshold for the utterance (``Hearing.margin``) under which an accepted spoken
-answer counts as unsure; ``None``: the margin is not used (see ``LOW_SCORE``)."""
-LOW_MARGIN_SHAPE: float | None = None
-"""The same for step counts."""
+LOW_MARGIN: float | None = 2.37e-5
+"""Margin over the recognizer's threshold for the utterance (``Hearing.margin``, ln(path score) per frame) under
+which an accepted spoken answer counts as unsure; ``None``: the margin is not used (see ``LOW_SCORE``)."""
+LOW_MARGIN_SHAPE: float | None = 4.68e-5
+"""The same for answers that change the tree's shape (step counts): a higher bar, so more of them are asked."""
+LOW_MARGIN_MEASURED = """
+Calibration block of ``teachbot/data/speech_confusions.json`` (espeak-ng en-us@150 and en-gb@165, noise floor and
+20 dB SNR, the 27 sentences of the dialogue bench's teacher through the introduction grammar with the thresholds
+by SNR; 108 clips, measured 2026-12-23 20:42 UTC at commit 1c106fb: 41 heard right, 15 accepted with another
+meaning, 52 rejected). A bar is named by the share of the right calibration answers under it (``misheard_tune.
+calibration_bar``: midway between two measured margins): ``LOW_MARGIN`` 1 in 40 (2.37e-5: 1 of the 41 right, 0 of
+the 15 wrong), ``LOW_MARGIN_SHAPE`` 1 in 20 (4.68e-5: 2 of 41 right, 2 of 15 wrong). Chosen with
+``python -m teachbot.bench.misheard_tune`` on tuning seeds 0-29 (Lay out Table, 10 % utterance errors, the
+teacher catching every wrong read-back; the reported seeds are 1000 on): the widest bars tried whose responses
+stayed near 1.25 x the typed count (a margin under the 1.3 target). Responses on those seeds: no bar 30.4;
+1 in 40 / 1 in 20: 32.6 (1.25 x); 1 in 40 / 1 in 10: 32.6; 1 in 20 / 1 in 7: 33.4 (1.28 x); 1 in 10 / 1 in 5:
+33.4 (25 seeds) to 34.5 (30 seeds, other channel pools). The margin separates right from wrong answers poorly
+(on the held-out voices, which choose nothing: wrong answers 0.55e-4 to 16e-4 over the threshold, right ones
+0.32e-4 to 17e-4), so a wider bar buys few caught errors for many questions; what the bar does catch is the
+answer that only just passed (``transcripts/unsure_answer_confirmed``: 3.6e-8 over its threshold).
+After a caught mishearing 1 or 3 explicit answers cost the same within 0.1-0.4 responses (tuning seeds, 10 and
+20 % errors), so the more careful 3 stayed.
+"""
 
 
 @dataclass
