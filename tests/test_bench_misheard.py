@@ -248,3 +248,17 @@ def test_the_dialogue_hears_the_margin_of_the_recognition():
     heard = hearing_of(Recognition(text="yes", score=-0.0020, threshold=-0.0031))
     assert heard.spoken and heard.score == -0.0020 and heard.margin == pytest.approx(0.0011)
     assert hearing_of(Recognition(text=None)).margin is None
+
+
+def test_the_block_alone_pairs_the_policies_on_the_same_seeds(capsys):
+    from teachbot.bench.misheard_report import main
+
+    assert main(["--seeds", "1", "--task", "pour_liquid", "--rates", "", "--json"]) == 0
+    block = json.loads(capsys.readouterr().out)
+    assert block["first_seed"] == M.REPORTED_FIRST_SEED and block["seeds"] == 1
+    cells = block["tasks"]["pour_liquid"]
+    assert set(cells) == {"always", "adaptive"} and set(cells["always"]) == {"clean"}
+    assert cells["adaptive"]["clean"]["responses"] < cells["always"]["clean"]["responses"]
+    d = block["paired"]["pour_liquid"]["clean"]["adaptive"]["responses"]
+    assert d["runs"] == 1 and d["mean"] < 0
+

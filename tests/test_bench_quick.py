@@ -36,6 +36,8 @@ def test_quick_mode_prints_the_briefs_keys(name, capsys):
                 assert noisy["misheard_per_run"] > 0  # the channel did mishear ...
                 assert noisy["responses"] > cells["clean"]["responses"]  # ... and putting it right cost responses
                 assert {"errors_5_miss_10", "errors_10_miss_0", "errors_10_miss_10_passing"} <= set(cells)
+            paired = misheard["paired"][task]["errors_20_miss_0"]["adaptive"]  # adaptive minus always, same draws
+            assert paired["stored_errors"]["runs"] == misheard["seeds"] and paired["responses"]["mean"] < 0
     if name == "sim":
         assert result["steps_per_s"] > 0 and result["real_time_factor_beads"] > 0
     if name == "latency":

@@ -678,34 +678,3 @@ def report_block(block: dict) -> str:
                  "clean (typed) responses; at 10 % with 10 % missed, adaptive stores no more errors than always")
     return "\n".join(lines)
 
-
-def main(argv=None) -> int:
-    """``python -m teachbot.bench.misheard``: the block alone, with more seeds or fewer rows than ``bench dialogue``."""
-    import argparse
-    import json
-    import sys
-
-    from teachbot.bench.dialogue import DATA, count_responses
-
-    parser = argparse.ArgumentParser(prog="python -m teachbot.bench.misheard", description=main.__doc__)
-    parser.add_argument("--seeds", type=int, default=50, help="seeded runs per row (default 50)")
-    parser.add_argument("--first-seed", type=int, default=REPORTED_FIRST_SEED)
-    parser.add_argument("--task", action="append", choices=("lay_out_table", "pour_liquid"))
-    parser.add_argument("--rates", default=",".join(str(r) for r in ERROR_RATES), help="utterance error rates")
-    parser.add_argument("--miss", default=",".join(str(m) for m in MISS_RATES), help="miss rates of the teacher")
-    parser.add_argument("--json", action="store_true", help="print the block as one JSON object")
-    args = parser.parse_args(argv)
-    tasks = args.task or ["lay_out_table", "pour_liquid"]
-    structures = {t: json.loads((DATA / f"{t}.json").read_text(encoding="utf-8")) for t in tasks}
-    typed = {t: {p: count_responses(s, p)["responses"] for p in POLICIES} for t, s in structures.items()}
-    block = measure_block(structures, typed, seeds=args.seeds, first_seed=args.first_seed,
-                          error_rates=tuple(float(r) for r in args.rates.split(",") if r),
-                          miss_rates=tuple(float(m) for m in args.miss.split(",") if m),
-                          progress=lambda m: print(m, file=sys.stderr, flush=True))
-    block["command"] = "python -m teachbot.bench.misheard " + " ".join(argv if argv is not None else sys.argv[1:])
-    print(json.dumps(block) if args.json else report_block(block))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
