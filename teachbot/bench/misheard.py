@@ -598,11 +598,12 @@ def row_key(rate: float, miss: float, questions: bool) -> str:
 def measure_block(structures: dict[str, dict], clean_typed: dict[str, dict], *, seeds: int,
                   error_rates=ERROR_RATES, miss_rates=MISS_RATES, first_seed: int = REPORTED_FIRST_SEED,
                   clean: bool = True, policies: dict[str, str] | None = None, progress=None,
-                  data: dict | None = None) -> dict:
+                  data: dict | None = None, rows: list[tuple[float, float, bool]] | None = None) -> dict:
     """Per task, policy, error rate and miss rate: ``seeds`` runs (seeds ``first_seed`` on) through the confusion
     channel; ``clean``: also the runs at 0 % errors. Both policies run on every seed with the same draws
     (``KeyedDraws``), and ``paired`` gives adaptive minus always per seed with its confidence interval.
-    ``policies``: name -> the dialogue's ``confirm`` option (default both of ``POLICIES``)."""
+    ``policies``: name -> the dialogue's ``confirm`` option (default both of ``POLICIES``); ``rows``: the
+    (error rate, miss rate, misses questions too) rows to run instead of those ``block_rows`` makes."""
     from teachbot.bench.confusions import load
 
     data = data if data is not None else load()
@@ -616,7 +617,7 @@ def measure_block(structures: dict[str, dict], clean_typed: dict[str, dict], *, 
         for task, structure in structures.items():
             per_task: dict = {name: {} for name in policies}
             out["paired"][task] = {}
-            for rate, miss, questions in block_rows(error_rates, miss_rates, clean):
+            for rate, miss, questions in rows if rows is not None else block_rows(error_rates, miss_rates, clean):
                 key = row_key(rate, miss, questions)
                 runs: dict = {name: [] for name in policies}
                 for seed in range(first_seed, first_seed + seeds):
