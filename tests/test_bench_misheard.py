@@ -224,7 +224,7 @@ def test_a_wrong_answer_is_missed_alike_read_back_or_asked():
 def test_the_paired_interval_is_students_t_over_the_per_seed_differences():
     out = M.paired([0, 0, 0, 0], [1, 0, 1, 0])
     # by hand: differences 1 0 1 0, mean 0.5, sd 0.57735, t(0.975, 3 df) = 3.1824, half width 0.9187
-    assert out["mean"] == 0.5 and out["runs"] == 4
+    assert out["mean"] == 0.5 and out["runs"] == 4 and out["higher"] == 2 and out["lower"] == 0
     assert out["ci95"][0] == pytest.approx(-0.4187, abs=1e-3) and out["ci95"][1] == pytest.approx(1.4187, abs=1e-3)
     low, high = M.share_interval(50, 50)
     assert high == 1.0 and low == pytest.approx(0.9289, abs=1e-3)  # Clopper-Pearson: 0.025 ** (1 / 50)

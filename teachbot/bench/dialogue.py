@@ -110,12 +110,16 @@ def comparable_structure(node: dict) -> dict:
 
 MISHEARD_SEEDS = 50  # seeded runs per task, policy, error rate and miss rate (``--quick``: QUICK_SEEDS)
 QUICK_SEEDS = 2
+QUICK_ROWS = [(0.0, 0.0, True), (0.05, 0.10, True), (0.10, 0.0, True), (0.10, 0.10, False), (0.20, 0.0, True)]
+"""``--quick``: five of the block's nine rows (clean; 5 % errors, 10 % missed; 10 %, none missed; 10 %, 10 % of the
+read-backs said in passing missed; 20 %, none missed)."""
 
 
 def measure(args) -> dict:
     """Both tasks, both policies, typed (the brief's keys), then the ``misheard`` block: the same teacher heard
     through the confusion channel (``bench.misheard``) at 5, 10 and 20 % utterance errors, missing 0 or 10 % of
-    the wrong read-backs. ``--quick``: the misheard block with a few seeds."""
+    the wrong read-backs, both policies on the same seeded draws (seeds ``misheard.REPORTED_FIRST_SEED`` on).
+    ``--quick``: the misheard block with a few seeds and rows (``QUICK_ROWS``)."""
     quick = bool(getattr(args, "quick", False))
     result: dict = {}
     structures = {}
@@ -134,7 +138,7 @@ def measure(args) -> dict:
 
     clean = {task: {p: result[task][p] for p in ("always", "adaptive")} for task in TASKS}
     result["misheard"] = measure_block(structures, clean, seeds=QUICK_SEEDS if quick else MISHEARD_SEEDS,
-                                       progress=lambda m: print(m, file=sys.stderr))
+                                       rows=QUICK_ROWS if quick else None, progress=lambda m: print(m, file=sys.stderr))
     result["quick"] = quick
     return result
 

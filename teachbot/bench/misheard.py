@@ -560,18 +560,20 @@ REPORTED_FIRST_SEED = 1000
 
 
 def paired(a: list[float], b: list[float]) -> dict:
-    """The mean of ``b - a`` over paired runs (the same seed, so the same mishearings) and its 95 % confidence
-    interval (Student's t over the per-seed differences)."""
+    """The mean of ``b - a`` over paired runs (the same seed, so the same mishearings), its 95 % confidence
+    interval (Student's t over the per-seed differences; it is one point when every difference is 0) and how many
+    seeds had ``b`` higher and lower."""
     from scipy import stats
 
     d = [y - x for x, y in zip(a, b)]
     n = len(d)
     mean = sum(d) / n
+    counts = {"runs": n, "higher": sum(1 for x in d if x > 0), "lower": sum(1 for x in d if x < 0)}
     if n < 2:
-        return {"mean": mean, "ci95": [mean, mean], "runs": n}
+        return {"mean": mean, "ci95": [mean, mean], **counts}
     sd = (sum((x - mean) ** 2 for x in d) / (n - 1)) ** 0.5
     half = float(stats.t.ppf(0.975, n - 1)) * sd / n ** 0.5
-    return {"mean": mean, "ci95": [mean - half, mean + half], "runs": n}
+    return {"mean": mean, "ci95": [mean - half, mean + half], **counts}
 
 
 def share_interval(hits: int, n: int) -> list[float]:
