@@ -11,6 +11,11 @@ The scripted teacher's answers pass through a recognition channel before the dia
   that sentence's measured correct recognitions (with those of its kind when it has fewer than two). The scores are what the confidence-aware policy sees.
 - the real channel (``bench.misheard_real``) synthesizes each answer and recognizes it.
 
+Both policies of one seed meet the same draws (``KeyedDraws``: common random numbers): the ``k``-th utterance of
+a sentence is misheard, and as what, alike for both, and so is whether the teacher misses a given wrong answer,
+read back or asked; a higher error rate mishears every utterance a lower one does. The block reports each row's
+per-seed difference (adaptive minus always) with its confidence interval (``paired``).
+
 The careful teacher (``CarefulTeacher``) answers from the true task tree. It checks every read-back and every
 "is this right?" against what it meant, and says "no, that is wrong" (then answers again) when they differ; it
 misses a given fraction of the wrong ones (``miss_rate``) and then goes on as if all were well. When its own
@@ -36,45 +41,38 @@ from typing import Callable
 from teachbot.bench.confusions import CORRECTION, hand_answer, name_answer, steps_answer
 
 MEASURED = """
-``teachbot bench dialogue --json`` (2026-12-23 17:37-17:59 UTC, commit ab9de50, the block's code as then, load ~9 on 2
-shared cores). Confusion channel, 50 seeded runs per row; confusions: 216 held-out clips of the teacher's 27
-sentences (8 held-out voices), 156 of them misheard (105 rejected, 51 heard as something else): the measured
-held-out utterance error rate of the introduction grammar is 72 %, the rows below scale it to 5/10/20 %. Teacher
-time at 6 s a turn. "x typed": responses over the policy's typed count (48 / 26, 16 / 10); "x 0 %": over its
-count through the channel at 0 % errors (the confidence bar asks some right answers too).
+``python -m teachbot.bench.misheard_report --seeds 50 --task T --rows 10_0,10_10,20_10,5_10[,10_10p]`` (2026-12-23
+21:15-21:32 UTC, commit f57b83d: the margin bars of ``dialogue.confirmation``, common random numbers; load ~10 on 2
+shared cores), reported seeds 1000-1049; the 10 % rows again on seeds 1050-1149 (``--first-seed 1050 --seeds
+100``). Confusion channel: the file re-measured on the merged recognizer (thresholds by SNR, the yes/no evidence;
+216 held-out clips of the teacher's 27 sentences, 8 held-out voices: 147 rejected, 17 heard with another meaning,
+52 right), scaled to 5/10/20 % utterance errors: about one mishearing in ten is now a wrong meaning, the rest are
+rejections the teacher simply says again. Teacher time at 6 s a turn. "x typed": responses over the policy's typed
+count (always 48 / 16, adaptive 26 / 10, the strict reading of "clean"). Brackets: 95 % intervals (responses:
+Student's t; right: Clopper-Pearson). Paired: adaptive minus always on the same seeds and draws.
 
- Lay out Table        always                             adaptive (confidence-aware)
- errors miss   resp  x typed right stored        resp  x typed  x 0 %  right stored
-   0 %    -    48.0   1.00   100 %   0           35.2   1.35     -    100 %   0
-   5 %   0 %   51.0   1.06   100 %   0           37.8   1.45   1.07   100 %   0
-   5 %  10 %   51.0   1.06    98 %   1           37.7   1.45   1.07    94 %   3
-  10 %   0 %   55.4   1.15   100 %   0           43.0   1.65   1.22   100 %   0
-  10 %  10 %   55.4   1.15    82 %  10           42.7   1.64   1.21    90 %   6
-  20 %   0 %   65.8   1.37   100 %   0           51.2   1.97   1.45   100 %   0
-  20 %  10 %   64.7   1.35    60 %  23           49.8   1.92   1.41    76 %  13
-  10 %  10 %p  55.4   1.15   100 %   0           42.8   1.65   1.21    96 %   2
+ Lay out Table (50 seeds)  always                          adaptive (margin bars)
+ errors miss   resp  x typed  right  stored    resp [95 %]          x typed  right [95 %]      stored   paired resp
+   5 %  10 %   50.5   1.05    98 %     1       29.7 [29.2, 30.1]     1.14     98 %               1      -20.9
+  10 %   0 %   53.1   1.11   100 %     0       31.5 [30.7, 32.2]     1.21    100 % [92.9, 100]   0      -21.6
+  10 %  10 %   53.0   1.10    96 %     2       31.3 [30.6, 32.0]     1.20     96 %               2      -21.7
+  20 %  10 %   60.0   1.25    94 %     3       36.4 [35.0, 37.9]     1.40     94 %               3      -23.6
+  seeds 1050-1149, 10 %, 0 %: always 53.5; adaptive 31.9 [31.3, 32.5] = 1.23 x typed, 100 % right [96.4, 100]
 
- Pour Liquid
-   0 %    -    16.0   1.00   100 %   0           11.7   1.17     -    100 %   0
-   5 %   0 %   17.1   1.07   100 %   0           12.5   1.25   1.07   100 %   0
-   5 %  10 %   17.0   1.06    98 %   1           12.5   1.25   1.07   100 %   0
-  10 %   0 %   18.1   1.13   100 %   0           13.7   1.37   1.18   100 %   0
-  10 %  10 %   18.1   1.13    94 %   3           13.5   1.35   1.16    94 %   3
-  20 %   0 %   22.1   1.38   100 %   0           16.7   1.67   1.43   100 %   0
-  20 %  10 %   21.8   1.36    90 %   5           16.6   1.66   1.42    94 %   3
-  10 %  10 %p  18.1   1.13   100 %   0           13.6   1.36   1.17    96 %   2
+ Pour Liquid (50 seeds)
+   5 %  10 %   16.8   1.05    98 %     1       10.5 [10.2, 10.8]     1.05     98 %               1       -6.3
+  10 %   0 %   17.9   1.12   100 %     0       11.5 [10.9, 12.1]     1.15    100 % [92.9, 100]   0       -6.4
+  10 %  10 %   17.8   1.11    98 %     1       11.4 [10.8, 12.0]     1.14     98 %               1       -6.4
+  20 %  10 %   19.7   1.23    98 %     1       12.9 [11.9, 13.8]     1.29     98 %               1       -6.8
+  10 %  10 %p  17.9   1.12   100 %     0       11.5                  1.15    100 %               0       -6.4
 
-"10 % p": the teacher misses only read-backs said in passing and answers every "is this right?" with care.
-Targets at 10 %: >= 99 % right with no misses: met (100 %, both tasks). <= 1.3 x clean: met against the count at
-0 % errors through the channel (1.22, 1.18), not against the typed count (1.65, 1.37). Stored errors with 10 %
-missed, no more than always: met at 10 % (6 vs 10, 3 vs 3) and 20 % (13 vs 23, 3 vs 5), not at 5 % on Lay out
-Table (3 vs 1; counts this small are noisy), and not when the teacher never misses a direct question ("p": 2 vs
-0 on both tasks), because the policy still reads answers back that the recognizer was sure of and got wrong.
-
-A check with 200 more seeds (50-249; Lay out Table, 10 % of wrong read-backs missed; the same seeds for both
-policies), run apart because small counts are noisy: at 5 % errors always stored 13 errors (94 % of trees right),
-adaptive 11 (95 %); at 10 %, always 35 (86 %), adaptive 19 (92 %). So the 5 % row above (3 vs 1) is within noise;
-on the larger sample the adaptive policy stores fewer.
+Stored errors, adaptive minus always: 0 on every seed of every row (the same wrong answers, on the same seeds,
+missed by both: the interval is the single point 0). With 1-3 stored errors per 50 seeds the comparison has
+little power; what it shows is that the adaptive policy's read-backs catch what the always policy's questions
+catch. Targets at 10 % errors: >= 99 % right with no misses: 100 % on 150 (Lay out Table) and 50 (Pour Liquid)
+seeds, though 50 or 150 clean runs only bound the share above 92.9 % / 96.4 % at 95 % confidence;
+<= 1.3 x typed: met (1.21-1.23 and 1.15, intervals' upper ends 1.25 and 1.21); stored errors with 10 % missed no
+more than always: met (equal); never worse at 5 and 20 %: met (equal).
 """
 TURN_S = 6.0
 """A typical exchange: the teacher's answer (about 2 s as synthesized), the endpointer's wait and recognition

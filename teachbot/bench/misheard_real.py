@@ -24,22 +24,22 @@ from pathlib import Path
 from teachbot.bench.misheard import CarefulTeacher, Environment, Heard, KeyedDraws, confusion_model, run_once, summarize
 
 MEASURED = """
-``python -m teachbot.bench.misheard_real --runs 2 --task pour_liquid`` (2026-12-23 17:45-18:10 UTC, load ~9-12):
-every answer spoken by the next held-out voice at 130-200 wpm, noise floor or 20 dB SNR, recognized through the
-introduction grammar; the teacher misses nothing.
+``python -m teachbot.bench.misheard_real --runs 1 --policy always`` (2026-12-23 20:51-21:01 UTC, commit 8be57aa)
+and ``--policy adaptive`` (21:07-21:22 UTC, commit 7661812: the margin bars), load ~10 on 2 shared cores; recognizer
+as merged (thresholds by SNR, the yes/no evidence). Every answer spoken by the next held-out voice at 130-200 wpm,
+noise floor or 20 dB SNR, recognized through the introduction grammar; the teacher misses nothing; one run each.
 
- Pour Liquid   utterances misheard   responses (runs)   x typed   trees right   stored errors
- always              61 %             57.5 (50, 65)      3.6        2 / 2            0
- adaptive            60 %             51.0 (42, 60)      5.1        2 / 2            0
+                 policy     utterances misheard   responses   x typed   tree right   stored errors
+ Pour Liquid     always           58 %               50         3.1         yes            0
+                 adaptive         59 %               41         4.1         yes            0
+ Lay out Table   always           56 %              113         2.4         yes            0
+                 adaptive         57 %               92         3.5         yes            0
 
-``python -m teachbot.bench.misheard_real --runs 1 --task lay_out_table`` (18:10-18:26 UTC, same conditions):
-
- Lay out Table  always     52 %             109 (1 run)          2.3        1 / 1            0
-                adaptive   58 %              93 (1 run)          3.6        1 / 1            0
-
-At these voices the recognizer mishears about 60 % of the answers (the confusion file's 72 % includes 10 dB SNR),
-far above the 5-20 % of the confusion channel's rows: every tree still ends right, at 2.3 to 5.1 times the
-typed responses.
+At these voices the recognizer mishears more than half of the answers (most of them rejected: the confusion file's
+held-out block has 147 rejections and 17 other meanings among 216 clips), far above the 5-20 % of the confusion
+channel's rows: every tree still ends right, at 2.4 to 4.1 times the typed responses; the adaptive policy needs
+18-19 % fewer responses than always. (Before the thresholds by SNR, commit ab9de50: 57.5 / 51.0 responses for
+Pour Liquid over two runs, 109 / 93 for Lay out Table.)
 """
 
 NOISES = ("floor", "snr20")
