@@ -57,7 +57,9 @@ Student's t; right: Clopper-Pearson). Paired: adaptive minus always on the same 
   10 %   0 %   53.1   1.11   100 %     0       31.5 [30.7, 32.2]     1.21    100 % [92.9, 100]   0      -21.6
   10 %  10 %   53.0   1.10    96 %     2       31.3 [30.6, 32.0]     1.20     96 %               2      -21.7
   20 %  10 %   60.0   1.25    94 %     3       36.4 [35.0, 37.9]     1.40     94 %               3      -23.6
+  10 %  10 %p  53.1   1.11   100 %     0       31.3 [30.6, 32.0]     1.20     96 %               2      -21.8
   seeds 1050-1149, 10 %, 0 %: always 53.5; adaptive 31.9 [31.3, 32.5] = 1.23 x typed, 100 % right [96.4, 100]
+  seeds 1050-1149, 10 %, 10 %: always 2 stored errors, adaptive 2 (the same seeds); 98 % right each
 
  Pour Liquid (50 seeds)
    5 %  10 %   16.8   1.05    98 %     1       10.5 [10.2, 10.8]     1.05     98 %               1       -6.3
@@ -65,14 +67,20 @@ Student's t; right: Clopper-Pearson). Paired: adaptive minus always on the same 
   10 %  10 %   17.8   1.11    98 %     1       11.4 [10.8, 12.0]     1.14     98 %               1       -6.4
   20 %  10 %   19.7   1.23    98 %     1       12.9 [11.9, 13.8]     1.29     98 %               1       -6.8
   10 %  10 %p  17.9   1.12   100 %     0       11.5                  1.15    100 %               0       -6.4
+  seeds 1050-1149, 10 %, 0 %: always 17.9; adaptive 11.6 [11.2, 12.0] = 1.16 x typed, 100 % right [96.4, 100]
+  seeds 1050-1149, 10 %, 10 %: always 1 stored error, adaptive 1 (the same seed); 99 % right each
 
-Stored errors, adaptive minus always: 0 on every seed of every row (the same wrong answers, on the same seeds,
-missed by both: the interval is the single point 0). With 1-3 stored errors per 50 seeds the comparison has
-little power; what it shows is that the adaptive policy's read-backs catch what the always policy's questions
-catch. Targets at 10 % errors: >= 99 % right with no misses: 100 % on 150 (Lay out Table) and 50 (Pour Liquid)
-seeds, though 50 or 150 clean runs only bound the share above 92.9 % / 96.4 % at 95 % confidence;
-<= 1.3 x typed: met (1.21-1.23 and 1.15, intervals' upper ends 1.25 and 1.21); stored errors with 10 % missed no
-more than always: met (equal); never worse at 5 and 20 %: met (equal).
+Stored errors, adaptive minus always: 0 on every seed of every row with the block's teacher (the same wrong
+answers, on the same seeds, missed by both: the interval is the single point 0; 150 seeds at 10 %). With 1-3
+stored errors per 50 seeds the comparison has little power; what it shows is that the adaptive policy's
+read-backs catch what the always policy's questions catch. Not so with the "p" teacher, who misses only
+read-backs said in passing and answers every "is this right?" with care: on Lay out Table adaptive stores 2
+errors in 50 seeds against always's 0 (+0.04 per run [-0.016, +0.096]; Pour Liquid 0 and 0), because adaptive
+reads back without asking the answers the recognizer was sure of and got wrong (not a target row).
+Targets at 10 % errors: >= 99 % right with no misses: 100 % on 150 seeds of each task (150 runs without a
+failure only bound the share above 97.6 % at 95 % confidence); <= 1.3 x typed: met (Lay out Table 1.21 and
+1.23, intervals' upper ends 1.24 and 1.25; Pour Liquid 1.15 and 1.16, upper ends 1.21 and 1.20); stored errors
+with 10 % missed no more than always: met (equal on every seed); never worse at 5 and 20 %: met (equal).
 """
 TURN_S = 6.0
 """A typical exchange: the teacher's answer (about 2 s as synthesized), the endpointer's wait and recognition
