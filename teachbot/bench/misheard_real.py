@@ -32,13 +32,16 @@ noise floor or 20 dB SNR, recognized through the introduction grammar; the teach
                  policy     utterances misheard   responses   x typed   tree right   stored errors
  Pour Liquid     always           58 %               50         3.1         yes            0
                  adaptive         59 %               41         4.1         yes            0
+  --runs 2 (21:38-21:42 UTC, commit 5d05f46; run 1 repeats the above exactly):
+                 always           61 %          57.5 (50, 65)    3.6        2 / 2            0
+                 adaptive         62 %          50.5 (41, 60)    5.1        2 / 2            0
  Lay out Table   always           56 %              113         2.4         yes            0
                  adaptive         57 %               92         3.5         yes            0
 
 At these voices the recognizer mishears more than half of the answers (most of them rejected: the confusion file's
 held-out block has 147 rejections and 17 other meanings among 216 clips), far above the 5-20 % of the confusion
-channel's rows: every tree still ends right, at 2.4 to 4.1 times the typed responses; the adaptive policy needs
-18-19 % fewer responses than always. (Before the thresholds by SNR, commit ab9de50: 57.5 / 51.0 responses for
+channel's rows: every tree still ends right, at 2.4 to 5.1 times the typed responses; the adaptive policy needs
+12-19 % fewer responses than always (its x typed is higher because its typed count is lower). (Before the thresholds by SNR, commit ab9de50: 57.5 / 51.0 responses for
 Pour Liquid over two runs, 109 / 93 for Lay out Table.)
 """
 
