@@ -21,25 +21,28 @@ import sys
 import tempfile
 from pathlib import Path
 
-from teachbot.bench.misheard import CarefulTeacher, Environment, Heard, confusion_model, run_once, summarize
+from teachbot.bench.misheard import CarefulTeacher, Environment, Heard, KeyedDraws, confusion_model, run_once, summarize
 
 MEASURED = """
-``python -m teachbot.bench.misheard_real --runs 2 --task pour_liquid`` (2026-12-23 17:45-18:10 UTC, load ~9-12):
-every answer spoken by the next held-out voice at 130-200 wpm, noise floor or 20 dB SNR, recognized through the
-introduction grammar; the teacher misses nothing.
+``python -m teachbot.bench.misheard_real --runs 1 --policy always`` (2026-12-23 20:51-21:01 UTC, commit 8be57aa)
+and ``--policy adaptive`` (21:07-21:22 UTC, commit 7661812: the margin bars), load ~10 on 2 shared cores; recognizer
+as merged (thresholds by SNR, the yes/no evidence). Every answer spoken by the next held-out voice at 130-200 wpm,
+noise floor or 20 dB SNR, recognized through the introduction grammar; the teacher misses nothing; one run each.
 
- Pour Liquid   utterances misheard   responses (runs)   x typed   trees right   stored errors
- always              61 %             57.5 (50, 65)      3.6        2 / 2            0
- adaptive            60 %             51.0 (42, 60)      5.1        2 / 2            0
+                 policy     utterances misheard   responses   x typed   tree right   stored errors
+ Pour Liquid     always           58 %               50         3.1         yes            0
+                 adaptive         59 %               41         4.1         yes            0
+  --runs 2 (21:38-21:42 UTC, commit 5d05f46; run 1 repeats the above exactly):
+                 always           61 %          57.5 (50, 65)    3.6        2 / 2            0
+                 adaptive         62 %          50.5 (41, 60)    5.1        2 / 2            0
+ Lay out Table   always           56 %              113         2.4         yes            0
+                 adaptive         57 %               92         3.5         yes            0
 
-``python -m teachbot.bench.misheard_real --runs 1 --task lay_out_table`` (18:10-18:26 UTC, same conditions):
-
- Lay out Table  always     52 %             109 (1 run)          2.3        1 / 1            0
-                adaptive   58 %              93 (1 run)          3.6        1 / 1            0
-
-At these voices the recognizer mishears about 60 % of the answers (the confusion file's 72 % includes 10 dB SNR),
-far above the 5-20 % of the confusion channel's rows: every tree still ends right, at 2.3 to 5.1 times the
-typed responses.
+At these voices the recognizer mishears more than half of the answers (most of them rejected: the confusion file's
+held-out block has 147 rejections and 17 other meanings among 216 clips), far above the 5-20 % of the confusion
+channel's rows: every tree still ends right, at 2.4 to 5.1 times the typed responses; the adaptive policy needs
+12-19 % fewer responses than always (its x typed is higher because its typed count is lower). (Before the thresholds by SNR, commit ab9de50: 57.5 / 51.0 responses for
+Pour Liquid over two runs, 109 / 93 for Lay out Table.)
 """
 
 NOISES = ("floor", "snr20")
@@ -74,12 +77,15 @@ class RealChannel:
         self.k += 1
         gname = self.exp.speech.grammar_name("introduction")
         heard = Listener(self.exp.recognizer, main_grammar=gname).listen_once(WavFileSource(path))
-        rec = heard.recognition if heard is not None else None
+        # as the app hears it: a "yes" or "no" without the evidence the speech input asks for is not taken
+        rec = self.exp.speech.understand(heard.recognition).recognition if heard is not None else None
         text = rec.text if rec is not None else None
         score = rec.score if rec is not None and math.isfinite(rec.score) else None
+        threshold = rec.threshold if rec is not None and rec.threshold is not None else None
+        margin = score - threshold if score is not None and threshold is not None else None
         misheard = text is None or self.meaning(text) != self.meaning(sentence)
-        self.log.append({"said": sentence, "heard": text, "score": score, "condition": cond.label})
-        return Heard(text, score, misheard)
+        self.log.append({"said": sentence, "heard": text, "score": score, "margin": margin, "condition": cond.label})
+        return Heard(text, score, misheard, margin)
 
     def close(self) -> None:
         import shutil
@@ -106,7 +112,7 @@ def measure(tasks, policies, runs: int, *, miss_rate: float = 0.0, max_turns: in
                 for seed in range(runs):
                     channel = RealChannel(model.meaning, seed=seed, noises=noises)
                     try:
-                        teacher = CarefulTeacher(structure, miss_rate, random.Random(f"teacher-real-{seed}"))
+                        teacher = CarefulTeacher(structure, miss_rate, KeyedDraws(f"teacher-real-{task}-{seed}"))
                         results.append(run_once(env, structure, policy, channel.hear, teacher, max_turns=max_turns))
                         misheard_share.append(sum(h["heard"] is None or model.meaning(h["heard"]) != model.meaning(h["said"])
                                                   for h in channel.log) / max(1, len(channel.log)))
