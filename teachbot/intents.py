@@ -38,6 +38,19 @@ TYPED = Hearing()
 
 
 @dataclass(frozen=True)
+class Expecting:
+    """What the dialogue waits for next: the intent families (``Intent.family``) that answer the question it
+    asked last ("steps" after "how many steps does it have?", "yes" and "no" after a read-back). The speech
+    input listens for these first and falls back to everything the stage takes (``speech.SpeechInput.expect``);
+    typed input ignores it."""
+
+    families: frozenset[str]
+
+
+YES_OR_NO = Expecting(frozenset({"yes", "no"}))
+
+
+@dataclass(frozen=True)
 class Intent:
     family: ClassVar[str] = "intent"
     text: str = ""

@@ -11,7 +11,7 @@ import threading
 from pathlib import Path
 from typing import Callable, Iterator
 
-from teachbot.intents import Hearing
+from teachbot.intents import Expecting, Hearing
 
 log = logging.getLogger(__name__)
 
@@ -53,13 +53,16 @@ class VoiceSide:
         """The intent of a WAV clip through ``stage``'s speech grammar, or None when nothing was caught."""
         return self.recognize_file_heard(path, grammar, stage, names)[0]
 
-    def recognize_file_heard(self, path: Path, grammar, stage: str, names: list[str]):
-        """(intent or None, ``intents.Hearing`` with the recognizer's confidence) of a WAV clip."""
+    def recognize_file_heard(self, path: Path, grammar, stage: str, names: list[str],
+                             expecting: Expecting | None = None):
+        """(intent or None, ``intents.Hearing`` with the recognizer's confidence) of a WAV clip; ``expecting``:
+        what the dialogue waits for (heard first, ``SpeechInput.expect``)."""
         from teachbot.hardware.audio.microphone import recognize_file
 
         with self.lock:
             speech = self._speech_for(grammar, names)
             speech.set_stage(stage)
+            speech.expect(expecting.families if expecting is not None else None)
             understood = speech.understand(recognize_file(self._recognizer, path, grammar=speech.main_grammar))
         return understood.intent, hearing_of(understood.recognition)
 
@@ -74,7 +77,8 @@ class VoiceSide:
         """(intent, ``intents.Hearing``) for each utterance heard on the microphone (or ``source``, any
         ``AudioSource``), until it ends (intent ``None`` for speech that was not caught).
 
-        ``current()`` gives the grammar, stage and names to listen with before each utterance. A bad block of
+        ``current()`` gives the grammar, stage and names to listen with before each utterance, and optionally
+        a fourth value, what the dialogue expects (``intents.Expecting`` or ``None``). A bad block of
         audio or a failure on one utterance loses that utterance only (the listener's ``errors``); listening
         goes on. Raises ``AudioUnavailable`` with one sentence when there is no microphone.
         """
@@ -82,9 +86,10 @@ class VoiceSide:
         from teachbot.hardware.audio.microphone import Listener, SoundDeviceSource
         from teachbot.speech.grammars import STOP_GRAMMAR
 
-        grammar, stage, names = current()
+        grammar, stage, names, expecting = _current(current)
         speech = self._speech_for(grammar, names)
         speech.set_stage(stage)
+        speech.expect(expecting.families if expecting is not None else None)
         listener = Listener(self._recognizer, speaker=speaker, main_grammar=speech.main_grammar,
                             stop_grammar=STOP_GRAMMAR)
         self.listener = listener
@@ -97,13 +102,19 @@ class VoiceSide:
                     intent = None
                 hearing = hearing_of(heard.recognition)
                 try:
-                    grammar, stage, names = current()
+                    grammar, stage, names, expecting = _current(current)
                     speech = self._speech_for(grammar, names)
                     speech.set_stage(stage)
+                    speech.expect(expecting.families if expecting is not None else None)
                     listener.main_grammar = speech.main_grammar
                 except AudioError as exc:  # keep the grammar that works
                     log.warning("the speech grammar could not follow the dialogue (%s)", exc)
             yield intent, hearing
+
+
+def _current(current: Callable[[], tuple]) -> tuple[object, str, list[str], Expecting | None]:
+    values = tuple(current())
+    return (*values[:3], values[3] if len(values) > 3 else None)  # type: ignore[return-value]
 
 
 def hearing_of(recognition) -> Hearing:

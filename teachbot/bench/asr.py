@@ -225,10 +225,52 @@ def _family(grammar, text) -> str | None:
     return getattr(grammar.parse(text), "family", None)
 
 
+def stage_expectations() -> dict[str, tuple[frozenset[str], ...]]:
+    from teachbot.bench.asr_calibration import stage_expectations as of_stages
+
+    return of_stages()
+
+
+def understand_expecting(exp, stage: str, recognition, sentence: str, in_grammar: bool,
+                         expectations: dict[str, tuple[frozenset[str], ...]]) -> dict:
+    """One utterance through the dialogue's understanding as it is said in the dialogue: ``dialogue``, under
+    the expectation of its stage that its family answers (nothing expected where it answers none; an
+    out-of-grammar sentence under the stage's first expectation); ``without``, with nothing expected (the
+    stage grammar alone, as before the narrow pass); ``other``, under each expectation of the stage it does not
+    answer (the teacher says something else than what was asked: the fallback's cost; for out-of-grammar
+    speech every expectation)."""
+    family = _family(exp.grammar, sentence) if in_grammar else None
+    options = expectations.get(stage, ())
+    answer = next((f for f in options if family in f), None)
+    if not in_grammar and options:
+        answer = options[0]
+    out: dict = {}
+    exp.speech.expect(None)
+    out["without"] = exp.speech.understand(recognition).recognition
+    others = [f for f in options if family not in f] if in_grammar else list(options)
+    out["other"] = []
+    for families in [answer, *others]:
+        if families is None:
+            continue
+        exp.speech.expect(families)
+        rec = exp.speech.understand(recognition).recognition
+        if families is answer:
+            out["dialogue"] = rec
+        else:
+            out["other"].append(rec)
+    exp.speech.expect(None)
+    out.setdefault("dialogue", out["without"])
+    out["expected"] = sorted(answer) if answer else None
+    return out
+
+
 def run_held_out(exp, clips: list[Clip], progress) -> list[dict]:
-    """Recognize every clip from its WAV file through the listener; one row per clip."""
+    """Recognize every clip from its WAV file through the listener; one row per clip (``recognition``: as the
+    dialogue hears it, ``understand_expecting``)."""
     from teachbot.hardware.audio.base import Recognition
     from teachbot.hardware.audio.microphone import Listener, WavFileSource
+
+    expectations = stage_expectations()
 
     rows = []
     with tempfile.TemporaryDirectory(prefix="teachbot-bench-asr-") as tmp:
@@ -237,13 +279,19 @@ def run_held_out(exp, clips: list[Clip], progress) -> list[dict]:
             end = _render(clip, path, seed=7919 * i)
             gname = exp.speech.grammar_name(clip.stage)
             exp.speech.set_stage(clip.stage)
+            exp.speech.expect(None)
             heard = Listener(exp.recognizer, main_grammar=gname).listen_once(WavFileSource(path))
             # through the dialogue's own understanding (a weak "yes" or "no" is rejected there)
-            rec = exp.speech.understand(heard.recognition).recognition if heard is not None else \
-                Recognition(text=None, rejected="no_speech")
+            if heard is not None:
+                ways = understand_expecting(exp, clip.stage, heard.recognition, clip.sentence, clip.in_grammar,
+                                            expectations)
+            else:
+                none = Recognition(text=None, rejected="no_speech")
+                ways = {"dialogue": none, "without": none, "other": [], "expected": None}
+            rec = ways["dialogue"]
             latency = None if heard is None else heard.detected_s - end + rec.timings.finalize_s
-            rows.append({"clip": clip, "recognition": rec, "latency_eos_s": latency,
-                         "detected": heard is not None})
+            rows.append({"clip": clip, "recognition": rec, "without": ways["without"], "other": ways["other"],
+                         "expected": ways["expected"], "latency_eos_s": latency, "detected": heard is not None})
             if progress and ((i + 1) % 25 == 0 or i + 1 == len(clips)):
                 progress(f"asr held-out: {i + 1}/{len(clips)} clips")
     return rows
@@ -317,6 +365,7 @@ def summarize_held_out(grammar, rows: list[dict]) -> dict:
         "per_sample_rate": group(lambda c: str(c.condition.sample_rate)),
         "per_channels": group(lambda c: str(c.condition.channels)),
         "per_source": group(lambda c: c.source),
+        "expectation": _expectation_figures(grammar, rows, ins, oogs, cache),
         "errors": [{"said": r["clip"].sentence, "heard": r["recognition"].hypothesis,
                     "rejected": r["recognition"].rejected, "stage": r["clip"].stage,
                     "condition": r["clip"].condition.label} for r in ins if not right(r)][:60],
@@ -326,12 +375,59 @@ def summarize_held_out(grammar, rows: list[dict]) -> dict:
     }
 
 
-def summarize_calibration(exp, trials) -> dict:
+def _expectation_figures(grammar, rows, ins, oogs, cache) -> dict:
+    """The same clips with nothing expected (the stage grammar alone), and under the expectations they do not
+    answer; and which clips the narrow pass decided."""
+
+    def right(r, rec) -> bool:
+        return rec.text is not None and _intent(grammar, rec.text, cache) == _intent(grammar, r["clip"].sentence,
+                                                                                        cache)
+
+    def block(which) -> dict:
+        def ok(r):
+            return right(r, r[which])
+
+        per: dict[str, dict] = {}
+        for key, attr in (("per_stage", lambda c: c.stage), ("per_voice_family", lambda c: c.condition.engine),
+                          ("per_noise", lambda c: c.condition.noise)):
+            per[key] = _grouped(ins, oogs, lambda r, attr=attr: attr(r["clip"]), ok,
+                                lambda r: r[which].text == r["clip"].sentence, lambda r: r[which].text is None)
+        return {"intent_accuracy": _rate(ok(r) for r in ins),
+                "sentence_accuracy": _rate(r[which].text == r["clip"].sentence for r in ins),
+                "oog_rejection": _rate(r[which].text is None for r in oogs), **per}
+
+    answered = [r for r in ins if r["expected"] is not None]
+    other_in = [(r, rec) for r in ins for rec in r["other"]]
+    other_oog = [rec for r in oogs for rec in r["other"]]
+    return {
+        "without_expectation": block("without"),
+        "answers": {"n": len(answered), "intent_accuracy": _rate(right(r, r["recognition"]) for r in answered),
+                    "without_expectation": _rate(right(r, r["without"]) for r in answered),
+                    "second_pass_taken": sum(r["recognition"].second_pass for r in answered),
+                    "second_pass_wrong": sum(r["recognition"].second_pass and not right(r, r["recognition"])
+                                             for r in answered)},
+        "under_other_expectation": {
+            "n": len(other_in), "intent_accuracy": _rate(right(r, rec) for r, rec in other_in),
+            "without_expectation": _rate(right(r, r["without"]) for r, _rec in other_in),
+            "wrong_intents": sum(rec.text is not None and not right(r, rec) for r, rec in other_in),
+            "oog_n": len(other_oog) + len(oogs),
+            "oog_rejection": _rate([*(rec.text is None for rec in other_oog),
+                                    *(r["recognition"].text is None for r in oogs)])},
+    }
+
+
+def summarize_calibration(exp, trials, ways: list[dict | None] | None = None) -> dict:
+    """``ways``: each trial's ``understand_expecting`` (``None`` where nothing was detected), from ``measure``;
+    without them the trials go through the understanding with nothing expected."""
     from dataclasses import replace
+
 
     cache: dict = {}
     # through the dialogue's own understanding, as the held-out clips are
-    trials = [replace(t, recognition=exp.speech.understand(t.recognition).recognition) for t in trials]
+    if ways is None:
+        trials = [replace(t, recognition=exp.speech.understand(t.recognition).recognition) for t in trials]
+    else:
+        trials = [replace(t, recognition=w["dialogue"] if w else t.recognition) for t, w in zip(trials, ways)]
     ins = [t for t in trials if t.in_grammar]
     oogs = [t for t in trials if not t.in_grammar]
     stage_of = {v: k for k, v in ((s, exp.speech.grammar_name(s)) for s in STAGES)}
@@ -357,12 +453,33 @@ def summarize_calibration(exp, trials) -> dict:
         "per_noise": group(lambda t: t.condition.split("/")[1]),
         "errors": [{"said": t.sentence, "heard": t.recognition.hypothesis, "rejected": t.recognition.rejected,
                     "condition": t.condition} for t in ins if not right(t)][:40],
+        **({"expectation": _calibration_expectation(exp, trials, ways, stage_of, cache)} if ways is not None else {}),
     }
+
+
+def _calibration_expectation(exp, trials, ways, stage_of, cache) -> dict:
+    """``_expectation_figures`` of the calibration clips (their rows made like the held-out ones)."""
+    from teachbot.hardware.audio.base import Recognition
+
+    none = Recognition(text=None, rejected="no_speech")
+    rows = []
+    for t, w in zip(trials, ways):
+        voice, noise = t.condition.split("/")
+        name, _, rate = voice.partition("@")
+        cond = HeldOutCondition("espeak-ng", name, int(rate or 0), noise, 16000, 1)
+        clip = Clip(t.sentence, stage_of.get(t.stage, t.stage), t.in_grammar, cond, "calibration")
+        w = w or {"dialogue": none, "without": none, "other": [], "expected": None}
+        rows.append({"clip": clip, "recognition": w["dialogue"], "without": w["without"], "other": w["other"],
+                     "expected": w["expected"]})
+    ins = [r for r in rows if r["clip"].in_grammar]
+    oogs = [r for r in rows if not r["clip"].in_grammar]
+    return _expectation_figures(exp.grammar, rows, ins, oogs, cache)
 
 
 def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
     """``seconds`` of room noise (``kind="noise"``) or of babble through every stage's grammar in turn: every
-    accepted utterance is a false intent."""
+    accepted utterance is a false intent. Each utterance is heard as the dialogue would while waiting for an
+    answer: under the stage's expectations in turn (``Stage.expectations``; none where the stage has none)."""
     from teachbot.hardware.audio.microphone import Listener, WavFileSource
 
     with tempfile.TemporaryDirectory(prefix="teachbot-bench-asr-") as tmp:
@@ -371,6 +488,8 @@ def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
         per_stage = seconds / len(STAGES)
         false: list[dict] = []
         utterances = 0
+        second = 0
+        expectations = stage_expectations()
         yes_no = 0
         from teachbot.hardware.audio.signal import stream_wav
 
@@ -380,18 +499,23 @@ def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
             from teachbot.hardware.audio.signal import Clip as AudioClip
 
             exp.speech.set_stage(stage)
+            options = expectations.get(stage, ())
             listener = Listener(exp.recognizer, main_grammar=exp.speech.grammar_name(stage))
             for heard in listener.utterances(WavFileSource(AudioClip(block, 16000))):
+                exp.speech.expect(options[utterances % len(options)] if options else None)
                 utterances += 1
                 understood = exp.speech.understand(heard.recognition)
+                exp.speech.expect(None)
+                second += understood.recognition.second_pass
                 if understood.intent is not None:
                     family = getattr(understood.intent, "family", None)
                     yes_no += family in ("yes", "no")
                     false.append({"stage": stage, "heard": understood.recognition.text,
-                                  "at_s": round(heard.start_s, 1)})
+                                  "at_s": round(heard.start_s, 1), "second_pass": understood.recognition.second_pass})
         del blocks
     progress(f"asr {kind}: {seconds:.0f} s, {utterances} utterances, {len(false)} false intents")
     return {"seconds": seconds, "utterances": utterances, "false_intents": len(false), "yes_no_false_accepts": yes_no,
+            "false_intents_of_second_pass": sum(f["second_pass"] for f in false), "second_passes_taken": second,
             "examples": false[:20]}
 
 
@@ -479,7 +603,16 @@ def measure(args) -> dict:
     cal_voices = CALIBRATION_VOICES[:1] if quick else CALIBRATION_VOICES
     conditions = [Condition(v, n) for v in cal_voices for n in (("floor",) if quick else ("floor", "snr20", "snr10"))]
     stderr_progress(f"asr calibration: {len(cal.sentences)} sentences x {len(conditions)} conditions")
-    calibration = summarize_calibration(cal, cal.run(conditions, progress=stderr_progress))
+    expectations = stage_expectations()
+    cal_stage = {cal.speech.grammar_name(s): s for s in STAGES}
+    ways: list[dict | None] = []
+
+    def heard_expecting(text, in_grammar, gname, heard) -> None:
+        ways.append(None if heard is None else understand_expecting(
+            cal, cal_stage.get(gname, gname), heard.recognition, text, in_grammar, expectations))
+
+    trials = cal.run(conditions, progress=stderr_progress, on_heard=heard_expecting)
+    calibration = summarize_calibration(cal, trials, ways)
     calibration["threshold"] = DEFAULT_MIN_SCORE
     calibration["threshold_chosen_on_this_material"] = CHOSEN_SCORE
 

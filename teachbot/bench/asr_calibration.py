@@ -322,5 +322,126 @@ def _print(rows: list[dict[str, float]]) -> None:
               f"{r['sentence_accuracy']:>8.3f} {r['oog_rejection']:>7.3f} {r.get('worst_voice_rejection', 0.0):>11.3f}")
 
 
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The narrow pass through what the dialogue expects (``speech.understanding.NarrowPass``)
+
+NARROW_THRESHOLDS = tuple(round(-0.0008 - 0.0001 * k, 4) for k in range(0, 43))  # -0.0008 … -0.0050
+NO_THRESHOLD = ((0.0, -1e9),)
+"""Anchors that accept every hypothesis (the raw narrow score is recorded)."""
+
+
+def stage_expectations() -> dict[str, tuple[frozenset[str], ...]]:
+    """The families of every ``Expecting`` each stage can give (``Stage.expectations``)."""
+    from teachbot.stages.machine import build_stages
+
+    return {name: tuple(e.families for e in stage.expectations) for name, stage in build_stages().items()}
+
+
+def run_expected(exp, conditions, progress=None) -> list[dict]:
+    """Every clip of ``exp`` under ``conditions`` through its stage's grammar with the production thresholds,
+    then again through the narrow grammar of each expectation of its stage that could apply: for an in-grammar
+    sentence the one it answers (``"answer"``) and one it does not (``"other"``), for an out-of-grammar one
+    every expectation of the stage (``"oog"``). The narrow passes are recorded without threshold."""
+    from teachbot.hardware.audio.microphone import Listener, WavFileSource
+    from teachbot.speech.evaluation import make_clip
+
+    expectations = stage_expectations()
+    stage_of_grammar = {exp.speech.grammar_name(s): s for s in expectations}
+    rows: list[dict] = []
+    total = len(conditions) * len(exp.sentences)
+    done = 0
+    for ci, cond in enumerate(conditions):
+        for si, (text, in_grammar) in enumerate(exp.sentences):
+            gname = exp.stage_of[(text, in_grammar)]
+            stage = stage_of_grammar[gname]
+            done += 1
+            if not expectations.get(stage):  # nothing is ever expected there: the narrow pass never runs
+                continue
+            clip, _end = make_clip(text, cond.voice, cond.noise, seed=1000 * ci + si)
+            exp.speech.set_stage(stage)
+            exp.speech.expect(None)
+            heard = Listener(exp.recognizer, main_grammar=gname).listen_once(WavFileSource(clip))
+            if heard is None:
+                continue
+            full = heard.recognition
+            family = exp.intent(text).split()[0] if in_grammar else None
+            passes = []
+            for families in expectations.get(stage, ()):
+                if in_grammar:
+                    role = "answer" if family in families else "other"
+                    if role == "other" and any(p["role"] == "other" for p in passes):
+                        continue
+                else:
+                    role = "oog"
+                name = exp.speech.expect(families)
+                # the narrow pass runs only where the stage grammar refused
+                second = exp.recognizer.redecode(name, min_score_by_snr=NO_THRESHOLD) \
+                    if name and full.text is None else None
+                passes.append({"role": role, "expected": sorted(families),
+                               "hypothesis": second.hypothesis if second else None,
+                               "rejected": second.rejected if second else "not_run",
+                               "score": second.score if second else None,
+                               "word_share": second.word_share if second else None,
+                               "seconds": second.timings.finalize_s if second else 0.0})
+            exp.speech.expect(None)
+            rows.append({"sentence": text, "in_grammar": in_grammar, "stage": stage, "condition": cond.label,
+                         "noise": cond.noise, "full": {"text": full.text, "hypothesis": full.hypothesis,
+                                                       "rejected": full.rejected, "score": full.score,
+                                                       "threshold": full.threshold, "snr_db": full.snr_db},
+                         "passes": passes})
+            if progress and (len(rows) % 25 == 0 or done == total):
+                progress(f"asr expected: {done}/{total} clips ({len(rows)} measured)")
+    return rows
+
+
+def narrow_outcomes(rows: list[dict], intent_of, threshold: float, *, agree: float | None = None) -> dict:
+    """What the full pass and then the narrow pass at ``threshold`` decide (``agree``: a more lenient threshold
+    for a narrow hypothesis whose intent is the full pass's refused hypothesis'), per role: ``answer`` (intent
+    right), ``other`` (in-grammar sentence under an expectation it does not answer: intent right), ``oog``
+    (rejected)."""
+    out = {"answer": [0, 0], "other": [0, 0], "oog": [0, 0], "answer_full_only": [0, 0]}
+    for r in rows:
+        full = r["full"]
+        want = intent_of(r["sentence"]) if r["in_grammar"] else None
+        for p in r["passes"]:
+            text = full["text"]
+            if text is None and p["hypothesis"] is not None and p["rejected"] in (None, "low_score"):
+                limit = threshold
+                if agree is not None and full["hypothesis"] is not None and \
+                        intent_of(full["hypothesis"]) == intent_of(p["hypothesis"]):
+                    limit = min(threshold, agree)
+                if p["score"] >= limit:
+                    text = p["hypothesis"]
+            good = (text is None) if p["role"] == "oog" else (text is not None and intent_of(text) == want)
+            out[p["role"]][0] += good
+            out[p["role"]][1] += 1
+            if p["role"] == "answer":
+                ok = full["text"] is not None and intent_of(full["text"]) == want
+                out["answer_full_only"][0] += ok
+                out["answer_full_only"][1] += 1
+    return {k: (v[0] / v[1] if v[1] else None, v[1]) for k, v in out.items()}
+
+
+def expected_main(argv: list[str] | None = None) -> int:
+    """``python -m teachbot.bench.asr_calibration --expected -o rows.json``: the narrow pass's calibration
+    rows on the calibration voices (floor, 20 and 10 dB SNR)."""
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--expected", action="store_true")
+    parser.add_argument("-o", "--output", required=True)
+    parser.add_argument("--noises", default="floor,snr20,snr10")
+    args = parser.parse_args(argv)
+    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE
+    from teachbot.stages.machine import accepted_families
+
+    exp = Experiment.build(min_score=DEFAULT_MIN_SCORE, stage_families=accepted_families())
+    conditions = [Condition(v, n) for v in CALIBRATION_VOICES for n in args.noises.split(",")]
+    rows = run_expected(exp, conditions, progress=stderr_progress)
+    with open(args.output, "w", encoding="utf-8") as handle:
+        json.dump(rows, handle)
+    return 0
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(expected_main() if "--expected" in sys.argv else main())

@@ -142,7 +142,7 @@ def _start_listening(manager, speaker, output, lock, console) -> None:
     """--voice: the microphone runs beside the keyboard; each caught utterance is one turn."""
 
     def current():
-        return manager.grammar, manager.current, manager.speech_names()
+        return manager.grammar, manager.current, manager.speech_names(), manager.expecting()
 
     def loop():
         try:

@@ -131,7 +131,8 @@ class DialogueManager:
         """``@audio clip.wav``: the next teacher turn, recognized through the active stage's grammar."""
         if self.voice is None:
             return ["Speech input is not available in this session."]
-        intent, hearing = self.voice.recognize_file_heard(path, self.grammar, self.current, self.speech_names())
+        intent, hearing = self.voice.recognize_file_heard(path, self.grammar, self.current, self.speech_names(),
+                                                          expecting=self.expecting())
         return self.handle_heard(intent, hearing).utterances
 
     def handle_heard(self, intent: I.Intent | None, hearing: I.Hearing | None = None) -> Reply:
@@ -169,6 +170,10 @@ class DialogueManager:
     @property
     def stage(self):
         return self.stages[self.current]
+
+    def expecting(self) -> I.Expecting | None:
+        """What the current stage waits for next (the speech input listens for it first)."""
+        return self.stage.expecting(self.ctx)
 
     def start(self) -> Reply:
         """Nothing is said until the teacher speaks; kept for symmetry with speech front ends."""

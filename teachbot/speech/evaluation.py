@@ -154,8 +154,11 @@ def make_clip(text: str, voice: VoiceSpec, noise: str, *, seed: int, lead_s: flo
 
 def run_trials(recognizer, grammar_name: str | Callable[[str, bool], str], sentences: Sequence[tuple[str, bool]],
                conditions: Iterable[Condition], *, endpointer: EndpointerConfig | None = None,
-               progress: Callable[[str], None] | None = None) -> list[Trial]:
-    """Synthesize and recognize every sentence under every condition."""
+               progress: Callable[[str], None] | None = None,
+               on_heard: Callable[[str, bool, str, Any], None] | None = None) -> list[Trial]:
+    """Synthesize and recognize every sentence under every condition; ``on_heard(text, in_grammar, grammar,
+    heard)`` is called after each clip, while the recognizer still holds its utterance (``heard`` ``None`` when
+    nothing was detected)."""
     trials: list[Trial] = []
     conditions = list(conditions)
     total = len(conditions) * len(sentences)
@@ -166,6 +169,8 @@ def run_trials(recognizer, grammar_name: str | Callable[[str, bool], str], sente
             gname = grammar_name(text, in_grammar) if callable(grammar_name) else grammar_name
             listener = Listener(recognizer, main_grammar=gname, endpointer=endpointer)
             heard = listener.listen_once(WavFileSource(clip))
+            if on_heard is not None:
+                on_heard(text, in_grammar, gname, heard)
             if heard is None:
                 rec = Recognition(text=None, rejected="no_speech", grammar=gname)
                 trials.append(Trial(text, gname, in_grammar, cond.label, rec, end, None, None))
@@ -258,9 +263,10 @@ class Experiment:
             stage_of[key] = speech.grammar_name(stages[i % len(stages)])
         return cls(grammar, speech, recognizer, sentences, stage_of)
 
-    def run(self, conditions: Iterable[Condition], progress: Callable[[str], None] | None = None) -> list[Trial]:
+    def run(self, conditions: Iterable[Condition], progress: Callable[[str], None] | None = None,
+            on_heard: Callable[[str, bool, str, Any], None] | None = None) -> list[Trial]:
         return run_trials(self.recognizer, lambda text, ig: self.stage_of[(text, ig)], self.sentences, conditions,
-                          progress=progress)
+                          progress=progress, on_heard=on_heard)
 
     def intent(self, text: str | None) -> str:
         from teachbot.speech.understanding import describe_intent

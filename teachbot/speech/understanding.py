@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Iterable
 
 from teachbot.hardware.audio.base import Recognition, Recognizer
-from teachbot.speech.grammars import STOP_GRAMMAR, SpeechGrammars, speech_options
+from teachbot.speech.grammars import OPEN_NAME_STAGES, STOP_GRAMMAR, SpeechGrammars, speech_options
 from teachbot.speech.jsgf import JsgfGrammar, JsgfOptions
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -53,6 +53,31 @@ true "no" of 18 (-0.00002 to 0.00034); three false "no" stay (0.00053 to 0.00102
 answers take 0.15 to 0.37 of the utterance, as false ones do."""
 
 
+EXPECTED_ALSO: tuple[str, ...] = ("stop", "help")
+"""Families the narrow pass always takes beside what is expected: stopping and asking for help (harmless when
+misheard; "that is all for today" was the narrow yes/no grammar's best fit for "the task has four steps")."""
+
+DEFAULT_EXPECTED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0018), (23.8, -0.0031),
+                                                                      (33.3, -0.0031))
+"""(SNR dB, threshold) of the narrow pass (``NarrowPass``): placeholder equal to the stage grammars' until the
+calibration of ``teachbot.bench.asr_calibration --expected`` sets it."""
+
+
+@dataclass(frozen=True)
+class NarrowPass:
+    """The second pass through what the dialogue expects (``SpeechInput.expect``).
+
+    When the stage grammar refuses an utterance and the dialogue expects an answer, the same audio is decoded
+    again through a grammar of the expected families and ``also`` only (generated from the same typed grammar,
+    so every sentence of it is one the stage takes), and judged with its own thresholds ``min_score_by_snr``: a
+    small grammar fits other speech far worse, so a lower score is still evidence. An utterance the stage
+    grammar accepts is taken as it is, expected or not: everything sayable in the stage stays sayable.
+    ``min_score_by_snr=()``: the pass is off."""
+
+    min_score_by_snr: tuple[tuple[float, float], ...] = DEFAULT_EXPECTED_MIN_SCORE_BY_SNR
+    also: tuple[str, ...] = EXPECTED_ALSO
+
+
 @dataclass(frozen=True)
 class Understood:
     """A recognition and the intent parsed from it (``None`` when nothing was accepted)."""
@@ -65,8 +90,11 @@ class SpeechInput:
     """A recognizer kept in step with the dialogue's stage and vocabulary."""
 
     def __init__(self, grammar: "Grammar", recognizer: Recognizer, *, names: Iterable[str] = (),
-                 options: JsgfOptions | None = None, confirmation: ConfirmationEvidence | None = None) -> None:
+                 options: JsgfOptions | None = None, confirmation: ConfirmationEvidence | None = None,
+                 narrow: NarrowPass | None = None) -> None:
         self.grammar = grammar
+        self.narrow = narrow if narrow is not None else NarrowPass()
+        self.expected: frozenset[str] = frozenset()
         self.confirmation = confirmation if confirmation is not None else DEFAULT_CONFIRMATION
         self.recognizer = recognizer
         self.grammars = SpeechGrammars(grammar, tuple(names), options or speech_options())
@@ -90,6 +118,34 @@ class SpeechInput:
         self.stage = stage
         return self._loaded[name]
 
+    def expect(self, families: Iterable[str] | None) -> str | None:
+        """Listen first for these intent families (``intents.Expecting.families``) in the current stage; ``None``
+        or empty: for everything the stage takes. Returns the narrow grammar's name (``None`` when there is
+        none: nothing expected, or none of it taken in this stage)."""
+        self.expected = frozenset(families or ())
+        return self._narrow_name()
+
+    def narrow_families(self, stage: str | None, expected: Iterable[str]) -> list[str]:
+        """The rules (``i_…``) of the narrow grammar: those of the stage's that are expected or always taken."""
+        wanted = set(expected)
+        if not wanted:
+            return []
+        wanted |= set(self.narrow.also)
+        return [rule for rule in self.grammars.families(stage) if rule[2:] in wanted]
+
+    def _narrow_name(self) -> str | None:
+        rules = self.narrow_families(self.stage, self.expected)
+        if not rules or not any(r[2:] in self.expected for r in rules):
+            return None
+        name = f"expect_{self.stage or 'all'}_" + "_".join(sorted(r[2:] for r in rules if r[2:] in self.expected))
+        if name not in self._loaded:
+            jsgf = self.grammars.for_families(rules, open_names=self.stage in OPEN_NAME_STAGES)
+            self.recognizer.set_grammar(jsgf.text, name)
+            self._loaded[name] = jsgf
+            if self.main_grammar in self._loaded:  # loading a grammar may have made it the active one
+                self.recognizer.use(self.main_grammar)
+        return name
+
     @property
     def main_grammar(self) -> str:
         return self.grammar_name(self.stage)
@@ -100,8 +156,8 @@ class SpeechInput:
         added = self.recognizer.add_words([w.lower() for w in words] + [w for n in names for w in n.split()])
         if names:
             self.grammars = self.grammars.with_names(names)
-            stages = [n for n in self._loaded if n != STOP_GRAMMAR]
-            self._loaded = {STOP_GRAMMAR: self._loaded[STOP_GRAMMAR]}
+            stages = [n for n in self._loaded if n.startswith("stage_")]
+            self._loaded = {STOP_GRAMMAR: self._loaded[STOP_GRAMMAR]}  # narrow ones are rebuilt when next used
             for name in stages:
                 stage = name[len("stage_"):]
                 jsgf = self.grammars.for_stage(None if stage == "all" else stage)
@@ -115,11 +171,34 @@ class SpeechInput:
         """The intent of what was heard; a "yes" or "no" without the evidence ``confirmation`` asks for is
         rejected (``rejected="weak_confirmation"``, no intent)."""
         if recognition.text is None:
+            recognition = self._second_pass(recognition)
+        if recognition.text is None:
             return Understood(recognition, None)
         intent = self.grammar.parse(recognition.text, self.stage)
         if self.confirmation.weak(recognition, getattr(intent, "family", None)):
             return Understood(replace(recognition, text=None, rejected="weak_confirmation"), None)
         return Understood(recognition, intent)
+
+
+    def _second_pass(self, recognition: Recognition) -> Recognition:
+        """``recognition`` refused by the stage grammar: the narrow pass's result when it accepts (its time added
+        to the first pass's), else ``recognition`` itself."""
+        redecode = getattr(self.recognizer, "redecode", None)
+        if redecode is None or not self.expected or not self.narrow.min_score_by_snr \
+                or recognition.rejected not in ("low_score", "grammar", "no_hypothesis"):
+            return recognition
+        name = self._narrow_name()
+        if name is None:
+            return recognition
+        second = redecode(name, min_score_by_snr=self.narrow.min_score_by_snr)
+        if second is None:
+            return recognition
+        first = recognition.timings
+        timings = replace(first, decode_s=first.decode_s + second.timings.decode_s,
+                          finalize_s=first.finalize_s + second.timings.finalize_s)
+        if second.text is None:
+            return replace(recognition, timings=timings)
+        return replace(second, timings=timings, second_pass=True)
 
 
 def describe_intent(intent: Any) -> str:

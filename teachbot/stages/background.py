@@ -41,6 +41,10 @@ class BackgroundStage(Stage):
                          "follow", "stop_following", "ready"})
     examples = ("what objects do you know about", "tell me your knowledge about knife", "tell me its color",
                 "switch to tasks", "go to the next teaching and learning stage")
+    expectations = (I.YES_OR_NO,)
+
+    def expecting(self, ctx: StageContext) -> I.Expecting | None:
+        return I.YES_OR_NO if ctx.memory.background_offer else None
 
     def enter(self, ctx: StageContext) -> None:
         ctx.memory.background_offer = True

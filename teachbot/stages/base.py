@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from teachbot.intents import TYPED, Hearing, Intent
+from teachbot.intents import TYPED, Expecting, Hearing, Intent
 from teachbot.knowledge.base import KnowledgeBase, SessionRecord
 from teachbot.stages.robot import Robot
 
@@ -153,6 +153,13 @@ class Stage:
         raise NotImplementedError
 
     def leave(self, ctx: StageContext) -> None:
+        return None
+
+    expectations: tuple[Expecting, ...] = ()
+    """Every value ``expecting`` can give (the benchmark measures each)."""
+
+    def expecting(self, ctx: StageContext) -> Expecting | None:
+        """What answers the question the stage asked last (``None``: no question is open)."""
         return None
 
     def examples_for(self, ctx: StageContext) -> tuple[str, ...]:

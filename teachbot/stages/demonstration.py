@@ -19,6 +19,12 @@ from teachbot.stages.robot_part import poll_part, start_part, stop_part
 class _TeleoperatedStage(Stage):
     """What stages 3 and 4 share: exploration, following, cues, pouring, satisfaction."""
 
+    expectations = (I.YES_OR_NO,)
+
+    def expecting(self, ctx: StageContext) -> I.Expecting | None:
+        m = ctx.memory
+        return I.YES_OR_NO if m.explore_offer or m.satisfaction or m.continue_offer else None
+
     def _robot(self, ctx: StageContext):
         return ctx.robot_side() if ctx.robot_side is not None else None
 

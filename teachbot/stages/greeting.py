@@ -26,6 +26,11 @@ class GreetingStage(Stage):
             return self.examples
         return (*self.examples, f"please perform the task {performable[0]} for me")
 
+    expectations = (I.YES_OR_NO,)
+
+    def expecting(self, ctx: StageContext) -> I.Expecting | None:
+        return I.YES_OR_NO if ctx.memory.resume_offer is not None else None
+
     def handle(self, intent: I.Intent, ctx: StageContext) -> str | None:
         offer = ctx.memory.resume_offer
         if isinstance(intent, I.Greeting):

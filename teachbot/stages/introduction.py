@@ -81,6 +81,20 @@ class IntroductionStage(Stage):
     examples = ("the task name is lay out table", "it has two steps", "it is a primitive subtask",
                 "the hand action is close gripper", "go to its parent subtask")
 
+    expectations = (I.YES_OR_NO, I.Expecting(frozenset({"name_is"})), I.Expecting(frozenset({"steps"})),
+                    I.Expecting(frozenset({"hand_actions"})))
+    """After a read-back or a proposal, "yes" or "no"; after a question, its field's answer (a compound answer,
+    a navigation or a taught word is still heard through the stage's whole grammar)."""
+
+    def expecting(self, ctx: StageContext) -> I.Expecting | None:
+        state = self._state(ctx)
+        if state.pending is not None or state.review is not None or state.reuse is not None:
+            return I.YES_OR_NO
+        if state.unknown is not None or state.asking is None:
+            return None
+        return {"name": self.expectations[1], "steps": self.expectations[2],
+                "hand": self.expectations[3]}.get(state.asking[1])
+
     # ---------------------------------------------------------------- helpers
     def _state(self, ctx: StageContext) -> _IntroState:
         if ctx.memory.introduction is None:

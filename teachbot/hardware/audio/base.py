@@ -75,6 +75,8 @@ class Recognition:
     snr_db: float | None = None
     """How far the utterance's speech stands above its background (``signal.LevelMeter.snr_db``, dB); ``None``
     where the engine does not measure it."""
+    second_pass: bool = False
+    """Accepted by a second pass through a narrower grammar (what the dialogue expected), not the first."""
 
     @property
     def accepted(self) -> bool:

@@ -226,6 +226,9 @@ class PocketSphinxRecognizer:
         self._in_utt = False
         self._decode_s = 0.0
         self._samples = 0
+        self._utt_audio = bytearray()  # the current utterance's audio, for ``redecode`` (at most REDECODE_MAX_S)
+        self._utt_overflow = False
+        self._cmn_at_start: str | None = None
         self.added_words: dict[str, tuple[str, str]] = {}
         self._variants: dict[str, list[str]] = {}
         self._accented: set[str] = set()
@@ -393,12 +396,15 @@ class PocketSphinxRecognizer:
             self._decoder.end_utt()
             if self._phones is not None:
                 self._phones.end_utt()
+        self._cmn_at_start = self._cmn()
         self._decoder.start_utt()
         if self._phones is not None:
             self._phones.start_utt()
         if self._suppressor is not None:
             self._suppressor.reset()
         self._meter.reset()
+        self._utt_audio = bytearray()
+        self._utt_overflow = False
         self._in_utt = True
         self._decode_s = 0.0
         self._samples = 0
@@ -411,6 +417,12 @@ class PocketSphinxRecognizer:
         self._meter.feed(data)
         if self._suppressor is not None:
             data = self._suppressor.process(data)
+        if not self._utt_overflow:
+            if len(self._utt_audio) + len(data) > int(self.REDECODE_MAX_S * SAMPLE_RATE) * 2:
+                self._utt_overflow = True
+                self._utt_audio = bytearray()
+            else:
+                self._utt_audio += data
         self._process(data)
         self._decode_s += time.perf_counter() - t0
 
@@ -441,6 +453,56 @@ class PocketSphinxRecognizer:
         self.start()
         self.feed(data)
         return self.finish()
+
+    REDECODE_MAX_S = 20.0
+    """The longest utterance kept for ``redecode`` (the listener cuts utterances at 15 s): 640 kB at most."""
+
+    def _cmn(self) -> str | None:
+        try:
+            return self._decoder.get_cmn(False)
+        except (RuntimeError, AttributeError, TypeError):  # pragma: no cover - older PocketSphinx
+            return None
+
+    def _set_cmn(self, cmn: str | None) -> None:
+        if cmn is None:
+            return
+        try:
+            self._decoder.set_cmn(cmn)
+        except (RuntimeError, AttributeError, TypeError, ValueError):  # pragma: no cover
+            pass
+
+    def redecode(self, name: str, *, min_score_by_snr: tuple[tuple[float, float], ...] | None = None,
+                 min_score: float | None = None) -> Recognition | None:
+        """The last utterance decoded again through the grammar ``name`` (a second pass, e.g. through what the
+        dialogue expects next), judged with its own thresholds (``min_score_by_snr``, else ``min_score``, else
+        the configuration's). The cepstral mean is set back to where the utterance began for the pass and to
+        where it ended after it, so the pass changes nothing for the next utterance; the active grammar stays.
+        ``None`` when there is no utterance to decode again (none finished, one in progress, longer than
+        ``REDECODE_MAX_S``). ``timings.finalize_s`` is the pass's time (all of it after the last sample)."""
+        if self._in_utt or self._utt_overflow or not self._utt_audio:
+            return None
+        if name not in self._grammars:
+            raise AudioError(f"no speech grammar named '{name}' is loaded.")
+        t0 = time.perf_counter()
+        active, after = self._active, self._cmn()
+        try:
+            self._decoder.activate_search(name)
+            self._active = name
+            self._set_cmn(self._cmn_at_start)
+            self._decoder.start_utt()
+            self._decoder.process_raw(bytes(self._utt_audio), False, True)
+            self._decoder.end_utt()
+            hyp = self._decoder.hyp()
+            frames = max(1, self._decoder.n_frames())
+            result = self._judge(hyp, frames, anchors=min_score_by_snr, min_score=min_score)
+        finally:
+            self._set_cmn(after)
+            if active is not None:
+                self._decoder.activate_search(active)
+            self._active = active
+        seconds = time.perf_counter() - t0
+        return _with_timings(result, Timings(audio_s=len(self._utt_audio) / 2 / SAMPLE_RATE, decode_s=0.0,
+                                             finalize_s=seconds))
 
     PRIME_PASSES = 2
     """How often ``prime`` lets the feature extraction hear the audio: one pass moves PocketSphinx's live
@@ -494,17 +556,23 @@ class PocketSphinxRecognizer:
             return None
         return total / count if count else None
 
-    def threshold_for(self, snr_db: float | None) -> float | None:
-        """The score threshold for an utterance of this SNR (``min_score_by_snr``, else ``min_score``)."""
-        anchors = self.config.min_score_by_snr
-        if self.config.min_score is None or not anchors or snr_db is None:
-            return self.config.min_score
+    def threshold_for(self, snr_db: float | None, anchors: tuple[tuple[float, float], ...] | None = None,
+                      min_score: float | None = None) -> float | None:
+        """The score threshold for an utterance of this SNR (``min_score_by_snr``, else ``min_score``; the
+        arguments, where given, in place of the configuration's)."""
+        anchors = self.config.min_score_by_snr if anchors is None else anchors
+        floor = self.config.min_score if min_score is None else min_score
+        if self.config.min_score is None:  # no threshold at all (a calibration sweep)
+            return None
+        if not anchors or snr_db is None:
+            return floor
         xs, ys = zip(*sorted(anchors))
         import numpy as np
 
         return float(np.interp(snr_db, xs, ys))
 
-    def _judge(self, hyp, frames: int) -> Recognition:
+    def _judge(self, hyp, frames: int, anchors: tuple[tuple[float, float], ...] | None = None,
+               min_score: float | None = None) -> Recognition:
         grammar = self._active or ""
         snr = self._meter.snr_db()
         if hyp is None or not hyp.hypstr.strip():
@@ -515,7 +583,7 @@ class PocketSphinxRecognizer:
         if GARBAGE_PREFIX in words or not self.accepts(words, grammar):
             return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar,
                                snr_db=snr)
-        low, high = self.threshold_for(snr), self.config.min_score_contested
+        low, high = self.threshold_for(snr, anchors, min_score), self.config.min_score_contested
         # The N-best list costs up to ~0.1 s on a long utterance: it is read only where it decides (a score
         # between the two thresholds) or where nothing is decided on the score (calibration, min_score=None).
         contested = False

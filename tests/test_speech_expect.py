@@ -1,0 +1,200 @@
+"""Listening for what the dialogue expects next: the stages' hook, the narrow grammar, the second pass."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+
+from teachbot import intents as I
+from teachbot.hardware.audio.base import Recognition, Timings
+from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig, PocketSphinxRecognizer
+from test_audio_support import SMALL_JSGF, spoken
+
+STEPS = I.Expecting(frozenset({"steps"}))
+
+
+def test_the_introduction_says_what_it_waits_for():
+    from teachbot.app import build_manager, open_knowledge_base
+
+    manager = build_manager(open_knowledge_base(":memory:"))
+    for line in ("hi robot", "i would like to teach you a task", "it is ready", "no"):
+        manager.handle_text(line)
+    assert manager.current == "introduction"
+    assert manager.expecting() == I.Expecting(frozenset({"name_is"}))  # "what is the task's name?"
+    manager.handle_text("the task name is lay out table")  # read back: "is this right?"
+    assert manager.expecting() == I.Expecting(frozenset({"yes", "no"}))
+    manager.handle_text("yes")
+    assert manager.expecting() == STEPS  # "how many steps?"
+    manager.handle_text("go to the check background knowledge stage")
+    assert manager.current == "background"
+    assert manager.expecting() == I.YES_OR_NO  # "do you want to test my background knowledge?"
+    manager.handle_text("no")  # not now: back to the introduction's open question
+    assert manager.current == "introduction" and manager.expecting() == STEPS
+    manager.handle_text("go to the practice task stage")
+    assert manager.current == "practice" and manager.expecting() is None  # practice asks nothing
+
+
+def test_every_expectation_is_declared_and_taken_in_its_stage():
+    from teachbot.stages.machine import accepted_families, build_stages
+
+    accepted = accepted_families()
+    for name, stage in build_stages().items():
+        for expecting in stage.expectations:
+            assert expecting.families <= accepted[name], (name, expecting)
+
+
+@pytest.fixture(scope="module")
+def speech():
+    from teachbot.grammar import load_grammar
+    from teachbot.speech.evaluation import default_names
+    from teachbot.speech.understanding import SpeechInput
+    from teachbot.stages.machine import accepted_families
+
+    grammar = load_grammar()
+    grammar.stage_families = accepted_families()
+    return SpeechInput(grammar, PocketSphinxRecognizer(PocketSphinxConfig(accent_voices=())), names=default_names())
+
+
+def _walk(graph, rng: random.Random) -> str:
+    arcs: dict[int, list[tuple[int, str]]] = {}
+    for s, d, w in graph.arcs:
+        arcs.setdefault(s, []).append((d, w))
+    state, words = graph.start, []
+    while True:
+        ways = arcs.get(state, [])
+        if state in graph.finals and (not ways or rng.random() < 0.3):
+            return " ".join(words)
+        state, word = rng.choice(ways)
+        words.append(word)
+
+
+@pytest.mark.parametrize("families", [{"steps"}, {"yes", "no"}, {"hand_actions"}])
+def test_the_narrow_grammar_says_what_is_expected_and_the_stage_takes(speech, families):
+    speech.set_stage("introduction")
+    name = speech.expect(families)
+    graph = speech.recognizer.word_graph(name)
+    rng = random.Random(7)
+    seen = set()
+    for _ in range(60):
+        sentence = _walk(graph, rng)
+        intent = speech.grammar.parse(sentence, "introduction")
+        seen.add(intent.family)
+        assert intent.family in families | {"stop", "help"}, sentence
+        assert speech.recognizer.accepts(sentence, speech.main_grammar), sentence  # sayable in the stage
+    assert families <= seen
+    assert speech.recognizer.active_grammar == speech.main_grammar  # loading it did not switch
+    speech.expect(None)
+
+
+def test_nothing_expected_in_a_stage_that_takes_none_of_it(speech):
+    speech.set_stage("practice")
+    assert speech.expect({"steps"}) is None
+    assert speech.expect(None) is None
+
+
+class _Engine:
+    """A recognizer that hands out given results: the first pass's through ``finish``, the second's through
+    ``redecode`` (recording what it was asked)."""
+
+    def __init__(self, second: Recognition | None) -> None:
+        self.second = second
+        self.asked: list[tuple[str, object]] = []
+        self.grammars: dict[str, str] = {}
+        self.active = ""
+
+    def set_grammar(self, jsgf, name="main"):
+        self.grammars[name] = jsgf
+        self.active = self.active or name
+
+    def use(self, name):
+        self.active = name
+
+    @property
+    def active_grammar(self):
+        return self.active
+
+    def add_words(self, words):
+        return []
+
+    def accepts(self, words, name=None):
+        return True
+
+    def redecode(self, name, *, min_score_by_snr=None, min_score=None):
+        self.asked.append((name, min_score_by_snr))
+        return self.second
+
+
+def _input(second):
+    from teachbot.grammar import load_grammar
+    from teachbot.speech.understanding import NarrowPass, SpeechInput
+    from teachbot.stages.machine import accepted_families
+
+    grammar = load_grammar()
+    grammar.stage_families = accepted_families()
+    engine = _Engine(second)
+    speech = SpeechInput(grammar, engine, narrow=NarrowPass(min_score_by_snr=((20.0, -0.004),)))
+    speech.set_stage("introduction")
+    return speech, engine
+
+
+def test_a_refused_utterance_is_decoded_again_through_what_is_expected():
+    heard = Recognition(text="it has two steps", score=-0.0030, hypothesis="it has two steps", threshold=-0.0045,
+                        timings=Timings(finalize_s=0.5))
+    speech, engine = _input(heard)
+    refused = Recognition(text=None, score=-0.0035, hypothesis="it has two steps", rejected="low_score",
+                          threshold=-0.0031, timings=Timings(audio_s=2.0, decode_s=0.2, finalize_s=0.01))
+    assert speech.understand(refused).intent is None  # nothing expected: no second pass
+    assert engine.asked == []
+    speech.expect({"steps"})
+    understood = speech.understand(refused)
+    assert isinstance(understood.intent, I.StepsAre) and understood.intent.count == 2
+    assert engine.asked == [("expect_introduction_steps", ((20.0, -0.004),))]
+    assert understood.recognition.second_pass
+    assert understood.recognition.timings.finalize_s == pytest.approx(0.51)  # the second pass's time counts
+
+
+def test_an_accepted_utterance_is_taken_as_heard_expected_or_not():
+    speech, engine = _input(Recognition(text="it has two steps", score=-0.001, threshold=-0.004))
+    speech.expect({"steps"})
+    nav = Recognition(text="go to its parent subtask", score=-0.002, hypothesis="go to its parent subtask",
+                      threshold=-0.0031)
+    understood = speech.understand(nav)
+    assert understood.intent.family == "tree_nav" and not understood.recognition.second_pass
+    assert engine.asked == []  # everything sayable in the stage stays sayable
+
+
+def test_a_refusal_of_both_passes_stays_a_refusal_and_a_weak_yes_is_still_weak():
+    speech, engine = _input(Recognition(text=None, rejected="low_score", score=-0.006, threshold=-0.004))
+    speech.expect({"yes", "no"})
+    refused = Recognition(text=None, rejected="low_score", score=-0.005, hypothesis="yes", threshold=-0.0031)
+    understood = speech.understand(refused)
+    assert understood.intent is None and understood.recognition.rejected == "low_score"
+    assert len(engine.asked) == 1
+    # a narrow "yes" barely over the narrow threshold lacks the confirmation margin
+    engine.second = Recognition(text="yes", score=-0.00399, hypothesis="yes", threshold=-0.004, word_share=0.5)
+    understood = speech.understand(refused)
+    assert understood.intent is None and understood.recognition.rejected == "weak_confirmation"
+
+
+@pytest.fixture(scope="module")
+def two() -> PocketSphinxRecognizer:
+    rec = PocketSphinxRecognizer(PocketSphinxConfig(accent_voices=()))
+    rec.set_grammar(SMALL_JSGF, "all")
+    steps = "#JSGF V1.0;\ngrammar steps;\npublic <steps> = the (task | subtask) has (two | three | four) subtasks;\n"
+    rec.set_grammar(steps, "steps")
+    return rec
+
+
+def test_the_engine_decodes_the_last_utterance_again(two):
+    assert two.redecode("steps") is None  # nothing heard yet
+    two.use("all")
+    first = two.recognize(spoken("the subtask has three subtasks", "en-us+f3", 165).to_bytes())
+    assert first.hypothesis == "the subtask has three subtasks"
+    cmn = two._decoder.get_cmn(False)
+    again = two.redecode("steps", min_score_by_snr=((0.0, -1.0),))
+    assert again.text == "the subtask has three subtasks" and again.grammar == "steps"
+    assert again.threshold == -1.0 and again.timings.finalize_s > 0 and again.timings.decode_s == 0
+    assert two.active_grammar == "all" and two._decoder.get_cmn(False) == cmn  # nothing else changed
+    with pytest.raises(Exception, match="no speech grammar"):
+        two.redecode("nothing")
