@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import random
-
 import pytest
 
 from teachbot import intents as I
@@ -44,55 +42,6 @@ def test_every_expectation_is_declared_and_taken_in_its_stage():
             assert expecting.families <= accepted[name], (name, expecting)
 
 
-@pytest.fixture(scope="module")
-def speech():
-    from teachbot.grammar import load_grammar
-    from teachbot.speech.evaluation import default_names
-    from teachbot.speech.understanding import SpeechInput
-    from teachbot.stages.machine import accepted_families
-
-    grammar = load_grammar()
-    grammar.stage_families = accepted_families()
-    return SpeechInput(grammar, PocketSphinxRecognizer(PocketSphinxConfig(accent_voices=())), names=default_names())
-
-
-def _walk(graph, rng: random.Random) -> str:
-    arcs: dict[int, list[tuple[int, str]]] = {}
-    for s, d, w in graph.arcs:
-        arcs.setdefault(s, []).append((d, w))
-    state, words = graph.start, []
-    while True:
-        ways = arcs.get(state, [])
-        if state in graph.finals and (not ways or rng.random() < 0.3):
-            return " ".join(words)
-        state, word = rng.choice(ways)
-        words.append(word)
-
-
-@pytest.mark.parametrize("families", [{"steps"}, {"yes", "no"}, {"hand_actions"}])
-def test_the_narrow_grammar_says_what_is_expected_and_the_stage_takes(speech, families):
-    speech.set_stage("introduction")
-    name = speech.expect(families)
-    graph = speech.recognizer.word_graph(name)
-    rng = random.Random(7)
-    seen = set()
-    for _ in range(60):
-        sentence = _walk(graph, rng)
-        intent = speech.grammar.parse(sentence, "introduction")
-        seen.add(intent.family)
-        assert intent.family in families | {"stop", "help"}, sentence
-        assert speech.recognizer.accepts(sentence, speech.main_grammar), sentence  # sayable in the stage
-    assert families <= seen
-    assert speech.recognizer.active_grammar == speech.main_grammar  # loading it did not switch
-    speech.expect(None)
-
-
-def test_nothing_expected_in_a_stage_that_takes_none_of_it(speech):
-    speech.set_stage("practice")
-    assert speech.expect({"steps"}) is None
-    assert speech.expect(None) is None
-
-
 class _Engine:
     """A recognizer that hands out given results: the first pass's through ``finish``, the second's through
     ``redecode`` (recording what it was asked)."""
@@ -125,23 +74,29 @@ class _Engine:
         return self.second
 
 
-def _input(second):
+@pytest.fixture(scope="module")
+def grammar():
     from teachbot.grammar import load_grammar
-    from teachbot.speech.understanding import NarrowPass, SpeechInput
     from teachbot.stages.machine import accepted_families
 
     grammar = load_grammar()
     grammar.stage_families = accepted_families()
+    return grammar
+
+
+def _input(grammar, second):
+    from teachbot.speech.understanding import NarrowPass, SpeechInput
+
     engine = _Engine(second)
     speech = SpeechInput(grammar, engine, narrow=NarrowPass(min_score_by_snr=((20.0, -0.004),)))
     speech.set_stage("introduction")
     return speech, engine
 
 
-def test_a_refused_utterance_is_decoded_again_through_what_is_expected():
+def test_a_refused_utterance_is_decoded_again_through_what_is_expected(grammar):
     heard = Recognition(text="it has two steps", score=-0.0030, hypothesis="it has two steps", threshold=-0.0045,
                         timings=Timings(finalize_s=0.5))
-    speech, engine = _input(heard)
+    speech, engine = _input(grammar, heard)
     refused = Recognition(text=None, score=-0.0035, hypothesis="it has two steps", rejected="low_score",
                           threshold=-0.0031, timings=Timings(audio_s=2.0, decode_s=0.2, finalize_s=0.01))
     assert speech.understand(refused).intent is None  # nothing expected: no second pass
@@ -154,8 +109,8 @@ def test_a_refused_utterance_is_decoded_again_through_what_is_expected():
     assert understood.recognition.timings.finalize_s == pytest.approx(0.51)  # the second pass's time counts
 
 
-def test_an_accepted_utterance_is_taken_as_heard_expected_or_not():
-    speech, engine = _input(Recognition(text="it has two steps", score=-0.001, threshold=-0.004))
+def test_an_accepted_utterance_is_taken_as_heard_expected_or_not(grammar):
+    speech, engine = _input(grammar, Recognition(text="it has two steps", score=-0.001, threshold=-0.004))
     speech.expect({"steps"})
     nav = Recognition(text="go to its parent subtask", score=-0.002, hypothesis="go to its parent subtask",
                       threshold=-0.0031)
@@ -164,8 +119,8 @@ def test_an_accepted_utterance_is_taken_as_heard_expected_or_not():
     assert engine.asked == []  # everything sayable in the stage stays sayable
 
 
-def test_a_refusal_of_both_passes_stays_a_refusal_and_a_weak_yes_is_still_weak():
-    speech, engine = _input(Recognition(text=None, rejected="low_score", score=-0.006, threshold=-0.004))
+def test_a_refusal_of_both_passes_stays_a_refusal_and_a_weak_yes_is_still_weak(grammar):
+    speech, engine = _input(grammar, Recognition(text=None, rejected="low_score", score=-0.006, threshold=-0.004))
     speech.expect({"yes", "no"})
     refused = Recognition(text=None, rejected="low_score", score=-0.005, hypothesis="yes", threshold=-0.0031)
     understood = speech.understand(refused)

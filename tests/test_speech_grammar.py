@@ -235,3 +235,33 @@ def test_the_searched_word_graph_is_minimal_and_says_the_same_sentences():
     assert len({(s, w) for s, _, w in graph.arcs}) == len(graph.arcs)
     assert len({d for _, d, w in graph.arcs if w == "robot"}) == 1
     assert rec.accepts("please stop the robot") and not rec.accepts("hello big")
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The narrow grammar of what the dialogue expects (``SpeechInput.expect``; the second pass is in
+# test_speech_expect.py)
+
+@pytest.mark.parametrize("families", [{"steps"}, {"yes", "no"}, {"hand_actions"}])
+def test_the_narrow_grammar_says_what_is_expected_and_the_stage_takes(speech, families):
+    speech.set_stage("introduction")
+    name = speech.expect(families)
+    graph = speech.recognizer.word_graph(name)
+    rng = random.Random(7)
+    seen = set()
+    for _ in range(60):
+        sentence = _walk(graph, rng)
+        intent = speech.grammar.parse(sentence, "introduction")
+        seen.add(intent.family)
+        assert intent.family in families | {"stop", "help"}, sentence
+        assert speech.recognizer.accepts(sentence, speech.main_grammar), sentence  # sayable in the stage
+    assert families <= seen
+    assert speech.recognizer.active_grammar == speech.main_grammar  # loading it did not switch
+    speech.expect(None)
+
+
+def test_nothing_expected_in_a_stage_that_takes_none_of_it(speech):
+    speech.set_stage("practice")
+    assert speech.expect({"steps"}) is None
+    assert speech.expect(None) is None
+
+
