@@ -153,3 +153,18 @@ def test_the_engine_decodes_the_last_utterance_again(two):
     assert two.active_grammar == "all" and two._decoder.get_cmn(False) == cmn  # nothing else changed
     with pytest.raises(Exception, match="no speech grammar"):
         two.redecode("nothing")
+
+
+def test_listen_hears_through_what_is_expected(capsys):
+    from teachbot.cli import main
+    from test_audio_support import SPEECH_DIR
+
+    clip = SPEECH_DIR / "it_has_two_subtasks__en_us_150.flac"
+    assert main(["listen", str(clip), "--stage", "introduction", "--expect", "steps"]) == 0
+    words, intent = capsys.readouterr().out.split("\n")[:2]
+    assert words == "it has two subtasks" and intent.split()[0] == "steps"
+    assert main(["listen", str(clip), "--stage", "introduction", "--expect", "stepz"]) == 2
+    err = capsys.readouterr().err
+    assert "stepz" in err and "steps" in err and len(err.strip().splitlines()) == 1
+    assert main(["listen", str(clip), "--stage", "practice", "--expect", "steps"]) == 2
+    assert "practice" in capsys.readouterr().err

@@ -1,4 +1,5 @@
-"""`teachbot listen FILE.wav [--stage STAGE]`: recognize a clip through a stage's speech grammar.
+"""`teachbot listen FILE.wav [--stage STAGE] [--expect FAMILIES]`: recognize a clip through a stage's speech
+grammar (and, when it refuses and ``--expect`` names what the dialogue waits for, through those families).
 
 Line 1: the recognized words in lower case (empty when nothing was recognized);
 line 2: the intent they parse to (``none`` when nothing was recognized).
@@ -29,8 +30,22 @@ def run(args) -> int:
     speech = SpeechInput(grammar, recognizer, names=default_names())
     stage = getattr(args, "stage", None) or "greeting"
     speech.set_stage(stage)
+    expected = _families(getattr(args, "expect", None))
+    if expected and speech.expect(expected) is None:
+        raise TeachbotError(f"the {stage} stage takes none of {', '.join(sorted(expected))}.")
     result = recognize_file(recognizer, path, grammar=speech.main_grammar)
     understood = speech.understand(result)  # a weak "yes" or "no" is refused here, as in the dialogue
     print(understood.recognition.text or "")
     print(describe_intent(understood.intent))
     return 0
+
+
+def _families(text: str | None) -> frozenset[str]:
+    from teachbot.grammar import FAMILY_RULES
+
+    families = frozenset(f.strip() for f in (text or "").split(",") if f.strip())
+    unknown = sorted(families - set(FAMILY_RULES))
+    if unknown:
+        raise TeachbotError(f"there is no intent family {', '.join(unknown)}; the families are "
+                            f"{', '.join(sorted(FAMILY_RULES))}.")
+    return families
