@@ -317,9 +317,9 @@ def _grouped(ins, oogs, key, right, correct, rejected) -> dict:
         row["oog_n"] = row.get("oog_n", 0) + 1
         row["oog_rejected"] = row.get("oog_rejected", 0) + rejected(r)
     for row in out.values():
-        n = row["n"]
-        row["intent_accuracy"] = row.pop("intent") / n if n else None
-        row["sentence_accuracy"] = row.pop("sentence") / n if n else None
+        n, intent, sentence = row["n"], row.pop("intent"), row.pop("sentence")
+        row["intent_accuracy"] = intent / n if n else None
+        row["sentence_accuracy"] = sentence / n if n else None
         if "oog_n" in row:
             row["oog_rejection"] = row.pop("oog_rejected") / row["oog_n"]
     return dict(sorted(out.items()))
@@ -691,6 +691,20 @@ def report(result: dict) -> str:
         f"{result['yes_no'].get('said_and_heard', {}).get('n')}",
         "  reference: users rated the response 'without delay' 3.8/5 (thesis user study)",
     ]
+    ce, he = cal.get("expectation"), held.get("expectation")
+    if ce and he:
+        lines.append("  as the dialogue hears (what it waits for heard first) | the stage grammar alone:")
+        for title, c, h in (("in-grammar intent", cal, held),
+                            ("answers to a question", ce["answers"], he["answers"])):
+            cw = ce["without_expectation"] if c is cal else {"intent_accuracy": ce["answers"]["without_expectation"]}
+            hw = he["without_expectation"] if h is held else {"intent_accuracy": he["answers"]["without_expectation"]}
+            lines.append(f"    {title:<26}{pct(c['intent_accuracy']):>10} | {pct(cw['intent_accuracy'])}"
+                         f"{pct(h['intent_accuracy']):>12} | {pct(hw['intent_accuracy'])}")
+        co, ho = ce["under_other_expectation"], he["under_other_expectation"]
+        lines.append(f"    {'said other than asked':<26}{pct(co['intent_accuracy']):>10} | {pct(co['without_expectation'])}"
+                     f"{pct(ho['intent_accuracy']):>12} | {pct(ho['without_expectation'])}")
+        lines.append(f"    {'out-of-grammar rejection':<26}{pct(co['oog_rejection']):>10}{'':10}"
+                     f"{pct(ho['oog_rejection']):>12}   (under every expectation)")
     for title, key in (("per stage", "per_stage"), ("per voice family", "per_voice_family"), ("per voice", "per_voice")):
         lines.append(f"  {title} (intent accuracy; calibration | held out):")
         names = list(dict.fromkeys([*cal.get(key, {}), *held.get(key, {})]))
