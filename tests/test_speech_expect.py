@@ -84,11 +84,11 @@ def grammar():
     return grammar
 
 
-def _input(grammar, second):
-    from teachbot.speech.understanding import NarrowPass, SpeechInput
+def _input(grammar, second, again=()):
+    from teachbot.speech.understanding import SecondPass, SpeechInput
 
     engine = _Engine(second)
-    speech = SpeechInput(grammar, engine, narrow=NarrowPass(min_score_by_snr=((20.0, -0.004),)))
+    speech = SpeechInput(grammar, engine, second=SecondPass(again=again, expected=((20.0, -0.004),)))
     speech.set_stage("introduction")
     return speech, engine
 
@@ -105,7 +105,7 @@ def test_a_refused_utterance_is_decoded_again_through_what_is_expected(grammar):
     understood = speech.understand(refused)
     assert isinstance(understood.intent, I.StepsAre) and understood.intent.count == 2
     assert engine.asked == [("expect_introduction_steps", ((20.0, -0.004),))]
-    assert understood.recognition.second_pass
+    assert understood.recognition.second_pass == "expected"
     assert understood.recognition.timings.finalize_s == pytest.approx(0.51)  # the second pass's time counts
 
 
@@ -115,7 +115,7 @@ def test_an_accepted_utterance_is_taken_as_heard_expected_or_not(grammar):
     nav = Recognition(text="go to its parent subtask", score=-0.002, hypothesis="go to its parent subtask",
                       threshold=-0.0031)
     understood = speech.understand(nav)
-    assert understood.intent.family == "tree_nav" and not understood.recognition.second_pass
+    assert understood.intent.family == "tree_nav" and understood.recognition.second_pass is None
     assert engine.asked == []  # everything sayable in the stage stays sayable
 
 
@@ -130,6 +130,27 @@ def test_a_refusal_of_both_passes_stays_a_refusal_and_a_weak_yes_is_still_weak(g
     engine.second = Recognition(text="yes", score=-0.00399, hypothesis="yes", threshold=-0.004, word_share=0.5)
     understood = speech.understand(refused)
     assert understood.intent is None and understood.recognition.rejected == "weak_confirmation"
+
+
+def test_the_stage_grammar_is_tried_again_before_what_is_expected(grammar):
+    refused = Recognition(text=None, rejected="low_score", score=-0.005, hypothesis="move up", threshold=-0.0031,
+                          grammar="stage_introduction")
+    speech, engine = _input(grammar, Recognition(text=None, rejected="low_score", score=-0.006),
+                            again=((20.0, -0.0035),))
+    speech.expect({"steps"})
+    assert speech.understand(refused).intent is None
+    assert [name for name, _ in engine.asked] == ["stage_introduction", "expect_introduction_steps"]
+    assert engine.asked[0][1] == ((20.0, -0.0035),)
+    engine.asked.clear()
+    engine.second = Recognition(text="it has two steps", score=-0.0030, hypothesis="it has two steps",
+                                threshold=-0.0035)
+    understood = speech.understand(refused)
+    assert understood.intent.family == "steps" and understood.recognition.second_pass == "again"
+    assert len(engine.asked) == 1  # the first pass that accepts decides
+    speech.expect(None)
+    engine.asked.clear()
+    speech.understand(refused)
+    assert [name for name, _ in engine.asked] == ["stage_introduction"]  # nothing expected: that pass only
 
 
 @pytest.fixture(scope="module")

@@ -403,9 +403,14 @@ def _expectation_figures(grammar, rows, ins, oogs, cache) -> dict:
         "without_expectation": block("without"),
         "answers": {"n": len(answered), "intent_accuracy": _rate(right(r, r["recognition"]) for r in answered),
                     "without_expectation": _rate(right(r, r["without"]) for r in answered),
-                    "second_pass_taken": sum(r["recognition"].second_pass for r in answered),
-                    "second_pass_wrong": sum(r["recognition"].second_pass and not right(r, r["recognition"])
-                                             for r in answered)},
+                    "second_pass_taken": sum(r["recognition"].second_pass is not None for r in answered),
+                    "second_pass_wrong": sum(r["recognition"].second_pass is not None
+                                             and not right(r, r["recognition"]) for r in answered)},
+        "second_pass": {kind: {"taken": sum(r["recognition"].second_pass == kind for r in ins),
+                               "right": sum(r["recognition"].second_pass == kind and right(r, r["recognition"])
+                                            for r in ins),
+                               "oog_taken": sum(r["recognition"].second_pass == kind for r in oogs)}
+                        for kind in ("again", "expected")},
         "under_other_expectation": {
             "n": len(other_in), "intent_accuracy": _rate(right(r, rec) for r, rec in other_in),
             "without_expectation": _rate(right(r, r["without"]) for r, _rec in other_in),
@@ -506,7 +511,7 @@ def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
                 utterances += 1
                 understood = exp.speech.understand(heard.recognition)
                 exp.speech.expect(None)
-                second += understood.recognition.second_pass
+                second += understood.recognition.second_pass is not None
                 if understood.intent is not None:
                     family = getattr(understood.intent, "family", None)
                     yes_no += family in ("yes", "no")
@@ -515,7 +520,8 @@ def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
         del blocks
     progress(f"asr {kind}: {seconds:.0f} s, {utterances} utterances, {len(false)} false intents")
     return {"seconds": seconds, "utterances": utterances, "false_intents": len(false), "yes_no_false_accepts": yes_no,
-            "false_intents_of_second_pass": sum(f["second_pass"] for f in false), "second_passes_taken": second,
+            "false_intents_of_second_pass": sum(f["second_pass"] is not None for f in false),
+            "second_passes_taken": second,
             "examples": false[:20]}
 
 

@@ -357,8 +357,6 @@ def run_expected(exp, conditions, progress=None) -> list[dict]:
             gname = exp.stage_of[(text, in_grammar)]
             stage = stage_of_grammar[gname]
             done += 1
-            if not expectations.get(stage):  # nothing is ever expected there: the narrow pass never runs
-                continue
             clip, _end = make_clip(text, cond.voice, cond.noise, seed=1000 * ci + si)
             exp.speech.set_stage(stage)
             exp.speech.expect(None)
@@ -368,6 +366,12 @@ def run_expected(exp, conditions, progress=None) -> list[dict]:
             full = heard.recognition
             family = exp.intent(text).split()[0] if in_grammar else None
             passes = []
+            if full.text is None:  # the stage grammar again, with the whole utterance's cepstral mean
+                again = exp.recognizer.redecode(gname, min_score_by_snr=NO_THRESHOLD)
+                if again is not None:
+                    passes.append({"role": "again", "expected": None, "hypothesis": again.hypothesis,
+                                   "rejected": again.rejected, "score": again.score,
+                                   "word_share": again.word_share, "seconds": again.timings.finalize_s})
             for families in expectations.get(stage, ()):
                 if in_grammar:
                     role = "answer" if family in families else "other"

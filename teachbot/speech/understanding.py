@@ -57,24 +57,31 @@ EXPECTED_ALSO: tuple[str, ...] = ("stop", "help")
 """Families the narrow pass always takes beside what is expected: stopping and asking for help (harmless when
 misheard; "that is all for today" was the narrow yes/no grammar's best fit for "the task has four steps")."""
 
-DEFAULT_EXPECTED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0018), (23.8, -0.0031),
-                                                                      (33.3, -0.0031))
-"""(SNR dB, threshold) of the narrow pass (``NarrowPass``): placeholder equal to the stage grammars' until the
-calibration of ``teachbot.bench.asr_calibration --expected`` sets it."""
+DEFAULT_AGAIN_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ()
+"""(SNR dB, threshold) of the stage grammar's second pass (``SecondPass.again``); see
+``teachbot.bench.asr_calibration.SECOND_PASS``."""
+
+DEFAULT_EXPECTED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ()
+"""(SNR dB, threshold) of the narrow pass (``SecondPass.expected``); see
+``teachbot.bench.asr_calibration.SECOND_PASS``."""
 
 
 @dataclass(frozen=True)
-class NarrowPass:
-    """The second pass through what the dialogue expects (``SpeechInput.expect``).
+class SecondPass:
+    """What is tried on an utterance the stage grammar refused, on the same audio (``redecode``), in order:
 
-    When the stage grammar refuses an utterance and the dialogue expects an answer, the same audio is decoded
-    again through a grammar of the expected families and ``also`` only (generated from the same typed grammar,
-    so every sentence of it is one the stage takes), and judged with its own thresholds ``min_score_by_snr``: a
-    small grammar fits other speech far worse, so a lower score is still evidence. An utterance the stage
-    grammar accepts is taken as it is, expected or not: everything sayable in the stage stays sayable.
-    ``min_score_by_snr=()``: the pass is off."""
+    ``again``: the stage grammar once more, with the cepstral mean of the whole utterance (the live mean of the
+    first pass lags behind a voice it has not heard yet), judged with these (SNR dB, threshold) anchors;
 
-    min_score_by_snr: tuple[tuple[float, float], ...] = DEFAULT_EXPECTED_MIN_SCORE_BY_SNR
+    ``expected``: when the dialogue waits for an answer (``SpeechInput.expect``), a grammar of the expected
+    families and ``also`` only (generated from the same typed grammar, so every sentence of it is one the stage
+    takes), judged with these anchors: a small grammar fits other speech worse.
+
+    An utterance the stage grammar accepts is taken as it is, expected or not: everything sayable in the stage
+    stays sayable. Empty anchors: that pass is off."""
+
+    again: tuple[tuple[float, float], ...] = DEFAULT_AGAIN_MIN_SCORE_BY_SNR
+    expected: tuple[tuple[float, float], ...] = DEFAULT_EXPECTED_MIN_SCORE_BY_SNR
     also: tuple[str, ...] = EXPECTED_ALSO
 
 
@@ -91,9 +98,9 @@ class SpeechInput:
 
     def __init__(self, grammar: "Grammar", recognizer: Recognizer, *, names: Iterable[str] = (),
                  options: JsgfOptions | None = None, confirmation: ConfirmationEvidence | None = None,
-                 narrow: NarrowPass | None = None) -> None:
+                 second: SecondPass | None = None) -> None:
         self.grammar = grammar
-        self.narrow = narrow if narrow is not None else NarrowPass()
+        self.second = second if second is not None else SecondPass()
         self.expected: frozenset[str] = frozenset()
         self.confirmation = confirmation if confirmation is not None else DEFAULT_CONFIRMATION
         self.recognizer = recognizer
@@ -130,7 +137,7 @@ class SpeechInput:
         wanted = set(expected)
         if not wanted:
             return []
-        wanted |= set(self.narrow.also)
+        wanted |= set(self.second.also)
         return [rule for rule in self.grammars.families(stage) if rule[2:] in wanted]
 
     def _narrow_name(self) -> str | None:
@@ -181,24 +188,29 @@ class SpeechInput:
 
 
     def _second_pass(self, recognition: Recognition) -> Recognition:
-        """``recognition`` refused by the stage grammar: the narrow pass's result when it accepts (its time added
-        to the first pass's), else ``recognition`` itself."""
+        """``recognition`` refused by the stage grammar: the first of the ``SecondPass`` passes that accepts
+        (``Recognition.second_pass`` names it; the passes' time is added to the first pass's), else
+        ``recognition`` itself."""
         redecode = getattr(self.recognizer, "redecode", None)
-        if redecode is None or not self.expected or not self.narrow.min_score_by_snr \
-                or recognition.rejected not in ("low_score", "grammar", "no_hypothesis"):
+        if redecode is None or recognition.rejected not in ("low_score", "grammar", "no_hypothesis"):
             return recognition
-        name = self._narrow_name()
-        if name is None:
-            return recognition
-        second = redecode(name, min_score_by_snr=self.narrow.min_score_by_snr)
-        if second is None:
-            return recognition
-        first = recognition.timings
-        timings = replace(first, decode_s=first.decode_s + second.timings.decode_s,
-                          finalize_s=first.finalize_s + second.timings.finalize_s)
-        if second.text is None:
-            return replace(recognition, timings=timings)
-        return replace(second, timings=timings, second_pass=True)
+        passes = []
+        if self.second.again:
+            passes.append(("again", recognition.grammar or self.main_grammar, self.second.again))
+        if self.second.expected and self.expected:
+            name = self._narrow_name()
+            if name is not None:
+                passes.append(("expected", name, self.second.expected))
+        timings = recognition.timings
+        for kind, name, anchors in passes:
+            result = redecode(name, min_score_by_snr=anchors)
+            if result is None:
+                break
+            timings = replace(timings, decode_s=timings.decode_s + result.timings.decode_s,
+                              finalize_s=timings.finalize_s + result.timings.finalize_s)
+            if result.text is not None:
+                return replace(result, timings=timings, second_pass=kind)
+        return replace(recognition, timings=timings)
 
 
 def describe_intent(intent: Any) -> str:

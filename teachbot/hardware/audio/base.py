@@ -75,8 +75,9 @@ class Recognition:
     snr_db: float | None = None
     """How far the utterance's speech stands above its background (``signal.LevelMeter.snr_db``, dB); ``None``
     where the engine does not measure it."""
-    second_pass: bool = False
-    """Accepted by a second pass through a narrower grammar (what the dialogue expected), not the first."""
+    second_pass: str | None = None
+    """Which second pass on the same audio accepted it (``"again"``: the same grammar with the whole
+    utterance's cepstral mean, ``"expected"``: what the dialogue waits for); ``None``: the first pass."""
 
     @property
     def accepted(self) -> bool:
