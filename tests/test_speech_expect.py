@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from teachbot import intents as I
@@ -128,7 +130,7 @@ def test_a_refusal_of_both_passes_stays_a_refusal_and_a_weak_yes_is_still_weak(g
     assert len(engine.asked) == 1
     # a narrow "yes" barely over the narrow threshold lacks the confirmation margin
     engine.second = Recognition(text="yes", score=-0.00399, hypothesis="yes", threshold=-0.004, word_share=0.5)
-    understood = speech.understand(refused)
+    understood = speech.understand(dataclasses.replace(refused))  # another utterance
     assert understood.intent is None and understood.recognition.rejected == "weak_confirmation"
 
 
@@ -144,12 +146,14 @@ def test_the_stage_grammar_is_tried_again_before_what_is_expected(grammar):
     engine.asked.clear()
     engine.second = Recognition(text="it has two steps", score=-0.0030, hypothesis="it has two steps",
                                 threshold=-0.0035)
-    understood = speech.understand(refused)
+    assert speech.understand(refused).intent is None  # the same utterance: its passes are not run again
+    assert engine.asked == []
+    understood = speech.understand(dataclasses.replace(refused))
     assert understood.intent.family == "steps" and understood.recognition.second_pass == "again"
     assert len(engine.asked) == 1  # the first pass that accepts decides
     speech.expect(None)
     engine.asked.clear()
-    speech.understand(refused)
+    speech.understand(dataclasses.replace(refused))
     assert [name for name, _ in engine.asked] == ["stage_introduction"]  # nothing expected: that pass only
 
 
