@@ -193,3 +193,30 @@ def test_listen_hears_through_what_is_expected(capsys):
     assert "stepz" in err and "steps" in err and len(err.strip().splitlines()) == 1
     assert main(["listen", str(clip), "--stage", "practice", "--expect", "steps"]) == 2
     assert "practice" in capsys.readouterr().err
+
+
+def _row(sentence, in_grammar, noise, *, full=None, again=None, narrow=(), snr=20.0):
+    passes = [] if again is None else [{"role": "again", "hypothesis": again[0], "rejected": None, "score": again[1]}]
+    passes += [{"role": role, "hypothesis": words, "rejected": None, "score": score} for role, words, score in narrow]
+    return {"sentence": sentence, "in_grammar": in_grammar, "noise": noise, "passes": passes,
+            "full": {"text": full, "hypothesis": None, "snr_db": snr}}
+
+
+def test_the_second_passes_thresholds_keep_rejection_and_refuse_to_add_wrong_acts():
+    from teachbot.bench.asr_calibration import choose_second_pass
+
+    def intent(text):
+        return text  # every sentence its own intent
+
+    rows = [_row("move up", True, "n", full="move up")]
+    rows += [_row(f"move {k}", True, "n", again=(f"move {k}", -0.0020 - 0.0001 * k)) for k in range(5)]
+    rows += [_row(f"chat {k}", False, "n", again=("move up", -0.0026 - 0.0001 * k)) for k in range(19)]
+    rows += [_row("chat", False, "n")]
+    chosen = choose_second_pass(rows, intent, margin=0.0, thresholds=(-0.0018, -0.0022, -0.0024, -0.0026, -0.003))
+    # -0.0026 would take one of the twenty out-of-grammar clips (95 % still) and -0.003 five: -0.0026 is the most
+    # that keeps 95 %; it takes all five said right
+    assert chosen["again"] == ((20.0, -0.0026),)
+    assert chosen["table"]["n"]["after_again"][:3] == (6, 0, 6)
+    # a pass that would act on as many wrong intents as right ones is not taken
+    rows = [_row("move up", True, "m", again=("move up", -0.002)), _row("move down", True, "m", again=("move up", -0.002))]
+    assert choose_second_pass(rows, intent, margin=0.0, thresholds=(-0.003,))["again"] == ((20.0, 0.0),)

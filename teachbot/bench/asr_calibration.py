@@ -19,6 +19,7 @@ silences and fillers before, between and after them (``PocketSphinxConfig.score_
 from __future__ import annotations
 
 import argparse
+import statistics
 import json
 import sys
 
@@ -449,3 +450,95 @@ def expected_main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(expected_main() if "--expected" in sys.argv else main())
+
+
+def _taken(p: dict | None, threshold: float, margin: float, intent_of) -> str | None:
+    """A recorded second pass's words if they pass ``threshold`` (a "yes" or "no" by ``margin`` more)."""
+    if p is None or p["hypothesis"] is None or p["rejected"] not in (None, "low_score") or p["score"] < threshold:
+        return None
+    if intent_of(p["hypothesis"]).split()[0] in ("yes", "no") and p["score"] - threshold < margin:
+        return None
+    return p["hypothesis"]
+
+
+def choose_second_pass(rows: list[dict], intent_of, *, margin: float,
+                       thresholds=SNR_THRESHOLDS, min_rejection: float = SNR_MIN_REJECTION) -> dict:
+    """(SNR dB, threshold) anchors for ``SecondPass.again`` and ``SecondPass.expected`` from ``run_expected``'s
+    rows, per noise condition at the median SNR of its clips. For each pass, the threshold with the best intent
+    accuracy (``again``: every in-grammar clip; ``expected``: the answers to a question) such that out-of-grammar
+    rejection after the pass (every expectation of the stage, for ``expected``) stays at ``min_rejection`` (or,
+    where the first pass alone is under it, does not fall), and the pass acts on at most one wrong intent for
+    every two right ones (a wrong act costs more than asking again). A condition where no threshold adds a right
+    intent gets 0.0: the pass takes nothing there. ``margin``: the confirmation margin "yes" and "no" need."""
+    out: dict = {"again": [], "expected": [], "table": {}}
+    for noise in sorted({r["noise"] for r in rows}):
+        group = [r for r in rows if r["noise"] == noise]
+        snr = round(statistics.median(r["full"]["snr_db"] for r in group if r["full"]["snr_db"] is not None), 1)
+
+        def first(r):
+            return r["full"]["text"]
+
+        def after_again(r, t):
+            if first(r) is not None or t is None:
+                return first(r)
+            return _taken(next((p for p in r["passes"] if p["role"] == "again"), None), t, margin, intent_of)
+
+        def score(decide, items):
+            """(right, wrong among the pass's own, in-grammar n, out-of-grammar rejected, n)"""
+            right = wrong = n = rej = m = 0
+            for r, want, base in items:
+                text = decide(r)
+                if want is None:
+                    m += 1
+                    rej += text is None
+                else:
+                    n += 1
+                    ok = text is not None and intent_of(text) == want
+                    right += ok
+                    wrong += text is not None and not ok and base is None
+            return right, wrong, n, rej, m
+
+        def pick(items, make, baseline):
+            base = score(lambda r: baseline(r), items)
+            floor_rej = min(min_rejection, base[3] / base[4]) if base[4] else 0.0
+            best, table = (0.0, base), []
+            for t in thresholds:
+                got = score(make(t), items)
+                table.append((t, got))
+                added_right = got[0] - base[0]
+                if got[4] and got[3] / got[4] < floor_rej - 1e-9:
+                    continue
+                if added_right <= 0 or got[1] - base[1] > added_right / 2:
+                    continue
+                if got[0] > best[1][0]:
+                    best = (t, got)
+            return best[0], table
+
+        ins = [(r, intent_of(r["sentence"]) if r["in_grammar"] else None, first(r)) for r in group]
+        t_again, table_a = pick(ins, lambda t: (lambda r: after_again(r, t)), first)
+        t_a = t_again if t_again != 0.0 else None
+        # one item per narrow pass: its row with that pass first and the stage grammar's again pass after it
+        pairs = [(dict(r, passes=[p, *(q for q in r["passes"] if q["role"] == "again")]),
+                  intent_of(r["sentence"]) if p["role"] != "oog" else None, after_again(r, t_a))
+                 for r in group for p in r["passes"] if p["role"] in ("answer", "oog", "other")]
+
+        def after_expected(t):
+            def decide(r):
+                text = after_again(r, t_a)
+                return text if text is not None else _taken(r["passes"][0], t, margin, intent_of)
+            return decide
+
+        answers = [x for x in pairs if x[0]["passes"][0]["role"] in ("answer", "oog")]
+        # the wrong intents it acts on count where something else than asked was said too
+        t_expected, table_e = pick(pairs, after_expected, lambda r: after_again(r, t_a))
+        others = score(after_expected(t_expected), [x for x in pairs if x[0]["passes"][0]["role"] == "other"])
+        out["again"].append((snr, t_again))
+        out["expected"].append((snr, t_expected))
+        out["table"][noise] = {"snr_db": snr, "again": t_again, "expected": t_expected,
+                               "first_pass": score(first, ins), "after_again": score(lambda r: after_again(r, t_a), ins),
+                               "answers_after_both": score(after_expected(t_expected), answers),
+                               "others_after_both": others,
+                               "again_sweep": table_a, "expected_sweep": table_e}
+    out["again"] = tuple(sorted(out["again"]))
+    out["expected"] = tuple(sorted(out["expected"]))
+    return out
