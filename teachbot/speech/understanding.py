@@ -57,13 +57,20 @@ EXPECTED_ALSO: tuple[str, ...] = ("stop", "help")
 """Families the narrow pass always takes beside what is expected: stopping and asking for help (harmless when
 misheard; "that is all for today" was the narrow yes/no grammar's best fit for "the task has four steps")."""
 
-DEFAULT_AGAIN_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ()
-"""(SNR dB, threshold) of the stage grammar's second pass (``SecondPass.again``); see
-``teachbot.bench.asr_calibration.SECOND_PASS``."""
+DEFAULT_AGAIN_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0013), (23.8, 0.0), (33.3, 0.0))
+"""(SNR dB, threshold) of the stage grammar's second pass (``SecondPass.again``), chosen by
+``asr_calibration.choose_second_pass`` on the calibration voices only (espeak-ng en-us@150 and en-gb@165, the
+fixed corpus and its out-of-grammar sentences, floor, 20 and 10 dB SNR: 522 clips; ``SECOND_PASS`` there): at
+10 dB SNR it takes 5 more of 114 in-grammar clips right (63 -> 68) and no out-of-grammar one; at 20 dB and the
+floor every threshold that took more let out-of-grammar clips through under 95 % rejection (threshold 0.0: the
+pass takes nothing there, and is not run)."""
 
-DEFAULT_EXPECTED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ()
-"""(SNR dB, threshold) of the narrow pass (``SecondPass.expected``); see
-``teachbot.bench.asr_calibration.SECOND_PASS``."""
+DEFAULT_EXPECTED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0016), (23.8, 0.0), (33.3, 0.0))
+"""(SNR dB, threshold) of the narrow pass (``SecondPass.expected``), chosen by ``choose_second_pass`` on the same
+calibration material, each of its clips under every expectation of its stage (``Stage.expectations``): at 10 dB
+SNR answers to a question 14 -> 16 of 28 right after the ``again`` pass, out-of-grammar rejection 66 of 68
+(stage, expectation) pairs, no wrong intent where something else than asked was said; at 20 dB and the floor no
+threshold gained an answer without a wrong act or a rejection under 95 %."""
 
 
 @dataclass(frozen=True)
@@ -196,9 +203,9 @@ class SpeechInput:
         if redecode is None or recognition.rejected not in ("low_score", "grammar", "no_hypothesis"):
             return recognition
         passes = []
-        if self.second.again:
+        if _may_take(self.second.again, recognition.snr_db):
             passes.append(("again", recognition.grammar or self.main_grammar, self.second.again))
-        if self.second.expected and self.expected:
+        if _may_take(self.second.expected, recognition.snr_db) and self.expected:
             name = self._narrow_name()
             if name is not None:
                 passes.append(("expected", name, self.second.expected))
@@ -217,6 +224,19 @@ class SpeechInput:
             if result.text is not None:
                 return replace(result, timings=timings, second_pass=kind)
         return replace(recognition, timings=timings)
+
+
+def _may_take(anchors: tuple[tuple[float, float], ...], snr_db: float | None) -> bool:
+    """Whether a pass with these (SNR dB, threshold) anchors can take anything at this SNR (a threshold of 0 or
+    more takes nothing: ln score per frame is negative), as the engine interpolates them (held at the ends)."""
+    if not anchors:
+        return False
+    if snr_db is None:
+        return min(t for _, t in anchors) < 0.0
+    import numpy as np
+
+    xs, ys = zip(*sorted(anchors))
+    return float(np.interp(snr_db, xs, ys)) < 0.0
 
 
 def describe_intent(intent: Any) -> str:
