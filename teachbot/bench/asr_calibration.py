@@ -326,7 +326,31 @@ def _print(rows: list[dict[str, float]]) -> None:
 
 
 # ------------------------------------------------------------------------------------------------------------
-# The narrow pass through what the dialogue expects (``speech.understanding.NarrowPass``)
+# The second passes on a refused utterance (``speech.understanding.SecondPass``)
+
+SECOND_PASS = """
+Run 2026-12-23 (``python -m teachbot.bench.asr_calibration --expected -o rows.json``, load ~6.5 on 2 cores, about
+26 minutes): the calibration voices espeak-ng en-us@150 and en-gb@165, the fixed corpus (57 in-grammar sentences)
+and its 30 out-of-grammar sentences, floor, 20 and 10 dB SNR, 522 clips through their stage's grammar with the
+thresholds of ``DEFAULT_MIN_SCORE_BY_SNR``; each refused clip decoded again through the stage grammar (batch
+cepstral mean) and through the narrow grammar of every expectation of its stage. ``choose_second_pass``:
+
+                       in-grammar intent (114 per condition)     out-of-grammar rejected (60)
+                       first pass   + again (threshold)           first pass   + again
+  floor (33.3 dB)        98           98   (none: -0.0034 takes 4 more, rejection 57 -> 55)   57   57
+  20 dB (23.8 dB)        98           98   (none: -0.0034 takes no more right, 3 wrong)       58   58
+  10 dB (13.4 dB)        63           68   (-0.0013; -0.0022 would take 83 and 5 wrong, 51)    57   57
+
+  answers to a question (28 per condition) after both passes, expected threshold: floor 21 (none: -0.0025 takes 2
+  more and 1 wrong act), 20 dB 21 (none), 10 dB 16 (-0.0016; 14 after the again pass alone); out-of-grammar
+  (clip, expectation) pairs rejected 65, 63 and 66 of 68; said other than asked: no wrong act added.
+
+The same utterance decoded again with the whole utterance's cepstral mean scores 0.0002 to 0.0009 per frame
+better (the live mean lags), out-of-grammar speech as much, so the thresholds of the second passes are their own.
+The narrow grammars fit out-of-grammar speech about as well as the stage grammar (the per-frame score is mostly
+the silence and filler models'): at the floor the best-scoring out-of-grammar narrow hypothesis scored -0.00243,
+the right answers -0.00236 to -0.00351.
+"""
 
 NARROW_THRESHOLDS = tuple(round(-0.0008 - 0.0001 * k, 4) for k in range(0, 43))  # -0.0008 … -0.0050
 NO_THRESHOLD = ((0.0, -1e9),)
@@ -445,6 +469,11 @@ def expected_main(argv: list[str] | None = None) -> int:
     rows = run_expected(exp, conditions, progress=stderr_progress)
     with open(args.output, "w", encoding="utf-8") as handle:
         json.dump(rows, handle)
+    from teachbot.speech.understanding import DEFAULT_CONFIRMATION
+
+    chosen = choose_second_pass(rows, exp.intent, margin=DEFAULT_CONFIRMATION.min_margin or 0.0)
+    print(json.dumps({"again": chosen["again"], "expected": chosen["expected"],
+                      "table": {k: {n: v for n, v in t.items() if "sweep" not in n} for k, t in chosen["table"].items()}}))
     return 0
 
 

@@ -17,6 +17,7 @@ def run(args) -> int:
     from teachbot.hardware.audio import make_recognizer
     from teachbot.speech.evaluation import default_names
     from teachbot.hardware.audio.microphone import recognize_file
+    from teachbot.speech.grammars import families_for
     from teachbot.speech.understanding import SpeechInput, describe_intent
 
     path = Path(args.wav)
@@ -26,13 +27,14 @@ def run(args) -> int:
 
     grammar = load_grammar()
     grammar.stage_families = accepted_families()  # what each stage takes, as in the dialogue
+    stage = getattr(args, "stage", None) or "greeting"
+    expected = _families(getattr(args, "expect", None))
+    if expected and not expected & {rule[2:] for rule in families_for(grammar, stage)}:
+        raise TeachbotError(f"the {stage} stage takes none of {', '.join(sorted(expected))}.")
     recognizer = make_recognizer(getattr(args, "vosk_model", None))
     speech = SpeechInput(grammar, recognizer, names=default_names())
-    stage = getattr(args, "stage", None) or "greeting"
     speech.set_stage(stage)
-    expected = _families(getattr(args, "expect", None))
-    if expected and speech.expect(expected) is None:
-        raise TeachbotError(f"the {stage} stage takes none of {', '.join(sorted(expected))}.")
+    speech.expect(expected)
     result = recognize_file(recognizer, path, grammar=speech.main_grammar)
     understood = speech.understand(result)  # a weak "yes" or "no" is refused here, as in the dialogue
     print(understood.recognition.text or "")

@@ -172,8 +172,13 @@ class DialogueManager:
         return self.stages[self.current]
 
     def expecting(self) -> I.Expecting | None:
-        """What the current stage waits for next (the speech input listens for it first)."""
-        return self.stage.expecting(self.ctx)
+        """What the current stage waits for next (the speech input listens for it first); ``None`` when nothing
+        is, or when the stage cannot tell (then everything the stage takes is heard alike)."""
+        try:
+            return self.stage.expecting(self.ctx)
+        except Exception as exc:  # a hint for the recognizer is never worth a lost turn
+            log.warning("the %s stage could not say what it expects (%s)", self.current, exc)
+            return None
 
     def start(self) -> Reply:
         """Nothing is said until the teacher speaks; kept for symmetry with speech front ends."""
