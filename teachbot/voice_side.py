@@ -118,8 +118,11 @@ def _current(current: Callable[[], tuple]) -> tuple[object, str, list[str], Expe
 
 
 def hearing_of(recognition) -> Hearing:
-    """The dialogue's view of a recognition: spoken, with the engine's score (``None`` when it gave none)."""
+    """The dialogue's view of a recognition: spoken, with the engine's score (``None`` when it gave none, and when
+    a second pass took what the first refused: the dialogue then asks "is this right?" whatever the policy)."""
     import math
 
     score = getattr(recognition, "score", None)
+    if getattr(recognition, "second_pass", None) is not None:
+        score = None
     return Hearing(spoken=True, score=score if isinstance(score, float) and math.isfinite(score) else None)

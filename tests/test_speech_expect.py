@@ -220,3 +220,13 @@ def test_the_second_passes_thresholds_keep_rejection_and_refuse_to_add_wrong_act
     # a pass that would act on as many wrong intents as right ones is not taken
     rows = [_row("move up", True, "m", again=("move up", -0.002)), _row("move down", True, "m", again=("move up", -0.002))]
     assert choose_second_pass(rows, intent, margin=0.0, thresholds=(-0.003,))["again"] == ((20.0, 0.0),)
+
+
+def test_what_a_second_pass_took_is_always_read_back():
+    from teachbot.dialogue.confirmation import ConfirmationPolicy
+    from teachbot.voice_side import hearing_of
+
+    sure = Recognition(text="it has two steps", score=-0.0005, hypothesis="it has two steps")
+    policy = ConfirmationPolicy()
+    assert not policy.unsure(("steps",), hearing_of(sure))
+    assert policy.unsure(("steps",), hearing_of(dataclasses.replace(sure, second_pass="expected")))

@@ -15,6 +15,13 @@ factor in turn, so each value is measured on a share of the clips. Plus ``noise`
 and ``babble`` (ten minutes of overlapping synthetic talkers saying out-of-grammar sentences): every intent
 heard there is a false one. "yes" and "no" confirm answers: their false accepts are counted apart
 (``yes_no``). Top-level figures are the held-out ones. ``--quick`` runs a few clips of each for the tests.
+
+Every clip is heard as the dialogue hears it (``understand_expecting``): what the robot waits for next is heard
+first when the stage grammar refuses (``speech.understanding.SecondPass``): a sentence that answers one of its
+stage's questions (``Stage.expectations``) under that question, others with nothing expected, out-of-grammar
+speech under the stage's first question, the noise and babble streams under the stage's questions in turn.
+``expectation`` in each block gives the same clips with nothing expected (the stage grammar alone) and under
+the questions they do not answer (the teacher says something else than asked).
 """
 
 from __future__ import annotations
