@@ -335,15 +335,19 @@ and its 30 out-of-grammar sentences, floor, 20 and 10 dB SNR, 522 clips through 
 thresholds of ``DEFAULT_MIN_SCORE_BY_SNR``; each refused clip decoded again through the stage grammar (batch
 cepstral mean) and through the narrow grammar of every expectation of its stage. ``choose_second_pass``:
 
-                       in-grammar intent (114 per condition)     out-of-grammar rejected (60)
-                       first pass   + again (threshold)           first pass   + again
-  floor (33.3 dB)        98           98   (none: -0.0034 takes 4 more, rejection 57 -> 55)   57   57
-  20 dB (23.8 dB)        98           98   (none: -0.0034 takes no more right, 3 wrong)       58   58
-  10 dB (13.4 dB)        63           68   (-0.0013; -0.0022 would take 83 and 5 wrong, 51)    57   57
+With the engine's word-share check applied to the second passes (as the engine applies it):
 
-  answers to a question (28 per condition) after both passes, expected threshold: floor 21 (none: -0.0025 takes 2
-  more and 1 wrong act), 20 dB 21 (none), 10 dB 16 (-0.0016; 14 after the again pass alone); out-of-grammar
-  (clip, expectation) pairs rejected 65, 63 and 66 of 68; said other than asked: no wrong act added.
+                       in-grammar intent (114 per condition)     out-of-grammar rejected (60)
+                       first pass   + again                       first pass   + again
+  floor (33.3 dB)        98           98   (-0.0034 takes 4 more, rejection 57 -> 55)        57   57
+  20 dB (23.8 dB)        98           98   (-0.0034 takes no more right, 3 wrong)            58   58
+  10 dB (13.4 dB)        63           63   (-0.0019 takes 4 more and 3 wrong, 56; -0.0022 77, 5 wrong, 51)
+
+  no threshold for ``again``. ``expected`` (answers to a question, 28 per condition; each clip under every
+  expectation of its stage): floor -0.0025 (23 right, one wrong act where something else was said, out-of-grammar
+  pairs rejected 65 of 68 as before), 20 dB none, 10 dB -0.0016 (15 right; 66 of 68 rejected as before).
+  (A first choice had counted one-word hypotheses that the engine refuses for their share of the utterance:
+  again -0.0013 at 10 dB, "taking" 5 of them; ``teachbot bench asr`` then took none.)
 
 The same utterance decoded again with the whole utterance's cepstral mean scores 0.0002 to 0.0009 per frame
 better (the live mean lags), out-of-grammar speech as much, so the thresholds of the second passes are their own.
@@ -482,8 +486,14 @@ if __name__ == "__main__":  # pragma: no cover
 
 
 def _taken(p: dict | None, threshold: float, margin: float, intent_of) -> str | None:
-    """A recorded second pass's words if they pass ``threshold`` (a "yes" or "no" by ``margin`` more)."""
+    """A recorded second pass's words if they pass ``threshold`` (a "yes" or "no" by ``margin`` more) and take
+    the share of the utterance the engine asks (``pocketsphinx_engine.DEFAULT_MIN_WORD_SHARE``)."""
+    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_WORD_SHARE
+
     if p is None or p["hypothesis"] is None or p["rejected"] not in (None, "low_score") or p["score"] < threshold:
+        return None
+    share = p.get("word_share")
+    if share is not None and share < DEFAULT_MIN_WORD_SHARE:  # the engine refuses these whatever the score
         return None
     if intent_of(p["hypothesis"]).split()[0] in ("yes", "no") and p["score"] - threshold < margin:
         return None

@@ -57,20 +57,21 @@ EXPECTED_ALSO: tuple[str, ...] = ("stop", "help")
 """Families the narrow pass always takes beside what is expected: stopping and asking for help (harmless when
 misheard; "that is all for today" was the narrow yes/no grammar's best fit for "the task has four steps")."""
 
-DEFAULT_AGAIN_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0013), (23.8, 0.0), (33.3, 0.0))
-"""(SNR dB, threshold) of the stage grammar's second pass (``SecondPass.again``), chosen by
-``asr_calibration.choose_second_pass`` on the calibration voices only (espeak-ng en-us@150 and en-gb@165, the
-fixed corpus and its out-of-grammar sentences, floor, 20 and 10 dB SNR: 522 clips; ``SECOND_PASS`` there): at
-10 dB SNR it takes 5 more of 114 in-grammar clips right (63 -> 68) and no out-of-grammar one; at 20 dB and the
-floor every threshold that took more let out-of-grammar clips through under 95 % rejection (threshold 0.0: the
-pass takes nothing there, and is not run)."""
+DEFAULT_AGAIN_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ()
+"""(SNR dB, threshold) of the stage grammar's second pass (``SecondPass.again``): off. ``choose_second_pass`` on
+the calibration voices only (``asr_calibration.SECOND_PASS``) found no threshold at any SNR that took a right
+intent more without letting out-of-grammar speech under 95 % rejection or acting on a wrong intent per two right
+ones (a first choice, -0.0013 at 10 dB, had counted one-word hypotheses the engine refuses for their share of
+the utterance; with that check it took nothing, in the calibration clips and in ``teachbot bench asr``)."""
 
-DEFAULT_EXPECTED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0016), (23.8, 0.0), (33.3, 0.0))
-"""(SNR dB, threshold) of the narrow pass (``SecondPass.expected``), chosen by ``choose_second_pass`` on the same
-calibration material, each of its clips under every expectation of its stage (``Stage.expectations``): at 10 dB
-SNR answers to a question 14 -> 16 of 28 right after the ``again`` pass, out-of-grammar rejection 66 of 68
-(stage, expectation) pairs, no wrong intent where something else than asked was said; at 20 dB and the floor no
-threshold gained an answer without a wrong act or a rejection under 95 %."""
+DEFAULT_EXPECTED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0016), (23.8, 0.0),
+                                                                      (33.3, -0.0025))
+"""(SNR dB, threshold) of the narrow pass (``SecondPass.expected``), chosen by ``choose_second_pass`` on the
+calibration voices only (espeak-ng en-us@150 and en-gb@165, the fixed corpus and its out-of-grammar sentences,
+floor, 20 and 10 dB SNR: 522 clips, each refused one under every expectation of its stage): answers to a question
+at the floor 21 -> 23 of 28 right (one wrong act where something else than asked was said), at 10 dB one more;
+out-of-grammar (clip, expectation) pairs rejected 65 and 66 of 68 as before; at 20 dB no threshold gained an
+answer within the rules (0.0: the pass takes nothing there)."""
 
 
 @dataclass(frozen=True)
