@@ -134,9 +134,6 @@ def build_parser(json_errors: bool = False) -> argparse.ArgumentParser:
     p.add_argument("wav", metavar="FILE.wav")
     p.add_argument("--stage", choices=STAGE_NAMES, default="greeting", metavar="STAGE",
                    help=f"the stage whose grammar hears it: {', '.join(STAGE_NAMES)} (default: greeting)")
-    p.add_argument("--expect", metavar="FAMILIES",
-                   help="intent families the dialogue is waiting for, comma-separated (steps, name_is, "
-                        "hand_actions, yes,no ...): heard again through them when the stage's grammar refuses")
 
     p = add("bench", "run a benchmark and print what it measured beside the reference's figure", ("json",))
     p.add_argument("name", choices=BENCH_NAMES, metavar="NAME", help=", ".join(BENCH_NAMES))

@@ -180,21 +180,6 @@ def test_the_engine_decodes_the_last_utterance_again(two):
         two.redecode("nothing")
 
 
-def test_listen_with_an_expectation_still_hears_what_else_the_stage_takes(capsys):
-    from teachbot.cli import main
-    from test_audio_support import SPEECH_DIR
-
-    clip = SPEECH_DIR / "next_step__en_gb_165.flac"
-    assert main(["listen", str(clip), "--stage", "demonstration", "--expect", "yes,no"]) == 0
-    words, intent = capsys.readouterr().out.split("\n")[:2]
-    assert words == "next step" and intent.split()[0] == "cue"  # not asked for, still heard
-    assert main(["listen", str(clip), "--stage", "demonstration", "--expect", "yes,nah"]) == 2
-    err = capsys.readouterr().err
-    assert "nah" in err and "steps" in err and len(err.strip().splitlines()) == 1
-    assert main(["listen", str(clip), "--stage", "practice", "--expect", "steps"]) == 2
-    assert "practice" in capsys.readouterr().err
-
-
 def _row(sentence, in_grammar, noise, *, full=None, again=None, narrow=(), snr=20.0):
     passes = [] if again is None else [{"role": "again", "hypothesis": again[0], "rejected": None, "score": again[1]}]
     passes += [{"role": role, "hypothesis": words, "rejected": None, "score": score} for role, words, score in narrow]

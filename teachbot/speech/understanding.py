@@ -64,14 +64,21 @@ intent more without letting out-of-grammar speech under 95 % rejection or acting
 ones (a first choice, -0.0013 at 10 dB, had counted one-word hypotheses the engine refuses for their share of
 the utterance; with that check it took nothing, in the calibration clips and in ``teachbot bench asr``)."""
 
-DEFAULT_EXPECTED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0016), (23.8, 0.0),
-                                                                      (33.3, -0.0025))
-"""(SNR dB, threshold) of the narrow pass (``SecondPass.expected``), chosen by ``choose_second_pass`` on the
-calibration voices only (espeak-ng en-us@150 and en-gb@165, the fixed corpus and its out-of-grammar sentences,
-floor, 20 and 10 dB SNR: 522 clips, each refused one under every expectation of its stage): answers to a question
-at the floor 21 -> 23 of 28 right (one wrong act where something else than asked was said), at 10 dB one more;
-out-of-grammar (clip, expectation) pairs rejected 65 and 66 of 68 as before; at 20 dB no threshold gained an
-answer within the rules (0.0: the pass takes nothing there)."""
+DEFAULT_EXPECTED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ()
+"""(SNR dB, threshold) of the narrow pass (``SecondPass.expected``): off, because it did harm where it was
+measured. ``choose_second_pass`` on the calibration voices only (``asr_calibration.SECOND_PASS``) chose
+``CHOSEN_EXPECTED_MIN_SCORE_BY_SNR``; with it ``teachbot bench asr`` (2026-12-23, load ~3) took one answer to a
+question in the calibration clips and one in the held-out clips, both for a wrong intent, and two utterances of
+the babble stream ("yeah let us continue" as "yes" while a demonstration question was open, and "what can i say
+now"), and nothing right: the narrow grammars fit other speech about as well as the stage grammar, per frame."""
+
+CHOSEN_EXPECTED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0016), (23.8, 0.0),
+                                                                     (33.3, -0.0025))
+"""What ``choose_second_pass`` chose for the narrow pass (calibration voices espeak-ng en-us@150 and en-gb@165,
+the fixed corpus and its out-of-grammar sentences, floor, 20 and 10 dB SNR: 522 clips, each refused one under
+every expectation of its stage): answers to a question at the floor 21 -> 23 of 28 (one wrong act where something
+else than asked was said), at 10 dB one more; out-of-grammar pairs rejected as before. Measured, not taken (see
+``DEFAULT_EXPECTED_MIN_SCORE_BY_SNR``)."""
 
 
 @dataclass(frozen=True)
