@@ -36,6 +36,36 @@ from pathlib import Path
 import numpy as np
 
 MEASURED = """
+Second passes on a refused utterance (``speech.understanding.SecondPass``; issue 15, 2026-12-23, every run
+``teachbot bench asr --json`` at nice 10 on 2 shared cores). The dialogue now says what it waits for
+(``Stage.expecting``: "yes"/"no" after a read-back or an offer, the name, the step count or the hand actions the
+introduction asked for); a refused utterance can be decoded again through the stage grammar with the whole
+utterance's cepstral mean (``again``) and through a grammar of the expected families (``expected``). Thresholds
+chosen on the calibration voices only (``asr_calibration.SECOND_PASS``). Four full runs:
+
+                                   main 5fc7ca1   again 10 dB +      expected floor +   passes off
+                                   (before)       expected 10 dB     10 dB (chosen)     (committed)
+ held-out intent / sentence        56.5 / 52.4    57.1 / 53.1        57.1 / 53.1        56.5 / 52.4
+ held-out out-of-grammar rej.      97.5           100.0              100.0              97.5
+ calibration intent / rejection    75.1 / 97.2    74.9 / 97.2        75.1 / 97.2        75.1 / 97.2
+ answers to a question (36 held)   -              44.4 (44.4)        44.4 (44.4)        41.7 (41.7)
+ second passes taken (held/cal)    -              0 / 0              1 / 1, both wrong  0 / 0
+ noise / babble false intents      0 / 16         0 / 16             0 / 18 (2 by it)   0 / 16
+ yes/no false accepts              3 of 815       3 of 815           4 of 815           3 of 815
+ RTF (load)                        0.523 (7.3)    0.257 (7.1)        0.094 (3.0)        0.069 (3.3)
+ last sample / end of speech (ms)  9 / 401        6 / 402            2 / 402            1 / 391
+
+The passes took almost nothing, and what the narrow one took was wrong: the per-frame score is mostly the
+silence and filler models', so a small grammar fits other speech about as well as the stage grammar, and the
+whole-utterance mean raises out-of-grammar scores as much as in-grammar ones. Both are off by default; with
+them off every figure is main's again. The small gains of the runs with passes on (10 dB out-of-grammar
+rejection 93.3 -> 100 %, two clips more right) came with no second pass taken: decoding an utterance again moves
+the decoder's state for the next ones (the cepstral mean is set back through its printed form), not a gain of
+the passes. Held out with passes off, per stage: background 51.7, demonstration 66.7, greeting 60.0, introduction
+37.0, learning 52.9, practice 65.0, stepwise 66.7 %; per family flite 62.2 %, espeak-ng 50.7 %; per noise floor
+79.8, 20 dB 75.8, 10 dB 12.5 % (calibration 86.0, 85.1, 54.4 %). RTF depends on the load (the same code measured
+0.523 and 0.069).
+
 Re-measured 2026-12-23 on main 42e0c69 (180-action vocabulary), ``teachbot bench asr --json``, load ~10.8 on 2
 shared cores, 779 s: calibration (floor, 20 dB; 348 clips) 84.6 % intent / 95.0 % rejection; held out (304
 clips) 66.3 % intent, 58.0 % sentence, 75.0 % rejection (floor 81.1 %, 20 dB 81.6 %, 10 dB 35.6 % intent with
