@@ -15,6 +15,13 @@ factor in turn, so each value is measured on a share of the clips. Plus ``noise`
 and ``babble`` (ten minutes of overlapping synthetic talkers saying out-of-grammar sentences): every intent
 heard there is a false one. "yes" and "no" confirm answers: their false accepts are counted apart
 (``yes_no``). Top-level figures are the held-out ones. ``--quick`` runs a few clips of each for the tests.
+
+Every clip is heard as the dialogue hears it (``understand_expecting``): what the robot waits for next is heard
+first when the stage grammar refuses (``speech.understanding.SecondPass``): a sentence that answers one of its
+stage's questions (``Stage.expectations``) under that question, others with nothing expected, out-of-grammar
+speech under the stage's first question, the noise and babble streams under the stage's questions in turn.
+``expectation`` in each block gives the same clips with nothing expected (the stage grammar alone) and under
+the questions they do not answer (the teacher says something else than asked).
 """
 
 from __future__ import annotations
@@ -29,6 +36,36 @@ from pathlib import Path
 import numpy as np
 
 MEASURED = """
+Second passes on a refused utterance (``speech.understanding.SecondPass``; issue 15, 2026-12-23, every run
+``teachbot bench asr --json`` at nice 10 on 2 shared cores). The dialogue now says what it waits for
+(``Stage.expecting``: "yes"/"no" after a read-back or an offer, the name, the step count or the hand actions the
+introduction asked for); a refused utterance can be decoded again through the stage grammar with the whole
+utterance's cepstral mean (``again``) and through a grammar of the expected families (``expected``). Thresholds
+chosen on the calibration voices only (``asr_calibration.SECOND_PASS``). Four full runs:
+
+                                   main 5fc7ca1   again 10 dB +      expected floor +   passes off
+                                   (before)       expected 10 dB     10 dB (chosen)     (committed)
+ held-out intent / sentence        56.5 / 52.4    57.1 / 53.1        57.1 / 53.1        56.5 / 52.4
+ held-out out-of-grammar rej.      97.5           100.0              100.0              97.5
+ calibration intent / rejection    75.1 / 97.2    74.9 / 97.2        75.1 / 97.2        75.1 / 97.2
+ answers to a question (36 held)   -              44.4 (44.4)        44.4 (44.4)        41.7 (41.7)
+ second passes taken (held/cal)    -              0 / 0              1 / 1, both wrong  0 / 0
+ noise / babble false intents      0 / 16         0 / 16             0 / 18 (2 by it)   0 / 16
+ yes/no false accepts              3 of 815       3 of 815           4 of 815           3 of 815
+ RTF (load)                        0.523 (7.3)    0.257 (7.1)        0.094 (3.0)        0.069 (3.3)
+ last sample / end of speech (ms)  9 / 401        6 / 402            2 / 402            1 / 391
+
+The passes took almost nothing, and what the narrow one took was wrong: the per-frame score is mostly the
+silence and filler models', so a small grammar fits other speech about as well as the stage grammar, and the
+whole-utterance mean raises out-of-grammar scores as much as in-grammar ones. Both are off by default; with
+them off every figure is main's again. The small gains of the runs with passes on (10 dB out-of-grammar
+rejection 93.3 -> 100 %, two clips more right) came with no second pass taken: decoding an utterance again moves
+the decoder's state for the next ones (the cepstral mean is set back through its printed form), not a gain of
+the passes. Held out with passes off, per stage: background 51.7, demonstration 66.7, greeting 60.0, introduction
+37.0, learning 52.9, practice 65.0, stepwise 66.7 %; per family flite 62.2 %, espeak-ng 50.7 %; per noise floor
+79.8, 20 dB 75.8, 10 dB 12.5 % (calibration 86.0, 85.1, 54.4 %). RTF depends on the load (the same code measured
+0.523 and 0.069).
+
 Re-measured 2026-12-23 on main 42e0c69 (180-action vocabulary), ``teachbot bench asr --json``, load ~10.8 on 2
 shared cores, 779 s: calibration (floor, 20 dB; 348 clips) 84.6 % intent / 95.0 % rejection; held out (304
 clips) 66.3 % intent, 58.0 % sentence, 75.0 % rejection (floor 81.1 %, 20 dB 81.6 %, 10 dB 35.6 % intent with
@@ -225,10 +262,52 @@ def _family(grammar, text) -> str | None:
     return getattr(grammar.parse(text), "family", None)
 
 
+def stage_expectations() -> dict[str, tuple[frozenset[str], ...]]:
+    from teachbot.bench.asr_calibration import stage_expectations as of_stages
+
+    return of_stages()
+
+
+def understand_expecting(exp, stage: str, recognition, sentence: str, in_grammar: bool,
+                         expectations: dict[str, tuple[frozenset[str], ...]]) -> dict:
+    """One utterance through the dialogue's understanding as it is said in the dialogue: ``dialogue``, under
+    the expectation of its stage that its family answers (nothing expected where it answers none; an
+    out-of-grammar sentence under the stage's first expectation); ``without``, with nothing expected (the
+    stage grammar alone, as before the narrow pass); ``other``, under each expectation of the stage it does not
+    answer (the teacher says something else than what was asked: the fallback's cost; for out-of-grammar
+    speech every expectation)."""
+    family = _family(exp.grammar, sentence) if in_grammar else None
+    options = expectations.get(stage, ())
+    answer = next((f for f in options if family in f), None)
+    if not in_grammar and options:
+        answer = options[0]
+    out: dict = {}
+    exp.speech.expect(None)
+    out["without"] = exp.speech.understand(recognition).recognition
+    others = [f for f in options if family not in f] if in_grammar else list(options)
+    out["other"] = []
+    for families in [answer, *others]:
+        if families is None:
+            continue
+        exp.speech.expect(families)
+        rec = exp.speech.understand(recognition).recognition
+        if families is answer:
+            out["dialogue"] = rec
+        else:
+            out["other"].append(rec)
+    exp.speech.expect(None)
+    out.setdefault("dialogue", out["without"])
+    out["expected"] = sorted(answer) if answer else None
+    return out
+
+
 def run_held_out(exp, clips: list[Clip], progress) -> list[dict]:
-    """Recognize every clip from its WAV file through the listener; one row per clip."""
+    """Recognize every clip from its WAV file through the listener; one row per clip (``recognition``: as the
+    dialogue hears it, ``understand_expecting``)."""
     from teachbot.hardware.audio.base import Recognition
     from teachbot.hardware.audio.microphone import Listener, WavFileSource
+
+    expectations = stage_expectations()
 
     rows = []
     with tempfile.TemporaryDirectory(prefix="teachbot-bench-asr-") as tmp:
@@ -237,13 +316,19 @@ def run_held_out(exp, clips: list[Clip], progress) -> list[dict]:
             end = _render(clip, path, seed=7919 * i)
             gname = exp.speech.grammar_name(clip.stage)
             exp.speech.set_stage(clip.stage)
+            exp.speech.expect(None)
             heard = Listener(exp.recognizer, main_grammar=gname).listen_once(WavFileSource(path))
             # through the dialogue's own understanding (a weak "yes" or "no" is rejected there)
-            rec = exp.speech.understand(heard.recognition).recognition if heard is not None else \
-                Recognition(text=None, rejected="no_speech")
+            if heard is not None:
+                ways = understand_expecting(exp, clip.stage, heard.recognition, clip.sentence, clip.in_grammar,
+                                            expectations)
+            else:
+                none = Recognition(text=None, rejected="no_speech")
+                ways = {"dialogue": none, "without": none, "other": [], "expected": None}
+            rec = ways["dialogue"]
             latency = None if heard is None else heard.detected_s - end + rec.timings.finalize_s
-            rows.append({"clip": clip, "recognition": rec, "latency_eos_s": latency,
-                         "detected": heard is not None})
+            rows.append({"clip": clip, "recognition": rec, "without": ways["without"], "other": ways["other"],
+                         "expected": ways["expected"], "latency_eos_s": latency, "detected": heard is not None})
             if progress and ((i + 1) % 25 == 0 or i + 1 == len(clips)):
                 progress(f"asr held-out: {i + 1}/{len(clips)} clips")
     return rows
@@ -269,9 +354,9 @@ def _grouped(ins, oogs, key, right, correct, rejected) -> dict:
         row["oog_n"] = row.get("oog_n", 0) + 1
         row["oog_rejected"] = row.get("oog_rejected", 0) + rejected(r)
     for row in out.values():
-        n = row["n"]
-        row["intent_accuracy"] = row.pop("intent") / n if n else None
-        row["sentence_accuracy"] = row.pop("sentence") / n if n else None
+        n, intent, sentence = row["n"], row.pop("intent"), row.pop("sentence")
+        row["intent_accuracy"] = intent / n if n else None
+        row["sentence_accuracy"] = sentence / n if n else None
         if "oog_n" in row:
             row["oog_rejection"] = row.pop("oog_rejected") / row["oog_n"]
     return dict(sorted(out.items()))
@@ -317,6 +402,7 @@ def summarize_held_out(grammar, rows: list[dict]) -> dict:
         "per_sample_rate": group(lambda c: str(c.condition.sample_rate)),
         "per_channels": group(lambda c: str(c.condition.channels)),
         "per_source": group(lambda c: c.source),
+        "expectation": _expectation_figures(grammar, rows, ins, oogs, cache),
         "errors": [{"said": r["clip"].sentence, "heard": r["recognition"].hypothesis,
                     "rejected": r["recognition"].rejected, "stage": r["clip"].stage,
                     "condition": r["clip"].condition.label} for r in ins if not right(r)][:60],
@@ -326,12 +412,64 @@ def summarize_held_out(grammar, rows: list[dict]) -> dict:
     }
 
 
-def summarize_calibration(exp, trials) -> dict:
+def _expectation_figures(grammar, rows, ins, oogs, cache) -> dict:
+    """The same clips with nothing expected (the stage grammar alone), and under the expectations they do not
+    answer; and which clips the narrow pass decided."""
+
+    def right(r, rec) -> bool:
+        return rec.text is not None and _intent(grammar, rec.text, cache) == _intent(grammar, r["clip"].sentence,
+                                                                                        cache)
+
+    def block(which) -> dict:
+        def ok(r):
+            return right(r, r[which])
+
+        per: dict[str, dict] = {}
+        for key, attr in (("per_stage", lambda c: c.stage), ("per_voice_family", lambda c: c.condition.engine),
+                          ("per_noise", lambda c: c.condition.noise)):
+            per[key] = _grouped(ins, oogs, lambda r, attr=attr: attr(r["clip"]), ok,
+                                lambda r: r[which].text == r["clip"].sentence, lambda r: r[which].text is None)
+        return {"intent_accuracy": _rate(ok(r) for r in ins),
+                "sentence_accuracy": _rate(r[which].text == r["clip"].sentence for r in ins),
+                "oog_rejection": _rate(r[which].text is None for r in oogs), **per}
+
+    answered = [r for r in ins if r["expected"] is not None]
+    other_in = [(r, rec) for r in ins for rec in r["other"]]
+    other_oog = [rec for r in oogs for rec in r["other"]]
+    return {
+        "without_expectation": block("without"),
+        "answers": {"n": len(answered), "intent_accuracy": _rate(right(r, r["recognition"]) for r in answered),
+                    "without_expectation": _rate(right(r, r["without"]) for r in answered),
+                    "second_pass_taken": sum(r["recognition"].second_pass is not None for r in answered),
+                    "second_pass_wrong": sum(r["recognition"].second_pass is not None
+                                             and not right(r, r["recognition"]) for r in answered)},
+        "second_pass": {kind: {"taken": sum(r["recognition"].second_pass == kind for r in ins),
+                               "right": sum(r["recognition"].second_pass == kind and right(r, r["recognition"])
+                                            for r in ins),
+                               "oog_taken": sum(r["recognition"].second_pass == kind for r in oogs)}
+                        for kind in ("again", "expected")},
+        "under_other_expectation": {
+            "n": len(other_in), "intent_accuracy": _rate(right(r, rec) for r, rec in other_in),
+            "without_expectation": _rate(right(r, r["without"]) for r, _rec in other_in),
+            "wrong_intents": sum(rec.text is not None and not right(r, rec) for r, rec in other_in),
+            "oog_n": len(other_oog) + len(oogs),
+            "oog_rejection": _rate([*(rec.text is None for rec in other_oog),
+                                    *(r["recognition"].text is None for r in oogs)])},
+    }
+
+
+def summarize_calibration(exp, trials, ways: list[dict | None] | None = None) -> dict:
+    """``ways``: each trial's ``understand_expecting`` (``None`` where nothing was detected), from ``measure``;
+    without them the trials go through the understanding with nothing expected."""
     from dataclasses import replace
+
 
     cache: dict = {}
     # through the dialogue's own understanding, as the held-out clips are
-    trials = [replace(t, recognition=exp.speech.understand(t.recognition).recognition) for t in trials]
+    if ways is None:
+        trials = [replace(t, recognition=exp.speech.understand(t.recognition).recognition) for t in trials]
+    else:
+        trials = [replace(t, recognition=w["dialogue"] if w else t.recognition) for t, w in zip(trials, ways)]
     ins = [t for t in trials if t.in_grammar]
     oogs = [t for t in trials if not t.in_grammar]
     stage_of = {v: k for k, v in ((s, exp.speech.grammar_name(s)) for s in STAGES)}
@@ -357,12 +495,33 @@ def summarize_calibration(exp, trials) -> dict:
         "per_noise": group(lambda t: t.condition.split("/")[1]),
         "errors": [{"said": t.sentence, "heard": t.recognition.hypothesis, "rejected": t.recognition.rejected,
                     "condition": t.condition} for t in ins if not right(t)][:40],
+        **({"expectation": _calibration_expectation(exp, trials, ways, stage_of, cache)} if ways is not None else {}),
     }
+
+
+def _calibration_expectation(exp, trials, ways, stage_of, cache) -> dict:
+    """``_expectation_figures`` of the calibration clips (their rows made like the held-out ones)."""
+    from teachbot.hardware.audio.base import Recognition
+
+    none = Recognition(text=None, rejected="no_speech")
+    rows = []
+    for t, w in zip(trials, ways):
+        voice, noise = t.condition.split("/")
+        name, _, rate = voice.partition("@")
+        cond = HeldOutCondition("espeak-ng", name, int(rate or 0), noise, 16000, 1)
+        clip = Clip(t.sentence, stage_of.get(t.stage, t.stage), t.in_grammar, cond, "calibration")
+        w = w or {"dialogue": none, "without": none, "other": [], "expected": None}
+        rows.append({"clip": clip, "recognition": w["dialogue"], "without": w["without"], "other": w["other"],
+                     "expected": w["expected"]})
+    ins = [r for r in rows if r["clip"].in_grammar]
+    oogs = [r for r in rows if not r["clip"].in_grammar]
+    return _expectation_figures(exp.grammar, rows, ins, oogs, cache)
 
 
 def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
     """``seconds`` of room noise (``kind="noise"``) or of babble through every stage's grammar in turn: every
-    accepted utterance is a false intent."""
+    accepted utterance is a false intent. Each utterance is heard as the dialogue would while waiting for an
+    answer: under the stage's expectations in turn (``Stage.expectations``; none where the stage has none)."""
     from teachbot.hardware.audio.microphone import Listener, WavFileSource
 
     with tempfile.TemporaryDirectory(prefix="teachbot-bench-asr-") as tmp:
@@ -371,6 +530,8 @@ def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
         per_stage = seconds / len(STAGES)
         false: list[dict] = []
         utterances = 0
+        second = 0
+        expectations = stage_expectations()
         yes_no = 0
         from teachbot.hardware.audio.signal import stream_wav
 
@@ -380,18 +541,24 @@ def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
             from teachbot.hardware.audio.signal import Clip as AudioClip
 
             exp.speech.set_stage(stage)
+            options = expectations.get(stage, ())
             listener = Listener(exp.recognizer, main_grammar=exp.speech.grammar_name(stage))
             for heard in listener.utterances(WavFileSource(AudioClip(block, 16000))):
+                exp.speech.expect(options[utterances % len(options)] if options else None)
                 utterances += 1
                 understood = exp.speech.understand(heard.recognition)
+                exp.speech.expect(None)
+                second += understood.recognition.second_pass is not None
                 if understood.intent is not None:
                     family = getattr(understood.intent, "family", None)
                     yes_no += family in ("yes", "no")
                     false.append({"stage": stage, "heard": understood.recognition.text,
-                                  "at_s": round(heard.start_s, 1)})
+                                  "at_s": round(heard.start_s, 1), "second_pass": understood.recognition.second_pass})
         del blocks
     progress(f"asr {kind}: {seconds:.0f} s, {utterances} utterances, {len(false)} false intents")
     return {"seconds": seconds, "utterances": utterances, "false_intents": len(false), "yes_no_false_accepts": yes_no,
+            "false_intents_of_second_pass": sum(f["second_pass"] is not None for f in false),
+            "second_passes_taken": second,
             "examples": false[:20]}
 
 
@@ -479,7 +646,16 @@ def measure(args) -> dict:
     cal_voices = CALIBRATION_VOICES[:1] if quick else CALIBRATION_VOICES
     conditions = [Condition(v, n) for v in cal_voices for n in (("floor",) if quick else ("floor", "snr20", "snr10"))]
     stderr_progress(f"asr calibration: {len(cal.sentences)} sentences x {len(conditions)} conditions")
-    calibration = summarize_calibration(cal, cal.run(conditions, progress=stderr_progress))
+    expectations = stage_expectations()
+    cal_stage = {cal.speech.grammar_name(s): s for s in STAGES}
+    ways: list[dict | None] = []
+
+    def heard_expecting(text, in_grammar, gname, heard) -> None:
+        ways.append(None if heard is None else understand_expecting(
+            cal, cal_stage.get(gname, gname), heard.recognition, text, in_grammar, expectations))
+
+    trials = cal.run(conditions, progress=stderr_progress, on_heard=heard_expecting)
+    calibration = summarize_calibration(cal, trials, ways)
     calibration["threshold"] = DEFAULT_MIN_SCORE
     calibration["threshold_chosen_on_this_material"] = CHOSEN_SCORE
 
@@ -558,6 +734,20 @@ def report(result: dict) -> str:
         f"{result['yes_no'].get('said_and_heard', {}).get('n')}",
         "  reference: users rated the response 'without delay' 3.8/5 (thesis user study)",
     ]
+    ce, he = cal.get("expectation"), held.get("expectation")
+    if ce and he:
+        lines.append("  as the dialogue hears (what it waits for heard first) | the stage grammar alone:")
+        for title, c, h in (("in-grammar intent", cal, held),
+                            ("answers to a question", ce["answers"], he["answers"])):
+            cw = ce["without_expectation"] if c is cal else {"intent_accuracy": ce["answers"]["without_expectation"]}
+            hw = he["without_expectation"] if h is held else {"intent_accuracy": he["answers"]["without_expectation"]}
+            lines.append(f"    {title:<26}{pct(c['intent_accuracy']):>10} | {pct(cw['intent_accuracy'])}"
+                         f"{pct(h['intent_accuracy']):>12} | {pct(hw['intent_accuracy'])}")
+        co, ho = ce["under_other_expectation"], he["under_other_expectation"]
+        lines.append(f"    {'said other than asked':<26}{pct(co['intent_accuracy']):>10} | {pct(co['without_expectation'])}"
+                     f"{pct(ho['intent_accuracy']):>12} | {pct(ho['without_expectation'])}")
+        lines.append(f"    {'out-of-grammar rejection':<26}{pct(co['oog_rejection']):>10}{'':10}"
+                     f"{pct(ho['oog_rejection']):>12}   (under every expectation)")
     for title, key in (("per stage", "per_stage"), ("per voice family", "per_voice_family"), ("per voice", "per_voice")):
         lines.append(f"  {title} (intent accuracy; calibration | held out):")
         names = list(dict.fromkeys([*cal.get(key, {}), *held.get(key, {})]))

@@ -19,6 +19,7 @@ silences and fillers before, between and after them (``PocketSphinxConfig.score_
 from __future__ import annotations
 
 import argparse
+import statistics
 import json
 import sys
 
@@ -322,5 +323,261 @@ def _print(rows: list[dict[str, float]]) -> None:
               f"{r['sentence_accuracy']:>8.3f} {r['oog_rejection']:>7.3f} {r.get('worst_voice_rejection', 0.0):>11.3f}")
 
 
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The second passes on a refused utterance (``speech.understanding.SecondPass``)
+
+SECOND_PASS = """
+Run 2026-12-23 (``python -m teachbot.bench.asr_calibration --expected -o rows.json``, load ~6.5 on 2 cores, about
+26 minutes): the calibration voices espeak-ng en-us@150 and en-gb@165, the fixed corpus (57 in-grammar sentences)
+and its 30 out-of-grammar sentences, floor, 20 and 10 dB SNR, 522 clips through their stage's grammar with the
+thresholds of ``DEFAULT_MIN_SCORE_BY_SNR``; each refused clip decoded again through the stage grammar (batch
+cepstral mean) and through the narrow grammar of every expectation of its stage. ``choose_second_pass``:
+
+With the engine's word-share check applied to the second passes (as the engine applies it):
+
+                       in-grammar intent (114 per condition)     out-of-grammar rejected (60)
+                       first pass   + again                       first pass   + again
+  floor (33.3 dB)        98           98   (-0.0034 takes 4 more, rejection 57 -> 55)        57   57
+  20 dB (23.8 dB)        98           98   (-0.0034 takes no more right, 3 wrong)            58   58
+  10 dB (13.4 dB)        63           63   (-0.0019 takes 4 more and 3 wrong, 56; -0.0022 77, 5 wrong, 51)
+
+  no threshold for ``again``. ``expected`` (answers to a question, 28 per condition; each clip under every
+  expectation of its stage): floor -0.0025 (23 right, one wrong act where something else was said, out-of-grammar
+  pairs rejected 65 of 68 as before), 20 dB none, 10 dB -0.0016 (15 right; 66 of 68 rejected as before).
+  (A first choice had counted one-word hypotheses that the engine refuses for their share of the utterance:
+  again -0.0013 at 10 dB, "taking" 5 of them; ``teachbot bench asr`` then took none.)
+
+The same utterance decoded again with the whole utterance's cepstral mean scores 0.0002 to 0.0009 per frame
+better (the live mean lags), out-of-grammar speech as much, so the thresholds of the second passes are their own.
+The narrow grammars fit out-of-grammar speech about as well as the stage grammar (the per-frame score is mostly
+the silence and filler models'): at the floor the best-scoring out-of-grammar narrow hypothesis scored -0.00243,
+the right answers -0.00236 to -0.00351.
+"""
+
+NARROW_THRESHOLDS = tuple(round(-0.0008 - 0.0001 * k, 4) for k in range(0, 43))  # -0.0008 … -0.0050
+NO_THRESHOLD = ((0.0, -1e9),)
+"""Anchors that accept every hypothesis (the raw narrow score is recorded)."""
+
+
+def stage_expectations() -> dict[str, tuple[frozenset[str], ...]]:
+    """The families of every ``Expecting`` each stage can give (``Stage.expectations``)."""
+    from teachbot.stages.machine import build_stages
+
+    return {name: tuple(e.families for e in stage.expectations) for name, stage in build_stages().items()}
+
+
+def run_expected(exp, conditions, progress=None) -> list[dict]:
+    """Every clip of ``exp`` under ``conditions`` through its stage's grammar with the production thresholds,
+    then again through the narrow grammar of each expectation of its stage that could apply: for an in-grammar
+    sentence the one it answers (``"answer"``) and one it does not (``"other"``), for an out-of-grammar one
+    every expectation of the stage (``"oog"``). The narrow passes are recorded without threshold."""
+    from teachbot.hardware.audio.microphone import Listener, WavFileSource
+    from teachbot.speech.evaluation import make_clip
+
+    expectations = stage_expectations()
+    stage_of_grammar = {exp.speech.grammar_name(s): s for s in expectations}
+    rows: list[dict] = []
+    total = len(conditions) * len(exp.sentences)
+    done = 0
+    for ci, cond in enumerate(conditions):
+        for si, (text, in_grammar) in enumerate(exp.sentences):
+            gname = exp.stage_of[(text, in_grammar)]
+            stage = stage_of_grammar[gname]
+            done += 1
+            clip, _end = make_clip(text, cond.voice, cond.noise, seed=1000 * ci + si)
+            exp.speech.set_stage(stage)
+            exp.speech.expect(None)
+            heard = Listener(exp.recognizer, main_grammar=gname).listen_once(WavFileSource(clip))
+            if heard is None:
+                continue
+            full = heard.recognition
+            family = exp.intent(text).split()[0] if in_grammar else None
+            passes = []
+            if full.text is None:  # the stage grammar again, with the whole utterance's cepstral mean
+                again = exp.recognizer.redecode(gname, min_score_by_snr=NO_THRESHOLD)
+                if again is not None:
+                    passes.append({"role": "again", "expected": None, "hypothesis": again.hypothesis,
+                                   "rejected": again.rejected, "score": again.score,
+                                   "word_share": again.word_share, "seconds": again.timings.finalize_s})
+            for families in expectations.get(stage, ()):
+                if in_grammar:
+                    role = "answer" if family in families else "other"
+                    if role == "other" and any(p["role"] == "other" for p in passes):
+                        continue
+                else:
+                    role = "oog"
+                name = exp.speech.expect(families)
+                # the narrow pass runs only where the stage grammar refused
+                second = exp.recognizer.redecode(name, min_score_by_snr=NO_THRESHOLD) \
+                    if name and full.text is None else None
+                passes.append({"role": role, "expected": sorted(families),
+                               "hypothesis": second.hypothesis if second else None,
+                               "rejected": second.rejected if second else "not_run",
+                               "score": second.score if second else None,
+                               "word_share": second.word_share if second else None,
+                               "seconds": second.timings.finalize_s if second else 0.0})
+            exp.speech.expect(None)
+            rows.append({"sentence": text, "in_grammar": in_grammar, "stage": stage, "condition": cond.label,
+                         "noise": cond.noise, "full": {"text": full.text, "hypothesis": full.hypothesis,
+                                                       "rejected": full.rejected, "score": full.score,
+                                                       "threshold": full.threshold, "snr_db": full.snr_db},
+                         "passes": passes})
+            if progress and (len(rows) % 25 == 0 or done == total):
+                progress(f"asr expected: {done}/{total} clips ({len(rows)} measured)")
+    return rows
+
+
+def narrow_outcomes(rows: list[dict], intent_of, threshold: float, *, agree: float | None = None) -> dict:
+    """What the full pass and then the narrow pass at ``threshold`` decide (``agree``: a more lenient threshold
+    for a narrow hypothesis whose intent is the full pass's refused hypothesis'), per role: ``answer`` (intent
+    right), ``other`` (in-grammar sentence under an expectation it does not answer: intent right), ``oog``
+    (rejected)."""
+    out = {"answer": [0, 0], "other": [0, 0], "oog": [0, 0], "answer_full_only": [0, 0]}
+    for r in rows:
+        full = r["full"]
+        want = intent_of(r["sentence"]) if r["in_grammar"] else None
+        for p in r["passes"]:
+            text = full["text"]
+            if text is None and p["hypothesis"] is not None and p["rejected"] in (None, "low_score"):
+                limit = threshold
+                if agree is not None and full["hypothesis"] is not None and \
+                        intent_of(full["hypothesis"]) == intent_of(p["hypothesis"]):
+                    limit = min(threshold, agree)
+                if p["score"] >= limit:
+                    text = p["hypothesis"]
+            good = (text is None) if p["role"] == "oog" else (text is not None and intent_of(text) == want)
+            out[p["role"]][0] += good
+            out[p["role"]][1] += 1
+            if p["role"] == "answer":
+                ok = full["text"] is not None and intent_of(full["text"]) == want
+                out["answer_full_only"][0] += ok
+                out["answer_full_only"][1] += 1
+    return {k: (v[0] / v[1] if v[1] else None, v[1]) for k, v in out.items()}
+
+
+def expected_main(argv: list[str] | None = None) -> int:
+    """``python -m teachbot.bench.asr_calibration --expected -o rows.json``: the narrow pass's calibration
+    rows on the calibration voices (floor, 20 and 10 dB SNR)."""
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--expected", action="store_true")
+    parser.add_argument("-o", "--output", required=True)
+    parser.add_argument("--noises", default="floor,snr20,snr10")
+    args = parser.parse_args(argv)
+    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE
+    from teachbot.stages.machine import accepted_families
+
+    exp = Experiment.build(min_score=DEFAULT_MIN_SCORE, stage_families=accepted_families())
+    conditions = [Condition(v, n) for v in CALIBRATION_VOICES for n in args.noises.split(",")]
+    rows = run_expected(exp, conditions, progress=stderr_progress)
+    with open(args.output, "w", encoding="utf-8") as handle:
+        json.dump(rows, handle)
+    from teachbot.speech.understanding import DEFAULT_CONFIRMATION
+
+    chosen = choose_second_pass(rows, exp.intent, margin=DEFAULT_CONFIRMATION.min_margin or 0.0)
+    print(json.dumps({"again": chosen["again"], "expected": chosen["expected"],
+                      "table": {k: {n: v for n, v in t.items() if "sweep" not in n} for k, t in chosen["table"].items()}}))
+    return 0
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(expected_main() if "--expected" in sys.argv else main())
+
+
+def _taken(p: dict | None, threshold: float, margin: float, intent_of) -> str | None:
+    """A recorded second pass's words if they pass ``threshold`` (a "yes" or "no" by ``margin`` more) and take
+    the share of the utterance the engine asks (``pocketsphinx_engine.DEFAULT_MIN_WORD_SHARE``)."""
+    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_WORD_SHARE
+
+    if p is None or p["hypothesis"] is None or p["rejected"] not in (None, "low_score") or p["score"] < threshold:
+        return None
+    share = p.get("word_share")
+    if share is not None and share < DEFAULT_MIN_WORD_SHARE:  # the engine refuses these whatever the score
+        return None
+    if intent_of(p["hypothesis"]).split()[0] in ("yes", "no") and p["score"] - threshold < margin:
+        return None
+    return p["hypothesis"]
+
+
+def choose_second_pass(rows: list[dict], intent_of, *, margin: float,
+                       thresholds=SNR_THRESHOLDS, min_rejection: float = SNR_MIN_REJECTION) -> dict:
+    """(SNR dB, threshold) anchors for ``SecondPass.again`` and ``SecondPass.expected`` from ``run_expected``'s
+    rows, per noise condition at the median SNR of its clips. For each pass, the threshold with the best intent
+    accuracy (``again``: every in-grammar clip; ``expected``: the answers to a question) such that out-of-grammar
+    rejection after the pass (every expectation of the stage, for ``expected``) stays at ``min_rejection`` (or,
+    where the first pass alone is under it, does not fall), and the pass acts on at most one wrong intent for
+    every two right ones (a wrong act costs more than asking again). A condition where no threshold adds a right
+    intent gets 0.0: the pass takes nothing there. ``margin``: the confirmation margin "yes" and "no" need."""
+    out: dict = {"again": [], "expected": [], "table": {}}
+    for noise in sorted({r["noise"] for r in rows}):
+        group = [r for r in rows if r["noise"] == noise]
+        snr = round(statistics.median(r["full"]["snr_db"] for r in group if r["full"]["snr_db"] is not None), 1)
+
+        def first(r):
+            return r["full"]["text"]
+
+        def after_again(r, t):
+            if first(r) is not None or t is None:
+                return first(r)
+            return _taken(next((p for p in r["passes"] if p["role"] == "again"), None), t, margin, intent_of)
+
+        def score(decide, items):
+            """(right, wrong among the pass's own, in-grammar n, out-of-grammar rejected, n)"""
+            right = wrong = n = rej = m = 0
+            for r, want, base in items:
+                text = decide(r)
+                if want is None:
+                    m += 1
+                    rej += text is None
+                else:
+                    n += 1
+                    ok = text is not None and intent_of(text) == want
+                    right += ok
+                    wrong += text is not None and not ok and base is None
+            return right, wrong, n, rej, m
+
+        def pick(items, make, baseline):
+            base = score(lambda r: baseline(r), items)
+            floor_rej = min(min_rejection, base[3] / base[4]) if base[4] else 0.0
+            best, table = (0.0, base), []
+            for t in thresholds:
+                got = score(make(t), items)
+                table.append((t, got))
+                added_right = got[0] - base[0]
+                if got[4] and got[3] / got[4] < floor_rej - 1e-9:
+                    continue
+                if added_right <= 0 or got[1] - base[1] > added_right / 2:
+                    continue
+                if got[0] > best[1][0]:
+                    best = (t, got)
+            return best[0], table
+
+        ins = [(r, intent_of(r["sentence"]) if r["in_grammar"] else None, first(r)) for r in group]
+        t_again, table_a = pick(ins, lambda t: (lambda r: after_again(r, t)), first)
+        t_a = t_again if t_again != 0.0 else None
+        # one item per narrow pass: its row with that pass first and the stage grammar's again pass after it
+        pairs = [(dict(r, passes=[p, *(q for q in r["passes"] if q["role"] == "again")]),
+                  intent_of(r["sentence"]) if p["role"] != "oog" else None, after_again(r, t_a))
+                 for r in group for p in r["passes"] if p["role"] in ("answer", "oog", "other")]
+
+        def after_expected(t):
+            def decide(r):
+                text = after_again(r, t_a)
+                return text if text is not None else _taken(r["passes"][0], t, margin, intent_of)
+            return decide
+
+        answers = [x for x in pairs if x[0]["passes"][0]["role"] in ("answer", "oog")]
+        # the wrong intents it acts on count where something else than asked was said too
+        t_expected, table_e = pick(pairs, after_expected, lambda r: after_again(r, t_a))
+        others = score(after_expected(t_expected), [x for x in pairs if x[0]["passes"][0]["role"] == "other"])
+        out["again"].append((snr, t_again))
+        out["expected"].append((snr, t_expected))
+        out["table"][noise] = {"snr_db": snr, "again": t_again, "expected": t_expected,
+                               "first_pass": score(first, ins), "after_again": score(lambda r: after_again(r, t_a), ins),
+                               "answers_after_both": score(after_expected(t_expected), answers),
+                               "others_after_both": others,
+                               "again_sweep": table_a, "expected_sweep": table_e}
+    out["again"] = tuple(sorted(out["again"]))
+    out["expected"] = tuple(sorted(out["expected"]))
+    return out

@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Iterable
 
 from teachbot.hardware.audio.base import Recognition, Recognizer
-from teachbot.speech.grammars import STOP_GRAMMAR, SpeechGrammars, speech_options
+from teachbot.speech.grammars import OPEN_NAME_STAGES, STOP_GRAMMAR, SpeechGrammars, speech_options
 from teachbot.speech.jsgf import JsgfGrammar, JsgfOptions
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -53,6 +53,53 @@ true "no" of 18 (-0.00002 to 0.00034); three false "no" stay (0.00053 to 0.00102
 answers take 0.15 to 0.37 of the utterance, as false ones do."""
 
 
+EXPECTED_ALSO: tuple[str, ...] = ("stop", "help")
+"""Families the narrow pass always takes beside what is expected: stopping and asking for help (harmless when
+misheard; "that is all for today" was the narrow yes/no grammar's best fit for "the task has four steps")."""
+
+DEFAULT_AGAIN_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ()
+"""(SNR dB, threshold) of the stage grammar's second pass (``SecondPass.again``): off. ``choose_second_pass`` on
+the calibration voices only (``asr_calibration.SECOND_PASS``) found no threshold at any SNR that took a right
+intent more without letting out-of-grammar speech under 95 % rejection or acting on a wrong intent per two right
+ones (a first choice, -0.0013 at 10 dB, had counted one-word hypotheses the engine refuses for their share of
+the utterance; with that check it took nothing, in the calibration clips and in ``teachbot bench asr``)."""
+
+DEFAULT_EXPECTED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ()
+"""(SNR dB, threshold) of the narrow pass (``SecondPass.expected``): off, because it did harm where it was
+measured. ``choose_second_pass`` on the calibration voices only (``asr_calibration.SECOND_PASS``) chose
+``CHOSEN_EXPECTED_MIN_SCORE_BY_SNR``; with it ``teachbot bench asr`` (2026-12-23, load ~3) took one answer to a
+question in the calibration clips and one in the held-out clips, both for a wrong intent, and two utterances of
+the babble stream ("yeah let us continue" as "yes" while a demonstration question was open, and "what can i say
+now"), and nothing right: the narrow grammars fit other speech about as well as the stage grammar, per frame."""
+
+CHOSEN_EXPECTED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0016), (23.8, 0.0),
+                                                                     (33.3, -0.0025))
+"""What ``choose_second_pass`` chose for the narrow pass (calibration voices espeak-ng en-us@150 and en-gb@165,
+the fixed corpus and its out-of-grammar sentences, floor, 20 and 10 dB SNR: 522 clips, each refused one under
+every expectation of its stage): answers to a question at the floor 21 -> 23 of 28 (one wrong act where something
+else than asked was said), at 10 dB one more; out-of-grammar pairs rejected as before. Measured, not taken (see
+``DEFAULT_EXPECTED_MIN_SCORE_BY_SNR``)."""
+
+
+@dataclass(frozen=True)
+class SecondPass:
+    """What is tried on an utterance the stage grammar refused, on the same audio (``redecode``), in order:
+
+    ``again``: the stage grammar once more, with the cepstral mean of the whole utterance (the live mean of the
+    first pass lags behind a voice it has not heard yet), judged with these (SNR dB, threshold) anchors;
+
+    ``expected``: when the dialogue waits for an answer (``SpeechInput.expect``), a grammar of the expected
+    families and ``also`` only (generated from the same typed grammar, so every sentence of it is one the stage
+    takes), judged with these anchors: a small grammar fits other speech worse.
+
+    An utterance the stage grammar accepts is taken as it is, expected or not: everything sayable in the stage
+    stays sayable. Empty anchors: that pass is off."""
+
+    again: tuple[tuple[float, float], ...] = DEFAULT_AGAIN_MIN_SCORE_BY_SNR
+    expected: tuple[tuple[float, float], ...] = DEFAULT_EXPECTED_MIN_SCORE_BY_SNR
+    also: tuple[str, ...] = EXPECTED_ALSO
+
+
 @dataclass(frozen=True)
 class Understood:
     """A recognition and the intent parsed from it (``None`` when nothing was accepted)."""
@@ -65,8 +112,12 @@ class SpeechInput:
     """A recognizer kept in step with the dialogue's stage and vocabulary."""
 
     def __init__(self, grammar: "Grammar", recognizer: Recognizer, *, names: Iterable[str] = (),
-                 options: JsgfOptions | None = None, confirmation: ConfirmationEvidence | None = None) -> None:
+                 options: JsgfOptions | None = None, confirmation: ConfirmationEvidence | None = None,
+                 second: SecondPass | None = None) -> None:
         self.grammar = grammar
+        self.second = second if second is not None else SecondPass()
+        self._passes: tuple[Recognition | None, dict] = (None, {})  # the last refused utterance's second passes
+        self.expected: frozenset[str] = frozenset()
         self.confirmation = confirmation if confirmation is not None else DEFAULT_CONFIRMATION
         self.recognizer = recognizer
         self.grammars = SpeechGrammars(grammar, tuple(names), options or speech_options())
@@ -90,6 +141,34 @@ class SpeechInput:
         self.stage = stage
         return self._loaded[name]
 
+    def expect(self, families: Iterable[str] | None) -> str | None:
+        """Listen first for these intent families (``intents.Expecting.families``) in the current stage; ``None``
+        or empty: for everything the stage takes. Returns the narrow grammar's name (``None`` when there is
+        none: nothing expected, or none of it taken in this stage)."""
+        self.expected = frozenset(families or ())
+        return self._narrow_name()
+
+    def narrow_families(self, stage: str | None, expected: Iterable[str]) -> list[str]:
+        """The rules (``i_…``) of the narrow grammar: those of the stage's that are expected or always taken."""
+        wanted = set(expected)
+        if not wanted:
+            return []
+        wanted |= set(self.second.also)
+        return [rule for rule in self.grammars.families(stage) if rule[2:] in wanted]
+
+    def _narrow_name(self) -> str | None:
+        rules = self.narrow_families(self.stage, self.expected)
+        if not rules or not any(r[2:] in self.expected for r in rules):
+            return None
+        name = f"expect_{self.stage or 'all'}_" + "_".join(sorted(r[2:] for r in rules if r[2:] in self.expected))
+        if name not in self._loaded:
+            jsgf = self.grammars.for_families(rules, open_names=self.stage in OPEN_NAME_STAGES)
+            self.recognizer.set_grammar(jsgf.text, name)
+            self._loaded[name] = jsgf
+            if self.main_grammar in self._loaded:  # loading a grammar may have made it the active one
+                self.recognizer.use(self.main_grammar)
+        return name
+
     @property
     def main_grammar(self) -> str:
         return self.grammar_name(self.stage)
@@ -100,8 +179,8 @@ class SpeechInput:
         added = self.recognizer.add_words([w.lower() for w in words] + [w for n in names for w in n.split()])
         if names:
             self.grammars = self.grammars.with_names(names)
-            stages = [n for n in self._loaded if n != STOP_GRAMMAR]
-            self._loaded = {STOP_GRAMMAR: self._loaded[STOP_GRAMMAR]}
+            stages = [n for n in self._loaded if n.startswith("stage_")]
+            self._loaded = {STOP_GRAMMAR: self._loaded[STOP_GRAMMAR]}  # narrow ones are rebuilt when next used
             for name in stages:
                 stage = name[len("stage_"):]
                 jsgf = self.grammars.for_stage(None if stage == "all" else stage)
@@ -115,11 +194,57 @@ class SpeechInput:
         """The intent of what was heard; a "yes" or "no" without the evidence ``confirmation`` asks for is
         rejected (``rejected="weak_confirmation"``, no intent)."""
         if recognition.text is None:
+            recognition = self._second_pass(recognition)
+        if recognition.text is None:
             return Understood(recognition, None)
         intent = self.grammar.parse(recognition.text, self.stage)
         if self.confirmation.weak(recognition, getattr(intent, "family", None)):
             return Understood(replace(recognition, text=None, rejected="weak_confirmation"), None)
         return Understood(recognition, intent)
+
+
+    def _second_pass(self, recognition: Recognition) -> Recognition:
+        """``recognition`` refused by the stage grammar: the first of the ``SecondPass`` passes that accepts
+        (``Recognition.second_pass`` names it; the passes' time is added to the first pass's), else
+        ``recognition`` itself."""
+        redecode = getattr(self.recognizer, "redecode", None)
+        if redecode is None or recognition.rejected not in ("low_score", "grammar", "no_hypothesis"):
+            return recognition
+        passes = []
+        if _may_take(self.second.again, recognition.snr_db):
+            passes.append(("again", recognition.grammar or self.main_grammar, self.second.again))
+        if _may_take(self.second.expected, recognition.snr_db) and self.expected:
+            name = self._narrow_name()
+            if name is not None:
+                passes.append(("expected", name, self.second.expected))
+        timings = recognition.timings
+        if self._passes[0] is not recognition:  # a new utterance (the same one is asked about again by benches)
+            self._passes = (recognition, {})
+        done = self._passes[1]
+        for kind, name, anchors in passes:
+            if (name, anchors) not in done:
+                done[(name, anchors)] = redecode(name, min_score_by_snr=anchors)
+            result = done[(name, anchors)]
+            if result is None:
+                break
+            timings = replace(timings, decode_s=timings.decode_s + result.timings.decode_s,
+                              finalize_s=timings.finalize_s + result.timings.finalize_s)
+            if result.text is not None:
+                return replace(result, timings=timings, second_pass=kind)
+        return replace(recognition, timings=timings)
+
+
+def _may_take(anchors: tuple[tuple[float, float], ...], snr_db: float | None) -> bool:
+    """Whether a pass with these (SNR dB, threshold) anchors can take anything at this SNR (a threshold of 0 or
+    more takes nothing: ln score per frame is negative), as the engine interpolates them (held at the ends)."""
+    if not anchors:
+        return False
+    if snr_db is None:
+        return min(t for _, t in anchors) < 0.0
+    import numpy as np
+
+    xs, ys = zip(*sorted(anchors))
+    return float(np.interp(snr_db, xs, ys)) < 0.0
 
 
 def describe_intent(intent: Any) -> str:
