@@ -19,6 +19,28 @@ def learned_lay_out_table():
     return result
 
 
+@pytest.fixture
+def learned_table_base(tmp_path, learned_lay_out_table):
+    """A knowledge base file holding Lay out Table (the reference's Fig 6-1 tree, as its data file has it)
+    with the motion learned in ``learned_lay_out_table``: (knowledge base, the task's id)."""
+    import json
+    from pathlib import Path
+
+    from teachbot.app import open_knowledge_base
+    from teachbot.execution.learned import save_learned
+    from teachbot.grammar import Grammar
+    from teachbot.learning.storage import learned_task_from_result
+
+    structure = json.loads((Path(__file__).resolve().parents[1] / "teachbot" / "data" / "tasks"
+                            / "lay_out_table.json").read_text(encoding="utf-8"))
+    grammar = Grammar()
+    kb = open_knowledge_base(tmp_path / "kb.sqlite")
+    slots = lambda name: (s.as_dict() if (s := grammar.parse_name(name)) else None)  # noqa: E731
+    task = kb.import_structure(structure, slots=slots, learned=True)
+    save_learned(kb, task.id, learned_task_from_result(learned_lay_out_table))
+    return kb, task.id
+
+
 @pytest.fixture(scope="session")
 def pg_server():
     """A PostgreSQL server of the tests' own (tests/pg_server.py); a server that cannot start fails."""

@@ -7,10 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from teachbot.app import build_manager, open_knowledge_base
-from teachbot.execution.learned import save_learned
-from teachbot.grammar import Grammar
-from teachbot.learning.storage import learned_task_from_result
+from teachbot.app import build_manager
 from teachbot.stages.reuse import ANCHORED_KIND, reused_parts, task_priors
 
 TASKS = Path(__file__).resolve().parents[1] / "teachbot" / "data" / "tasks"
@@ -18,15 +15,11 @@ STRUCTURE = json.loads((TASKS / "lay_out_table.json").read_text(encoding="utf-8"
 
 
 @pytest.fixture
-def base(tmp_path, learned_lay_out_table):
+def base(learned_table_base, learned_lay_out_table):
     """Lay out Table with its learned motion and the learning record of the demonstration it came from."""
-    grammar = Grammar()
-    kb = open_knowledge_base(tmp_path / "kb.sqlite")
-    slots = lambda name: (s.as_dict() if (s := grammar.parse_name(name)) else None)  # noqa: E731
-    task = kb.import_structure(STRUCTURE, slots=slots, learned=True)
-    save_learned(kb, task.id, learned_task_from_result(learned_lay_out_table))
-    kb.save_record(task.id, "learning_result", learned_lay_out_table.to_json())
-    return kb, task.id
+    kb, task_id = learned_table_base
+    kb.save_record(task_id, "learning_result", learned_lay_out_table.to_json())
+    return kb, task_id
 
 
 def _say(manager, text):

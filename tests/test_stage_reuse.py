@@ -6,11 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from teachbot.app import build_manager, open_knowledge_base
-from teachbot.execution.learned import save_learned
+from teachbot.app import build_manager
 from teachbot.execution.subtasks import find_learned_subtask
-from teachbot.grammar import Grammar
-from teachbot.learning.storage import learned_task_from_result
 from teachbot.stages.reuse import reused_parts
 
 TASKS = Path(__file__).resolve().parents[1] / "teachbot" / "data" / "tasks"
@@ -18,14 +15,9 @@ STRUCTURE = json.loads((TASKS / "lay_out_table.json").read_text(encoding="utf-8"
 
 
 @pytest.fixture
-def base(tmp_path, learned_lay_out_table):
+def base(learned_table_base):
     """A knowledge base that holds Lay out Table (the reference's Fig 6-1 tree) with its learned motion."""
-    grammar = Grammar()
-    kb = open_knowledge_base(tmp_path / "kb.sqlite")
-    slots = lambda name: (s.as_dict() if (s := grammar.parse_name(name)) else None)  # noqa: E731
-    task = kb.import_structure(STRUCTURE, slots=slots, learned=True)
-    save_learned(kb, task.id, learned_task_from_result(learned_lay_out_table))
-    return kb, task.id
+    return learned_table_base
 
 
 def _say(manager, text):
