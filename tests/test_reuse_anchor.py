@@ -2,16 +2,10 @@
 up knife" was learned takes its hand action and its learned part re-anchored on the spoon, is not
 learned until demonstrated, and gives learning the old demonstration as prior evidence."""
 
-import json
-from pathlib import Path
-
 import pytest
 
-from teachbot.app import build_manager
+from reusing import STRUCTURE, new_introduction, say
 from teachbot.stages.reuse import ANCHORED_KIND, reused_parts, task_priors
-
-TASKS = Path(__file__).resolve().parents[1] / "teachbot" / "data" / "tasks"
-STRUCTURE = json.loads((TASKS / "lay_out_table.json").read_text(encoding="utf-8"))
 
 
 @pytest.fixture
@@ -20,20 +14,6 @@ def base(learned_table_base, learned_lay_out_table):
     kb, task_id = learned_table_base
     kb.save_record(task_id, "learning_result", learned_lay_out_table.to_json())
     return kb, task_id
-
-
-def _say(manager, text):
-    return " ".join(manager.handle_text(text).utterances).lower()
-
-
-def _new_introduction(kb):
-    manager = build_manager(kb)
-    for line in ("hi robot", "i would like to teach you a task", "it is ready", "no"):
-        manager.handle_text(line)
-    assert manager.current == "introduction"
-    _say(manager, "the task name is set table and it has three steps")
-    _say(manager, "yes")
-    return manager
 
 
 def leaves(node: dict) -> list[str]:
@@ -46,20 +26,20 @@ def test_pick_up_spoon_starts_from_pick_up_knife_reanchored_on_the_spoon(base, l
     not held as the knife was) gets no such offer; lay out knife, reused as it was, carries its prior
     too (the votes of the reference's approach 2)."""
     kb, _ = base
-    manager = _new_introduction(kb)
-    said = _say(manager, "the subtask name is pick up spoon")
+    manager = new_introduction(kb, "three")
+    said = say(manager, "the subtask name is pick up spoon")
     assert "learned pick up knife before" in said
     assert "approach spoon, grasp spoon, and move up spoon" in said and "still demonstrate" in said
-    said = _say(manager, "yes")
+    said = say(manager, "yes")
     assert "moved what i learned of pick up knife onto the spoon" in said and "second step" in said
-    said = _say(manager, "the subtask name is pick up cup")
+    said = say(manager, "the subtask name is pick up cup")
     assert "learned pick up knife before" not in said and "have the same steps" not in said
-    _say(manager, "yes")  # the name read back
-    _say(manager, "it is a primitive subtask and the hand action is close gripper")
-    _say(manager, "yes")
-    said = _say(manager, "the subtask name is lay out knife")
+    say(manager, "yes")  # the name read back
+    say(manager, "it is a primitive subtask and the hand action is close gripper")
+    say(manager, "yes")
+    said = say(manager, "the subtask name is lay out knife")
     assert "shall i use what i learned" in said
-    _say(manager, "yes")
+    say(manager, "yes")
     task_id = manager.ctx.task_id
     node = next(n for n in kb.task(task_id).root.walk() if n.name == "pick up spoon")
     assert [(c.name, c.hand_actions) for c in node.children] == [

@@ -1,17 +1,11 @@
 """Teach once, reuse (issue 20): a learned subtask named in a new introduction is offered; yes copies it
 with its learned part, no introduces it afresh; a learned subtask is found for "please perform X"."""
 
-import json
-from pathlib import Path
-
 import pytest
 
-from teachbot.app import build_manager
+from reusing import STRUCTURE, new_introduction, say
 from teachbot.execution.subtasks import find_learned_subtask
 from teachbot.stages.reuse import reused_parts
-
-TASKS = Path(__file__).resolve().parents[1] / "teachbot" / "data" / "tasks"
-STRUCTURE = json.loads((TASKS / "lay_out_table.json").read_text(encoding="utf-8"))
 
 
 @pytest.fixture
@@ -20,30 +14,16 @@ def base(learned_table_base):
     return learned_table_base
 
 
-def _say(manager, text):
-    return " ".join(manager.handle_text(text).utterances).lower()
-
-
-def _new_introduction(kb):
-    manager = build_manager(kb)
-    for line in ("hi robot", "i would like to teach you a task", "it is ready", "no"):
-        manager.handle_text(line)
-    assert manager.current == "introduction"
-    _say(manager, "the task name is set table and it has two steps")
-    _say(manager, "yes")
-    return manager
-
-
 def _node(kb, task_id, name):
     return next(n for n in kb.task(task_id).root.walk() if n.name == name)
 
 
 def test_a_learned_subtask_is_offered_and_yes_copies_it_with_its_learned_part(base):
     kb, source_id = base
-    manager = _new_introduction(kb)
-    said = _say(manager, "the subtask name is lay out knife")
+    manager = new_introduction(kb, "two")
+    said = say(manager, "the subtask name is lay out knife")
     assert "learned lay out knife before" in said and "shall i use what i learned" in said
-    said = _say(manager, "yes")
+    said = say(manager, "yes")
     assert "second step" in said  # nothing more is asked about lay out knife
     new_id = manager.ctx.task_id
     assert new_id != source_id
@@ -59,9 +39,9 @@ def test_a_learned_subtask_is_offered_and_yes_copies_it_with_its_learned_part(ba
 
 def test_no_introduces_the_subtask_afresh(base):
     kb, _ = base
-    manager = _new_introduction(kb)
-    assert "shall i use what i learned" in _say(manager, "the subtask name is lay out fork")
-    said = _say(manager, "no")
+    manager = new_introduction(kb, "two")
+    assert "shall i use what i learned" in say(manager, "the subtask name is lay out fork")
+    said = say(manager, "no")
     assert "afresh" in said and "how many steps" in said
     node = _node(kb, manager.ctx.task_id, "lay out fork")
     assert node.child_count is None and node.children == []
@@ -70,15 +50,15 @@ def test_no_introduces_the_subtask_afresh(base):
 
 def test_a_name_with_the_same_slots_is_offered_too(base):
     kb, _ = base
-    manager = _new_introduction(kb)
-    said = _say(manager, "the subtask name is lay out the knife")
+    manager = new_introduction(kb, "two")
+    said = say(manager, "the subtask name is lay out the knife")
     assert "learned lay out knife before" in said and "sounds the same" in said
 
 
 def test_another_object_is_not_the_same_subtask(base):
     kb, _ = base
-    manager = _new_introduction(kb)
-    said = _say(manager, "the subtask name is lay out spoon")
+    manager = new_introduction(kb, "two")
+    said = say(manager, "the subtask name is lay out spoon")
     assert "shall i use" not in said and "lay out spoon" in said
 
 
@@ -94,15 +74,15 @@ def test_a_rename_that_keeps_the_objects_keeps_the_reuse(base):
     """After the introduction, renaming a reused subtask or one of its steps (same objects) keeps it reused
     under the new names, so "you do" and the learning report still find it."""
     kb, _ = base
-    manager = _new_introduction(kb)
+    manager = new_introduction(kb, "two")
     for line in ("the subtask name is lay out knife", "yes", "the subtask name is lay out fork", "yes"):
-        _say(manager, line)
+        say(manager, line)
     assert manager.current != "introduction"  # the structure is complete
     new_id = manager.ctx.task_id
-    _say(manager, "tell me about lay out knife")
-    assert "changed from lay out knife to arrange knife" in _say(manager, "the subtask name is arrange knife")
-    _say(manager, "tell me about grasp knife")
-    assert "changed from grasp knife to grab knife" in _say(manager, "the subtask name is grab knife")
+    say(manager, "tell me about lay out knife")
+    assert "changed from lay out knife to arrange knife" in say(manager, "the subtask name is arrange knife")
+    say(manager, "tell me about grasp knife")
+    assert "changed from grasp knife to grab knife" in say(manager, "the subtask name is grab knife")
     parts = {p.name: p for p in reused_parts(kb, new_id)}
     assert set(parts) == {"arrange knife", "lay out fork"}
     knife = parts["arrange knife"]
