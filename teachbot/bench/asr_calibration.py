@@ -481,10 +481,6 @@ def expected_main(argv: list[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(expected_main() if "--expected" in sys.argv else main())
-
-
 def _taken(p: dict | None, threshold: float, margin: float, intent_of) -> str | None:
     """A recorded second pass's words if they pass ``threshold`` (a "yes" or "no" by ``margin`` more) and take
     the share of the utterance the engine asks (``pocketsphinx_engine.DEFAULT_MIN_WORD_SHARE``)."""
@@ -581,3 +577,7 @@ def choose_second_pass(rows: list[dict], intent_of, *, margin: float,
     out["again"] = tuple(sorted(out["again"]))
     out["expected"] = tuple(sorted(out["expected"]))
     return out
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(expected_main() if "--expected" in sys.argv else main())
