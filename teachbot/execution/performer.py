@@ -19,7 +19,9 @@ engagement, so the dialogue can ask the teacher to move that object.
 
 At an engagement the follower stands still: "close"/"open" set the gripper and wait for
 the fingers to settle (before "open", a hand holding an object that nothing else supports
-yet goes on down slowly, 20 mm at most, until the support takes it: a guarded put-down);
+yet goes on down slowly, 20 mm at most, until the support takes it: a guarded put-down;
+after "open", an object that one pad still touches is cleared by a sideways move of at most
+6 mm, kept for the first part of the way on);
 "pour" starts the pour skill (position held at the pour pose, orientation rolled by the
 skill), holds the full angle as long as the demonstration did, stops, waits until the skill
 has turned back, then skips the path to where the demonstrated pour had turned back. A run
@@ -157,6 +159,14 @@ class TaskPerformer:
         self.touch_down_speed = 0.02  # m/s
         self.touch_down_depth = 0.02  # m
         self.touch_down_n = 0.3  # N
+        # release clearance: an object one open finger still touches after a release is left by a
+        # sideways move of the hand, at most this far at this speed; the move is kept for the first
+        # release_hold_m of the way on and faded out over the next release_fade_m
+        self.release_clear_m = 0.006
+        self.release_clear_speed = 0.01  # m/s
+        self.release_hold_m = 0.05
+        self.release_fade_m = 0.05
+        self._release_offset: tuple[np.ndarray, np.ndarray] | None = None  # (offset (3,), from (3,)), world
         self.follower: PathFollower | None = None
         self.checking = False  # a path is being examined before a run (check)
         self.running = False
@@ -517,6 +527,7 @@ class TaskPerformer:
         self._primitives = sorted((int(i), str(name)) for i, name in primitives)
         self._announced = 0
         self._action = None
+        self._release_offset = None
         self._q_last = start_q
         self._misses = 0
         self.running, self.paused = True, False
@@ -611,9 +622,11 @@ class TaskPerformer:
     def _command_pose(self, pose, index: int) -> None:
         reach = self.reachability
         if self._joint_mode_at(index):
+            self._release_offset = None  # a re-planned stretch follows its planned joints
             q = self._with_feedback(reach, index)
         else:
             q = None
+            pose = self._with_release_offset(pose)
             for solution in kin.inverse_kinematics_all(pose, self._q_last):
                 if self.arm.safety.check(solution.joints):
                     q = np.asarray(solution.joints)
@@ -709,7 +722,9 @@ class TaskPerformer:
         self._events.append(PerformerEvent("skill", now, index, skill.kind))
         self.engaged_poses[index] = tuple(self.arm.pose())
         self._action = {"skill": skill, "t0": now, "phase": "start", "fingers": None, "still": 0}
+        self._release_offset = None  # the hand acts where the path says
         held = self.workcell.held_body() if skill.kind == "open" else None
+        self._action["released"] = held
         if held is not None and self.workcell.support_force(held) < self.touch_down_n:
             # a guarded put-down: the hand goes on down until the support takes the object
             self._action.update(phase="lower", held=held, pose=tuple(self.follower.pose), lowered=0.0)
@@ -742,6 +757,8 @@ class TaskPerformer:
             waited = now - act["t0"]
             lo, hi = self.settle_s
             if (waited >= lo and act["still"] >= 3) or waited >= hi:
+                if skill.kind == "open" and self._clear_release(act, dt):
+                    return
                 self._action = None
                 f.proceed()
             return
@@ -759,6 +776,52 @@ class TaskPerformer:
             if skill.resume_index is not None:
                 f.skip_to(skill.resume_index)
             f.proceed()
+
+    def _clear_release(self, act: dict[str, Any], dt: float) -> bool:
+        """One period of the release clearance; False once there is nothing (more) to do.
+
+        An object released in the open fingers can stay against one pad (a bottle held 4 mm off
+        centre, 57 mm wide between pads 68 mm apart when open); the way on from the release, a
+        retreat up along the bottle, then carried it up by that pad and dropped it on its side
+        (bench adaptation, Pour Liquid on its demonstration setup). While exactly one finger touches
+        what was released, the hand moves across toward the free finger's side, at
+        ``release_clear_speed`` and ``release_clear_m`` at most, before it goes on. Measured in the
+        simulator, not derived: moving the other way (the touching pad away from the bottle) the
+        bottle followed the pad at 2, 5 and 10 mm/s and was carried up as before; this way it stayed
+        on the table and the retreat left it standing. Touch is the pads' contact, as a tactile pad
+        would read it."""
+        body = act.get("released")
+        if body is None:
+            return False
+        left, right = self.workcell.touching(body)
+        moved = float(act.get("cleared", 0.0))
+        if left == right or moved >= self.release_clear_m - 1e-9:
+            return False
+        base = act.setdefault("clear_from", tuple(self.follower.pose))
+        across = Rotation.from_quat(base[3:]).apply([0.0, 1.0, 0.0])  # the fingers move along the tool's y
+        finger = np.asarray(self.workcell.link_pose("finger_left" if left else "finger_right")[:3])
+        out = -across if float(np.dot(finger - np.asarray(base[:3]), across)) >= 0 else across  # to the free finger's side
+        moved = min(self.release_clear_m, moved + self.release_clear_speed * dt)
+        offset = out * moved
+        q = self._solve((*(np.asarray(base[:3]) + offset), *base[3:]), self._q_last)
+        if q is None or not self._command(q):
+            return False
+        act["cleared"] = moved
+        self._release_offset = (offset, np.asarray(base[:3], dtype=float))
+        return True
+
+    def _with_release_offset(self, pose) -> tuple[float, ...]:
+        """``pose`` moved by what the release clearance moved the hand: all of it within
+        ``release_hold_m`` of where the hand released, fading to nothing over ``release_fade_m``."""
+        if self._release_offset is None:
+            return tuple(pose)
+        offset, at = self._release_offset
+        d = float(np.linalg.norm(np.asarray(pose[:3], dtype=float) - at))
+        weight = 1.0 if d <= self.release_hold_m else 1.0 - (d - self.release_hold_m) / self.release_fade_m
+        if weight <= 0.0:
+            self._release_offset = None
+            return tuple(pose)
+        return (*(np.asarray(pose[:3], dtype=float) + weight * offset), *pose[3:])
 
     def _lower_to_support(self, act: dict[str, Any], dt: float) -> None:
         """One period of a guarded put-down: lower the hand at ``touch_down_speed`` until the
