@@ -193,3 +193,27 @@ def retreat(s: Script) -> Script:
     s.by(dz=0.12, seconds=2.0)
     s.hold(1.0)
     return s
+
+
+def two_pause_pick(s: Script, g: np.ndarray, pace: float = 1.0, cue_after: str | None = None) -> Script:
+    """Fast to 10 cm above the grasp point ``g`` (shape (3,)) and pause, briskly down to 5 cm and
+    pause again, slowly onto it and grasp; lift, carry to the placemat, place: either pause may open
+    the fine adjustment. A cue 0.6 s after a pause ends (``cue_after``: "pause_1" or "pause_2")
+    names that pause. ``pace`` scales the approach's movements."""
+    s.hold(1.0)
+    s.move(g + [0.0, -0.05, 0.10], 2.0 * pace)
+    s.mark("pause_1").hold(1.2).mark("pause_1_end")
+    s.move(g + [0.0, 0.0, 0.05], 1.0 * pace)
+    s.mark("pause_2").hold(1.2).mark("pause_2_end")
+    s.move(g + [0.0, 0.0, 0.02], 3.0 * pace)
+    s.hold(0.5)
+    s.move(g, 3.0 * pace)
+    s.hold(0.4)
+    s.close()
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    if cue_after is not None:
+        s.say("then", at=s.marks[cue_after + "_end"] + 0.6)
+    return s

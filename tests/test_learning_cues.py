@@ -2,7 +2,7 @@
 
 import pytest
 
-from learning_recordings import (Script, grasp_point, lift, reach_with_correction, retreat, table_scene,
+from learning_recordings import (Script, grasp_point, lift, reach_with_correction, retreat, table_scene, two_pause_pick,
                                  transport_and_descend)
 from teachbot.learning.cues import cue_support, fits
 from teachbot.learning.learner import Learner
@@ -104,25 +104,7 @@ def _two_pauses(cue_after: str | None):
     """The hand comes fast to 10 cm above the knife and pauses, moves briskly down to 5 cm and
     pauses again, then adjusts slowly onto the knife and grasps: either pause may open the fine
     adjustment. A cue 0.6 s after a pause ends says which one did."""
-    s = table_scene(Script())
-    g = grasp_point()
-    s.hold(1.0)
-    s.move(g + [0.0, -0.05, 0.10], 2.0)
-    s.mark("pause_1").hold(1.2).mark("pause_1_end")
-    s.move(g + [0.0, 0.0, 0.05], 1.0)
-    s.mark("pause_2").hold(1.2).mark("pause_2_end")
-    s.move(g + [0.0, 0.0, 0.02], 3.0)
-    s.hold(0.5)
-    s.move(g, 3.0)
-    s.hold(0.4)
-    s.close()
-    lift(s)
-    transport_and_descend(s)
-    s.open()
-    retreat(s)
-    if cue_after is not None:
-        s.say("then", at=s.marks[cue_after + "_end"] + 0.6)
-    return s
+    return two_pause_pick(table_scene(Script()), grasp_point(), cue_after=cue_after)
 
 
 @pytest.mark.parametrize("pause", ["pause_1", "pause_2"])

@@ -9,7 +9,7 @@ fine approach, the new spoon demonstration (another place, a little slower) has 
 import numpy as np
 import pytest
 
-from learning_recordings import Script, lift, retreat, transport_and_descend
+from learning_recordings import Script, two_pause_pick
 from teachbot.learning.learner import Learner
 from teachbot.learning.prior import PriorKeyEvent, SubtaskPrior, predicted_boundaries, prior_from_learning
 from teachbot.learning.task import Slots, task_from_primitives
@@ -30,24 +30,7 @@ def _pick(obj: str, at, pace: float, cue_after: str | None) -> Script:
     s.add_object("table", "platform", 0.58, 0.0, 0.0)
     s.add_object(obj, obj, at[0], at[1], at[2] - 0.075)
     s.add_object("placemat", "placemat", 0.55, -0.30, 0.03)
-    g = np.asarray(at, dtype=float)
-    s.hold(1.0)
-    s.move(g + [0.0, -0.05, 0.10], 2.0 * pace)
-    s.mark("pause_1").hold(1.2).mark("pause_1_end")
-    s.move(g + [0.0, 0.0, 0.05], 1.0 * pace)
-    s.mark("pause_2").hold(1.2).mark("pause_2_end")
-    s.move(g + [0.0, 0.0, 0.02], 3.0 * pace)
-    s.hold(0.5)
-    s.move(g, 3.0 * pace)
-    s.hold(0.4)
-    s.close()
-    lift(s)
-    transport_and_descend(s)
-    s.open()
-    retreat(s)
-    if cue_after is not None:
-        s.say("then", at=s.marks[cue_after + "_end"] + 0.6)
-    return s
+    return two_pause_pick(s, np.asarray(at, dtype=float), pace, cue_after)
 
 
 KNIFE_AT, SPOON_AT = (0.60, 0.20, 0.10), (0.66, 0.05, 0.10)
