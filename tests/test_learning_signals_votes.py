@@ -66,6 +66,17 @@ def test_msv_depth_rule_for_a_second_minimum_in_one_valley():
     assert cands[3] == expected
 
 
+def test_msv_valley_above_the_mean_is_a_candidate_not_a_crash():
+    # two movements overlap: the MSV dips between them, to 3.0, above the mean but below 0.35 of
+    # both peaks (msv_valley_ratio); that minimum lies in no run below the mean. It used to raise
+    # KeyError (generated seed 402004, Pour Liquid)
+    m = np.array([0.01] * 20 + [2.0, 10.0, 6.0, 3.0, 6.0, 10.0, 2.0] + [0.01] * 20)
+    assert m[23] >= m.mean()
+    cands = {c.index: c.mu for c in MsvMinima().candidates(_context(m, LearningParameters()))}
+    assert 23 in cands
+    assert cands[23] == LearningParameters().mu_shallow
+
+
 def test_gripper_cue_and_pour_candidates():
     g = [0] * 5 + [1] * 5 + [0] * 5
     events = [DemoEvent(0.041, "cue", "next step"), DemoEvent(0.2, "command", "start to pour to right", "pour", "start", "right"),

@@ -128,7 +128,8 @@ class MsvMinima:
         out = []
         for i in minima:
             lab = int(valley[i])
-            bounded = first[lab] > 0 and last[lab] < n - 1
+            # a clear valley above the threshold (``_valleys``) lies in no run below it
+            bounded = lab in first and first[lab] > 0 and last[lab] < n - 1
             if bounded and deepest[lab] == i:
                 mu = p.mu_beside_maximum
             elif m[i] <= mean - sigma / 2:
