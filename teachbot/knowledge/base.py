@@ -32,7 +32,9 @@ from teachbot.knowledge.models import (BOUND, MODELS, Artefact, Demonstration, O
 
 SlotFunction = Callable[[str], "dict[str, str | None] | None"]
 SEEDED_KEY = "seeded"  # schema_info row written in the transaction that seeded the base
-RECONNECT_DELAYS_S = (0.2, 0.5, 1.0, 2.0, 4.0)  # a lost server connection: attempts after these pauses
+#: A lost server connection: attempts after these pauses, about 24 s in all. With the first five alone
+#: (7.7 s), a server restarted after a crash on a loaded machine was not back in time once (CI, 2026-12-24).
+RECONNECT_DELAYS_S = (0.2, 0.5, 1.0, 2.0, 4.0, 8.0, 8.0)
 
 
 @dataclass
