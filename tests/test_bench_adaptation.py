@@ -11,7 +11,8 @@ from teachbot.bench import adaptation
 
 @pytest.fixture(scope="module")
 def result():
-    return adaptation.measure(SimpleNamespace(quick=True, serial=True, json=True))
+    # the three tasks in two processes, as the bench runs them (and CI's two cores are both used)
+    return adaptation.measure(SimpleNamespace(quick=True, serial=False, json=True))
 
 
 def test_the_json_keys_are_the_brief_contract(result):

@@ -14,6 +14,7 @@ stage (``teachbot.bench.robustness.check_killed``).
 from __future__ import annotations
 
 import random
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -35,7 +36,12 @@ def test_a_killed_teaching_keeps_every_confirmed_answer_and_resumes_right(uncut,
     kills = kill_moments(uncut, 7, random.Random(17))
     assert sum(k[0] == "OPENING" for k in kills) == 2
     assert sum(k[:2] == ("BEGIN", uncut["learning"]) for k in kills) >= 2
-    for n, kill in enumerate(kills):
-        db = tmp_path / f"kb{n}.sqlite"
-        problem = check_killed(db, run_driver(db, kill=kill), uncut)
+
+    dbs = [tmp_path / f"kb{n}.sqlite" for n in range(len(kills))]
+    # two teachings run at a time (each its own process and base: the machine has two cores); each base is
+    # then checked here, one after another
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        outputs = list(pool.map(lambda n: run_driver(dbs[n], kill=kills[n]), range(len(kills))))
+    for db, kill, lines in zip(dbs, kills, outputs):
+        problem = check_killed(db, lines, uncut)
         assert problem is None, f"killed {kill[2]:.2f} s after {kill[0]} {kill[1]}: {problem}"
