@@ -338,3 +338,43 @@ def test_a_descent_twice_as_fast_as_the_fine_steps_it_runs_into_is_still_the_des
     assert np.linalg.norm(here[:2] - r[:2]) > 0.3
     result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
     assert abs(ends(result)["move knife down to placemat"] - s.marks["descent_end"]) <= 0.3
+
+
+def test_a_fine_step_at_two_thirds_of_the_reach_speed_is_still_the_fine_grasp():
+    """A teacher whose fine steps are quick: after a reach of 190 mm/s at its peak and a pause,
+    a 7 cm step at 120 mm/s, then the last 5 cm at 90 mm/s. The first step is faster than half the
+    reach, but nearer (in ratio) this teacher's fine speed than the reach, so the fine grasp begins
+    with it and "approach knife" ends in the pause, not at the last step."""
+    s = table_scene(Script())
+    g = grasp_point()
+    s.hold(1.0).move(g + [0.0, 0.0, 0.12], 3.0).mark("reach_end").hold(1.0).mark("fine_start")
+    s.move(g + [0.0, 0.0, 0.05], 1.0).hold(0.4).move(g, 1.0).hold(0.4).close()
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = s.marks
+    assert m["reach_end"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
+
+
+def test_a_fine_place_quicker_than_half_the_lift_is_still_the_fine_place():
+    """The fine place is two quick steps (the last 6 cm at 125 mm/s at its peak) after a high lift
+    (230 mm/s), a transport and a quicker descent: the last step is not slower than half the
+    fastest movement, but it is this teacher's fine speed by definition (the last movement before
+    the open), so the steps no faster than it are the fine place, and "move knife down to
+    placemat" ends in the pause before them, not at the open."""
+    s = table_scene(Script())
+    reach_with_correction(s)
+    s.close()
+    lift(s, height=0.25)
+    r = release_point()
+    here = np.array(s.pos[-1])
+    mid = here + 0.5 * (np.array([r[0], r[1], here[2]]) - here)
+    s.move(mid, 2.5).hold(0.5).move([r[0], r[1], here[2]], 2.5).hold(0.8)
+    s.move(r + [0.0, 0.0, 0.10], 1.2).mark("descent_end").hold(1.2).mark("place_start")
+    s.move(r + [0.0, 0.0, 0.06], 0.8).hold(0.4).move(r, 0.8).hold(0.4).open()
+    retreat(s)
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = s.marks
+    assert m["descent_end"] - 0.15 <= ends(result)["move knife down to placemat"] <= m["place_start"] + 0.15

@@ -44,9 +44,16 @@ class PhaseParameters:
     zone_fraction: float = 0.2
     #: a fine movement peaks below this fraction of the fastest movement of its stretch …
     fine_fraction: float = 0.5
+    #: … or, before a grasp, below the geometric mean of the fastest movement and the teacher's fine
+    #: speed (nearer the one than the other, in ratio: a teacher whose fine steps are quick) …
+    fine_geometric: bool = True
     #: … and below this many times the last movement before the hand acts (the teacher's own
     #: fine speed), so a quick correction after an undershoot stays with its reach
     fine_speed_factor: float = 2.0
+    #: when the last movement before the hand acts is itself not slow by these rules, but within
+    #: ``fine_speed_factor`` of the teacher's usual fine speed, the movements no faster than it are
+    #: the fine ones (it is the teacher's fine speed by definition)
+    fine_own_last: bool = True
     #: a rest between two movements: the speed stays below max(factor · floor, fraction · lower
     #: peak) for at least ``rest_s``; movements without a rest between them form one burst
     rest_floor_factor: float = 1.5

@@ -18,9 +18,12 @@ falling one (transport → descent) without slowing down.
 
 Fine adjustments are told from gross movements by speed and place: the last run of
 bursts of motion (movements with no rest between them) before a hand action that are
-slow — below half the stretch's fastest movement and below twice the teacher's fine
-speed (the last movement before each hand action) — and begin near where the hand
-acts. A quick corrective sub-movement after an undershoot thus stays with its reach.
+slow — below half the stretch's fastest movement (before a grasp: or below the geometric
+mean of the fastest movement and the teacher's fine speed) and below twice the teacher's
+fine speed (the last movement before each hand action) — and begin near where the hand
+acts; where the last movement before the hand acts is not slow by these rules (but like
+the teacher's other last movements), the movements no faster than it are. A quick
+corrective sub-movement after an undershoot thus stays with its reach.
 A fine adjustment that creeps on at the level of the tracking noise is found by its
 progress toward where the hand acts (``progress_knee``), not by its speed; a gross movement's
 own slow end that creeps a little closer and then rests (``settle_point``) is not one, nor is a
@@ -413,14 +416,19 @@ def fine_speed(speed: np.ndarray, positions: np.ndarray, events: list[int], floo
 
 def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray, speed: np.ndarray,
                 floor: float, rate: float, params: PhaseParameters, teacher_fine: float = 0.0,
-                tried: tuple[np.ndarray, ...] = ()) -> int:
+                tried: tuple[np.ndarray, ...] = (), grasp: bool = False) -> int:
     """Index into ``moves`` of the first fine movement (len(moves) when none is fine).
 
     The fine adjustment is the last run of bursts of motion before the hand acts that are
-    slow — each peaks below ``fine_fraction`` of the fastest movement of the stretch and below
-    ``fine_speed_factor`` times the fine speed: the peak of the last movement before this hand
-    action, or the teacher's usual one (``fine_speed``) when that is higher — and
-    begin within ``fine_reach_m`` of ``where`` (the position where the hand acts). A slow
+    slow — each peaks below ``fine_fraction`` of the fastest movement of the stretch (with
+    ``grasp`` and ``fine_geometric``: or below the geometric mean of that movement and the fine
+    speed, so a teacher whose fine steps are nearly as quick as the reach still has them judged
+    against their own speeds) and below ``fine_speed_factor`` times the fine speed: the peak of
+    the last movement before this hand action, or the teacher's usual one (``fine_speed``) when
+    that is higher — and begin within ``fine_reach_m`` of ``where`` (the position where the hand
+    acts). When that last movement is itself not slow by these rules but within
+    ``fine_speed_factor`` of the teacher's usual fine speed (``fine_own_last``), the movements no
+    faster than it are the slow ones: it is the teacher's fine speed by definition. A slow
     corrective sub-movement that joins a fast one without a rest stays with it (a reach, a
     transport). When no burst of its own is slow, the slow movements that end the last
     burst are the fine adjustment.
@@ -433,9 +441,13 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
     v_fine = max(own, teacher_fine) or np.inf
     groups = bursts(speed, moves, floor, rate, params)
 
-    def fine(m: Movement) -> bool:
-        return (m.peak <= min(params.fine_fraction * top, params.fine_speed_factor * v_fine)
-                and np.linalg.norm(positions[m.first] - where) <= params.fine_reach_m)
+    slow = params.fine_fraction * top
+    if grasp and params.fine_geometric and np.isfinite(v_fine):
+        slow = max(slow, float(np.sqrt(top * v_fine)))
+    slow = min(slow, params.fine_speed_factor * v_fine)
+
+    def fine(m: Movement, slow: float = slow) -> bool:
+        return m.peak <= slow and np.linalg.norm(positions[m.first] - where) <= params.fine_reach_m
 
     def progresses(m: Movement) -> bool:
         """Near where the hand acts any movement is fine; farther, it brings the hand closer to it
@@ -461,16 +473,22 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
             split += 1
         return split
 
-    k = len(groups)
-    while k > 0 and all(fine(moves[i]) for i in groups[k - 1]):
-        k -= 1
-    if k < len(groups):
-        return first_progressing(groups[k][0])
-    last = groups[-1]
-    i = len(last)
-    while i > 0 and fine(moves[last[i - 1]]):
-        i -= 1
-    return first_progressing(last[i]) if 0 < i < len(last) else len(moves)
+    def split_at(slow: float) -> int:
+        k = len(groups)
+        while k > 0 and all(fine(moves[i], slow) for i in groups[k - 1]):
+            k -= 1
+        if k < len(groups):
+            return first_progressing(groups[k][0])
+        last = groups[-1]
+        i = len(last)
+        while i > 0 and fine(moves[last[i - 1]], slow):
+            i -= 1
+        return first_progressing(last[i]) if 0 < i < len(last) else len(moves)
+
+    split = split_at(slow)
+    if split == len(moves) and params.fine_own_last and slow < own <= params.fine_speed_factor * teacher_fine:
+        split = split_at(own)
+    return split
 
 
 def _fine_start(t, pos, speed, gross: Movement, fine: Movement | None, lo: int, event: int, floor: float,
@@ -676,7 +694,7 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
         elif prev_release is not None:
             b.change(Phase.REACH, (b.since, b.since), at=b.since, cycle=k)
         tried = tuple(pos[i] for i in hands.ignored if lo < i < g)  # a re-grasp's first try
-        split = _fine_split(moves, pos, pos[g], speed, floor, rate, p, v_fine, tried)
+        split = _fine_split(moves, pos, pos[g], speed, floor, rate, p, v_fine, tried, grasp=True)
         gross = moves[split - 1] if split > 0 else None
         fine = moves[split] if split < len(moves) else None
         if gross is None:
