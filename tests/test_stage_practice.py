@@ -158,7 +158,7 @@ def test_any_order_children_go_in_the_order_the_setup_favours(learned_db, tmp_pa
     far["knife"] = [0.45, -0.60, 0.109, 0, 0, 0, 1]  # the knife beyond the placemat: no shorter either way
     assert plan_run(task, far, start, groups=groups).order is None
     swapped = dict(demo)
-    swapped["fork"] = [0.45, 0.35, 0.109, 0, 0, 0, 1]  # the fork off to the robot's left
+    swapped["fork"] = [0.45, 0.40, 0.109, 0, 0, 0, 1]  # the fork well off to the robot's left
     swapped["knife"] = [0.50, -0.20, 0.109, 0, 0, 0, 1]  # the knife next to the placemat
     reordered = plan_run(task, swapped, start, groups=groups)
     assert reordered.order == (1, 0)
@@ -255,7 +255,7 @@ def test_a_task_exported_from_one_base_plans_the_same_run_from_a_fresh_one(learn
         demo = {o["name"]: o["pose"] for o in record["objects"] if o["name"]}
         moved = dict(demo)
         moved["knife"] = [0.50, -0.20, 0.109, 0, 0, 0, 1]
-        moved["fork"] = [0.45, 0.35, 0.109, 0, 0, 0, 1]
+        moved["fork"] = [0.45, 0.40, 0.109, 0, 0, 0, 1]
         for objects in (demo, moved):
             groups = [any_order_groups(t, {n.name: n.relationship for n in kb.task(i).root.walk() if not n.is_primitive},
                                        task_structure(kb.task(i).root))
