@@ -378,3 +378,28 @@ def test_a_fine_place_quicker_than_half_the_lift_is_still_the_fine_place():
     result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
     m = s.marks
     assert m["descent_end"] - 0.15 <= ends(result)["move knife down to placemat"] <= m["place_start"] + 0.15
+
+
+def test_a_slow_correction_that_goes_on_where_the_reach_was_aimed_is_still_the_reach():
+    """The reach toward a point 10 cm above the knife stops 4 cm short and is corrected at once,
+    as slowly as the fine steps, on along the reach's own line (it brings the hand only 0.7 of its
+    path closer to the knife); a pause; then the fine steps go straight down onto the knife. The
+    fine grasp heads for where the hand closes, so "approach knife" ends in the pause after the
+    correction, not where the fast part stopped."""
+    s = table_scene(Script())
+    g = grasp_point()
+    dock = g + [0.0, 0.0, 0.10]
+    line = dock - np.asarray(s.start)
+    line /= np.linalg.norm(line)
+    s.hold(1.0).move(dock - 0.04 * line, 2.5).mark("fast_end")
+    s.move(dock, 3.0).mark("reach_end").hold(1.2).mark("fine_start")  # 13 mm/s, as the fine steps
+    s.move(g + [0.0, 0.0, 0.04], 4.0).hold(0.6).move(g, 3.0).hold(0.4).close()
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    closer = np.linalg.norm(dock - 0.04 * line - g) - np.linalg.norm(dock - g)
+    assert 0.25 * 0.04 < closer < 0.85 * 0.04  # progresses by the old share, not by the grasp's
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = s.marks
+    assert m["reach_end"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15

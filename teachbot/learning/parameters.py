@@ -70,6 +70,10 @@ class PhaseParameters:
     #: object is still the reach or the transport)
     fine_free_m: float = 0.03
     fine_progress_share: float = 0.25
+    #: … and before a grasp, a movement that opens the fine run with less of a rest before it than
+    #: after it (the reach's slow correction, joined to it) by this share: the fine grasp heads for
+    #: where the hand closes, a correction of the reach goes on where the reach was aimed
+    fine_grasp_progress_share: float = 0.85
     #: a movement that takes the hand this much (m) farther from where it acts is no fine
     #: adjustment, however near it starts (a reach that passed the object backs off to dock)
     fine_retreat_m: float = 0.03

@@ -23,7 +23,10 @@ mean of the fastest movement and the teacher's fine speed) and below twice the t
 fine speed (the last movement before each hand action) — and begin near where the hand
 acts; where the last movement before the hand acts is not slow by these rules (but like
 the teacher's other last movements), the movements no faster than it are. A quick
-corrective sub-movement after an undershoot thus stays with its reach.
+corrective sub-movement after an undershoot thus stays with its reach, and so does a slow
+one that follows the reach more closely than the next movement follows it and goes on where the
+reach was aimed instead of heading for where the hand closes (the fine grasp closes in on that
+point).
 A fine adjustment that creeps on at the level of the tracking noise is found by its
 progress toward where the hand acts (``progress_knee``), not by its speed; a gross movement's
 own slow end that creeps a little closer and then rests (``settle_point``) is not one, nor is a
@@ -449,15 +452,15 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
     def fine(m: Movement, slow: float = slow) -> bool:
         return m.peak <= slow and np.linalg.norm(positions[m.first] - where) <= params.fine_reach_m
 
-    def progresses(m: Movement) -> bool:
+    def progresses(m: Movement, share: float = params.fine_progress_share) -> bool:
         """Near where the hand acts any movement is fine; farther, it brings the hand closer to it
-        (or to where a re-grasp first tried) by ``fine_progress_share`` of its displacement."""
+        (or to where a re-grasp first tried) by ``share`` of its displacement."""
         away = float(np.linalg.norm(positions[m.last] - where)) - float(np.linalg.norm(positions[m.first] - where))
         if away >= params.fine_retreat_m:
             return False
         if np.linalg.norm(positions[m.first] - where) <= params.fine_free_m:
             return True
-        need = params.fine_progress_share * float(np.linalg.norm(positions[m.last] - positions[m.first]))
+        need = share * float(np.linalg.norm(positions[m.last] - positions[m.first]))
         return any(float(np.linalg.norm(positions[m.first] - w)) - float(np.linalg.norm(positions[m.last] - w))
                    >= need for w in (where, *tried))
 
@@ -465,10 +468,28 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
         later = max(m.peak for m in moves[split + 1:])
         return moves[split].peak >= params.fine_gross_ratio * later
 
+    def rest(a: Movement, b: Movement) -> int:
+        """Samples of the longest rest between movements a and b (``bursts``' rest level)."""
+        level = max(params.rest_floor_factor * floor, params.rest_fraction * min(a.peak, b.peak))
+        return longest_run(speed[a.top:b.top + 1] <= level)
+
+    def correction(split: int) -> bool:
+        """Whether the movement opening the fine run follows the gross movement before it more
+        closely than the next movement follows it (no pause of its own before it, a pause after):
+        before a grasp it must then head for where the hand closes (``fine_grasp_progress_share``),
+        or it is the reach's own correction, going on where the reach was aimed."""
+        if not grasp or not 0 < split < len(moves) - 1:
+            return False
+        if rest(moves[split - 1], moves[split]) >= rest(moves[split], moves[split + 1]):
+            return False
+        return not progresses(moves[split], max(params.fine_progress_share, params.fine_grasp_progress_share))
+
     def first_progressing(split: int) -> int:
         # slow movements that open the fine run without closing in (past, around or away from the
         # object), and a movement much faster than all the fine steps after it (a descent), still
-        # belong to the gross movement before
+        # belong to the gross movement before, and so does the reach's own slow correction
+        if correction(split):
+            split += 1
         while split < len(moves) - 1 and (not progresses(moves[split]) or much_faster(split)):
             split += 1
         return split
