@@ -95,7 +95,8 @@ def test_the_readme_command_works_as_written(command, tmp_path, request):
         out = subprocess.run([sys.executable, "-m", "teachbot.cli", *argv], input=stdin, capture_output=True,
                              text=True, cwd=ROOT, env=env, timeout=900)
         said = out.stdout + out.stderr
-        assert expected in said, (command, argv, said[-2000:])
+        # a long path is folded at the terminal's width (under pytest-xdist the temporary folders are longer)
+        assert expected in said or expected in said.replace("\n", ""), (command, argv, said[-2000:])
         if "--debug" not in argv:
             assert "Traceback" not in said, (command, argv, said[-2000:])
         assert out.returncode in (0, 2 if "--debug" in argv else 0), (command, argv, out.returncode, said[-2000:])
