@@ -4,7 +4,7 @@ kinematics, never the simulator's segmentation mask, bodies, labels or object po
 import ast
 from pathlib import Path
 
-import teachbot.hardware.segmentation as segmentation
+from teachbot.hardware import segmentation
 from teachbot.hardware import vision
 
 PERCEPTION = [Path(vision.__file__), Path(segmentation.__file__)]
