@@ -467,8 +467,12 @@ def _measure_source(name: str, items, learner: Learner, params: LearningParamete
 #: (the development set of the generated source has seven batches: the second and the third were
 #: added when the batches before proved too small to tune the fine-phase rule on, the fourth and
 #: the fifth when the rule tuned on three missed far more fine onsets on a fresh batch than on them,
-#: the sixth and the seventh when the five were nearly solved while the held-out set lagged)
-GENERATED_SEED0 = {"development": (1000, 200000, 300000, 400000, 500000, 600000, 700000), "held_out": (100000,)}
+#: the sixth and the seventh when the five were nearly solved while the held-out set lagged). The first
+#: held-out batch (100000…) was read once, at stop 26 (2026-12-24: 94.2 % success, p90 1.10 s); its failures
+#: were then studied, so it is the eighth development batch, and the held-out batch is 800000…, declared
+#: before anything was run on it
+GENERATED_SEED0 = {"development": (1000, 200000, 300000, 400000, 500000, 600000, 700000, 100000),
+                   "held_out": (800000,)}
 TELEOPERATED_SEED0 = {"development": 100, "held_out": 600}
 
 
