@@ -403,3 +403,62 @@ def test_a_slow_correction_that_goes_on_where_the_reach_was_aimed_is_still_the_r
     result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
     m = s.marks
     assert m["reach_end"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
+
+
+def test_the_hand_settling_as_it_closes_is_not_the_lift():
+    """After the close the hand slides 8 mm sideways (the fingers settling on the knife), rests,
+    then lifts the knife 15 cm: "pick up knife" ends after the lift, "move up knife" is the lift,
+    and neither is cut at the close."""
+    s = table_scene(Script())
+    g = grasp_point()
+    s.hold(1.0).move(g + [0.0, 0.0, 0.10], 3.0).hold(1.0).move(g, 4.0).hold(0.4).close()
+    s.hold(0.1).by(dx=0.008, seconds=0.6).hold(0.6)
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    m = s.marks
+    picked = learn(s, PICK_UP, PLACE)
+    assert m["lift_end"] - 0.15 <= ends(picked)["pick up knife"] <= m["transport_start"] + 0.15
+    raised = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    assert m["close"] <= ends(raised)["grasp knife"] <= m["lift_start"] + 0.15
+    assert m["lift_end"] - 0.15 <= ends(raised)["move up knife"] <= m["transport_start"] + 0.15
+
+
+def test_a_teacher_who_crept_back_to_the_object_and_then_steps_aside_is_adjusting():
+    """The reach overshoots the knife by 14 cm; the teacher creeps back toward it for 20 s, too
+    slowly to count as a movement, then makes a quick small step that takes the hand 1 cm
+    further from the knife, rests, and closes in with fine steps. The creep is the fine grasp's
+    start, so "approach knife" ends where the reach stopped, not after the step aside."""
+    s = table_scene(Script())
+    g = grasp_point()
+    s.hold(1.0).move(g + [0.0, 0.14, 0.05], 3.0).mark("reach_end").hold(0.5).mark("creep_start")
+    s.move(g + [0.0, 0.07, 0.05], 20.0).mark("creep_end").hold(0.2)
+    s.by(dy=0.007, dz=0.007, seconds=1.2).mark("aside_end").hold(3.0)
+    s.move(g + [0.0, 0.02, 0.02], 6.0).hold(0.8).move(g, 4.0).hold(0.4).close()
+    lift(s)
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    m = s.marks
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    assert m["reach_end"] - 0.15 <= ends(result)["approach knife"] <= m["creep_start"] + 3.0
+
+
+def test_a_transport_that_climbs_on_after_the_lift_is_not_the_lift():
+    """The knife is lifted 7 cm straight up; after a short rest the hand carries it toward the
+    placemat climbing 16 cm on the way over 26 cm sideways (more up than a third of its path, less
+    than sideways): the object was clear after the first movement, so "move up knife" ends in the
+    rest, not after the climb."""
+    s = table_scene(Script())
+    g = grasp_point()
+    s.hold(1.0).move(g + [0.0, 0.0, 0.10], 3.0).hold(1.0).move(g, 4.0).hold(0.4).close()
+    s.hold(0.8).mark("lift_start").by(dz=0.07, seconds=1.5).mark("lift_end").hold(0.5).mark("transport_start")
+    r = release_point()
+    s.move([g[0], g[1] - 0.26, g[2] + 0.23], 2.5).hold(0.4)
+    s.move([r[0], r[1], g[2] + 0.23], 3.0).hold(0.8)
+    s.move(r + [0.0, 0.0, 0.05], 3.0).hold(1.2).move(r, 4.0).hold(0.4).open()
+    retreat(s)
+    m = s.marks
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    assert m["lift_end"] - 0.15 <= ends(result)["move up knife"] <= m["transport_start"] + 0.15

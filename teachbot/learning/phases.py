@@ -452,16 +452,22 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
     def fine(m: Movement, slow: float = slow) -> bool:
         return m.peak <= slow and np.linalg.norm(positions[m.first] - where) <= params.fine_reach_m
 
-    def progresses(m: Movement, share: float = params.fine_progress_share) -> bool:
+    def progresses(m: Movement, share: float = params.fine_progress_share, since: int | None = None) -> bool:
         """Near where the hand acts any movement is fine; farther, it brings the hand closer to it
-        (or to where a re-grasp first tried) by ``share`` of its displacement."""
-        away = float(np.linalg.norm(positions[m.last] - where)) - float(np.linalg.norm(positions[m.first] - where))
+        (or to where a re-grasp first tried) by ``share`` of its displacement. With ``since`` (the
+        sample where the movement before it ended) it may instead do so together with the hand's
+        creep through the rest before it: a teacher who crept in on the object and then steps aside
+        is adjusting."""
+        if since is not None and since != m.first and progresses(m, share):
+            return True
+        a = m.first if since is None else since
+        away = float(np.linalg.norm(positions[m.last] - where)) - float(np.linalg.norm(positions[a] - where))
         if away >= params.fine_retreat_m:
             return False
         if np.linalg.norm(positions[m.first] - where) <= params.fine_free_m:
             return True
-        need = share * float(np.linalg.norm(positions[m.last] - positions[m.first]))
-        return any(float(np.linalg.norm(positions[m.first] - w)) - float(np.linalg.norm(positions[m.last] - w))
+        need = share * float(np.linalg.norm(positions[m.last] - positions[a]))
+        return any(float(np.linalg.norm(positions[a] - w)) - float(np.linalg.norm(positions[m.last] - w))
                    >= need for w in (where, *tried))
 
     def much_faster(split: int) -> bool:
@@ -482,7 +488,8 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
             return False
         if rest(moves[split - 1], moves[split]) >= rest(moves[split], moves[split + 1]):
             return False
-        return not progresses(moves[split], max(params.fine_progress_share, params.fine_grasp_progress_share))
+        return not progresses(moves[split], max(params.fine_progress_share, params.fine_grasp_progress_share),
+                              since=moves[split - 1].last)
 
     def first_progressing(split: int) -> int:
         # slow movements that open the fine run without closing in (past, around or away from the
@@ -490,7 +497,8 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
         # belong to the gross movement before, and so does the reach's own slow correction
         if correction(split):
             split += 1
-        while split < len(moves) - 1 and (not progresses(moves[split]) or much_faster(split)):
+        while split < len(moves) - 1 and (not progresses(moves[split], since=moves[split - 1].last if split else None)
+                                          or much_faster(split)):
             split += 1
         return split
 
@@ -592,6 +600,14 @@ def pauses(speed: np.ndarray, lo: int, hi: int, floor: float, rate: float,
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
     need = max(1, int(round(params.rest_s * rate)))
     return [(lo + int(a), lo + int(b)) for a, b in zip(starts, ends) if b - a + 1 >= need]
+
+
+def _settles(pos: np.ndarray, m: Movement, params: PhaseParameters) -> bool:
+    """Whether movement ``m`` right after a close is the hand settling, not the lift: it moves the
+    hand less than ``lift_clear_m`` and does not go mostly up (``lift_vertical_share``)."""
+    disp = pos[m.last] - pos[m.first]
+    path = float(np.linalg.norm(disp))
+    return path < params.lift_clear_m and disp[2] < params.lift_vertical_share * max(path, 1e-9)
 
 
 def _fine_at(zone: tuple[int, int], fine: Movement | None) -> int:
@@ -728,6 +744,10 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
             break
         # --- holding: lift, transport legs, pours, descent, fine place
         held = movements(speed, g, r, floor, p)
+        # the hand settling as it closes (a small movement that does not rise) is not the lift's
+        # start: the lift is looked for after it
+        while len(held) > 1 and _settles(pos, held[0], p):
+            held = held[1:]
         first = held[0] if held else None
         # the grasp ends with its close (the reference segments at the hand action, §3.3.1.1);
         # the zone runs on to where the lift starts
@@ -741,6 +761,13 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
                 disp = pos[m.last] - pos[m.first]
                 path = max(float(np.linalg.norm(disp)), 1e-9)
                 if disp[2] < p.lift_vertical_share * path:
+                    break
+                # once the object is clear of its support, a movement that goes more sideways than up,
+                # and further sideways than the object has been lifted, carries it on: the transport
+                # has begun (a small correction of the lift's height stays the lift)
+                side = float(np.linalg.norm(disp[:2]))
+                risen = pos[m.first, 2] - pos[g, 2]
+                if rising and risen >= p.lift_clear_m and disp[2] < side and side > risen:
                     break
                 rising += 1
             if rising:
