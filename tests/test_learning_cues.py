@@ -100,6 +100,18 @@ def test_a_cue_supports_another_reading_of_a_change_only_when_it_fits_no_change_
     assert support[1] == pytest.approx(T.weight) and support[0] == support[2] == 0.0
 
 
+def test_a_cue_said_while_the_hand_still_moves_does_not_pick_another_reading_of_a_change():
+    """The change is read at 7 s (its zone 6 … 9.6 s); another reading is the rest from 13.3 s
+    (where a slow movement stopped) to the close at 14.3 s. A "then" at 12.7 s, said while the
+    hand still moved, fits that reading only with the slack for a late onset: it supports nothing.
+    Said at 13.5 s, in the rest, it supports the reading."""
+    zones = [(6.0, 9.6), (13.3, 14.3), (14.3, 15.4)]  # the change, its other reading, the lift
+    secondary = [False, True, False]
+    assert not cue_support([12.7], zones, T, secondary=secondary).any()
+    support = cue_support([13.5], zones, T, secondary=secondary)
+    assert support[1] == pytest.approx(T.weight) and support[0] == support[2] == 0.0
+
+
 def _two_pauses(cue_after: str | None):
     """The hand comes fast to 10 cm above the knife and pauses, moves briskly down to 5 cm and
     pauses again, then adjusts slowly onto the knife and grasps: either pause may open the fine

@@ -42,7 +42,8 @@ def cue_support(cues: Sequence[float], zones: Sequence[tuple[float, float]], tim
     reading of a change (``phases.PhaseChange.options``). Candidates the cue fits within the
     timing model itself (said in the pause, or from ``lead_s`` before to ``lag_s`` after the
     motion begins, without ``slack_s``) come first, a primary change before an option;
-    an option is supported only when the cue fits no primary change as well. Cues before
+    an option is supported only when the cue fits no primary change as well, and never by a cue
+    said before the hand stopped for it (more than ``lead_s`` before its motion). Cues before
     ``first_onset`` (the first movement) support nothing.
     """
     out = np.zeros(len(zones))
@@ -59,6 +60,11 @@ def cue_support(cues: Sequence[float], zones: Sequence[tuple[float, float]], tim
         # a change the cue fits without the slack first, then a reading (option) it fits so, then
         # the rest: a primary change, then an option
         strict = [k for k in ok if min(zones[k][0], zones[k][1] - timing.lead_s) <= c <= zones[k][1] + timing.lag_s]
+        # another reading of a change is not announced by a cue said before the hand has stopped
+        # for it (earlier than ``lead_s`` before its motion begins): the slack is for a late onset
+        ok = [k for k in ok if not second[k] or c >= min(zones[k][0], zones[k][1] - timing.lead_s)]
+        if not ok:
+            continue
         ok = ([k for k in strict if not second[k]] or [k for k in strict if second[k]]
               or [k for k in ok if not second[k]] or ok)
         before = [k for k in ok if starts[k] <= c]
