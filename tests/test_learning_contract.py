@@ -462,3 +462,24 @@ def test_a_transport_that_climbs_on_after_the_lift_is_not_the_lift():
     m = s.marks
     result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
     assert m["lift_end"] - 0.15 <= ends(result)["move up knife"] <= m["transport_start"] + 0.15
+
+
+def test_a_slow_approach_twice_as_fast_as_the_last_fine_step_is_still_the_fine_grasp():
+    """The reach stops 10 cm from the knife; after a pause the hand closes in on it in one slow
+    movement (48 mm/s at its peak, a seventh of the reach's), rests, makes a last small step
+    (20 mm/s) and closes. The slow movement heads straight for where the hand closes: it is the
+    fine grasp, although it is more than twice as fast as the step after it (that rule keeps a
+    descent that runs into the fine place with the descent; before a grasp there is no descent)."""
+    s = table_scene(Script())
+    g = grasp_point()
+    s.hold(1.0).move(g + [0.0, 0.10, 0.006], 2.5).mark("reach_end").hold(0.7).mark("fine_start")
+    s.move(g + [0.0, 0.0, 0.006], 3.9).hold(0.4).move(g, 0.56).hold(0.4).close()
+    lift(s)
+    r = release_point()
+    here = np.array(s.pos[-1])
+    s.move([r[0], r[1], here[2]], 3.0).hold(0.8).move(r + [0.0, 0.0, 0.05], 2.0).hold(1.0)
+    s.move(r + [0.0, 0.0, 0.02], 1.5).hold(0.5).move(r, 1.04).hold(0.4).open()  # last step 36 mm/s
+    retreat(s)
+    m = s.marks
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    assert m["reach_end"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15

@@ -30,8 +30,8 @@ point).
 A fine adjustment that creeps on at the level of the tracking noise is found by its
 progress toward where the hand acts (``progress_knee``), not by its speed; a gross movement's
 own slow end that creeps a little closer and then rests (``settle_point``) is not one, nor is a
-movement that takes the hand away from where it acts, nor one much faster than every fine
-step after it (a descent running into the fine place).
+movement that takes the hand away from where it acts, nor, before a release, one much faster
+than every fine step after it (a descent running into the fine place).
 
 After a hand action the change is the action's own instant (the reference segments at
 gripper events, §3.3.1.1, and the execution keeps each hand action at the end of its
@@ -471,8 +471,10 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
                    >= need for w in (where, *tried))
 
     def much_faster(split: int) -> bool:
+        """Before a release: a movement at least ``fine_gross_ratio`` times as fast as every fine step
+        after it is the descent running into the fine place (before a grasp there is no descent)."""
         later = max(m.peak for m in moves[split + 1:])
-        return moves[split].peak >= params.fine_gross_ratio * later
+        return not grasp and moves[split].peak >= params.fine_gross_ratio * later
 
     def rest(a: Movement, b: Movement) -> int:
         """Samples of the longest rest between movements a and b (``bursts``' rest level)."""
