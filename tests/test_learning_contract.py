@@ -77,7 +77,12 @@ def test_a_slow_move_past_the_object_is_still_the_reach():
     retreat(s)
     result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
     m = s.marks
-    assert m["slid_past"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
+    # a slow movement's end is imperceptible: the slide has stopped where the hand is within 1 mm
+    # of where it ends (0.9 s before its command ends, with 0.7 % of its 14 cm to go)
+    t, pos = np.array(s.t), np.array(s.pos)
+    sliding = (t > m["slid_past"] - 10.0) & (t <= m["slid_past"])
+    stopped = t[sliding][np.linalg.norm(pos[sliding] - pos[t == m["slid_past"]][0], axis=1) <= 0.001][0]
+    assert stopped - 0.05 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
 
 
 def test_grasp_ends_with_its_close_and_move_up_is_the_lift(knife):

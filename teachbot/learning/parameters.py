@@ -86,6 +86,11 @@ class PhaseParameters:
     #: the fine adjustment begins after a gross movement's slow end has come to rest
     #: (``phases.settle_point``) when that end brought the hand at most this share of the way closer
     settle: float = 0.2
+    #: the instant of a fine adjustment's onset lies this share of the way into its zone (from where the
+    #: gross movement stopped to where the fine movement is seen to begin): a slow movement starts
+    #: imperceptibly, so its onset is seen late (development batches: 0.5 -> 0.25 took the p90 boundary
+    #: error 0.67 -> 0.64 s, teleoperated unchanged; 0.15 and 0.35 gave 0.66 and 0.64)
+    fine_onset_share: float = 0.25
     #: another reading of a fine adjustment's onset (``phases._fine_options``) is offered where the
     #: movement leading into it is at least this many times faster than anything after it
     option_slowdown: float = 2.0

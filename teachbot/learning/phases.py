@@ -569,7 +569,7 @@ def _fine_options(t, pos, speed, moves: list[Movement], split: int, lo: int, eve
         if np.linalg.norm(begin - where) > params.fine_reach_m:
             continue
         zone = _fine_start(t, pos, speed, moves[s - 1], fine, lo, event, floor, rate, params)
-        out.append((_fine_at(zone, fine), zone))
+        out.append((_fine_at(zone, fine, params), zone))
     # the pauses: where the hand rests near the object before the fine adjustment sets in
     for a, b in pauses(speed, lo, event, floor, rate, params):
         if np.linalg.norm(pos[b] - where) <= params.fine_reach_m and lo < a and b < event:
@@ -612,11 +612,13 @@ def _settles(pos: np.ndarray, m: Movement, params: PhaseParameters) -> bool:
     return path < params.lift_clear_m and disp[2] < params.lift_vertical_share * max(path, 1e-9)
 
 
-def _fine_at(zone: tuple[int, int], fine: Movement | None) -> int:
-    """The change's instant in its zone: the middle of a pause before a fine movement; the start
-    of a rest that lasts until the hand acts (no fine movement of its own: the teacher stopped,
-    then acted)."""
-    return middle(zone) if fine is not None else zone[0]
+def _fine_at(zone: tuple[int, int], fine: Movement | None, params: PhaseParameters) -> int:
+    """The change's instant in its zone: ``fine_onset_share`` of the way into a pause before a fine
+    movement (a slow movement is seen to begin late); the start of a rest that lasts until the hand
+    acts (no fine movement of its own: the teacher stopped, then acted)."""
+    if fine is None:
+        return zone[0]
+    return zone[0] + int(round(params.fine_onset_share * (zone[1] - zone[0])))
 
 
 @dataclass
@@ -740,7 +742,7 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
             b.change(Phase.FINE_GRASP, (b.since, b.since), at=b.since)
         else:
             zone = _fine_start(t, pos, speed, gross, fine, lo, g, floor, rate, p)
-            b.change(Phase.FINE_GRASP, zone, at=_fine_at(zone, fine),
+            b.change(Phase.FINE_GRASP, zone, at=_fine_at(zone, fine, p),
                      options=_fine_options(t, pos, speed, moves, split, lo, g, floor, rate, p))
         if r is None:
             break
@@ -823,7 +825,7 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
         else:
             place_zone = _fine_start(t, pos, speed, gross, fine, legs_end, r, floor, rate, p)
             place_options = _fine_options(t, pos, speed, rest, split, legs_end, r, floor, rate, p)
-        place_at = _fine_at(place_zone, fine)
+        place_at = _fine_at(place_zone, fine, p)
         # descent: the gross movements before the fine place that go mostly down; else the last
         # part of the last one that falls more than it moves sideways
         fine_at = max(place_at, b.since)
