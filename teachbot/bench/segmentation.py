@@ -470,7 +470,8 @@ def _measure_source(name: str, items, learner: Learner, params: LearningParamete
 #: the sixth and the seventh when the five were nearly solved while the held-out set lagged). The first
 #: held-out batch (100000…) was read once, at stop 26 (2026-12-24: 94.2 % success, p90 1.10 s); its failures
 #: were then studied, so it is the eighth development batch, and the held-out batch is 800000…, declared
-#: before anything was run on it
+#: before anything was run on it (read once at stop 27, 2026-12-24: 100 % success, p90 1.11 s; its errors have
+#: not been looked at: whoever studies them makes it a development batch and declares a fresh held-out one)
 GENERATED_SEED0 = {"development": (1000, 200000, 300000, 400000, 500000, 600000, 700000, 100000),
                    "held_out": (800000,)}
 TELEOPERATED_SEED0 = {"development": 100, "held_out": 600}
