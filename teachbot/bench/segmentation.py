@@ -464,7 +464,7 @@ def _measure_source(name: str, items, learner: Learner, params: LearningParamete
 
 #: the held-out protocol: every learner parameter is tuned on the development seeds only; the
 #: figures reported (top level, ``generated``, ``teleoperated``) are the held-out seeds'
-#: (the development set of the generated source has seven batches: the second and the third were
+#: (the development set of the generated source has eight batches: the second and the third were
 #: added when the batches before proved too small to tune the fine-phase rule on, the fourth and
 #: the fifth when the rule tuned on three missed far more fine onsets on a fresh batch than on them,
 #: the sixth and the seventh when the five were nearly solved while the held-out set lagged). The first
