@@ -4,8 +4,7 @@ kinematics, never the simulator's segmentation mask, bodies, labels or object po
 import ast
 from pathlib import Path
 
-from teachbot.hardware import segmentation
-from teachbot.hardware import vision
+from teachbot.hardware import segmentation, vision
 
 PERCEPTION = [Path(vision.__file__), Path(segmentation.__file__)]
 #: what the vision may ask of the workcell: the renderer, its client id, the camera link's pose
