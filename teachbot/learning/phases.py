@@ -452,15 +452,10 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
     def fine(m: Movement, slow: float = slow) -> bool:
         return m.peak <= slow and np.linalg.norm(positions[m.first] - where) <= params.fine_reach_m
 
-    def progresses(m: Movement, share: float = params.fine_progress_share, since: int | None = None) -> bool:
-        """Near where the hand acts any movement is fine; farther, it brings the hand closer to it
-        (or to where a re-grasp first tried) by ``share`` of its displacement. With ``since`` (the
-        sample where the movement before it ended) it may instead do so together with the hand's
-        creep through the rest before it: a teacher who crept in on the object and then steps aside
-        is adjusting."""
-        if since is not None and since != m.first and progresses(m, share):
-            return True
-        a = m.first if since is None else since
+    def closes_in(m: Movement, a: int, share: float) -> bool:
+        """Whether the hand, from sample ``a`` to the end of ``m``, does not back off from where it acts
+        and either starts ``m`` near it or comes closer to it (or to where a re-grasp first tried) by
+        ``share`` of its displacement."""
         away = float(np.linalg.norm(positions[m.last] - where)) - float(np.linalg.norm(positions[a] - where))
         if away >= params.fine_retreat_m:
             return False
@@ -469,6 +464,14 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
         need = share * float(np.linalg.norm(positions[m.last] - positions[a]))
         return any(float(np.linalg.norm(positions[a] - w)) - float(np.linalg.norm(positions[m.last] - w))
                    >= need for w in (where, *tried))
+
+    def progresses(m: Movement, share: float = params.fine_progress_share, since: int | None = None) -> bool:
+        """Near where the hand acts any movement is fine; farther, it brings the hand closer to it by
+        ``share`` of its displacement (``closes_in``). With ``since`` (the sample where the movement
+        before it ended) it may instead do so together with the hand's creep through the rest before
+        it: a teacher who crept in on the object and then steps aside is adjusting."""
+        starts = (m.first,) if since is None else (m.first, since)
+        return any(closes_in(m, a, share) for a in starts)
 
     def much_faster(split: int) -> bool:
         """Before a release: a movement at least ``fine_gross_ratio`` times as fast as every fine step
