@@ -107,8 +107,9 @@ def test_development_and_held_out_sets_share_structures_but_no_seed():
     held = bench.generated_set(8, bench.GENERATED_SEED0["held_out"])
     assert sorted({i[0] for i in dev}) == sorted({i[0] for i in held})
     assert not {i[3]["seed"] for i in dev} & {i[3]["seed"] for i in held}
-    # the development batches are distinct seeds, eight batches of every structure
-    assert len({i[3]["seed"] for i in dev}) == len(dev) == 8 * len(held)
+    # distinct seeds: nine development batches and three held-out ones of every structure
+    assert len({i[3]["seed"] for i in held}) == len(held)
+    assert len({i[3]["seed"] for i in dev}) == len(dev) == 3 * len(held)
     t_dev = teleoperated_corpus(False, bench.TELEOPERATED_SEED0["development"])
     t_held = teleoperated_corpus(False, bench.TELEOPERATED_SEED0["held_out"])
     assert [(x[1]["name"], x[2]) for x in t_dev] == [(x[1]["name"], x[2]) for x in t_held]

@@ -464,16 +464,17 @@ def _measure_source(name: str, items, learner: Learner, params: LearningParamete
 
 #: the held-out protocol: every learner parameter is tuned on the development seeds only; the
 #: figures reported (top level, ``generated``, ``teleoperated``) are the held-out seeds'
-#: (the development set of the generated source has eight batches: the second and the third were
+#: (the development set of the generated source has nine batches: the second and the third were
 #: added when the batches before proved too small to tune the fine-phase rule on, the fourth and
 #: the fifth when the rule tuned on three missed far more fine onsets on a fresh batch than on them,
 #: the sixth and the seventh when the five were nearly solved while the held-out set lagged). The first
-#: held-out batch (100000…) was read once, at stop 26 (2026-12-24: 94.2 % success, p90 1.10 s); its failures
-#: were then studied, so it is the eighth development batch, and the held-out batch is 800000…, declared
-#: before anything was run on it (read once at stop 27, 2026-12-24: 100 % success, p90 1.11 s; its errors have
-#: not been looked at: whoever studies them makes it a development batch and declares a fresh held-out one)
-GENERATED_SEED0 = {"development": (1000, 200000, 300000, 400000, 500000, 600000, 700000, 100000),
-                   "held_out": (800000,)}
+#: held-out batch (100000…) was read once, at stop 26 (2026-12-24: 94.2 % success, p90 1.10 s), the second
+#: (800000…) once at stop 27 (2026-12-24: 100 % success, p90 1.11 s); each was then studied, so each is a
+#: development batch (the eighth and the ninth). One batch of 52 moves the p90 by chance as much as a rule does
+#: (0.46-1.03 s from one development batch to another), so the held-out set is now three fresh batches (156
+#: demonstrations: 900000…, 1100000…, 1200000…), declared before anything was run on them
+GENERATED_SEED0 = {"development": (1000, 200000, 300000, 400000, 500000, 600000, 700000, 100000, 800000),
+                   "held_out": (900000, 1100000, 1200000)}
 TELEOPERATED_SEED0 = {"development": 100, "held_out": 600}
 
 
@@ -625,6 +626,8 @@ def measure(args=None, per_set: int = 8, seed0: int | None = None) -> dict:
     gen_seed0 = dict(GENERATED_SEED0)
     if seed0 is not None:
         gen_seed0["held_out"] = (seed0,)
+    elif quick:  # one demonstration per structure of the first held-out batch
+        gen_seed0["held_out"] = gen_seed0["held_out"][:1]
     plan = {"held_out": None, "development": None}
     if not dev_only:
         plan["held_out"] = (generated_set(per_set, gen_seed0["held_out"]),
