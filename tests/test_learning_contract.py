@@ -488,3 +488,22 @@ def test_a_slow_approach_twice_as_fast_as_the_last_fine_step_is_still_the_fine_g
     m = s.marks
     result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
     assert m["reach_end"] - 0.15 <= ends(result)["approach knife"] <= m["fine_start"] + 0.15
+
+
+def test_a_long_slow_drop_before_the_fine_place_is_the_descent():
+    """After the transport the hand lowers the knife 8 cm straight down as slowly as the fine steps
+    after it (35 mm/s at its peak against 28 and 31), pauses, then places it in two short steps (1.5
+    and 2.5 cm): a fine place adjusts the last centimetres, so "move knife down to placemat" ends in
+    the pause after the drop, not in the pause before it."""
+    s = table_scene(Script())
+    reach_with_correction(s)
+    s.close()
+    lift(s)
+    r = release_point()
+    s.move(r + [0.0, 0.0, 0.12], 3.0).mark("transport_end").hold(0.8)
+    s.move(r + [0.0, 0.0, 0.04], 4.3).mark("descent_end").hold(1.2).mark("place_start")  # 35 mm/s
+    s.move(r + [0.0, 0.0, 0.025], 1.0).hold(0.5).move(r, 1.5).hold(0.4).open()  # 28 and 31 mm/s
+    retreat(s)
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = s.marks
+    assert m["descent_end"] - 0.15 <= ends(result)["move knife down to placemat"] <= m["place_start"] + 0.15

@@ -80,6 +80,12 @@ class PhaseParameters:
     #: a movement at least this many times faster than every movement after it before the hand
     #: acts still belongs to the gross motion (a descent before slow fine steps)
     fine_gross_ratio: float = 2.0
+    #: before a release, a movement that lowers the hand by more than this (m), mostly straight down, and is
+    #: not the last one before the open is the descent, however slowly it goes: a fine place adjusts the
+    #: object over its last few centimetres
+    fine_place_max_drop_m: float = 0.05
+    #: … "mostly straight down": the drop is at least this share of the movement's path
+    fine_place_drop_share: float = 0.7
     #: where the hand backs off this much (m) from where it acts after a gross movement has stopped
     #: (too slowly to be a movement of its own), the fine adjustment begins only after the backing off
     fine_backoff_m: float = 0.01
