@@ -507,3 +507,23 @@ def test_a_long_slow_drop_before_the_fine_place_is_the_descent():
     result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
     m = s.marks
     assert m["descent_end"] - 0.15 <= ends(result)["move knife down to placemat"] <= m["place_start"] + 0.15
+
+
+def test_slow_movements_before_the_descent_are_the_transport():
+    """After the transport the hand slides slowly sideways toward the spot above the placemat (7 cm at
+    44 mm/s), pauses, lowers the knife 7 cm as slowly, pauses and places it in two short steps: the fine
+    place comes after the descent, so "carry knife to placemat" (which takes the descent before a
+    release) ends in the pause after the drop, not where the slow slide begins."""
+    s = table_scene(Script())
+    reach_with_correction(s)
+    s.close()
+    lift(s)
+    r = release_point()
+    s.move(r + [0.0, 0.07, 0.10], 3.0).hold(0.5)
+    s.move(r + [0.0, 0.0, 0.10], 3.0).hold(0.8)  # 44 mm/s, level, 2.2 cm nearer the release point
+    s.move(r + [0.0, 0.0, 0.03], 3.75).mark("descent_end").hold(1.2).mark("place_start")  # 35 mm/s
+    s.move(r + [0.0, 0.0, 0.015], 1.0).hold(0.5).move(r, 1.0).hold(0.4).open()  # 28 mm/s
+    retreat(s)
+    result = learn(s, APPROACH, GRASP, MOVE_UP, CARRY, PLACE)
+    m = s.marks
+    assert m["descent_end"] - 0.15 <= ends(result)["carry knife to placemat"] <= m["place_start"] + 0.15

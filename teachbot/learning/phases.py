@@ -511,6 +511,10 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
         # belong to the gross movement before, and so does the reach's own slow correction
         if correction(split):
             split += 1
+        # the fine place comes after the descent: slow movements before a long drop are the transport's
+        drops = [k for k in range(split, len(moves) - 1) if descends(k)]
+        if drops:
+            split = drops[-1] + 1
         while split < len(moves) - 1 and (not progresses(moves[split], since=moves[split - 1].last if split else None)
                                           or much_faster(split) or descends(split)):
             split += 1
