@@ -64,6 +64,26 @@ class Script:
             self._sample(self._now)
         return self
 
+    def move_and_correct(self, to, seconds: float, correction, correction_s: float, overlap_s: float) -> "Script":
+        """A minimum-jerk move to ``to`` with a corrective sub-movement (a minimum-jerk displacement
+        ``correction``, m, lasting ``correction_s``) that begins ``overlap_s`` before the move ends, so the
+        hand never comes to rest between them (overlapping sub-movements, as people correct)."""
+        a, b, c = self._p.copy(), np.asarray(to, dtype=float), np.asarray(correction, dtype=float)
+        begin = seconds - overlap_s
+        total = begin + correction_s
+        n = max(1, int(round(total * RATE)))
+
+        def profile(x: float) -> float:
+            x = min(max(x, 0.0), 1.0)
+            return x ** 3 * (10 - 15 * x + 6 * x * x)
+
+        for k in range(1, n + 1):
+            now = k / RATE
+            self._p = a + (b - a) * profile(now / seconds) + c * profile((now - begin) / correction_s)
+            self._now += 1.0 / RATE
+            self._sample(self._now)
+        return self
+
     def by(self, dx=0.0, dy=0.0, dz=0.0, seconds: float = 1.0) -> "Script":
         return self.move(self._p + np.array([dx, dy, dz]), seconds)
 

@@ -527,3 +527,21 @@ def test_slow_movements_before_the_descent_are_the_transport():
     result = learn(s, APPROACH, GRASP, MOVE_UP, CARRY, PLACE)
     m = s.marks
     assert m["descent_end"] - 0.15 <= ends(result)["carry knife to placemat"] <= m["place_start"] + 0.15
+
+
+def test_a_small_correction_joined_to_the_lift_is_still_the_lift():
+    """The hand lifts the knife 14 cm and, just before it has stopped, corrects it 1.4 cm sideways (a
+    sub-movement that does not rise, with no rest between), rests, then transports: "move up knife"
+    ends in the rest after the correction, not where the rising stops."""
+    s = table_scene(Script())
+    reach_with_correction(s)
+    s.close().hold(0.8)
+    here = np.array(s.pos[-1])
+    s.move_and_correct(here + [0.0, 0.0, 0.14], 2.0, [0.012, -0.008, 0.0], 1.0, 0.15).mark("lift_end")
+    s.hold(1.0).mark("transport_start")
+    transport_and_descend(s)
+    s.open()
+    retreat(s)
+    result = learn(s, APPROACH, GRASP, MOVE_UP, MOVE_DOWN, PLACE)
+    m = s.marks
+    assert m["lift_end"] - 0.15 <= ends(result)["move up knife"] <= m["transport_start"] + 0.15

@@ -104,6 +104,9 @@ class PhaseParameters:
     lift_vertical_share: float = 0.5
     #: a rising movement that also travels is clear of the support this high above the grasp (m)
     lift_clear_m: float = 0.03
+    #: a movement shorter than ``lift_clear_m`` that joins the lift without a rest (a corrective
+    #: sub-movement of it) is still the lift, whichever way it goes
+    lift_corrections: bool = True
     #: a descent ends at the fine place and falls at least this much (m), moving sideways at most
     #: ``descent_slope`` times as much as it falls (plus ``descent_slack_m``)
     descent_min_m: float = 0.02

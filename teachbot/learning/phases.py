@@ -775,12 +775,18 @@ def detect_phases(t: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
         b.change(Phase.LIFT, zone, at=g)
         lift_end = b.since
         if held:
+            burst_of = {k: n for n, group in enumerate(bursts(speed, held, floor, rate, p)) for k in group}
             rising = 0
             while rising < len(held):
                 m = held[rising]
                 disp = pos[m.last] - pos[m.first]
                 path = max(float(np.linalg.norm(disp)), 1e-9)
                 if disp[2] < p.lift_vertical_share * path:
+                    # a small correction that joins the lift without a rest is the lift's own
+                    if (p.lift_corrections and rising and burst_of[rising] == burst_of[rising - 1]
+                            and path < p.lift_clear_m):
+                        rising += 1
+                        continue
                     break
                 # once the object is clear of its support, a movement that goes more sideways than up,
                 # and further sideways than the object has been lifted, carries it on: the transport
