@@ -480,13 +480,15 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
         return not grasp and moves[split].peak >= params.fine_gross_ratio * later
 
     def descends(split: int) -> bool:
-        """Before a release: a movement, not the last, that lowers the hand by more than ``fine_place_max_drop_m``,
-        mostly straight down, is the descent however slow it is (a fine place adjusts the last centimetres)."""
+        """Before a release: a movement, not the last, that lowers the hand by more than
+        ``fine_place_max_drop_m``, mostly straight down, is the descent however slow it is (a fine
+        place adjusts the last centimetres)."""
         if grasp or split >= len(moves) - 1:
             return False
         path = positions[moves[split].last] - positions[moves[split].first]
         drop = -float(path[2])
-        return drop > params.fine_place_max_drop_m and drop >= params.fine_place_drop_share * float(np.linalg.norm(path))
+        return (drop > params.fine_place_max_drop_m
+                and drop >= params.fine_place_drop_share * float(np.linalg.norm(path)))
 
     def rest(a: Movement, b: Movement) -> int:
         """Samples of the longest rest between movements a and b (``bursts``' rest level)."""
@@ -507,8 +509,9 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
 
     def first_progressing(split: int) -> int:
         # slow movements that open the fine run without closing in (past, around or away from the
-        # object), and a movement much faster than all the fine steps after it or a long drop (a descent), still
-        # belong to the gross movement before, and so does the reach's own slow correction
+        # object), a movement much faster than all the fine steps after it and anything up to a long
+        # drop (the descent) still belong to the gross movement before, and so does the reach's own
+        # slow correction
         if correction(split):
             split += 1
         # the fine place comes after the descent: slow movements before a long drop are the transport's
@@ -516,7 +519,7 @@ def _fine_split(moves: list[Movement], positions: np.ndarray, where: np.ndarray,
         if drops:
             split = drops[-1] + 1
         while split < len(moves) - 1 and (not progresses(moves[split], since=moves[split - 1].last if split else None)
-                                          or much_faster(split) or descends(split)):
+                                          or much_faster(split)):
             split += 1
         return split
 
