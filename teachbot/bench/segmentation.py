@@ -472,7 +472,9 @@ def _measure_source(name: str, items, learner: Learner, params: LearningParamete
 #: (800000…) once at stop 27 (2026-12-24: 100 % success, p90 1.11 s); each was then studied, so each is a
 #: development batch (the eighth and the ninth). One batch of 52 moves the p90 by chance as much as a rule does
 #: (0.46-1.03 s from one development batch to another), so the held-out set is now three fresh batches (156
-#: demonstrations: 900000…, 1100000…, 1200000…), declared before anything was run on them
+#: demonstrations: 900000…, 1100000…, 1200000…), declared before anything was run on them (read once at
+#: stop 28, 2026-12-24: 98.7 % success, p90 0.71 s; by batch 0.69, 0.64, 0.92 s; their errors have not been
+#: looked at: whoever studies them makes them development batches and declares fresh held-out ones)
 GENERATED_SEED0 = {"development": (1000, 200000, 300000, 400000, 500000, 600000, 700000, 100000, 800000),
                    "held_out": (900000, 1100000, 1200000)}
 TELEOPERATED_SEED0 = {"development": 100, "held_out": 600}
