@@ -30,6 +30,20 @@ CHOSEN_SCORE = -0.0031
 """The threshold the latest sweep chose (``choose``), as ``pocketsphinx_engine.DEFAULT_MIN_SCORE`` took it."""
 
 CALIBRATION = """
+The phone loop again (2026-12-24, ``python -m teachbot.bench.asr_calibration --quick --noises floor,snr20,snr10
+[--phone-loop]``, the calibration voices only, 522 clips, load ~2 on 2 cores): the same decodes scored both ways
+(the grammar's hypotheses are identical with and without the loop), the threshold per noise condition that
+rejects 95 % of the out-of-grammar clips:
+
+ intent at 95 % rejection / AUC (correct hypotheses against out-of-grammar ones)   floor          20 dB          10 dB
+   plain score (ln per frame over the whole path)                                 0.868 / 0.971  0.860 / 0.992  0.614 / 0.927
+   against the phone loop (the score minus the loop's)                            0.781 / 0.952  0.816 / 0.973  0.465 / 0.878
+   both, each with its own threshold (the best pair of a grid)                    0.877          0.860          0.596
+
+So the loop separates worse in every condition, on these stage grammars (the fifth run's 0.544 against 0.478 was
+measured on floor and 10 dB together, before the thresholds by SNR); with both scores nothing is gained beyond one
+clip of a grid search. Not taken, and no held-out clip was decoded for it.
+
 Fifth run (2026-12-23, the calibration voices en-us@150 and en-gb@165 as ``--quick --noises floor,snr20,snr10``:
 522 clips, 57 in-grammar sentences of ``evaluation.CORPUS`` and 30 out-of-grammar, load ~9 on 2 cores), the stage
 grammars of the 180-action vocabulary. The utterance's SNR as the recognizer measures it (``Recognition.snr_db``)
@@ -205,6 +219,8 @@ CONTESTED = tuple(round(-0.0020 - 0.0002 * k, 4) for k in range(14))  # -0.0020 
 
 
 SNR_THRESHOLDS = tuple(round(-0.0010 - 0.0001 * k, 4) for k in range(0, 51))  # -0.0010 … -0.0060
+PHONE_LOOP_THRESHOLDS = tuple(round(0.0010 - 0.0001 * k, 4) for k in range(0, 61))  # 0.0010 … -0.0050
+"""Thresholds on the score against the phone loop (the grammar path's ln score per frame minus the loop's)."""
 
 MIN_REJECTION = 0.90
 """Out-of-grammar rejection the threshold must reach (issue 6's target)."""
@@ -290,18 +306,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--noises", default="floor,snr20",
                         help="noise conditions, comma-separated (floor, snrNN); with more than one SNR the "
                              "SNR-dependent thresholds are chosen too (default: floor,snr20)")
+    parser.add_argument("--phone-loop", action="store_true",
+                        help="score against a free phone loop decoded alongside (PocketSphinxConfig.phone_loop)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     voices = CALIBRATION_VOICES if args.quick else VOICES
     conditions = [Condition(v, n) for v in voices for n in args.noises.split(",")]
+    from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig
     from teachbot.stages.machine import accepted_families
 
-    exp = Experiment.build(min_score=None, stage_families=accepted_families())
+    config = PocketSphinxConfig(min_score=None, phone_loop=args.phone_loop)
+    exp = Experiment.build(config=config, stage_families=accepted_families())
     trials = exp.run(conditions, progress=stderr_progress)
-    plain = sweep(trials, exp.intent, THRESHOLDS)
-    rows = sweep(trials, exp.intent, THRESHOLDS, CONTESTED)
+    grid, snr_grid = (PHONE_LOOP_THRESHOLDS, PHONE_LOOP_THRESHOLDS) if args.phone_loop else (THRESHOLDS, SNR_THRESHOLDS)
+    plain = sweep(trials, exp.intent, grid)
+    rows = sweep(trials, exp.intent, grid, CONTESTED)
     best = choose(rows)
-    anchors = choose_by_snr(trials, exp.intent)
+    anchors = choose_by_snr(trials, exp.intent, snr_grid)
     if args.json:
         print(json.dumps({"plain": plain, "rows": rows, "chosen": best, "snr_anchors": anchors}))
     else:
