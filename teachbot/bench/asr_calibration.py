@@ -44,6 +44,12 @@ So the loop separates worse in every condition, on these stage grammars (the fif
 measured on floor and 10 dB together, before the thresholds by SNR); with both scores nothing is gained beyond one
 clip of a grid search. Not taken, and no held-out clip was decoded for it.
 
+More calibration voices (the same day, all six espeak-ng voices of ``evaluation.VOICES`` at floor, 20 and 10 dB,
+1566 clips): would thresholds chosen on more voices pass more of the held-out voices' speech, which scores lower
+than the calibration voices'? They barely move, and at 10 dB the wrong way: anchors (13.2, -0.0017), (23.7,
+-0.0031), (33.1, -0.0033) against the two voices' (13.4, -0.0018), (23.8, -0.0031), (33.3, -0.0031). The voices
+whose speech scores lower say out-of-grammar sentences that score lower too. Not taken.
+
 Fifth run (2026-12-23, the calibration voices en-us@150 and en-gb@165 as ``--quick --noises floor,snr20,snr10``:
 522 clips, 57 in-grammar sentences of ``evaluation.CORPUS`` and 30 out-of-grammar, load ~9 on 2 cores), the stage
 grammars of the 180-action vocabulary. The utterance's SNR as the recognizer measures it (``Recognition.snr_db``)
