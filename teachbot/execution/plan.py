@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from teachbot.execution.clearance import Footprint, clear_path, hand_events_of
 from teachbot.execution.performer import SkillAction
-from teachbot.learning.adaptation import TaskPath, adapt, nearest_symmetric, round_frame
+from teachbot.learning.adaptation import TaskPath, adapt, nearest_symmetric, round_frame, taught_speeds
 from teachbot.learning.ordering import adapt_in_order, any_order_blocks, shortest_order
 from teachbot.learning.storage import LearnedTask
 from teachbot.learning.task import TaskStructure
@@ -133,6 +133,7 @@ def plan_run(task: LearnedTask, objects: Mapping[str, Pose], robot_pose: Sequenc
     path = adapt_in_order(g, objects, robot_pose, blocks, order, **kw) if order else adapt(g, objects, robot_pose, **kw)
     if getattr(path, "source", None) is None:
         path.source = np.arange(path.n)
+    cover_added_rotation(path)
     factor = np.asarray(task.speed_factor, dtype=float)[np.asarray(path.source, dtype=int)]
     path.linear_speed = path.linear_speed * factor
     path.angular_speed = path.angular_speed * factor
@@ -141,6 +142,27 @@ def plan_run(task: LearnedTask, objects: Mapping[str, Pose], robot_pose: Sequenc
         engaged = {int(h): (objects_engaged(task, path, [k]) or [None])[0] for k, h in enumerate(path.engagements)}
         clear_path(path, hand_events_of(skills, engaged), obstacles)
     return RunPlan(path, skills, primitives_on(task, path), order)
+
+
+def cover_added_rotation(path: TaskPath) -> None:
+    """Let the rotation the adaptation adds take the taught time (``path`` in place).
+
+    The path's angular speeds are Γ_W's, the teacher's. Where the adapted path turns the tool
+    more than the teacher did — a start away from the taught one is blended in (λ2), or the
+    object-oriented frame, pivoted on where the robot stands now, swings the approach (Scheme
+    II) — the follower would pace that turn at the taught ω (about nothing: its floor, 0.1 rad/s
+    times the speed scale) and hold the hand's motion back with it: a practice from 10 cm beside
+    the taught start crawled at a fifth of the taught speed over its first 10 cm while the path
+    yawed 14°. Outside the critical stretches, each step's angular speed is at least the one its
+    own turn takes in the step's taught time; critical stretches keep the teacher's."""
+    if path.n < 2:
+        return
+    _, own = taught_speeds(np.asarray(path.t, dtype=float), np.asarray(path.positions, dtype=float),
+                           np.asarray(path.quaternions, dtype=float))
+    free = ~np.asarray(path.critical, dtype=bool)
+    angular = np.asarray(path.angular_speed, dtype=float).copy()
+    angular[free] = np.maximum(angular[free], own[free])
+    path.angular_speed = angular
 
 
 def _path_index(path: TaskPath, sample: int) -> int | None:
