@@ -37,7 +37,8 @@ Held-out protocol: each source has a development set of seeds, on which alone le
 parameters are tuned (``--development`` runs only it), and a held-out set with the same
 structures, scenes and cue rates but other seeds; the figures reported (top level,
 ``generated``, ``teleoperated``) are the held-out set's, the development set's are under
-``development``, and ``protocol`` lists the seeds of each. ``--quick`` runs the held-out set.
+``development``, and ``protocol`` lists the seeds of each. ``--quick`` runs one demonstration per
+structure of the first held-out batch.
 
 Scoring (the contract): a sample is right if assigned to its true primitive or,
 inside a transition zone (which includes the retreat after a release), to either
@@ -612,7 +613,7 @@ def _seeds(items) -> list[int]:
 
 def measure(args=None, per_set: int = 8, seed0: int | None = None) -> dict:
     """Run the benchmark; progress goes to stderr. ``args.quick``: one demonstration per structure
-    and the held-out set only; ``args.development``: the development set only (for tuning);
+    of the first held-out batch only; ``args.development``: the development set only (for tuning);
     ``args.cache``: a folder keeping the teleoperated recordings.
 
     The figures of ``generated`` and ``teleoperated`` (and the top-level ones) are the held-out
