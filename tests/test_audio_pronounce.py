@@ -122,3 +122,36 @@ def test_accent_variants_are_added_where_they_differ_from_the_dictionary():
     plain = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None, accent_voices=()))
     plain.set_grammar(jsgf, "pour")
     assert "pour(21)" not in plain.added_words
+
+
+def test_the_accent_table_holds_every_word_the_stage_grammars_and_the_vocabulary_have():
+    """The committed table must cover every word teachbot's speech grammars hold with the bundled names, and every
+    word of the vocabulary files: a word it lacks gets its accent variants only where espeak-ng is installed, so
+    recognition (and a transcript's replay) would differ on a machine without it."""
+    from pathlib import Path
+
+    from teachbot.grammar import load_grammar
+    from teachbot.hardware.audio import pronounce
+    from teachbot.hardware.audio.pocketsphinx_engine import ACCENT_VOICES, PocketSphinxRecognizer
+    from teachbot.speech.evaluation import default_names
+    from teachbot.speech.understanding import SpeechInput
+    from teachbot.stages.machine import accepted_families
+
+    grammar = load_grammar()
+    grammar.stage_families = accepted_families()
+    rec = PocketSphinxRecognizer()
+    speech = SpeechInput(grammar, rec, names=default_names())
+    for stage in ("greeting", "background", "introduction", "stepwise", "demonstration", "learning", "practice"):
+        speech.set_stage(stage)
+    words = set(rec._accented)
+    vocab = Path(__file__).resolve().parent.parent / "vocab"
+    for path in vocab.glob("*.txt"):
+        for line in path.read_text(encoding="utf-8").splitlines():
+            line = line.split("#")[0]
+            if path.name == "numbers.txt":  # "word value"
+                line = " ".join(line.split()[:1])
+            words.update(w for w in line.lower().split() if pronounce.valid_word(w) and not w.isdigit())
+    assert {"placemat", "screwdriver", "colander"} <= words  # the grammar's own words and the vocabulary's
+    table = pronounce._accent_table()
+    for voice in ACCENT_VOICES:
+        assert sorted(words - set(table.get(voice, {}))) == []
