@@ -119,3 +119,32 @@ def test_missing_espeak_is_a_clear_message(monkeypatch):
     monkeypatch.setattr(shutil, "which", lambda name: None)
     with pytest.raises(AudioUnavailable, match="espeak-ng"):
         EspeakSynthesizer()
+
+
+def test_a_recorded_clip_stands_in_for_a_synthesizer_that_is_not_installed(tmp_path, monkeypatch):
+    """With ``TEACHBOT_SYNTH_RECORDINGS`` naming a folder, espeak-ng and flite read a clip recorded for exactly that
+    voice, rate and text instead of running; without the program, a text nobody recorded says what is missing."""
+    import shutil
+
+    import numpy as np
+    import soundfile
+
+    from teachbot.hardware.audio import tts
+    from teachbot.hardware.audio.base import AudioUnavailable
+
+    monkeypatch.setattr(shutil, "which", lambda name: None)  # neither program is installed
+    monkeypatch.setenv(tts.RECORDINGS_ENV, str(tmp_path))
+    spec = tts.VoiceSpec("slt", 140)
+    tone = (8000 * np.sin(np.arange(16000) * 2 * np.pi * 220 / 16000)).astype(np.int16)
+    soundfile.write(str(tts.recording_path(tmp_path, "flite", spec, "hello robot")), tone, 16000, format="FLAC")
+    clip = tts.FliteSynthesizer(spec).synthesize("hello robot")
+    assert clip.rate == 16000 and np.array_equal(clip.samples, tone)
+    with pytest.raises(AudioUnavailable, match="flite is not installed.*no recording"):
+        tts.FliteSynthesizer(spec).synthesize("good morning robot")
+    with pytest.raises(AudioUnavailable, match="recording"):
+        tts.FliteSynthesizer(tts.VoiceSpec("slt", 150)).synthesize("hello robot")  # another rate: not that clip
+    with pytest.raises(AudioUnavailable, match="espeak-ng is not installed"):
+        tts.EspeakSynthesizer(tts.VoiceSpec("en-us", 150)).synthesize("hello robot")
+    monkeypatch.delenv(tts.RECORDINGS_ENV)
+    with pytest.raises(AudioUnavailable, match="flite is not installed"):
+        tts.FliteSynthesizer(spec)  # no folder: as before, at once

@@ -2,6 +2,7 @@
 confidence-aware confirmation policy they exercise."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -165,8 +166,16 @@ def test_a_caught_misrecognition_brings_explicit_questions_back_for_a_few_answer
     assert not policy.should_confirm(["name"], sure)
 
 
-def test_the_confusions_are_regenerated_by_their_command(tmp_path):
+RECORDED = Path(__file__).resolve().parent / "data" / "speech" / "recorded"
+"""Recorded espeak-ng and flite output for the quick runs below (``tts.RECORDINGS_ENV``): they run where
+neither is installed."""
+
+
+def test_the_confusions_are_regenerated_by_their_command(tmp_path, monkeypatch):
     from teachbot.bench.confusions import CORRECTION, main
+    from teachbot.hardware.audio.tts import RECORDINGS_ENV
+
+    monkeypatch.setenv(RECORDINGS_ENV, str(RECORDED))
 
     out = tmp_path / "confusions.json"
     assert main(["--quick", "-o", str(out)]) == 0
@@ -177,8 +186,11 @@ def test_the_confusions_are_regenerated_by_their_command(tmp_path):
     assert all(r["condition"].split("@")[0] in held for r in data["held_out"])
 
 
-def test_the_real_channel_quick_mode_speaks_and_recognizes_the_answers(capsys):
+def test_the_real_channel_quick_mode_speaks_and_recognizes_the_answers(capsys, monkeypatch):
     from teachbot.bench.misheard_real import main
+    from teachbot.hardware.audio.tts import RECORDINGS_ENV
+
+    monkeypatch.setenv(RECORDINGS_ENV, str(RECORDED))
 
     assert main(["--quick"]) == 0
     out = capsys.readouterr().out

@@ -32,6 +32,51 @@ class Synthesizer(Protocol):
     def synthesize(self, text: str) -> Clip: ...
 
 
+RECORDINGS_ENV = "TEACHBOT_SYNTH_RECORDINGS"
+"""Names a folder of recorded synthesizer output: where it holds a clip of exactly this engine, voice, rate,
+pitch and text (``recording_path``), espeak-ng and flite are not run, so tests that need synthesized speech run
+on a machine without them (``tests/data/speech/recorded``). Where it lacks one, the engine synthesizes it (and,
+with ``RECORD_ENV`` set to 1, stores it there)."""
+RECORD_ENV = "TEACHBOT_SYNTH_RECORD"
+
+
+def recording_path(folder: str | Path, engine: str, spec: "VoiceSpec", text: str) -> Path:
+    """Where ``folder`` keeps the clip of ``text`` said by ``engine`` with ``spec`` (FLAC, at the engine's rate)."""
+    import hashlib
+
+    key = f"{engine}|{spec.voice}|{spec.rate_wpm}|{spec.pitch}|{text}".encode()
+    return Path(folder) / f"{engine}_{spec.voice.replace('+', '_')}_{spec.rate_wpm}_{hashlib.sha1(key).hexdigest()[:12]}.flac"
+
+
+def _recorded(engine: str, spec: "VoiceSpec", text: str) -> Clip | None:
+    import os
+
+    folder = os.environ.get(RECORDINGS_ENV)
+    if not folder:
+        return None
+    path = recording_path(folder, engine, spec, text)
+    return read_wav(path) if path.is_file() else None
+
+
+def _keep(engine: str, spec: "VoiceSpec", text: str, clip: Clip) -> Clip:
+    import os
+
+    folder = os.environ.get(RECORDINGS_ENV)
+    if folder and os.environ.get(RECORD_ENV) == "1":
+        import numpy as np
+        import soundfile
+
+        path = recording_path(folder, engine, spec, text)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        soundfile.write(str(path), np.asarray(clip.samples, dtype=np.int16), clip.rate, format="FLAC")
+    return clip
+
+
+def _missing(engine: str, spec: "VoiceSpec", text: str, install: str) -> AudioUnavailable:
+    return AudioUnavailable(f"{engine} is not installed ({install}), and no recording of voice '{spec.voice}' at "
+                            f"{spec.rate_wpm} wpm saying '{text}' is kept in ${RECORDINGS_ENV}.")
+
+
 @dataclass(frozen=True)
 class VoiceSpec:
     """An espeak-ng voice (``en-us``, ``en-gb``, ``en-us+f3`` …) and a rate in words per minute."""
@@ -45,19 +90,28 @@ class EspeakSynthesizer:
     """espeak-ng's command-line program (Debian package espeak-ng)."""
 
     def __init__(self, spec: VoiceSpec | None = None, *, executable: str | None = None) -> None:
+        import os
+
         self.spec = spec or VoiceSpec()
         exe = executable or shutil.which("espeak-ng") or shutil.which("espeak")
-        if not exe:
+        if not exe and not os.environ.get(RECORDINGS_ENV):
             raise AudioUnavailable("speech output needs espeak-ng (apt-get install espeak-ng).")
         self.executable = exe
 
     def synthesize(self, text: str) -> Clip:
+        recorded = _recorded("espeak-ng", self.spec, text)
+        if recorded is not None:
+            return recorded
+        if not self.executable:
+            raise _missing("espeak-ng", self.spec, text, "apt-get install espeak-ng")
         with tempfile.TemporaryDirectory(prefix="teachbot-tts-") as tmp:
             path = Path(tmp) / "say.wav"
             self.to_wav(text, path)
-            return read_wav(path)
+            return _keep("espeak-ng", self.spec, text, read_wav(path))
 
     def to_wav(self, text: str, path: str | Path) -> Path:
+        if not self.executable:
+            raise AudioUnavailable("speech output needs espeak-ng (apt-get install espeak-ng).")
         cmd = [self.executable, "-v", self.spec.voice, "-s", str(self.spec.rate_wpm), "-p", str(self.spec.pitch),
                "-w", str(path), "--", text]
         try:
@@ -79,13 +133,20 @@ class FliteSynthesizer:
     words, 2.5 s with slt)."""
 
     def __init__(self, spec: VoiceSpec | None = None, *, executable: str | None = None) -> None:
+        import os
+
         self.spec = spec or VoiceSpec("slt", 150)
         exe = executable or shutil.which("flite")
-        if not exe:
+        if not exe and not os.environ.get(RECORDINGS_ENV):
             raise AudioUnavailable("flite is not installed (apt-get install flite).")
         self.executable = exe
 
     def synthesize(self, text: str) -> Clip:
+        recorded = _recorded("flite", self.spec, text)
+        if recorded is not None:
+            return recorded
+        if not self.executable:
+            raise _missing("flite", self.spec, text, "apt-get install flite")
         with tempfile.TemporaryDirectory(prefix="teachbot-tts-") as tmp:
             path = Path(tmp) / "say.wav"
             stretch = self.FLITE_WPM / max(60, self.spec.rate_wpm)
@@ -98,7 +159,7 @@ class FliteSynthesizer:
             if done.returncode != 0 or not path.exists():
                 raise AudioError(f"flite failed for voice '{self.spec.voice}': "
                                  f"{' '.join(done.stderr.split()) or 'no output'}.")
-            return read_wav(path)
+            return _keep("flite", self.spec, text, read_wav(path))
 
 
 class _DropSavedNotice(io.TextIOBase):
