@@ -35,10 +35,11 @@ The phone loop again (2026-12-24, ``python -m teachbot.bench.asr_calibration --q
 (the grammar's hypotheses are identical with and without the loop), the threshold per noise condition that
 rejects 95 % of the out-of-grammar clips:
 
- intent at 95 % rejection / AUC (correct hypotheses against out-of-grammar ones)   floor          20 dB          10 dB
-   plain score (ln per frame over the whole path)                                 0.868 / 0.971  0.860 / 0.992  0.614 / 0.927
-   against the phone loop (the score minus the loop's)                            0.781 / 0.952  0.816 / 0.973  0.465 / 0.878
-   both, each with its own threshold (the best pair of a grid)                    0.877          0.860          0.596
+ intent at 95 % rejection / AUC (correct hypotheses against out-of-grammar ones)
+                                                     floor          20 dB          10 dB
+   plain score (ln per frame over the whole path)    0.868 / 0.971  0.860 / 0.992  0.614 / 0.927
+   against the phone loop (the score minus it)       0.781 / 0.952  0.816 / 0.973  0.465 / 0.878
+   both, each its own threshold (best pair of grid)  0.877          0.860          0.596
 
 So the loop separates worse in every condition, on these stage grammars (the fifth run's 0.544 against 0.478 was
 measured on floor and 10 dB together, before the thresholds by SNR); with both scores nothing is gained beyond one

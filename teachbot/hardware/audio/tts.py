@@ -45,7 +45,8 @@ def recording_path(folder: str | Path, engine: str, spec: "VoiceSpec", text: str
     import hashlib
 
     key = f"{engine}|{spec.voice}|{spec.rate_wpm}|{spec.pitch}|{text}".encode()
-    return Path(folder) / f"{engine}_{spec.voice.replace('+', '_')}_{spec.rate_wpm}_{hashlib.sha1(key).hexdigest()[:12]}.flac"
+    digest = hashlib.sha1(key).hexdigest()[:12]
+    return Path(folder) / f"{engine}_{spec.voice.replace('+', '_')}_{spec.rate_wpm}_{digest}.flac"
 
 
 def _recorded(engine: str, spec: "VoiceSpec", text: str) -> Clip | None:
