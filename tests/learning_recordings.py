@@ -18,6 +18,12 @@ RATE = 50.0
 DOWN = Rotation.from_euler("y", 90, degrees=True)  # tool X (approach) pointing down
 
 
+def min_jerk(x: float) -> float:
+    """The share of a minimum-jerk move done at the share ``x`` of its time (held at 0 before, 1 after)."""
+    x = min(max(x, 0.0), 1.0)
+    return x ** 3 * (10 - 15 * x + 6 * x * x)
+
+
 @dataclass
 class Script:
     """A hand that moves, holds and acts; ``marks`` remembers named instants."""
@@ -57,9 +63,7 @@ class Script:
         a, b = self._p.copy(), np.asarray(to, dtype=float)
         n = max(1, int(round(seconds * RATE)))
         for k in range(1, n + 1):
-            s = k / n
-            s = s ** 3 * (10 - 15 * s + 6 * s * s)
-            self._p = a + (b - a) * s
+            self._p = a + (b - a) * min_jerk(k / n)
             self._now += 1.0 / RATE
             self._sample(self._now)
         return self
@@ -73,13 +77,9 @@ class Script:
         total = begin + correction_s
         n = max(1, int(round(total * RATE)))
 
-        def profile(x: float) -> float:
-            x = min(max(x, 0.0), 1.0)
-            return x ** 3 * (10 - 15 * x + 6 * x * x)
-
         for k in range(1, n + 1):
             now = k / RATE
-            self._p = a + (b - a) * profile(now / seconds) + c * profile((now - begin) / correction_s)
+            self._p = a + (b - a) * min_jerk(now / seconds) + c * min_jerk((now - begin) / correction_s)
             self._now += 1.0 / RATE
             self._sample(self._now)
         return self
@@ -109,9 +109,7 @@ class Script:
         axis = start.apply([1.0, 0.0, 0.0])
         n = max(1, int(round(seconds * RATE)))
         for k in range(1, n + 1):
-            s = k / n
-            s = s ** 3 * (10 - 15 * s + 6 * s * s)
-            self._r = Rotation.from_rotvec(axis * np.radians(degrees) * s) * start
+            self._r = Rotation.from_rotvec(axis * np.radians(degrees) * min_jerk(k / n)) * start
             self._now += 1.0 / RATE
             self._sample(self._now)
         return self

@@ -128,9 +128,8 @@ def test_the_accent_table_holds_every_word_the_stage_grammars_and_the_vocabulary
     """The committed table must cover every word teachbot's speech grammars hold with the bundled names, and every
     word of the vocabulary files: a word it lacks gets its accent variants only where espeak-ng is installed, so
     recognition (and a transcript's replay) would differ on a machine without it."""
-    from pathlib import Path
-
     from teachbot.grammar import load_grammar
+    from teachbot.grammar.vocabulary import Vocabulary
     from teachbot.hardware.audio import pronounce
     from teachbot.hardware.audio.pocketsphinx_engine import ACCENT_VOICES, PocketSphinxRecognizer
     from teachbot.speech.evaluation import default_names
@@ -143,14 +142,7 @@ def test_the_accent_table_holds_every_word_the_stage_grammars_and_the_vocabulary
     speech = SpeechInput(grammar, rec, names=default_names())
     for stage in ("greeting", "background", "introduction", "stepwise", "demonstration", "learning", "practice"):
         speech.set_stage(stage)
-    words = set(rec._accented)
-    vocab = Path(__file__).resolve().parent.parent / "vocab"
-    for path in vocab.glob("*.txt"):
-        for line in path.read_text(encoding="utf-8").splitlines():
-            line = line.split("#")[0]
-            if path.name == "numbers.txt":  # "word value"
-                line = " ".join(line.split()[:1])
-            words.update(w for w in line.lower().split() if pronounce.valid_word(w) and not w.isdigit())
+    words = set(rec._accented) | {w for w in Vocabulary.load().all_words() if pronounce.valid_word(w)}
     assert {"placemat", "screwdriver", "colander"} <= words  # the grammar's own words and the vocabulary's
     table = pronounce._accent_table()
     for voice in ACCENT_VOICES:

@@ -15,6 +15,7 @@ through sounddevice, which can be cut off when the teacher says "stop".
 from __future__ import annotations
 
 import io
+import os
 import shutil
 import subprocess
 import sys
@@ -50,8 +51,6 @@ def recording_path(folder: str | Path, engine: str, spec: "VoiceSpec", text: str
 
 
 def _recorded(engine: str, spec: "VoiceSpec", text: str) -> Clip | None:
-    import os
-
     folder = os.environ.get(RECORDINGS_ENV)
     if not folder:
         return None
@@ -60,8 +59,6 @@ def _recorded(engine: str, spec: "VoiceSpec", text: str) -> Clip | None:
 
 
 def _keep(engine: str, spec: "VoiceSpec", text: str, clip: Clip) -> Clip:
-    import os
-
     folder = os.environ.get(RECORDINGS_ENV)
     if folder and os.environ.get(RECORD_ENV) == "1":
         import numpy as np
@@ -91,8 +88,6 @@ class EspeakSynthesizer:
     """espeak-ng's command-line program (Debian package espeak-ng)."""
 
     def __init__(self, spec: VoiceSpec | None = None, *, executable: str | None = None) -> None:
-        import os
-
         self.spec = spec or VoiceSpec()
         exe = executable or shutil.which("espeak-ng") or shutil.which("espeak")
         if not exe and not os.environ.get(RECORDINGS_ENV):
@@ -134,8 +129,6 @@ class FliteSynthesizer:
     words, 2.5 s with slt)."""
 
     def __init__(self, spec: VoiceSpec | None = None, *, executable: str | None = None) -> None:
-        import os
-
         self.spec = spec or VoiceSpec("slt", 150)
         exe = executable or shutil.which("flite")
         if not exe and not os.environ.get(RECORDINGS_ENV):
