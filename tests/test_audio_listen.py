@@ -79,6 +79,8 @@ def test_bench_asr_quick_keeps_calibration_and_held_out_apart(capsys):
     assert held["oog_clips"] >= 1 and held["in_grammar_clips"] >= 1
     assert 0.0 <= held["intent_accuracy"] <= 1.0 and result["rtf"] > 0.0
     assert held["noise"]["seconds"] > 0 and held["babble"]["seconds"] > 0
+    assert cal["babble"]["seconds"] > 0  # the overheard-speech rule's own babble, reported on the calibration side
+    assert held["refused_for_speech_outside_words"] >= held["refused_for_speech_outside_words_heard_right"] >= 0
     assert result["yes_no"]["opportunities"] >= held["oog_clips"]
     assert "asr" in captured.err
     from teachbot.bench.asr import report

@@ -40,7 +40,7 @@ def test_out_of_grammar_speech_is_rejected_not_guessed():
     for text in ("what is the weather like today", "please call my mother tonight"):
         result = calibrated.recognize(spoken(text).to_bytes())
         assert result.text is None
-        assert result.rejected in ("no_hypothesis", "grammar", "low_score")
+        assert result.rejected in ("no_hypothesis", "grammar", "low_score", "speech_outside_words")
 
 
 def test_score_threshold_rejects_and_keeps_the_hypothesis():
@@ -187,8 +187,8 @@ def test_noise_taken_for_speech_is_not_a_short_word():
     grammar = load_grammar()
     grammar.stage_families = accepted_families()
     results = {}
-    for share in (None, 0.2):
-        rec = PocketSphinxRecognizer(PocketSphinxConfig(min_word_share=share))
+    for share in (None, 0.2):  # the overheard-speech rule off: this is the word-share rule's test
+        rec = PocketSphinxRecognizer(PocketSphinxConfig(min_word_share=share, max_speech_outside_words=None))
         speech = SpeechInput(grammar, rec)
         speech.set_stage("practice")
         heard = [h.recognition for h in Listener(rec, main_grammar=speech.main_grammar).utterances(

@@ -1,8 +1,10 @@
 """`teachbot bench asr`: speech recognition, measured apart on what it was calibrated on and on what it never saw.
 
-``calibration``: the material the rejection threshold was chosen on (``asr_calibration``): the fixed corpus of
+``calibration``: the material the rejection thresholds were chosen on (``asr_calibration``): the fixed corpus of
 ``speech.evaluation.CORPUS`` and ``OUT_OF_GRAMMAR``, spoken by ``evaluation.CALIBRATION_VOICES`` (espeak-ng),
-with a microphone-like noise floor and at 20 dB SNR, through the listener.
+with a microphone-like noise floor and at 20 and 10 dB SNR, through the listener; and ``babble``, the calibration
+babble the overheard-speech rule was chosen on (``asr_overheard``: ``CALIBRATION_BABBLE_TALKERS`` saying
+``OUT_OF_GRAMMAR``).
 
 ``held_out``: material no calibration or tuning looked at: sentences drawn at random from the typed grammar for
 every family each stage takes (``speech.sampling.TypedSampler``, a fixed seed) and a few of the reference's
@@ -458,6 +460,11 @@ def summarize_held_out(grammar, rows: list[dict]) -> dict:
         "per_channels": group(lambda c: str(c.condition.channels)),
         "per_source": group(lambda c: c.source),
         "expectation": _expectation_figures(grammar, rows, ins, oogs, cache),
+        "refused_for_speech_outside_words": sum(r["recognition"].rejected == "speech_outside_words" for r in ins),
+        "refused_for_speech_outside_words_heard_right": sum(
+            r["recognition"].rejected == "speech_outside_words" and r["recognition"].hypothesis is not None
+            and _intent(grammar, r["recognition"].hypothesis, cache) == _intent(grammar, r["clip"].sentence, cache)
+            for r in ins),
         "errors": [{"said": r["clip"].sentence, "heard": r["recognition"].hypothesis,
                     "rejected": r["recognition"].rejected, "stage": r["clip"].stage,
                     "condition": r["clip"].condition.label} for r in ins if not right(r)][:60],
@@ -573,10 +580,11 @@ def _calibration_expectation(exp, trials, ways, stage_of, cache) -> dict:
     return _expectation_figures(exp.grammar, rows, ins, oogs, cache)
 
 
-def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
-    """``seconds`` of room noise (``kind="noise"``) or of babble through every stage's grammar in turn: every
-    accepted utterance is a false intent. Each utterance is heard as the dialogue would while waiting for an
-    answer: under the stage's expectations in turn (``Stage.expectations``; none where the stage has none)."""
+def _long_stream(exp, kind: str, seconds: float, progress, *, keep_all: bool = False) -> dict:
+    """``seconds`` of room noise (``kind="noise"``), of babble or of calibration babble (``_write_long``) through
+    every stage's grammar in turn: every accepted utterance is a false intent. Each utterance is heard as the
+    dialogue would while waiting for an answer: under the stage's expectations in turn (``Stage.expectations``;
+    none where the stage has none). ``keep_all``: every false intent in ``false``, not only the first 20."""
     from teachbot.hardware.audio.microphone import Listener, WavFileSource
 
     with tempfile.TemporaryDirectory(prefix="teachbot-bench-asr-") as tmp:
@@ -588,6 +596,7 @@ def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
         second = 0
         expectations = stage_expectations()
         yes_no = 0
+        overheard = 0  # utterances refused for the speech outside their words
         from teachbot.hardware.audio.signal import stream_wav
 
         # one stage's grammar per share of the stream
@@ -604,62 +613,87 @@ def _long_stream(exp, kind: str, seconds: float, progress) -> dict:
                 understood = exp.speech.understand(heard.recognition)
                 exp.speech.expect(None)
                 second += understood.recognition.second_pass is not None
+                overheard += heard.recognition.rejected == "speech_outside_words"
                 if understood.intent is not None:
                     family = getattr(understood.intent, "family", None)
                     yes_no += family in ("yes", "no")
                     false.append({"stage": stage, "heard": understood.recognition.text,
-                                  "at_s": round(heard.start_s, 1), "second_pass": understood.recognition.second_pass})
+                                  "at_s": round(heard.start_s, 1), "second_pass": understood.recognition.second_pass,
+                                  "speech_outside_words": understood.recognition.speech_outside_words})
         del blocks
     progress(f"asr {kind}: {seconds:.0f} s, {utterances} utterances, {len(false)} false intents")
-    return {"seconds": seconds, "utterances": utterances, "false_intents": len(false), "yes_no_false_accepts": yes_no,
-            "false_intents_of_second_pass": sum(f["second_pass"] is not None for f in false),
-            "second_passes_taken": second,
-            "examples": false[:20]}
+    out = {"seconds": seconds, "utterances": utterances, "false_intents": len(false), "yes_no_false_accepts": yes_no,
+           "false_intents_of_second_pass": sum(f["second_pass"] is not None for f in false),
+           "second_passes_taken": second, "overheard_rejections": overheard,
+           "examples": false[:20]}
+    if keep_all:
+        out["false"] = false
+    return out
+
+
+BABBLE_TALKERS = (("flite", "rms", 160), ("espeak-ng", "en-us+m7", 170), ("flite", "slt", 140))
+"""The held-out babble's three talkers (engine, voice, words per minute): the first at 0.8, the others at 0.5."""
+CALIBRATION_BABBLE_TALKERS = (("espeak-ng", "en-us", 150), ("espeak-ng", "en-gb", 165), ("espeak-ng", "en-us+f3", 170))
+"""The calibration babble's talkers: the calibration voices and one espeak-ng voice no held-out clip uses, saying
+the calibration's out-of-grammar sentences only (``asr_overheard`` chooses the overheard-speech rule on it)."""
 
 
 def _write_long(path: Path, kind: str, seconds: float) -> None:
-    """Room noise (pink-like, about -35 dBFS, with slow swells) or babble: three talkers of out-of-grammar
-    sentences (flite and espeak-ng voices), overlapping, with pauses."""
+    """Room noise (pink-like, about -35 dBFS, with slow swells), babble (``BABBLE_TALKERS`` saying held-out and
+    calibration out-of-grammar sentences) or calibration babble (``CALIBRATION_BABBLE_TALKERS``, the
+    calibration's out-of-grammar sentences): three talkers, overlapping, with pauses."""
     import soundfile
 
-    from teachbot.hardware.audio.signal import add_noise_floor, resample
     from teachbot.speech.evaluation import OUT_OF_GRAMMAR
 
     rng = np.random.default_rng(21 if kind == "noise" else 22)
     n = int(seconds * 16000)
+    if kind == "calibration_babble":
+        write_babble(path, seconds, CALIBRATION_BABBLE_TALKERS, OUT_OF_GRAMMAR, seed=23, floor_seed=6)
+        return
+    if kind == "babble":
+        write_babble(path, seconds, BABBLE_TALKERS, tuple(HELD_OUT_OOG + OUT_OF_GRAMMAR), seed=22, floor_seed=5)
+        return
     with soundfile.SoundFile(str(path), "w", samplerate=16000, channels=1, subtype="PCM_16") as out:
-        if kind == "noise":
-            block = 16000 * 10
-            for start in range(0, n, block):
-                m = min(block, n - start)
-                white = rng.normal(0.0, 1.0, m)
-                spec = np.fft.rfft(white)
-                freqs = np.fft.rfftfreq(m, 1 / 16000)
-                spec /= np.sqrt(np.maximum(freqs, 50.0) / 50.0)
-                x = np.fft.irfft(spec, m)
-                swell = 1.0 + 0.5 * np.sin(2 * np.pi * (start + np.arange(m)) / (16000 * 7.0))
-                x = x / np.sqrt(np.mean(x * x)) * 10 ** (-35 / 20) * swell
-                out.write(np.clip(x, -1, 1))
-            return
-        sentences = list(HELD_OUT_OOG + OUT_OF_GRAMMAR)
-        talkers = [("flite", "rms", 160), ("espeak-ng", "en-us+m7", 170), ("flite", "slt", 140)]
-        cache: dict = {}
-        mix = np.zeros(n)
-        for ti, (engine, voice, rate) in enumerate(talkers):
-            t = int(rng.uniform(0, 2) * 16000)
-            while t < n:
-                s = sentences[int(rng.integers(len(sentences)))]
-                key = (engine, voice, rate, s)
-                if key not in cache:
-                    cache[key] = resample(_synthesizer(engine, voice, rate).synthesize(s), 16000).samples / 32768.0
-                x = cache[key] * (0.5 if ti else 0.8)
-                m = min(len(x), n - t)
-                mix[t:t + m] += x[:m]
-                t += m + int(rng.uniform(0.2, 2.5) * 16000)
-        from teachbot.hardware.audio.signal import Clip as AudioClip
+        block = 16000 * 10
+        for start in range(0, n, block):
+            m = min(block, n - start)
+            white = rng.normal(0.0, 1.0, m)
+            spec = np.fft.rfft(white)
+            freqs = np.fft.rfftfreq(m, 1 / 16000)
+            spec /= np.sqrt(np.maximum(freqs, 50.0) / 50.0)
+            x = np.fft.irfft(spec, m)
+            swell = 1.0 + 0.5 * np.sin(2 * np.pi * (start + np.arange(m)) / (16000 * 7.0))
+            x = x / np.sqrt(np.mean(x * x)) * 10 ** (-35 / 20) * swell
+            out.write(np.clip(x, -1, 1))
 
-        floor = add_noise_floor(AudioClip(np.zeros(n, dtype=np.int16), 16000), -50.0, seed=5).samples / 32768.0
-        out.write(np.clip(mix + floor, -1, 1))
+
+def write_babble(path: Path, seconds: float, talkers, sentences, *, seed: int, floor_seed: int) -> None:
+    """``seconds`` of ``talkers`` (engine, voice, words per minute) each saying random ``sentences`` one after
+    another with pauses of 0.2 to 2.5 s, all at once (the first at 0.8 of full scale, the others at 0.5), over a
+    -50 dBFS floor; 16 kHz mono WAV."""
+    import soundfile
+
+    from teachbot.hardware.audio.signal import Clip as AudioClip
+    from teachbot.hardware.audio.signal import add_noise_floor, resample
+
+    rng = np.random.default_rng(seed)
+    n = int(seconds * 16000)
+    cache: dict = {}
+    mix = np.zeros(n)
+    for ti, (engine, voice, rate) in enumerate(talkers):
+        t = int(rng.uniform(0, 2) * 16000)
+        while t < n:
+            s = sentences[int(rng.integers(len(sentences)))]
+            key = (engine, voice, rate, s)
+            if key not in cache:
+                cache[key] = resample(_synthesizer(engine, voice, rate).synthesize(s), 16000).samples / 32768.0
+            x = cache[key] * (0.5 if ti else 0.8)
+            m = min(len(x), n - t)
+            mix[t:t + m] += x[:m]
+            t += m + int(rng.uniform(0.2, 2.5) * 16000)
+    floor = add_noise_floor(AudioClip(np.zeros(n, dtype=np.int16), 16000), -50.0, seed=floor_seed).samples / 32768.0
+    soundfile.write(str(path), np.clip(mix + floor, -1, 1), 16000, subtype="PCM_16")
 
 
 def yes_no_false_accepts(grammar, held_rows, noise: dict, babble: dict) -> dict:
@@ -713,6 +747,8 @@ def measure(args) -> dict:
     calibration = summarize_calibration(cal, trials, ways)
     calibration["threshold"] = DEFAULT_MIN_SCORE
     calibration["threshold_chosen_on_this_material"] = CHOSEN_SCORE
+    # the overheard-speech rule's own material: calibration talkers and sentences (``asr_overheard``)
+    calibration["babble"] = _long_stream(cal, "calibration_babble", 20.0 if quick else 600.0, stderr_progress)
 
     # held out: a fresh recognizer, so nothing of the calibration clips (cepstral mean) carries over
     held = Experiment.build(min_score=DEFAULT_MIN_SCORE, stage_families=families, per_stage=0, oog=0)
@@ -783,7 +819,12 @@ def report(result: dict) -> str:
         f"last sample -> text {ms(result['latency_last_sample_ms'])} (<= 50 ms); end of speech -> text "
         f"{ms(result['latency_end_of_speech_ms'])} (<= 500 ms)",
         f"  noise: {held['noise']['false_intents']} false intents in {held['noise']['seconds']:.0f} s; babble: "
-        f"{held['babble']['false_intents']} in {held['babble']['seconds']:.0f} s (target 0 and 0)",
+        f"{held['babble']['false_intents']} in {held['babble']['seconds']:.0f} s (target 0 and 0; "
+        f"{held['babble'].get('overheard_rejections', 0)} refused for speech outside the words)",
+        f"  calibration babble (the rule's own material): {cal.get('babble', {}).get('false_intents', '-')} false "
+        f"intents in {cal.get('babble', {}).get('seconds', 0):.0f} s",
+        f"  held-out in-grammar clips refused for speech outside the words: "
+        f"{held.get('refused_for_speech_outside_words', '-')}",
         f"  yes/no false accepts: {result['yes_no']['false_accepts']} of {result['yes_no']['opportunities']}; "
         f"said and heard: {result['yes_no'].get('said_and_heard', {}).get('heard')} of "
         f"{result['yes_no'].get('said_and_heard', {}).get('n')}",

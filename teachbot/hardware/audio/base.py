@@ -50,7 +50,8 @@ class Recognition:
     utterance was rejected; ``hypothesis`` is what the engine proposed before
     rejection (``None`` if it proposed nothing); ``rejected`` says why:
     ``"no_hypothesis"``, ``"grammar"`` (a partial path the grammar does not
-    accept), ``"low_score"`` (under the calibrated threshold) or ``None``.
+    accept), ``"low_score"`` (under the calibrated threshold), ``"speech_outside_words"`` (more loud
+    speech outside the hypothesis' words than one speaker's sentence leaves), ``"too_long"`` or ``None``.
     ``score`` is the engine's confidence: for PocketSphinx ln(path score) per
     10 ms frame (0 is perfect, more negative is worse), for Vosk the mean word
     confidence. ``contested``: the engine's N-best list holds another word
@@ -75,6 +76,11 @@ class Recognition:
     snr_db: float | None = None
     """How far the utterance's speech stands above its background (``signal.LevelMeter.snr_db``, dB); ``None``
     where the engine does not measure it."""
+    speech_outside_words: float | None = None
+    """The share of the utterance's frames that are loud (within ``PocketSphinxConfig.loud_within_db`` of its
+    speech level) but lie outside the hypothesis' words: speech the hypothesis does not account for, as when
+    other people talk over or around a sentence the grammar was forced onto; ``None`` where the engine does not
+    say."""
     second_pass: str | None = None
     """Which second pass on the same audio accepted it (``"again"``: the same grammar with the whole
     utterance's cepstral mean, ``"expected"``: what the dialogue waits for); ``None``: the first pass."""

@@ -36,14 +36,18 @@ sweep's figures are in ``teachbot.bench.asr_calibration.CALIBRATION``. Never tun
 ``teachbot bench asr``.
 """
 
-DEFAULT_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0018), (23.8, -0.0031), (33.3, -0.0031))
+DEFAULT_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0018), (23.8, -0.0031), (33.3, -0.0034))
 """(SNR dB as ``Recognition.snr_db`` measures it, threshold): chosen by ``asr_calibration.choose_by_snr`` on the
 calibration voices only (espeak-ng en-us@150 and en-gb@165, the fixed corpus and its out-of-grammar sentences,
 noise floor, 20 dB and 10 dB SNR: 522 clips), for each noise condition the most accurate threshold rejecting 95 %
 of its out-of-grammar clips, at the median SNR measured on its clips (13.4, 23.8 and 33.3 dB; 5th to 95th
-percentiles 11.6-14.2, 22.9-24.2, 31.5-34.5). Over those clips: intent 0.754, rejection 0.950 (floor 0.851 /
-0.950, 20 dB 0.860 / 0.950, 10 dB 0.553 / 0.950), where ``DEFAULT_MIN_SCORE`` alone gave 10 dB 0.737 / 0.300:
-noise fits the silence and filler models so well that every path's score per frame rises with it."""
+percentiles 11.6-14.2, 22.9-24.2, 31.5-34.5). First chosen without the overheard-speech rule: (13.4, -0.0018),
+(23.8, -0.0031), (33.3, -0.0031); over those clips intent 0.754, rejection 0.950 (floor 0.851 / 0.950, 20 dB
+0.860 / 0.950, 10 dB 0.553 / 0.950), where ``DEFAULT_MIN_SCORE`` alone gave 10 dB 0.737 / 0.300: noise fits the
+silence and filler models so well that every path's score per frame rises with it. Chosen again with the rule on
+(``DEFAULT_MAX_SPEECH_OUTSIDE_WORDS``; 2026-12-24, ``python -m teachbot.bench.asr_calibration --quick --noises
+floor,snr20,snr10``): the rule alone refuses 58 % of the out-of-grammar clips, so the quiet condition's threshold
+can pass more (-0.0031 -> -0.0034); 20 and 10 dB stay."""
 
 DEFAULT_MIN_SCORE_CONTESTED: float | None = None
 """The threshold for a contested hypothesis (another word sequence among the first ``NBEST`` of the lattice),
@@ -62,6 +66,12 @@ DEFAULT_MIN_WORD_SHARE = 0.2
 en-us@150, en-gb@165, floor and 20 dB SNR, 228 clips) had its words over at least 0.38 of the utterance ("then",
 "stop", "yes", "no" the lowest); every one of 52 hypotheses on two minutes of swelling brown noise at -30 dBFS
 (a calibration noise, not the benchmark's pink one) at most 0.062. 0.2 lies between, with room on both sides."""
+
+DEFAULT_MAX_SPEECH_OUTSIDE_WORDS = 0.012
+"""Chosen on calibration material only (``python -m teachbot.bench.asr_overheard``, ``asr_overheard.MEASURED``):
+in-grammar clips of the calibration voices heard right leave at most 0.0047 of their frames as loud speech outside
+the words (none at the floor and 20 dB SNR); calibration babble (three espeak-ng talkers at once) taken for an
+intent leaves at least 0.0315; 0.012 is their geometric mean."""
 
 CMN_INIT = "50.57,-11.00,-5.59,0.36,-5.50,-0.40,0.06,-9.24,-5.63,-5.48,2.61,0.76,-4.77"
 """The cepstral mean a fresh decoder starts from: that of 130 s of the calibration voices' speech (espeak-ng
@@ -149,6 +159,14 @@ class PocketSphinxConfig:
     """Reject a hypothesis whose words take less than this share of the utterance's frames (the rest silence and
     fillers): noise that the endpointer takes for speech is decoded as one short word ("bye", "no") in seconds of
     filler, and scores better per frame than speech does (see ``DEFAULT_MIN_WORD_SHARE``). ``None``: off."""
+    max_speech_outside_words: float | None = DEFAULT_MAX_SPEECH_OUTSIDE_WORDS
+    """Reject a hypothesis when more than this share of the utterance's frames is loud speech outside its words
+    (``Recognition.speech_outside_words``): one speaker's sentence leaves only pauses and the background outside
+    its words, several people talking at once leave speech there that the grammar's path had to call filler.
+    ``None``: off."""
+    loud_within_db: float = 6.0
+    """A frame is loud when its power is within this many dB of the utterance's speech level (the mean power of
+    its loudest 30 % of frames, as ``signal.LevelMeter.snr_db`` takes it)."""
     cmn_init: str | None = CMN_INIT
     """Initial cepstral mean (PocketSphinx's ``cmninit``); ``None``: the model's own."""
     minimal_graph: bool = True
@@ -580,6 +598,7 @@ class PocketSphinxRecognizer:
         words = " ".join(re.sub(r"\(\d+\)", "", hyp.hypstr.lower()).split())  # "first(21)": a variant
         score = self._word_score(hyp, frames)
         share = self._word_share(frames)
+        outside = self._speech_outside_words()
         if GARBAGE_PREFIX in words or not self.accepts(words, grammar):
             return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar,
                                snr_db=snr)
@@ -596,9 +615,12 @@ class PocketSphinxRecognizer:
         weak = threshold is not None and score < threshold
         weak = weak or (self.config.min_word_share is not None and share is not None
                         and share < self.config.min_word_share)
-        return Recognition(text=None if weak else words, score=score, hypothesis=words,
-                           rejected="low_score" if weak else None, grammar=grammar, contested=contested,
-                           word_share=share, snr_db=snr, threshold=threshold)
+        overheard = (not weak and self.config.max_speech_outside_words is not None and outside is not None
+                     and outside > self.config.max_speech_outside_words)
+        rejected = "low_score" if weak else "speech_outside_words" if overheard else None
+        return Recognition(text=None if rejected else words, score=score, hypothesis=words,
+                           rejected=rejected, grammar=grammar, contested=contested,
+                           word_share=share, snr_db=snr, threshold=threshold, speech_outside_words=outside)
 
     def _word_share(self, frames: int) -> float | None:
         """Frames of the hypothesis' words over all frames of the utterance."""
@@ -611,6 +633,34 @@ class PocketSphinxRecognizer:
         except (RuntimeError, TypeError):
             return None
         return count / frames if frames else None
+
+    def _speech_outside_words(self) -> float | None:
+        """Loud frames outside the hypothesis' words over all frames of the utterance (see
+        ``Recognition.speech_outside_words``). The level meter's 10 ms frames and the decoder's start together
+        at the utterance's first sample; where the meter holds only the last of a very long utterance's frames,
+        the two are aligned at their ends."""
+        import numpy as np
+
+        energies = self._meter.energies()  # (n_frames,)
+        if len(energies) < 20:
+            return None
+        in_word = np.zeros(len(energies), dtype=bool)
+        offset = max(0, self._decoder_frames() - len(energies))
+        try:
+            for seg in self._decoder.seg():
+                if seg.word == "(NULL)" or _is_filler(seg.word):
+                    continue
+                lo, hi = seg.start_frame - offset, seg.end_frame - offset + 1
+                in_word[max(0, lo):max(0, min(hi, len(energies)))] = True
+        except (RuntimeError, TypeError):
+            return None
+        ordered = np.sort(energies)
+        speech_level = float(ordered[int(0.7 * len(ordered)):].mean())
+        loud = energies >= speech_level * 10.0 ** (-self.config.loud_within_db / 10.0)
+        return float(np.count_nonzero(loud & ~in_word)) / len(energies)
+
+    def _decoder_frames(self) -> int:
+        return self._samples // (SAMPLE_RATE // 100)
 
     def _contested(self, words: str) -> bool:
         """Whether the first ``NBEST`` entries of the lattice's N-best list hold another word sequence."""

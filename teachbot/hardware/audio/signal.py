@@ -286,6 +286,10 @@ class LevelMeter:
             self._energies.extend((x[: n * self.frame].reshape(n, self.frame) ** 2).mean(axis=1).tolist())
         self._rest = x[n * self.frame:]
 
+    def energies(self) -> np.ndarray:
+        """The mean power of each 10 ms frame held (oldest first), shape (n_frames,)."""
+        return np.asarray(self._energies, dtype=np.float64)
+
     def snr_db(self) -> float | None:
         if len(self._energies) < 20:
             return None
