@@ -38,6 +38,31 @@ from pathlib import Path
 import numpy as np
 
 MEASURED = """
+Speech outside the words (issue 15, 2026-12-24, main 4e5ef03, ``teachbot bench asr --json``, load 1.0 on 2 cores,
+408 s): a hypothesis is refused when more than 0.012 of the utterance's frames are loud but outside its words
+(``PocketSphinxConfig.max_speech_outside_words``, chosen by ``asr_overheard`` on calibration clips and a
+calibration babble of espeak-ng talkers), and the quiet condition's threshold was chosen again with the rule on
+(-0.0031 -> -0.0034). The held-out figures were read once for this change; the columns before are the last full
+runs (passes off, 2026-12-23/24).
+
+                                   before            with the rule
+ held-out babble false intents     16                5 (26 utterances refused by the rule; the 5 left leave no
+                                                       loud frame outside their words: "go upwards", "open the
+                                                       and open the", "skip to the learn task stage")
+ calibration babble false intents  16 (rule off)     1
+ held-out intent / sentence        56.5 / 52.4       56.5 / 50.9
+ floor / 20 dB / 10 dB intent      79.8 / 75.8 / 12.5  83.3 / 76.9 / 8.5
+ held-out in-grammar refused by it -                 3 of 322 (2 of them heard right: "follow me", flite awb
+                                                       at 20 dB, among them)
+ out-of-grammar rejection          97.5 held out,    100.0 held out, 97.8 calibration
+                                   97.2 calibration
+ calibration intent                75.1              75.4
+ noise false intents               0                 0
+ yes/no false accepts              3 of 815          1 of 843 (said and heard: 11 of 30)
+ RTF / end of speech -> text       0.069 / 391 ms    0.078 / 392 ms
+
+Babble false intents fell by two thirds, not to the target of none; the intent accuracy did not move.
+
 Frequency warping (vocal tract length normalization), measured and not taken (issue 15, 2026-12-24): PocketSphinx's
 front end can warp the filterbank's frequency axis (``warp_type`` inverse_linear, ``warp_params`` a factor a: it
 sees f as f / a; ``PocketSphinxConfig.decoder_options`` passes both). ``python -m teachbot.bench.asr_warp`` (a
