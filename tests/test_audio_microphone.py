@@ -120,3 +120,24 @@ def test_the_recognizer_also_hears_the_audio_before_the_detected_start():
         assert rec.fed[:3200] == clip.to_bytes()[2 * start:2 * start + 3200]  # it is the audio that was there
     assert (len(fed[0.6]) - len(fed[0.0])) / 2 / 16000 == pytest.approx(0.6, abs=0.001)
     assert fed[0.6].endswith(fed[0.0])
+
+
+def test_talk_that_never_pauses_is_cut_into_utterances_of_at_most_the_longest_allowed(recognizer):
+    """Two talkers without a pause for 40 s: the listener cuts it every 15 s (``max_utterance_s``) and goes on
+    from the cut, rather than taking every following frame for a new utterance that began at the talk's start."""
+    import numpy as np
+
+    from teachbot.hardware.audio.signal import MIC_FLOOR_DBFS, Clip, add_noise_floor
+
+    first = RecordedSynthesizer(40.0).synthesize("").samples.astype(np.float64)
+    talk = np.clip(first + 0.7 * np.roll(first, 8000), -32768, 32767).astype(np.int16)  # no gap anywhere
+    clip = add_noise_floor(Clip(talk, 16000), MIC_FLOOR_DBFS, seed=1)
+    listener = Listener(recognizer)
+    heard = list(listener.utterances(WavFileSource(clip)))
+    assert len(heard) == 3, [(h.start_s, h.end_s) for h in heard]
+    assert [round(h.start_s) for h in heard] == [0, 15, 30]
+    for before, after in zip(heard, heard[1:]):
+        assert after.start_s >= before.end_s - 0.05  # one after another, never the same audio twice
+    for h in heard[:2]:  # cut for being too long: never taken for a command
+        assert h.recognition.text is None
+        assert h.end_s - h.start_s == pytest.approx(listener.max_utterance_s, abs=0.1)

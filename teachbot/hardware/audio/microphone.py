@@ -275,6 +275,7 @@ class Listener:
         skipping = False
         speaking_at_start = False
         utt_start = 0.0
+        cut_at: float | None = None  # where an utterance was cut for being too long while the talk went on
         for block in source.blocks():
             try:
                 pending += _as_bytes(block)
@@ -299,13 +300,18 @@ class Listener:
                 if skipping:  # the rest of an utterance that was lost: not a new one
                     skipping = ep.in_speech
                     continue
+                if not ep.in_speech:
+                    cut_at = None
                 try:
                     if speech is not None:
                         if not in_utt:
                             speaking_at_start = self._begin()
                             in_utt = True
-                            utt_start = ep.speech_start
-                            self._feed_preroll(history, consumed, utt_start)
+                            if cut_at is None:
+                                utt_start = ep.speech_start
+                                self._feed_preroll(history, consumed, utt_start)
+                            else:  # the talk went on after a cut: a new utterance from the cut, heard once
+                                utt_start, cut_at = cut_at, None
                         self.recognizer.feed(speech)
                     if in_utt:
                         now = consumed / 2 / SAMPLE_RATE
@@ -314,6 +320,7 @@ class Listener:
                             in_utt = False
                             heard = self._end(now if too_long else ep.speech_end, now, utt_start, speaking_at_start,
                                               too_long=too_long)
+                            cut_at = now if too_long and ep.in_speech else None
                 except (AudioError, RuntimeError, ValueError, IndexError, TypeError) as exc:
                     self._error(exc)
                     in_utt = self._abandon(in_utt)
@@ -333,8 +340,11 @@ class Listener:
                     if not in_utt:
                         speaking_at_start = self._begin()
                         in_utt = True
-                        utt_start = ep.speech_start
-                        self._feed_preroll(history, consumed - len(pending), utt_start)
+                        if cut_at is None:
+                            utt_start = ep.speech_start
+                            self._feed_preroll(history, consumed - len(pending), utt_start)
+                        else:
+                            utt_start = cut_at
                     self.recognizer.feed(speech)
                 if in_utt:
                     now = consumed / 2 / SAMPLE_RATE
