@@ -81,7 +81,9 @@ def test_the_threshold_lies_between_one_speaker_and_babble():
     assert choose([0.0, 0.002, 0.004], [0.25, 0.009, 0.3]) == pytest.approx(0.006)
     # one speaker leaving nothing outside: the right end counts as 0.001
     assert choose([0.0, 0.0], [0.04]) == pytest.approx(0.002 * 3.1622776601683795)
-    assert choose([0.0, 0.05], [0.04, 0.3]) is None  # they overlap: no threshold separates them
+    # babble that leaves no more than the speaker does cannot be refused: it does not move the threshold
+    assert choose([0.0, 0.004], [0.0, 0.003, 0.009, 0.3]) == pytest.approx(0.006)
+    assert choose([0.0, 0.05], [0.04, 0.05]) is None  # no babble above the speaker: nothing to choose
     assert choose([], [0.04]) is None and choose([0.001], []) is None
 
 

@@ -23,29 +23,35 @@ import json
 import math
 
 MEASURED = """
-2026-12-24, ``python -m teachbot.bench.asr_overheard`` (load ~2 on 2 cores): 522 calibration clips (57 in-grammar
-sentences and 30 out-of-grammar, 2 voices, 3 noises) and ten minutes of calibration babble (150 utterances cut by
-the endpointer, 16 taken for an intent with the rule off).
+2026-12-24, ``python -m teachbot.bench.asr_overheard`` on main after the listener's fix for talk that goes on
+past ``max_utterance_s`` (load ~2 on 2 cores): 522 calibration clips (57 in-grammar sentences and 30
+out-of-grammar, 2 voices, 3 noises) and ten minutes of calibration babble (113 utterances cut by the endpointer,
+18 taken for an intent with the rule off).
 
  speech outside the words     in-grammar clips heard right (of 114 each)      babble taken for an intent
- floor / 20 dB / 10 dB        97 / 98 / 62 clips, largest 0.000 / 0.000 / 0.0047  16, smallest 0.0315, median 0.25
+ floor / 20 dB / 10 dB        101 / 98 / 62, largest 0.000 / 0.000 / 0.0047   18: one 0.000, the rest 0.0315-0.306
 
 One speaker's sentence leaves no loud frame outside its words at the floor and 20 dB and a few at 10 dB (the
-noise's swells); babble taken for a command leaves 3-35 % of its frames as speech the hypothesis calls filler.
-``choose``: the geometric mean of 0.0047 and 0.0315, 0.0122; ``DEFAULT_MAX_SPEECH_OUTSIDE_WORDS`` is 0.012.
+noise's swells); babble taken for a command mostly leaves 3-31 % of its frames as speech the hypothesis calls
+filler. One of the 18 leaves none (its words cover every loud frame): this rule cannot refuse it. ``choose``: the
+geometric mean of 0.0047 and 0.0315, 0.0122; ``pocketsphinx_engine.DEFAULT_MAX_SPEECH_OUTSIDE_WORDS`` is 0.012.
+(The first run, before the listener's fix and with the quiet condition's threshold at -0.0031: 97 / 98 / 62 clips
+with the same largest shares, 150 babble utterances, 16 false intents, 0.0315 the smallest: the same choice.)
 """
 
 
 def choose(right: list[float], false: list[float]) -> float | None:
     """The threshold between the largest share of one speaker's correctly heard clips (``right``) and the smallest
-    of babble taken for an intent (``false``): their geometric mean (the right end at least 0.001); ``None`` when
-    the two overlap."""
-    if not right or not false:
+    share of babble taken for an intent (``false``) above it: their geometric mean (the right end at least 0.001).
+    Babble that leaves no more than one speaker does cannot be refused by this rule without refusing the speaker,
+    so it does not move the threshold. ``None`` when no babble share lies above the speaker's."""
+    if not right:
         return None
-    top, bottom = max(max(right), 0.001), min(false)
-    if bottom <= top:
+    top = max(max(right), 0.001)
+    above = [v for v in false if v > top]
+    if not above:
         return None
-    return math.sqrt(top * bottom)
+    return math.sqrt(top * min(above))
 
 
 def measure(quick: bool = False) -> dict:

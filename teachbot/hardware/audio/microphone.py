@@ -261,6 +261,9 @@ class Listener:
     def utterances(self, source: AudioSource) -> Iterator[Heard]:
         """Yield each utterance recognized in the source, as soon as its end is detected.
 
+        An utterance still going after ``max_utterance_s`` is cut there and refused (no command lasts that
+        long); if the talk goes on, what follows is a new utterance from the cut.
+
         A block that cannot be processed (not audio, or an engine error on it) loses the utterance it was
         part of, not the stream: it is counted in ``errors`` (the last in ``last_error``), the endpointer and
         the recognizer start afresh, and listening goes on with the next block.

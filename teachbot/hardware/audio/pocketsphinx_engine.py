@@ -70,8 +70,9 @@ en-us@150, en-gb@165, floor and 20 dB SNR, 228 clips) had its words over at leas
 DEFAULT_MAX_SPEECH_OUTSIDE_WORDS = 0.012
 """Chosen on calibration material only (``python -m teachbot.bench.asr_overheard``, ``asr_overheard.MEASURED``):
 in-grammar clips of the calibration voices heard right leave at most 0.0047 of their frames as loud speech outside
-the words (none at the floor and 20 dB SNR); calibration babble (three espeak-ng talkers at once) taken for an
-intent leaves at least 0.0315; 0.012 is their geometric mean."""
+the words (none at the floor and 20 dB SNR); of 18 utterances of calibration babble (three espeak-ng talkers at
+once) taken for an intent, 17 leave at least 0.0315 and one none at all; 0.012 is the geometric mean of 0.0047 and
+0.0315."""
 
 CMN_INIT = "50.57,-11.00,-5.59,0.36,-5.50,-0.40,0.06,-9.24,-5.63,-5.48,2.61,0.76,-4.77"
 """The cepstral mean a fresh decoder starts from: that of 130 s of the calibration voices' speech (espeak-ng
