@@ -38,30 +38,33 @@ from pathlib import Path
 import numpy as np
 
 MEASURED = """
-Speech outside the words (issue 15, 2026-12-24, main 4e5ef03, ``teachbot bench asr --json``, load 1.0 on 2 cores,
-408 s): a hypothesis is refused when more than 0.012 of the utterance's frames are loud but outside its words
+Speech outside the words (issue 15, 2026-12-24, ``teachbot bench asr --json``, load 1.0 on 2 cores): a hypothesis
+is refused when more than 0.012 of the utterance's frames are loud but outside its words
 (``PocketSphinxConfig.max_speech_outside_words``, chosen by ``asr_overheard`` on calibration clips and a
 calibration babble of espeak-ng talkers), and the quiet condition's threshold was chosen again with the rule on
-(-0.0031 -> -0.0034). The held-out figures were read once for this change; the columns before are the last full
-runs (passes off, 2026-12-23/24).
+(-0.0031 -> -0.0034). Two runs: main 4e5ef03 (the rule, 408 s) and main 84f24b1 (the rule and the listener's
+fix for talk that goes on past 15 s, 473 s; the clips are heard the same, the long streams are cut into far
+fewer utterances). The columns before are the last full runs (passes off, 2026-12-23/24). The held-out figures
+were read once for each change; nothing was chosen on them.
 
-                                   before            with the rule
- held-out babble false intents     16                5 (26 utterances refused by the rule; the 5 left leave no
-                                                       loud frame outside their words: "go upwards", "open the
-                                                       and open the", "skip to the learn task stage")
- calibration babble false intents  16 (rule off)     1
- held-out intent / sentence        56.5 / 52.4       56.5 / 50.9
- floor / 20 dB / 10 dB intent      79.8 / 75.8 / 12.5  83.3 / 76.9 / 8.5
- held-out in-grammar refused by it -                 3 of 322 (2 of them heard right: "follow me", flite awb
-                                                       at 20 dB, among them)
- out-of-grammar rejection          97.5 held out,    100.0 held out, 97.8 calibration
+                                   before            the rule          + the listener's fix
+ held-out babble false intents     16 (of 421 utt.)  5 (of 421)        3 (of 106; 25 refused by the rule)
+ calibration babble false intents  16 (rule off)     1 (of 150)        1 (of 113; 17 refused by the rule)
+ held-out intent / sentence        56.5 / 52.4       56.5 / 50.9       56.5 / 50.9
+ floor / 20 dB / 10 dB intent      79.8 / 75.8 / 12.5  83.3 / 76.9 / 8.5   the same
+ held-out in-grammar refused by it -                 3 of 322          the same (2 of them heard right:
+                                                                         "follow me", flite awb at 20 dB, one)
+ out-of-grammar rejection          97.5 held out,    100.0 held out, 97.8 calibration (both runs)
                                    97.2 calibration
- calibration intent                75.1              75.4
- noise false intents               0                 0
- yes/no false accepts              3 of 815          1 of 843 (said and heard: 11 of 30)
- RTF / end of speech -> text       0.069 / 391 ms    0.078 / 392 ms
+ calibration intent                75.1              75.4              75.4
+ noise false intents               0                 0                 0
+ yes/no false accepts              3 of 815          1 of 843          1 of 528 (said and heard: 11 of 30)
+ RTF / end of speech -> text       0.069 / 391 ms    0.078 / 392 ms    0.098 / 392 ms (p90 1032 ms)
 
-Babble false intents fell by two thirds, not to the target of none; the intent accuracy did not move.
+The three babble utterances still taken leave no loud frame outside their words ("skip to the learn task
+stage", "open the and open the"; "can you do place knife please" 0.005): the grammar's words cover all the
+talk, which this rule cannot see. Babble false intents fell from 16 to 3, not to the target of none; the intent
+accuracy did not move.
 
 Frequency warping (vocal tract length normalization), measured and not taken (issue 15, 2026-12-24): PocketSphinx's
 front end can warp the filterbank's frequency axis (``warp_type`` inverse_linear, ``warp_params`` a factor a: it
