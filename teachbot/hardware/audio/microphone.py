@@ -298,6 +298,7 @@ class Listener:
                     self._error(exc)
                     in_utt = self._abandon(in_utt)
                     skipping = False
+                    cut_at = None
                     ep = self._make_endpointer()
                     continue
                 if skipping:  # the rest of an utterance that was lost: not a new one
@@ -328,6 +329,7 @@ class Listener:
                     self._error(exc)
                     in_utt = self._abandon(in_utt)
                     skipping = ep.in_speech
+                    cut_at = None
                     continue
                 if heard is not None:
                     yield heard
