@@ -674,14 +674,14 @@ def _write_long(path: Path, kind: str, seconds: float) -> None:
 
     from teachbot.speech.evaluation import OUT_OF_GRAMMAR
 
-    rng = np.random.default_rng(21 if kind == "noise" else 22)
-    n = int(seconds * 16000)
     if kind == "calibration_babble":
         write_babble(path, seconds, CALIBRATION_BABBLE_TALKERS, OUT_OF_GRAMMAR, seed=23, floor_seed=6)
         return
     if kind == "babble":
         write_babble(path, seconds, BABBLE_TALKERS, tuple(HELD_OUT_OOG + OUT_OF_GRAMMAR), seed=22, floor_seed=5)
         return
+    rng = np.random.default_rng(21)
+    n = int(seconds * 16000)
     with soundfile.SoundFile(str(path), "w", samplerate=16000, channels=1, subtype="PCM_16") as out:
         block = 16000 * 10
         for start in range(0, n, block):

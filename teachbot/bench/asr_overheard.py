@@ -56,6 +56,7 @@ def choose(right: list[float], false: list[float]) -> float | None:
 
 def measure(quick: bool = False) -> dict:
     from teachbot.bench.asr import _long_stream
+    from teachbot.bench.asr_calibration import by_noise
     from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE, PocketSphinxConfig
     from teachbot.speech.evaluation import CALIBRATION_VOICES, Condition, Experiment, stderr_progress
     from teachbot.stages.machine import accepted_families
@@ -66,12 +67,11 @@ def measure(quick: bool = False) -> dict:
     noises = ("floor", "snr10") if quick else ("floor", "snr20", "snr10")
     voices = CALIBRATION_VOICES[:1] if quick else CALIBRATION_VOICES
     trials = cal.run([Condition(v, n) for v in voices for n in noises], progress=stderr_progress)
-    right: dict[str, list[float]] = {n: [] for n in noises}
-    for t in trials:
-        rec = t.recognition
-        if (t.in_grammar and rec.text is not None and rec.speech_outside_words is not None
-                and cal.intent(rec.text) == cal.intent(t.sentence)):
-            right[t.condition.split("/")[-1]].append(rec.speech_outside_words)
+    right = {noise: [t.recognition.speech_outside_words for t in group
+                     if t.in_grammar and t.recognition.text is not None
+                     and t.recognition.speech_outside_words is not None
+                     and cal.intent(t.recognition.text) == cal.intent(t.sentence)]
+             for noise, group in by_noise(trials).items()}
     babble = _long_stream(cal, "calibration_babble", 20.0 if quick else 600.0, stderr_progress, keep_all=True)
     false = [f["speech_outside_words"] for f in babble["false"] if f["speech_outside_words"] is not None]
     every = [v for values in right.values() for v in values]
@@ -99,7 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"babble: {b['false_intents']} of {b['utterances']} utterances taken for an intent, smallest share "
           f"{smallest}")
     chosen = result["chosen"]
-    print("chosen: " + ("none (the two overlap, or one is empty)" if chosen is None else f"{chosen:.4f}"))
+    print("chosen: " + ("none (no babble taken for an intent leaves more than the speaker does)" if chosen is None
+                        else f"{chosen:.4f}"))
     return 0
 
 

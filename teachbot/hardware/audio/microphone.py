@@ -309,13 +309,8 @@ class Listener:
                 try:
                     if speech is not None:
                         if not in_utt:
-                            speaking_at_start = self._begin()
-                            in_utt = True
-                            if cut_at is None:
-                                utt_start = ep.speech_start
-                                self._feed_preroll(history, consumed, utt_start)
-                            else:  # the talk went on after a cut: a new utterance from the cut, heard once
-                                utt_start, cut_at = cut_at, None
+                            speaking_at_start, utt_start = self._open(ep, history, consumed, cut_at)
+                            in_utt, cut_at = True, None
                         self.recognizer.feed(speech)
                     if in_utt:
                         now = consumed / 2 / SAMPLE_RATE
@@ -343,13 +338,8 @@ class Listener:
                 consumed += len(pending)
                 if speech is not None:
                     if not in_utt:
-                        speaking_at_start = self._begin()
+                        speaking_at_start, utt_start = self._open(ep, history, consumed - len(pending), cut_at)
                         in_utt = True
-                        if cut_at is None:
-                            utt_start = ep.speech_start
-                            self._feed_preroll(history, consumed - len(pending), utt_start)
-                        else:
-                            utt_start = cut_at
                     self.recognizer.feed(speech)
                 if in_utt:
                     now = consumed / 2 / SAMPLE_RATE
@@ -375,6 +365,16 @@ class Listener:
             except Exception as exc:  # the engine is in trouble already; the next start() resets it
                 log.warning("the recognizer could not close an utterance (%s)", _one_line(exc))
         return False
+
+    def _open(self, ep, history: bytearray, consumed: int, cut_at: float | None) -> tuple[bool, float]:
+        """Start an utterance: whether the speaker was talking, and where it starts (stream seconds). It starts
+        where the endpointer detected speech, with the pre-roll before it, or, where the talk went on after an
+        utterance was cut at ``cut_at`` for being too long, at the cut (that audio was heard already)."""
+        speaking = self._begin()
+        if cut_at is not None:
+            return speaking, cut_at
+        self._feed_preroll(history, consumed, ep.speech_start)
+        return speaking, ep.speech_start
 
     def _feed_preroll(self, history: bytearray, consumed: int, speech_start: float) -> None:
         """Feed up to ``preroll_s`` of the audio just before ``speech_start`` (stream seconds)."""

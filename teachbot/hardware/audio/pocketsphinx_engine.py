@@ -598,11 +598,12 @@ class PocketSphinxRecognizer:
             return Recognition(text=None, rejected="no_hypothesis", grammar=grammar, snr_db=snr)
         words = " ".join(re.sub(r"\(\d+\)", "", hyp.hypstr.lower()).split())  # "first(21)": a variant
         score = self._word_score(hyp, frames)
-        share = self._word_share(frames)
-        outside = self._speech_outside_words()
         if GARBAGE_PREFIX in words or not self.accepts(words, grammar):
             return Recognition(text=None, score=score, hypothesis=words, rejected="grammar", grammar=grammar,
                                snr_db=snr)
+        spans = self._word_spans()
+        share = None if spans is None or not frames else sum(hi - lo for lo, hi in spans) / frames
+        outside = self._speech_outside_words(spans)
         low, high = self.threshold_for(snr, anchors, min_score), self.config.min_score_contested
         # The N-best list costs up to ~0.1 s on a long utterance: it is read only where it decides (a score
         # between the two thresholds) or where nothing is decided on the score (calibration, min_score=None).
@@ -623,45 +624,31 @@ class PocketSphinxRecognizer:
                            rejected=rejected, grammar=grammar, contested=contested,
                            word_share=share, snr_db=snr, threshold=threshold, speech_outside_words=outside)
 
-    def _word_share(self, frames: int) -> float | None:
-        """Frames of the hypothesis' words over all frames of the utterance."""
-        count = 0
+    def _word_spans(self) -> list[tuple[int, int]] | None:
+        """The decoder's frames [start, end) of each of the hypothesis' words (not silences or fillers);
+        ``None`` where the segmentation is unavailable."""
         try:
-            for seg in self._decoder.seg():
-                if seg.word == "(NULL)" or _is_filler(seg.word):
-                    continue
-                count += max(0, seg.end_frame - seg.start_frame + 1)
+            return [(seg.start_frame, max(seg.start_frame, seg.end_frame + 1)) for seg in self._decoder.seg()
+                    if seg.word != "(NULL)" and not _is_filler(seg.word)]
         except (RuntimeError, TypeError):
             return None
-        return count / frames if frames else None
 
-    def _speech_outside_words(self) -> float | None:
-        """Loud frames outside the hypothesis' words over all frames of the utterance (see
+    def _speech_outside_words(self, spans: list[tuple[int, int]] | None) -> float | None:
+        """Loud frames outside the words' ``spans`` over all frames of the utterance (see
         ``Recognition.speech_outside_words``). The level meter's 10 ms frames and the decoder's start together
         at the utterance's first sample; where the meter holds only the last of a very long utterance's frames,
         the two are aligned at their ends."""
         import numpy as np
 
         energies = self._meter.energies()  # (n_frames,)
-        if len(energies) < 20:
+        if spans is None or len(energies) < 20:
             return None
         in_word = np.zeros(len(energies), dtype=bool)
-        offset = max(0, self._decoder_frames() - len(energies))
-        try:
-            for seg in self._decoder.seg():
-                if seg.word == "(NULL)" or _is_filler(seg.word):
-                    continue
-                lo, hi = seg.start_frame - offset, seg.end_frame - offset + 1
-                in_word[max(0, lo):max(0, min(hi, len(energies)))] = True
-        except (RuntimeError, TypeError):
-            return None
-        ordered = np.sort(energies)
-        speech_level = float(ordered[int(0.7 * len(ordered)):].mean())
-        loud = energies >= speech_level * 10.0 ** (-self.config.loud_within_db / 10.0)
+        offset = max(0, self._samples // (SAMPLE_RATE // 100) - len(energies))
+        for lo, hi in spans:
+            in_word[max(0, lo - offset):max(0, min(hi - offset, len(energies)))] = True
+        loud = energies >= self._meter.speech_power() * 10.0 ** (-self.config.loud_within_db / 10.0)
         return float(np.count_nonzero(loud & ~in_word)) / len(energies)
-
-    def _decoder_frames(self) -> int:
-        return self._samples // (SAMPLE_RATE // 100)
 
     def _contested(self, words: str) -> bool:
         """Whether the first ``NBEST`` entries of the lattice's N-best list hold another word sequence."""

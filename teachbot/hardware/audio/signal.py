@@ -290,13 +290,17 @@ class LevelMeter:
         """The mean power of each 10 ms frame held (oldest first), shape (n_frames,)."""
         return np.asarray(self._energies, dtype=np.float64)
 
+    def speech_power(self) -> float:
+        """The mean power of the loudest 30 % of the frames held: the utterance's speech level (0 with none)."""
+        e = np.sort(self.energies())
+        return float(e[int(0.7 * len(e)):].mean()) if len(e) else 0.0
+
     def snr_db(self) -> float | None:
         if len(self._energies) < 20:
             return None
-        e = np.sort(np.asarray(self._energies))
+        e = np.sort(self.energies())
         noise = float(e[: max(1, int(0.15 * len(e)))].mean())
-        speech = float(e[int(0.7 * len(e)):].mean())
-        return 10.0 * float(np.log10(max(speech, 1e-9) / max(noise, 1e-9)))
+        return 10.0 * float(np.log10(max(self.speech_power(), 1e-9) / max(noise, 1e-9)))
 
 
 def frames(data: bytes, frame_bytes: int):
