@@ -94,14 +94,14 @@ def robot_factory(gui: bool = False):
 
 
 def build_manager(kb: KnowledgeBase, options: dict[str, str] | None = None, *, vocab_dir: Path | None = None,
-                  robot=None, gui: bool = False, vosk_model: str | None = None):
+                  robot=None, gui: bool = False, vosk_model: str | None = None, voice_profile: str | None = None):
     """A dialogue manager on ``kb`` with run-time options given as strings (``--confirm``, ``@option``)."""
     from teachbot.dialogue.manager import DialogueManager
 
     from teachbot.voice_side import VoiceSide
 
     manager = DialogueManager(kb, vocab_dir=vocab_dir, robot=robot, robot_factory=robot_factory(gui),
-                              voice=VoiceSide(vosk_model))
+                              voice=VoiceSide(vosk_model, voice_profile))
     for key, value in (options or {}).items():
         manager.set_option(key, value)
     return manager

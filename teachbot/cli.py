@@ -31,6 +31,9 @@ _SHARED = {
     "vosk_model": (("--vosk-model",), dict(metavar="DIR", default=None,
                                           help="recognize speech with this Vosk model folder instead of PocketSphinx "
                                                "(also TEACHBOT_VOSK_MODEL)")),
+    "voice_profile": (("--voice-profile",), dict(metavar="FILE", default=None,
+                                                help="hear speech with the model adapted to your voice: a profile "
+                                                     "made by 'teachbot enroll' (also TEACHBOT_VOICE_PROFILE)")),
 }
 
 
@@ -130,10 +133,19 @@ def build_parser(json_errors: bool = False) -> argparse.ArgumentParser:
                         "without asking")
 
     p = add("listen", "recognize a WAV clip through a stage's grammar: words on line 1, intent on line 2",
-            ("vosk_model",))
+            ("vosk_model", "voice_profile"))
     p.add_argument("wav", metavar="FILE.wav")
     p.add_argument("--stage", choices=STAGE_NAMES, default="greeting", metavar="STAGE",
                    help=f"the stage whose grammar hears it: {', '.join(STAGE_NAMES)} (default: greeting)")
+
+    p = add("enroll", "learn your voice once from recordings of sentences: writes a voice profile that "
+                      "--voice-profile then hears you with", ())
+    p.add_argument("recordings", metavar="DIR", nargs="?",
+                   help="a folder of recordings (WAV or FLAC, any rate) and sentences.txt: one line per "
+                        "recording, the file name, a tab, the sentence it says")
+    p.add_argument("-o", "--output", metavar="FILE", help="the voice profile to write (needed with DIR)")
+    p.add_argument("--sentences", action="store_true",
+                   help="print the sentences to record (one per line) and stop")
 
     p = add("bench", "run a benchmark and print what it measured beside the reference's figure", ("json",))
     p.add_argument("name", choices=BENCH_NAMES, metavar="NAME", help=", ".join(BENCH_NAMES))

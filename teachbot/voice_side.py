@@ -19,8 +19,9 @@ log = logging.getLogger(__name__)
 class VoiceSide:
     """Recognizes clips and microphone speech into intents with the manager's current grammar and stage."""
 
-    def __init__(self, vosk_model: str | None = None) -> None:
+    def __init__(self, vosk_model: str | None = None, voice_profile: str | None = None) -> None:
         self.vosk_model = vosk_model
+        self.voice_profile = voice_profile
         self._recognizer = None
         self._speech = None
         self._grammar = None  # the Grammar object the speech input was built for
@@ -31,7 +32,7 @@ class VoiceSide:
         from teachbot.speech.understanding import SpeechInput
 
         if self._recognizer is None:
-            self._recognizer = make_recognizer(self.vosk_model)
+            self._recognizer = make_recognizer(self.vosk_model, voice_profile=self.voice_profile)
         if self._speech is None or self._grammar is not grammar:
             self._speech = SpeechInput(grammar, self._recognizer, names=names)
             self._grammar = grammar

@@ -39,6 +39,12 @@ RUNS: dict[str, list[tuple[list[str], str | None, str]]] = {
                                                   "1 passed, 0 failed")],
     "teachbot listen clip.wav --stage introduction": [(["listen", "transcripts/audio/hi_robot.wav", "--stage",
                                                         "greeting"], None, "greeting")],
+    "teachbot enroll --sentences": [(["enroll", "--sentences"], None, "please open your hand slowly")],
+    "teachbot enroll recordings/ -o me.voice": [(["enroll", "tests/data/speech/enroll", "-o", "{tmp}/me.voice"], None,
+                                                 "Learned your voice")],
+    "teachbot --voice --voice-profile me.voice": [
+        (["enroll", "tests/data/speech/enroll", "-o", "{tmp}/me.voice"], None, "Wrote"),
+        (["--voice", "--voice-profile", "{tmp}/me.voice", "--text-only"], SESSION, "robot: Hi, what can I do for you?")],
     "teachbot demo-gen --task lay_out_table --scene lay_out_table_demo --seed 1 -o demo.json": [
         (["demo-gen", "--task", "lay_out_table", "--scene", "lay_out_table_demo", "--seed", "1", "-o",
           "{tmp}/demo.json"], None, "7 primitive subtasks")],

@@ -25,7 +25,7 @@ def run(args) -> int:
 
     grammar = load_grammar()
     grammar.stage_families = accepted_families()  # what each stage takes, as in the dialogue
-    recognizer = make_recognizer(getattr(args, "vosk_model", None))
+    recognizer = make_recognizer(getattr(args, "vosk_model", None), voice_profile=getattr(args, "voice_profile", None))
     speech = SpeechInput(grammar, recognizer, names=default_names())
     stage = getattr(args, "stage", None) or "greeting"
     speech.set_stage(stage)

@@ -263,7 +263,7 @@ def run(args) -> int:
             raise
         console.print(f"[dim]Following hand poses from UDP {host}:{port} when you say 'follow me'.[/dim]")
     manager = build_manager(kb, {"confirm": args.confirm, "scheme": args.scheme}, robot=robot,
-                            vosk_model=args.vosk_model)
+                            vosk_model=args.vosk_model, voice_profile=args.voice_profile)
     speaker, note = make_speaker(text_only=args.text_only)
     if note and not args.text_only:
         console.print(f"[dim]{note}[/dim]")

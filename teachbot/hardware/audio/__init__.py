@@ -24,28 +24,37 @@ from typing import Mapping
 
 from teachbot.hardware.audio.base import AudioError, AudioUnavailable, Recognition, Recognizer, Speaker, Timings
 
-__all__ = ["AudioError", "AudioUnavailable", "Recognition", "Recognizer", "Speaker", "Timings", "make_recognizer",
-           "make_speaker"]
+__all__ = ["AudioError", "AudioUnavailable", "Recognition", "Recognizer", "Speaker", "Timings", "VOICE_PROFILE_ENV",
+           "make_recognizer", "make_speaker"]
+
+
+VOICE_PROFILE_ENV = "TEACHBOT_VOICE_PROFILE"
 
 
 def make_recognizer(vosk_model: str | None = None, environ: Mapping[str, str] | None = None,
-                    min_score: float | None = None) -> Recognizer:
-    """Vosk when a model folder is named (option or TEACHBOT_VOSK_MODEL), else PocketSphinx.
+                    min_score: float | None = None, voice_profile: str | None = None) -> Recognizer:
+    """Vosk when a model folder is named (option or TEACHBOT_VOSK_MODEL), else PocketSphinx, adapted to the
+    teacher's voice when a voice profile is named (option or TEACHBOT_VOICE_PROFILE; ``teachbot enroll``).
 
-    A named but unusable Vosk model raises ``AudioUnavailable`` with one sentence, rather than silently
-    falling back, so the teacher learns the path is wrong.
+    A named but unusable Vosk model or voice profile raises ``AudioUnavailable`` with one sentence, rather than
+    silently falling back, so the teacher learns the path is wrong.
     """
     from teachbot.hardware.audio.vosk_engine import VoskConfig, VoskRecognizer, vosk_model_path
 
-    path = vosk_model_path(vosk_model, os.environ if environ is None else environ)
+    env = os.environ if environ is None else environ
+    path = vosk_model_path(vosk_model, env)
+    profile = voice_profile or env.get(VOICE_PROFILE_ENV) or None
+    if profile and not os.path.isfile(profile):
+        raise AudioUnavailable(f"there is no voice profile at {profile} (make one with 'teachbot enroll').")
     if path is not None:
         return VoskRecognizer(VoskConfig(model_path=path))
     from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE, PocketSphinxConfig, \
         PocketSphinxRecognizer
 
     if min_score is None:  # the calibrated thresholds, by the utterance's SNR
-        return PocketSphinxRecognizer(PocketSphinxConfig(min_score=DEFAULT_MIN_SCORE))
-    return PocketSphinxRecognizer(PocketSphinxConfig(min_score=min_score, min_score_by_snr=()))  # as given
+        return PocketSphinxRecognizer(PocketSphinxConfig(min_score=DEFAULT_MIN_SCORE, voice_profile=profile))
+    return PocketSphinxRecognizer(PocketSphinxConfig(min_score=min_score, min_score_by_snr=(),  # as given
+                                                     voice_profile=profile))
 
 
 def make_speaker(*, text_only: bool = False):

@@ -138,6 +138,9 @@ class PocketSphinxConfig:
     garbage_weight: float | None = None
     """When set, every grammar gets a competing loop of single phones (a garbage model) entered with this JSGF
     weight against 1 for the grammar; a hypothesis through the loop is out of grammar (``rejected="grammar"``)."""
+    voice_profile: str | None = None
+    """A teacher's voice profile (``teachbot enroll``): an MLLR transform PocketSphinx applies to the model's
+    means when it loads them (``speaker_adaptation``). A file that is not one is refused with one sentence."""
     decoder_options: Mapping[str, object] = field(default_factory=dict)
     """More PocketSphinx options by name (``{"fsgusefiller": False}``), for experiments and calibration."""
     nbest_when_unjudged: bool = False
@@ -222,6 +225,14 @@ class PocketSphinxRecognizer:
             kwargs["silprob"] = self.config.silprob
         if self.config.cmn_init:
             kwargs["cmninit"] = self.config.cmn_init
+        if self.config.voice_profile:
+            from teachbot.hardware.audio.speaker_adaptation import AdaptationError, read_transform
+
+            try:
+                read_transform(self.config.voice_profile)
+            except AdaptationError as exc:
+                raise AudioUnavailable(str(exc)) from None
+            kwargs["mllr"] = str(self.config.voice_profile)
         kwargs.update(self.config.decoder_options)
         try:
             self._decoder = pocketsphinx.Decoder(**kwargs)

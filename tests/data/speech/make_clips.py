@@ -34,6 +34,11 @@ CLIPS: tuple[tuple[str, str, int], ...] = (
 )
 
 
+ENROLL_VOICE, ENROLL_RATE, ENROLL_COUNT = "en-us+m3", 160, 14
+"""``enroll/``: the first ``ENROLL_COUNT`` of ``speech.enrollment.ENROLLMENT_SENTENCES`` said by one development
+voice, with the ``sentences.txt`` that ``teachbot enroll`` reads."""
+
+
 def clip_name(text: str, voice: str, rate: int) -> str:
     return f"{re.sub(r'[^a-z0-9]+', '_', text.lower()).strip('_')}__{re.sub(r'[^a-z0-9]+', '_', voice)}_{rate}.flac"
 
@@ -46,17 +51,23 @@ def main() -> int:
     from teachbot.hardware.audio.signal import resample
     from teachbot.hardware.audio.tts import EspeakSynthesizer, VoiceSpec
 
+    from teachbot.speech.enrollment import ENROLLMENT_SENTENCES
+
+    enroll = HERE / "enroll"
+    enroll.mkdir(exist_ok=True)
+    said = [(s, ENROLL_VOICE, ENROLL_RATE, enroll / f"{i:02d}.flac")
+            for i, s in enumerate(ENROLLMENT_SENTENCES[:ENROLL_COUNT])]
+    (enroll / "sentences.txt").write_text("".join(f"{path.name}\t{s}\n" for s, _, _, path in said))
     total = 0
-    for text, voice, rate in CLIPS:
+    for text, voice, rate, path in [(t, v, r, HERE / clip_name(t, v, r)) for t, v, r in CLIPS] + said:
         clip = resample(EspeakSynthesizer(VoiceSpec(voice, rate)).synthesize(text))
         loud = np.nonzero(np.abs(clip.samples) > 0)[0]
         keep = int(0.1 * clip.rate)
         samples = clip.samples[max(0, loud[0] - keep):loud[-1] + keep] if len(loud) else clip.samples
         samples = np.clip(np.round(samples.astype(np.float64) / 16.0) * 16.0, -32768, 32767).astype(np.int16)
-        path = HERE / clip_name(text, voice, rate)
         soundfile.write(str(path), samples, clip.rate, format="FLAC", subtype="PCM_16")
         total += path.stat().st_size
-    print(f"{len(CLIPS)} clips, {total / 1024:.0f} KB")
+    print(f"{len(CLIPS) + len(said)} clips, {total / 1024:.0f} KB")
     return 0
 
 
