@@ -138,14 +138,16 @@ def build_parser(json_errors: bool = False) -> argparse.ArgumentParser:
     p.add_argument("--stage", choices=STAGE_NAMES, default="greeting", metavar="STAGE",
                    help=f"the stage whose grammar hears it: {', '.join(STAGE_NAMES)} (default: greeting)")
 
-    p = add("enroll", "learn your voice once from recordings of sentences: writes a voice profile that "
-                      "--voice-profile then hears you with", ())
+    p = add("enroll", "learn your voice once from sentences you say (--microphone) or recorded: writes a voice "
+                      "profile that --voice-profile then hears you with", ())
     p.add_argument("recordings", metavar="DIR", nargs="?",
                    help="a folder of recordings (WAV or FLAC, any rate) and sentences.txt: one line per "
                         "recording, the file name, a tab, the sentence it says")
     p.add_argument("-o", "--output", metavar="FILE", help="the voice profile to write (needed with DIR)")
     p.add_argument("--sentences", action="store_true",
                    help="print the sentences to record (one per line) and stop")
+    p.add_argument("--microphone", action="store_true",
+                   help="instead of DIR: ask for each sentence and hear it from the microphone")
 
     p = add("bench", "run a benchmark and print what it measured beside the reference's figure", ("json",))
     p.add_argument("name", choices=BENCH_NAMES, metavar="NAME", help=", ".join(BENCH_NAMES))

@@ -82,11 +82,20 @@ def test_bench_asr_quick_keeps_calibration_and_held_out_apart(capsys):
     assert cal["babble"]["seconds"] > 0  # the overheard-speech rule's own babble, reported on the calibration side
     assert held["refused_for_speech_outside_words"] >= held["refused_for_speech_outside_words_heard_right"] >= 0
     assert result["yes_no"]["opportunities"] >= held["oog_clips"]
+    # one voice a session, then enrolled first: the same clips, one enrollment for the voice
+    session, enrolled = held["session"], held["enrolled"]
+    assert session["clips"] == enrolled["clips"] >= 1 and set(session["per_voice"]) == set(enrolled["per_voice"])
+    assert set(enrolled["enrollment"]) == set(enrolled["per_voice"]) <= set(held["per_voice"])
+    for learned in enrolled["enrollment"].values():
+        assert learned["recordings_used"] >= 1 and learned["speech_s"] > 0
+        assert learned["fit_after"] > learned["fit_before"]  # the profile fits the voice's recordings better
+    assert result["enrolled_intent_accuracy"] == enrolled["intent_accuracy"]
     assert "asr" in captured.err
     from teachbot.bench.asr import report
 
     text = report(result)
     assert "calibration" in text and "held out" in text and "95 %" in text
+    assert "enrolled first" in text
 
 
 def test_held_out_voices_and_sentences_are_not_the_calibrations():

@@ -42,6 +42,7 @@ RUNS: dict[str, list[tuple[list[str], str | None, str]]] = {
     "teachbot enroll --sentences": [(["enroll", "--sentences"], None, "please open your hand slowly")],
     "teachbot enroll recordings/ -o me.voice": [(["enroll", "tests/data/speech/enroll", "-o", "{tmp}/me.voice"], None,
                                                  "Learned your voice")],
+    "teachbot enroll --microphone -o me.voice": [(["enroll", "--help"], None, "--microphone")],
     "teachbot --voice --voice-profile me.voice": [
         (["enroll", "tests/data/speech/enroll", "-o", "{tmp}/me.voice"], None, "Wrote"),
         (["--voice", "--voice-profile", "{tmp}/me.voice", "--text-only"], SESSION, "robot: Hi, what can I do for you?")],

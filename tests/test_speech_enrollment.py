@@ -130,3 +130,45 @@ def test_a_damaged_or_missing_voice_profile_is_one_sentence(tmp_path, capsys):
     assert "is not a voice profile teachbot can use" in err and "Traceback" not in err
     assert main(["listen", clip, "--voice-profile", str(tmp_path / "none.mllr")]) == 2
     assert "make one with 'teachbot enroll'" in capsys.readouterr().err
+    profile = MllrTransform(np.eye(13)[None].repeat(3, axis=0), np.zeros((3, 13)), frames=0).write(tmp_path / "id.mllr")
+    (tmp_path / "vosk").mkdir()
+    assert main(["listen", clip, "--voice-profile", str(profile), "--vosk-model", str(tmp_path / "vosk")]) == 2
+    assert "not Vosk's" in capsys.readouterr().err
+
+
+def test_sentences_asked_for_and_heard_through_the_listener_are_learned_from(tmp_path):
+    """The microphone path (``teachbot enroll --microphone``) with each answer played from a file through the same
+    listener: the endpointer cuts it, the recorder keeps it, the enrollment aligns it."""
+    from teachbot.hardware.audio.microphone import WavFileSource
+    from teachbot.hardware.audio.signal import MIC_FLOOR_DBFS
+    from teachbot.speech.enrollment import Enrollment, record_sentences
+
+    listing = [line.split("\t") for line in (ENROLL / "sentences.txt").read_text().splitlines()]
+    file_of = {sentence: ENROLL / name for name, sentence in listing}
+    said: list[str] = []
+
+    def open_source():  # the teacher answers the sentence last asked for, but the second one first wrongly
+        asked = said[-1].split('"')[1]
+        wrong = asked == listing[1][1] and said[-1].startswith("Please say")
+        path = SPEECH / "what_is_the_weather_like_today__en_us_170.flac" if wrong else file_of[asked]
+        return WavFileSource(path, trailing_silence_s=1.0, noise_floor_dbfs=MIC_FLOOR_DBFS, seed=len(said))
+
+    enrollment = Enrollment(min_frames=300)
+    record_sentences(open_source, [s for _, s in listing], enrollment, said.append)
+    assert said[2] == "That did not sound like the sentence." and said[3].startswith("Once more, please")
+    result = enrollment.finish(tmp_path / "me.mllr")
+    assert result.used >= 10 and result.fit_after > result.fit_before
+    assert read_transform(result.profile).A.shape == (3, 13, 13)
+
+
+def test_enroll_from_the_microphone_says_when_there_is_none(tmp_path, capsys, monkeypatch):
+    from teachbot.hardware.audio.base import AudioUnavailable
+    from teachbot.hardware.audio.microphone import SoundDeviceSource
+
+    def no_microphone(device=None):
+        raise AudioUnavailable("no microphone is available (no device); type instead.")
+
+    monkeypatch.setattr(SoundDeviceSource, "check", staticmethod(no_microphone))
+    assert main(["enroll", "--microphone", "-o", str(tmp_path / "me.mllr")]) == 2
+    assert "no microphone is available" in capsys.readouterr().err
+    assert not (tmp_path / "me.mllr").exists()

@@ -788,6 +788,18 @@ def measure(args) -> dict:
     stderr_progress(f"asr held-out: {len(clips)} clips")
     rows = run_held_out(held, clips, stderr_progress)
     held_out = summarize_held_out(held.grammar, rows)
+    # the same clips as teachers meet the recognizer: one voice a session, then enrolled first (``asr_enroll``)
+    from teachbot.bench import asr_enroll
+
+    session_clips = next(iter(asr_enroll.by_voice(clips).values())) if quick else clips
+    ways = dict(run_held_out=run_held_out, synthesizer=_synthesizer)
+    session_rows, _ = asr_enroll.hear_by_session(session_clips, families, stderr_progress, enroll=False, **ways)
+    enrolled_rows, enrollments = asr_enroll.hear_by_session(session_clips, families, stderr_progress, enroll=True,
+                                                            quick=quick, **ways)
+    held_out["session"] = asr_enroll.summary(summarize_held_out(held.grammar, session_rows))
+    held_out["enrolled"] = {**asr_enroll.summary(summarize_held_out(held.grammar, enrolled_rows)),
+                            "enrollment": enrollments,
+                            "enrollment_rate_wpm": asr_enroll.ENROLL_RATE_WPM}
     seconds = 20.0 if quick else 600.0
     noise = _long_stream(held, "noise", seconds, stderr_progress)
     babble = _long_stream(held, "babble", seconds, stderr_progress)
@@ -796,6 +808,8 @@ def measure(args) -> dict:
     yes_no = yes_no_false_accepts(held.grammar, rows, noise, babble)
     return {
         "intent_accuracy": held_out["intent_accuracy"],
+        "session_intent_accuracy": held_out["session"]["intent_accuracy"],
+        "enrolled_intent_accuracy": held_out["enrolled"]["intent_accuracy"],
         "sentence_accuracy": held_out["sentence_accuracy"],
         "oog_rejection": held_out["oog_rejection"],
         "rtf": held_out["rtf"],
@@ -872,6 +886,20 @@ def report(result: dict) -> str:
                      f"{pct(ho['intent_accuracy']):>12} | {pct(ho['without_expectation'])}")
         lines.append(f"    {'out-of-grammar rejection':<26}{pct(co['oog_rejection']):>10}{'':10}"
                      f"{pct(ho['oog_rejection']):>12}   (under every expectation)")
+    session, enrolled = held.get("session"), held.get("enrolled")
+    if session and enrolled:
+        lines.append(f"  held out, one voice a session ({session['clips']} clips) | enrolled first "
+                     f"(teachbot enroll):")
+        lines.append(f"    {'intent accuracy':<26}{pct(session['intent_accuracy']):>10} | "
+                     f"{pct(enrolled['intent_accuracy'])}   (one recognizer for all voices: "
+                     f"{pct(held['intent_accuracy'])})")
+        lines.append(f"    {'out-of-grammar rejection':<26}{pct(session['oog_rejection']):>10} | "
+                     f"{pct(enrolled['oog_rejection'])}")
+        for key in ("per_voice_family", "per_stage", "per_noise", "per_voice"):
+            for name, row in session.get(key, {}).items():
+                e = enrolled.get(key, {}).get(name, {})
+                lines.append(f"    {name:<26}{pct(row.get('intent_accuracy')):>10} | {pct(e.get('intent_accuracy'))}"
+                             f" ({row.get('n', 0)})")
     for title, key in (("per stage", "per_stage"), ("per voice family", "per_voice_family"), ("per voice", "per_voice")):
         lines.append(f"  {title} (intent accuracy; calibration | held out):")
         names = list(dict.fromkeys([*cal.get(key, {}), *held.get(key, {})]))

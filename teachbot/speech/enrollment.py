@@ -12,9 +12,13 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable, Iterable
 
 import numpy as np
 
+from teachbot.hardware.audio.base import Recognition
+from teachbot.hardware.audio.microphone import AudioSource, EndpointerConfig, Listener
+from teachbot.hardware.audio.signal import SAMPLE_RATE
 from teachbot.hardware.audio.speaker_adaptation import (MIN_FRAMES, AcousticModel, AdaptationError, AlignedFrames,
                                                         Aligner, EnrollmentUtterance, estimate)
 
@@ -102,7 +106,10 @@ class Enrollment:
         return sum(len(a.senone) for a in self._aligned) / 100.0
 
     def finish(self, profile: str | Path) -> EnrollmentResult:
-        """Estimate and write the voice profile; ``AdaptationError`` when the recordings are too few."""
+        """Estimate and write the voice profile; ``AdaptationError`` when the recordings are too few.
+
+        One pass: aligning again with the adapted model and estimating again (EM) was measured worse on the
+        calibration voices (``speaker_adaptation.MEASURED``)."""
         transform = estimate(self.model, self._aligned, min_frames=self.min_frames)
         path = transform.write(profile)
         adapted = Aligner(self.model, mllr=str(path))
@@ -130,3 +137,66 @@ def read_recordings_list(folder: Path) -> list[tuple[Path, str]]:
     except UnicodeDecodeError:
         raise AdaptationError(f"{listing} is not UTF-8 text.") from None
     return out
+
+
+class UtteranceRecorder:
+    """Stands where the listener's recognizer stands and keeps the audio it is fed: one utterance, endpointed
+    (with its pre-roll) exactly as speech to the robot is."""
+
+    sample_rate = SAMPLE_RATE
+
+    def __init__(self) -> None:
+        self._parts: list[bytes] = []
+        self._active = "main"
+        self.last: np.ndarray | None = None
+        """(n,) int16 at 16 kHz: the last utterance heard."""
+
+    def set_grammar(self, jsgf: str, name: str = "main") -> None:
+        pass
+
+    def use(self, name: str) -> None:
+        self._active = name
+
+    @property
+    def active_grammar(self) -> str:
+        return self._active
+
+    def add_words(self, words: Iterable[str]) -> list[str]:
+        return []
+
+    def accepts(self, words: str, name: str | None = None) -> bool:
+        return False
+
+    def start(self) -> None:
+        self._parts = []
+
+    def feed(self, data: bytes) -> None:
+        self._parts.append(bytes(data))
+
+    def finish(self) -> Recognition:
+        self.last = np.frombuffer(b"".join(self._parts), dtype="<i2").astype(np.int16)
+        return Recognition(text=None, rejected="recorded", grammar=self._active)
+
+    def recognize(self, data: bytes) -> Recognition:
+        self.start()
+        self.feed(data)
+        return self.finish()
+
+
+def record_sentences(open_source: Callable[[], AudioSource], sentences: Iterable[str], enrollment: Enrollment,
+                     say: Callable[[str], None], *, attempts: int = 2,
+                     endpointer: EndpointerConfig | None = None) -> None:
+    """Ask for each sentence in turn, hear it from a fresh ``open_source()`` (the microphone, or a file) and
+    add it to ``enrollment``; a sentence not heard, or heard as something else, is asked for once more and
+    then left out."""
+    for sentence in sentences:
+        for attempt in range(attempts):
+            say(f'Please say: "{sentence}"' if attempt == 0 else f'Once more, please: "{sentence}"')
+            recorder = UtteranceRecorder()
+            heard = Listener(recorder, endpointer=endpointer).listen_once(open_source())
+            if heard is None or recorder.last is None or len(recorder.last) == 0:
+                say("I heard nothing.")
+                continue
+            if enrollment.add(recorder.last, sentence):
+                break
+            say("That did not sound like the sentence.")

@@ -47,6 +47,8 @@ def make_recognizer(vosk_model: str | None = None, environ: Mapping[str, str] | 
     if profile and not os.path.isfile(profile):
         raise AudioUnavailable(f"there is no voice profile at {profile} (make one with 'teachbot enroll').")
     if path is not None:
+        if profile:
+            raise AudioUnavailable("a voice profile adapts PocketSphinx's model, not Vosk's: give one or the other.")
         return VoskRecognizer(VoskConfig(model_path=path))
     from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE, PocketSphinxConfig, \
         PocketSphinxRecognizer

@@ -443,4 +443,11 @@ the one loss. On one voice's recordings the two estimates agree in kind (the dia
 in every entry (Viterbi against Baum-Welch, batch cepstral means). This module's front end gives the same
 cepstra as SphinxTrain's ``sphinx_fe`` with the model's ``feat.params`` (largest difference 0.0 on a clip).
 The 10 dB clips gain least (held-out 10 dB intent stays 8-29 % a voice): the profile is learned in quiet.
+
+On the calibration voices (their own corpus at the floor, 20 and 10 dB; enrolled at their own rates; the
+thresholds were calibrated on these voices unenrolled): en-us@150 intent 82.5 -> 83.6 %, out-of-grammar
+rejection 96.7 -> 92.2 %; en-gb@165 70.8 -> 68.4 % (floor 87.7 -> 91.2, 20 dB 86.0 -> 77.2), rejection
+98.9 -> 96.7 %. A profile raises out-of-grammar speech's scores too, so the thresholds would have to be chosen
+again on enrolled calibration voices before enrollment could be the default. A second and third EM pass (align
+again with the adapted model, estimate again) made en-us@150 worse: 75.4 and 71.9 % intent.
 """

@@ -1,0 +1,78 @@
+"""The held-out clips heard as a teacher meets the recognizer: one voice a session, enrolled or not.
+
+``teachbot bench asr`` hears its held-out clips with one recognizer, the voice changing every clip. A teacher
+talks to a recognizer of their own for a whole session, and can enroll first (``teachbot enroll``). Here each
+held-out voice gets a fresh recognizer (``session``), and then a fresh one with the profile its enrollment made
+(``enrolled``): the voice reads ``speech.enrollment.ENROLLMENT_SENTENCES`` at ``ENROLL_RATE_WPM`` in quiet (the
+microphone floor), through the same ``Enrollment`` the command uses. The clips are the same in all three ways;
+the calibrated thresholds are not changed.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+ENROLL_RATE_WPM = 155
+QUICK_SENTENCES = 6
+QUICK_MIN_FRAMES = 300
+SUMMARY_KEYS = ("clips", "in_grammar_clips", "oog_clips", "intent_accuracy", "sentence_accuracy", "oog_rejection",
+                "per_voice", "per_voice_family", "per_stage", "per_noise")
+
+
+def enroll_voice(synthesizer, profile: Path, *, quick: bool = False):
+    """Say the enrollment sentences with ``synthesizer`` (one voice at ``ENROLL_RATE_WPM``) and learn its
+    profile; the ``EnrollmentResult``."""
+    from teachbot.hardware.audio.signal import MIC_FLOOR_DBFS, add_noise_floor, pad, resample
+    from teachbot.speech.enrollment import ENROLLMENT_SENTENCES, Enrollment
+
+    sentences = ENROLLMENT_SENTENCES[:QUICK_SENTENCES] if quick else ENROLLMENT_SENTENCES
+    enrollment = Enrollment(min_frames=QUICK_MIN_FRAMES) if quick else Enrollment()
+    synth = synthesizer
+    for i, sentence in enumerate(sentences):
+        clip = add_noise_floor(pad(resample(synth.synthesize(sentence), 16000), 0.3, 0.3), MIC_FLOOR_DBFS,
+                               seed=500 + i)
+        enrollment.add(clip.samples, sentence)
+    return enrollment.finish(profile)
+
+
+def by_voice(clips) -> dict[str, list]:
+    out: dict[str, list] = {}
+    for clip in clips:
+        out.setdefault(clip.condition.voice_label, []).append(clip)
+    return out
+
+
+def hear_by_session(clips, families, progress, *, run_held_out, synthesizer, enroll: bool, quick: bool = False
+                    ) -> tuple[list[dict], dict]:
+    """Rows as ``run_held_out(experiment, clips, progress)`` gives them (``asr.run_held_out``), each voice heard by
+    a recognizer of its own (with its profile when ``enroll``); and what each enrollment learned from.
+    ``synthesizer(engine, voice, rate_wpm)`` says the enrollment sentences."""
+    from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig
+    from teachbot.speech.evaluation import Experiment
+
+    rows: list[dict] = []
+    enrollments: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory(prefix="teachbot-bench-enroll-") as tmp:
+        for label, voice_clips in by_voice(clips).items():
+            profile = None
+            if enroll:
+                c = voice_clips[0].condition
+                result = enroll_voice(synthesizer(c.engine, c.voice, ENROLL_RATE_WPM),
+                                      Path(tmp) / f"{len(enrollments)}.mllr", quick=quick)
+                profile = str(result.profile)
+                enrollments[label] = {"recordings_used": result.used, "refused": len(result.refused),
+                                      "speech_s": result.speech_s, "fit_before": result.fit_before,
+                                      "fit_after": result.fit_after}
+            exp = Experiment.build(config=PocketSphinxConfig(voice_profile=profile), stage_families=families,
+                                   per_stage=0, oog=0)
+            rows += run_held_out(exp, voice_clips, None)
+            if progress:
+                progress(f"asr held-out by session{' (enrolled)' if enroll else ''}: {label}, "
+                         f"{len(voice_clips)} clips")
+    return rows, enrollments
+
+
+def summary(full: dict) -> dict:
+    """The accuracy figures of an ``asr.summarize_held_out`` result."""
+    return {k: full[k] for k in SUMMARY_KEYS}
