@@ -143,7 +143,7 @@ def build_parser(json_errors: bool = False) -> argparse.ArgumentParser:
     p.add_argument("recordings", metavar="DIR", nargs="?",
                    help="a folder of recordings (WAV or FLAC, any rate) and sentences.txt: one line per "
                         "recording, the file name, a tab, the sentence it says")
-    p.add_argument("-o", "--output", metavar="FILE", help="the voice profile to write (needed with DIR)")
+    p.add_argument("-o", "--output", metavar="FILE", help="the voice profile to write")
     p.add_argument("--sentences", action="store_true",
                    help="print the sentences to record (one per line) and stop")
     p.add_argument("--microphone", action="store_true",

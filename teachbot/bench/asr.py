@@ -38,6 +38,30 @@ from pathlib import Path
 import numpy as np
 
 MEASURED = """
+One voice a session, and enrolled first (issue 15, 2026-12-24, ``teachbot bench asr --json`` on main 2f6d4b4's
+code, 722 s, load 1.1 on 2 cores): the same 362 held-out clips heard three ways (``asr_enroll``). Nothing was
+chosen on them; every other figure of the run is the same as the last full run's below (56.5 % intent, babble 3
+false intents, noise 0, RTF 0.067, end of speech -> text 392 ms).
+
+                                one recognizer,   one voice a      enrolled first
+                                voices interleaved  session        (teachbot enroll)
+ intent / sentence              56.5 / 50.9        60.6 / 54.0      63.7 / 58.7
+ out-of-grammar rejection       100.0              95.0             97.5
+ flite / espeak-ng              59.9 / 53.1        64.8 / 56.2      69.1 / 58.1
+ floor / 20 dB / 10 dB          83.3 / 76.9 / 8.5  86.1 / 84.3 / 10.4   91.7 / 83.3 / 15.1
+ per stage (session | enrolled) background 55.0 | 58.3, demonstration 70.8 | 70.8, greeting 55.9 | 58.8,
+                                introduction 52.2 | 56.5, learning 65.0 | 70.0, practice 63.0 | 71.7,
+                                stepwise 62.5 | 60.4
+ per voice (session | enrolled) awb 61.0 | 68.3, rms 63.4 | 68.3, slt 62.5 | 67.5, kal16 72.5 | 72.5,
+                                en-029 47.5 | 55.0, en-gb-scotland 42.5 | 47.5, en-us+f4 65.0 | 72.5,
+                                en-gb-x-gbclan 70.0 | 57.5
+ enrollment                     21-24 of the 25 sentences aligned a voice, 47-63 s of speech; the alignment
+                                score per frame rose for every voice (e.g. en-us+f4 -17.0 -> -14.3)
+
+A recognizer of its own for each voice is worth 4 points (the cepstral mean and the noise estimate no longer
+carry over from another speaker in another noise); enrollment 3 more, most at the floor (86 -> 92 %) and least
+at 10 dB (the profile is learned in quiet). Neither comes near the 95 % target.
+
 Speech outside the words (issue 15, 2026-12-24, ``teachbot bench asr --json``, load 1.0 on 2 cores): a hypothesis
 is refused when more than 0.012 of the utterance's frames are loud but outside its words
 (``PocketSphinxConfig.max_speech_outside_words``, chosen by ``asr_overheard`` on calibration clips and a
