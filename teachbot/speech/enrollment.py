@@ -72,10 +72,10 @@ class Enrollment:
 
     model: AcousticModel | None = None
     min_frames: int = MIN_FRAMES
-    _aligned: list[AlignedFrames] = field(default_factory=list)
-    _utterances: list[EnrollmentUtterance] = field(default_factory=list)
-    _refused: list[str] = field(default_factory=list)
-    _aligner: Aligner | None = None
+    _aligned: list[AlignedFrames] = field(default_factory=list, init=False, repr=False)
+    _utterances: list[EnrollmentUtterance] = field(default_factory=list, init=False, repr=False)
+    _refused: list[str] = field(default_factory=list, init=False, repr=False)
+    _aligner: Aligner | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.model is None:

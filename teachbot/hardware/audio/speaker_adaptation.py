@@ -214,6 +214,19 @@ class FrontEnd:
     FE_KEYS = ("lowerf", "upperf", "nfilt", "transform", "lifter", "remove_noise", "remove_dc", "dither")
 
     def __init__(self, model: AcousticModel) -> None:
+        try:
+            self._bind()
+        except (ImportError, OSError, AttributeError) as exc:
+            raise AdaptationError(f"this PocketSphinx build does not open its front end to teachbot ({exc}); voice "
+                                  f"enrollment was built on the pocketsphinx 5.1 wheel.") from None
+        settings: dict[str, object] = {"samprate": SAMPLE_RATE}
+        for key in self.FE_KEYS:
+            if key in model.feat_params:
+                value = model.feat_params[key]
+                settings[key] = {"yes": True, "no": False}.get(value, value)
+        self._json = json.dumps(settings).encode()
+
+    def _bind(self) -> None:
         import pocketsphinx._pocketsphinx as ext
 
         lib = ctypes.CDLL(ext.__file__)
@@ -231,12 +244,6 @@ class FrontEnd:
         lib.fe_free.argtypes = [ctypes.c_void_p]
         lib.fe_get_output_size.argtypes = [ctypes.c_void_p]
         self._lib = lib
-        settings: dict[str, object] = {"samprate": SAMPLE_RATE}
-        for key in self.FE_KEYS:
-            if key in model.feat_params:
-                value = model.feat_params[key]
-                settings[key] = {"yes": True, "no": False}.get(value, value)
-        self._json = json.dumps(settings).encode()
 
     def cepstra(self, samples: np.ndarray) -> np.ndarray:
         """(n,) int16 at 16 kHz → (frames, 13) float32."""
