@@ -172,3 +172,14 @@ def test_enroll_from_the_microphone_says_when_there_is_none(tmp_path, capsys, mo
     assert main(["enroll", "--microphone", "-o", str(tmp_path / "me.mllr")]) == 2
     assert "no microphone is available" in capsys.readouterr().err
     assert not (tmp_path / "me.mllr").exists()
+
+
+def test_a_recognizer_with_a_profile_judges_with_the_thresholds_chosen_for_enrolled_voices(tmp_path):
+    from teachbot.hardware.audio import make_recognizer
+    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE_BY_SNR, ENROLLED_MIN_SCORE_BY_SNR
+
+    profile = MllrTransform(np.eye(13)[None].repeat(3, axis=0), np.zeros((3, 13)), frames=0).write(tmp_path / "p.mllr")
+    assert make_recognizer(environ={}).config.min_score_by_snr == DEFAULT_MIN_SCORE_BY_SNR
+    enrolled = make_recognizer(environ={"TEACHBOT_VOICE_PROFILE": str(profile)})
+    assert enrolled.config.voice_profile == str(profile)
+    assert enrolled.config.min_score_by_snr == ENROLLED_MIN_SCORE_BY_SNR != DEFAULT_MIN_SCORE_BY_SNR

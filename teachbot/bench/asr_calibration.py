@@ -315,6 +315,9 @@ def main(argv: list[str] | None = None) -> int:
                              "SNR-dependent thresholds are chosen too (default: floor,snr20)")
     parser.add_argument("--phone-loop", action="store_true",
                         help="score against a free phone loop decoded alongside (PocketSphinxConfig.phone_loop)")
+    parser.add_argument("--enrolled", action="store_true",
+                        help="each voice enrolled first (teachbot enroll's sentences) and heard by a recognizer of "
+                             "its own with its profile: the thresholds for a recognizer that has a voice profile")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     voices = CALIBRATION_VOICES if args.quick else VOICES
@@ -323,8 +326,11 @@ def main(argv: list[str] | None = None) -> int:
     from teachbot.stages.machine import accepted_families
 
     config = PocketSphinxConfig(min_score=None, phone_loop=args.phone_loop)
-    exp = Experiment.build(config=config, stage_families=accepted_families())
-    trials = exp.run(conditions, progress=stderr_progress)
+    if args.enrolled:
+        exp, trials = _enrolled_trials(config, voices, conditions)
+    else:
+        exp = Experiment.build(config=config, stage_families=accepted_families())
+        trials = exp.run(conditions, progress=stderr_progress)
     grid, snr_grid = (PHONE_LOOP_THRESHOLDS, PHONE_LOOP_THRESHOLDS) if args.phone_loop else (THRESHOLDS, SNR_THRESHOLDS)
     plain = sweep(trials, exp.intent, grid)
     rows = sweep(trials, exp.intent, grid, CONTESTED)
@@ -342,6 +348,29 @@ def main(argv: list[str] | None = None) -> int:
         print(f"chosen: {best['threshold']:.4f} / contested {best['contested_threshold']:.4f}")
         print(f"thresholds by SNR (dB, threshold): {anchors}")
     return 0
+
+
+def _enrolled_trials(config, voices, conditions):
+    """Each calibration voice enrolled (``bench.asr_enroll.enroll_voice``, at the voice's own rate) and its
+    conditions heard by a recognizer with its profile; the last experiment (for its grammar) and all trials."""
+    import tempfile
+    from dataclasses import replace
+    from pathlib import Path
+
+    from teachbot.bench.asr_enroll import enroll_voice
+    from teachbot.hardware.audio.tts import EspeakSynthesizer
+    from teachbot.stages.machine import accepted_families
+
+    trials, exp = [], None
+    with tempfile.TemporaryDirectory(prefix="teachbot-calibration-enroll-") as tmp:
+        for i, voice in enumerate(voices):
+            result = enroll_voice(EspeakSynthesizer(voice), Path(tmp) / f"{i}.mllr")
+            stderr_progress(f"enrolled {voice.voice}@{voice.rate_wpm}: {result.used} recordings, "
+                            f"{result.speech_s:.0f} s")
+            exp = Experiment.build(config=replace(config, voice_profile=str(result.profile)),
+                                   stage_families=accepted_families())
+            trials += exp.run([c for c in conditions if c.voice == voice], progress=stderr_progress)
+    return exp, trials
 
 
 def _print(rows: list[dict[str, float]]) -> None:

@@ -5,7 +5,8 @@ talks to a recognizer of their own for a whole session, and can enroll first (``
 held-out voice gets a fresh recognizer (``session``), and then a fresh one with the profile its enrollment made
 (``enrolled``): the voice reads ``speech.enrollment.ENROLLMENT_SENTENCES`` at ``ENROLL_RATE_WPM`` in quiet (the
 microphone floor), through the same ``Enrollment`` the command uses. The clips are the same in all three ways;
-the calibrated thresholds are not changed.
+the thresholds are the calibrated ones, for a recognizer with a profile those chosen on enrolled calibration
+voices (``ENROLLED_MIN_SCORE_BY_SNR``), as ``make_recognizer`` takes them.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ SUMMARY_KEYS = ("clips", "in_grammar_clips", "oog_clips", "intent_accuracy", "se
 
 
 def enroll_voice(synthesizer, profile: Path, *, quick: bool = False):
-    """Say the enrollment sentences with ``synthesizer`` (one voice at ``ENROLL_RATE_WPM``) and learn its
+    """Say the enrollment sentences with ``synthesizer`` (one voice at one rate) and learn its
     profile; the ``EnrollmentResult``."""
     from teachbot.hardware.audio.signal import MIC_FLOOR_DBFS, add_noise_floor, pad, resample
     from teachbot.speech.enrollment import ENROLLMENT_SENTENCES, Enrollment
@@ -48,7 +49,8 @@ def hear_by_session(clips, families, progress, *, run_held_out, synthesizer, enr
     """Rows as ``run_held_out(experiment, clips, progress)`` gives them (``asr.run_held_out``), each voice heard by
     a recognizer of its own (with its profile when ``enroll``); and what each enrollment learned from.
     ``synthesizer(engine, voice, rate_wpm)`` says the enrollment sentences."""
-    from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig
+    from teachbot.hardware.audio.pocketsphinx_engine import (DEFAULT_MIN_SCORE_BY_SNR, ENROLLED_MIN_SCORE_BY_SNR,
+                                                             PocketSphinxConfig)
     from teachbot.speech.evaluation import Experiment
 
     rows: list[dict] = []
@@ -64,8 +66,9 @@ def hear_by_session(clips, families, progress, *, run_held_out, synthesizer, enr
                 enrollments[label] = {"recordings_used": result.used, "refused": len(result.refused),
                                       "speech_s": result.speech_s, "fit_before": result.fit_before,
                                       "fit_after": result.fit_after}
-            exp = Experiment.build(config=PocketSphinxConfig(voice_profile=profile), stage_families=families,
-                                   per_stage=0, oog=0)
+            anchors = ENROLLED_MIN_SCORE_BY_SNR if profile else DEFAULT_MIN_SCORE_BY_SNR  # as make_recognizer
+            exp = Experiment.build(config=PocketSphinxConfig(voice_profile=profile, min_score_by_snr=anchors),
+                                   stage_families=families, per_stage=0, oog=0)
             rows += run_held_out(exp, voice_clips, None)
             if progress:
                 progress(f"asr held-out by session{' (enrolled)' if enroll else ''}: {label}, "
