@@ -85,8 +85,12 @@ def test_bench_asr_quick_keeps_calibration_and_held_out_apart(capsys):
     # one voice a session, then enrolled first: the same clips, one enrollment for the voice
     session, enrolled = held["session"], held["enrolled"]
     assert session["clips"] == enrolled["clips"] >= 1 and set(session["per_voice"]) == set(enrolled["per_voice"])
-    assert set(enrolled["enrollment"]) == set(enrolled["per_voice"]) <= set(held["per_voice"])
+    assert {k.split("/")[0] for k in enrolled["enrollment"]} == set(enrolled["per_voice"]) <= set(held["per_voice"])
+    assert any("failed" not in learned for learned in enrolled["enrollment"].values())
     for learned in enrolled["enrollment"].values():
+        if "failed" in learned:  # too little speech aligned in a noisy room: said, and heard without a profile
+            assert "too little speech" in learned["failed"]
+            continue
         assert learned["recordings_used"] >= 1 and learned["speech_s"] > 0
         assert learned["fit_after"] > learned["fit_before"]  # the profile fits the voice's recordings better
     assert result["enrolled_intent_accuracy"] == enrolled["intent_accuracy"]

@@ -815,7 +815,7 @@ def measure(args) -> dict:
     # the same clips as teachers meet the recognizer: one voice a session, then enrolled first (``asr_enroll``)
     from teachbot.bench import asr_enroll
 
-    session_clips = next(iter(asr_enroll.by_voice(clips).values())) if quick else clips
+    session_clips = next(iter(asr_enroll.by_session(clips).values())) if quick else clips
     ways = dict(run_held_out=run_held_out, synthesizer=_synthesizer)
     session_rows, _ = asr_enroll.hear_by_session(session_clips, families, stderr_progress, enroll=False, **ways)
     enrolled_rows, enrollments = asr_enroll.hear_by_session(session_clips, families, stderr_progress, enroll=True,

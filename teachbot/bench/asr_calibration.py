@@ -351,8 +351,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _enrolled_trials(config, voices, conditions):
-    """Each calibration voice enrolled (``bench.asr_enroll.enroll_voice``, at the voice's own rate) and its
-    conditions heard by a recognizer with its profile; the last experiment (for its grammar) and all trials."""
+    """Each calibration voice enrolled in each condition's noise (``bench.asr_enroll.enroll_voice``, at the
+    voice's own rate) and that condition heard by a recognizer with the profile; the last experiment (for its
+    grammar) and all trials."""
     import tempfile
     from dataclasses import replace
     from pathlib import Path
@@ -363,13 +364,14 @@ def _enrolled_trials(config, voices, conditions):
 
     trials, exp = [], None
     with tempfile.TemporaryDirectory(prefix="teachbot-calibration-enroll-") as tmp:
-        for i, voice in enumerate(voices):
-            result = enroll_voice(EspeakSynthesizer(voice), Path(tmp) / f"{i}.mllr")
-            stderr_progress(f"enrolled {voice.voice}@{voice.rate_wpm}: {result.used} recordings, "
-                            f"{result.speech_s:.0f} s")
+        for i, condition in enumerate(conditions):
+            voice = condition.voice
+            result = enroll_voice(EspeakSynthesizer(voice), Path(tmp) / f"{i}.mllr", room=condition.noise)
+            stderr_progress(f"enrolled {voice.voice}@{voice.rate_wpm} in {condition.noise}: {result.used} "
+                            f"recordings, {result.speech_s:.0f} s")
             exp = Experiment.build(config=replace(config, voice_profile=str(result.profile)),
                                    stage_families=accepted_families())
-            trials += exp.run([c for c in conditions if c.voice == voice], progress=stderr_progress)
+            trials += exp.run([condition], progress=stderr_progress)
     return exp, trials
 
 

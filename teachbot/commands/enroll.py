@@ -61,7 +61,8 @@ def _from_microphone(profile: Path):
 
     SoundDeviceSource.check()
     enrollment = Enrollment()
-    print(f"Read each sentence aloud when it appears ({len(ENROLLMENT_SENTENCES)} in all, about two minutes).")
+    print(f"Read each sentence aloud when it appears ({len(ENROLLMENT_SENTENCES)} in all, about two minutes), "
+          f"where you will teach: the room's noise is learned with your voice.")
     record_sentences(SoundDeviceSource, ENROLLMENT_SENTENCES, enrollment, print)
     return enrollment.finish(profile)
 

@@ -49,11 +49,12 @@ silence and filler models so well that every path's score per frame rises with i
 floor,snr20,snr10``): the rule alone refuses 58 % of the out-of-grammar clips, so the quiet condition's threshold
 can pass more (-0.0031 -> -0.0034); 20 and 10 dB stay."""
 
-ENROLLED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0017), (23.8, -0.0030), (33.3, -0.0033))
-"""The same choice for a recognizer with a voice profile (``teachbot enroll``), whose scores are higher for every
-speech: the calibration voices each enrolled first and heard with their profiles (2026-12-24, ``python -m
-teachbot.bench.asr_calibration --quick --noises floor,snr20,snr10 --enrolled``); every anchor 0.0001 stricter than
-``DEFAULT_MIN_SCORE_BY_SNR``."""
+ENROLLED_MIN_SCORE_BY_SNR: tuple[tuple[float, float], ...] = ((13.4, -0.0016), (23.8, -0.0030), (33.3, -0.0031))
+"""The same choice for a recognizer with a voice profile (``teachbot enroll``), whose scores are higher for all
+speech, out-of-grammar speech too: each calibration voice enrolled in each noise condition (the room it is then
+heard in) and heard with that profile (2026-12-24, ``python -m teachbot.bench.asr_calibration --quick --noises
+floor,snr20,snr10 --enrolled``). Stricter than ``DEFAULT_MIN_SCORE_BY_SNR`` at every anchor (-0.0018, -0.0031,
+-0.0034). Enrolled in quiet only, the same sweep chose -0.0017, -0.0030, -0.0033."""
 
 DEFAULT_MIN_SCORE_CONTESTED: float | None = None
 """The threshold for a contested hypothesis (another word sequence among the first ``NBEST`` of the lattice),

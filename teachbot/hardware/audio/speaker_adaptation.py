@@ -457,4 +457,10 @@ rejection 96.7 -> 92.2 %; en-gb@165 70.8 -> 68.4 % (floor 87.7 -> 91.2, 20 dB 86
 98.9 -> 96.7 %. A profile raises out-of-grammar speech's scores too, so the thresholds would have to be chosen
 again on enrolled calibration voices before enrollment could be the default. A second and third EM pass (align
 again with the adapted model, estimate again) made en-us@150 worse: 75.4 and 71.9 % intent.
+
+Where to enroll (calibration voices, their 10 dB and floor clips, thresholds ``ENROLLED_MIN_SCORE_BY_SNR`` as
+first chosen): enrolled in the 10 dB room rather than in quiet, en-us@150 heard at 10 dB went 59.6 -> 77.2 %
+intent and en-gb@165 28.1 -> 57.9 % (rejection 93.3 % both), while at the floor en-us stayed 96.5 % and en-gb
+went 91.2 -> 87.7 %. The profile learns the room's noise with the voice, so a teacher enrolls where the robot
+will hear them; ``bench.asr_enroll`` enrolls each held-out voice in each room it is heard in.
 """
