@@ -38,7 +38,34 @@ from pathlib import Path
 import numpy as np
 
 MEASURED = """
-One voice a session, and enrolled first (issue 15, 2026-12-24, ``teachbot bench asr --json`` on main 2f6d4b4's
+Each teacher in their room, enrolled there (issue 15, 2026-12-24, main 7d059fe; the ``session`` and ``enrolled``
+blocks of this bench run alone over the full held-out set, ``asr_enroll.hear_by_session``, load ~2-3 on 2
+cores while the test suite ran; the other blocks are those of the full run below, which these do not touch).
+Each held-out voice in each noise condition gets a recognizer of its own (24 sessions of 15 clips); ``enrolled``:
+first the voice reads the 25 enrollment sentences with that room's noise, and the recognizer judges with
+``ENROLLED_MIN_SCORE_BY_SNR`` (chosen on the calibration voices enrolled the same way). Nothing was chosen on
+these clips.
+
+                                one recognizer,      one per voice    enrolled in
+                                all interleaved      and room         the room
+ intent / sentence              56.5 / 50.9          59.0 / 53.1      65.8 / 59.9
+ out-of-grammar rejection       100.0                97.5             95.0
+ flite / espeak-ng              59.9 / 53.1          60.5 / 57.5      66.0 / 65.6
+ floor / 20 dB / 10 dB          83.3 / 76.9 / 8.5    84.3 / 77.8 / 14.2   90.7 / 85.2 / 20.8
+ per stage (room | enrolled)    background 46.7 | 61.7, demonstration 70.8 | 72.9, greeting 52.9 | 58.8,
+                                introduction 50.0 | 54.3, learning 62.5 | 70.0, practice 67.4 | 71.7,
+                                stepwise 64.6 | 70.8
+ per voice (room | enrolled)    awb 56.1 | 61.0, rms 63.4 | 65.9, slt 55.0 | 62.5, kal16 67.5 | 75.0,
+                                en-029 52.5 | 60.0, en-gb-scotland 45.0 | 55.0, en-us+f4 65.0 | 75.0,
+                                en-gb-x-gbclan 67.5 | 72.5
+ enrollments                    21 of 24 learned a profile (17-25 of the 25 sentences aligned, median 53 s of
+                                speech); flite awb, rms and slt at 10 dB aligned too little (10, 14, 0 s) and
+                                were heard without one, as the command would have told them
+
+Every voice and every stage gained; the target (95 %) is far off, and 10 dB stays at 21 %.
+
+One voice a session, and enrolled first (enrolled in quiet, one session per voice, thresholds as without a
+profile; superseded by the above, kept for the comparison) (issue 15, 2026-12-24, ``teachbot bench asr --json`` on main 2f6d4b4's
 code, 722 s, load 1.1 on 2 cores): the same 362 held-out clips heard three ways (``asr_enroll``). Nothing was
 chosen on them; every other figure of the run is the same as the last full run's below (56.5 % intent, babble 3
 false intents, noise 0, RTF 0.067, end of speech -> text 392 ms).
