@@ -64,9 +64,9 @@ these clips.
 
 Every voice and every stage gained; the target (95 %) is far off, and 10 dB stays at 21 %.
 
-One voice a session, and enrolled first (enrolled in quiet, one session per voice, thresholds as without a
-profile; superseded by the above, kept for the comparison) (issue 15, 2026-12-24, ``teachbot bench asr --json`` on main 2f6d4b4's
-code, 722 s, load 1.1 on 2 cores): the same 362 held-out clips heard three ways (``asr_enroll``). Nothing was
+One voice a session, and enrolled first: enrolled in quiet, one session per voice, thresholds as without a
+profile; superseded by the above, kept for the comparison (issue 15, 2026-12-24, ``teachbot bench asr --json``
+on main 2f6d4b4's code, 722 s, load 1.1 on 2 cores): the same 362 held-out clips heard three ways. Nothing was
 chosen on them; every other figure of the run is the same as the last full run's below (56.5 % intent, babble 3
 false intents, noise 0, RTF 0.067, end of speech -> text 392 ms).
 
@@ -839,7 +839,8 @@ def measure(args) -> dict:
     stderr_progress(f"asr held-out: {len(clips)} clips")
     rows = run_held_out(held, clips, stderr_progress)
     held_out = summarize_held_out(held.grammar, rows)
-    # the same clips as teachers meet the recognizer: one voice a session, then enrolled first (``asr_enroll``)
+    # the same clips as teachers meet the recognizer: a recognizer per voice and room, then enrolled there first
+    # (``asr_enroll``)
     from teachbot.bench import asr_enroll
 
     session_clips = next(iter(asr_enroll.by_session(clips).values())) if quick else clips
@@ -939,8 +940,8 @@ def report(result: dict) -> str:
                      f"{pct(ho['oog_rejection']):>12}   (under every expectation)")
     session, enrolled = held.get("session"), held.get("enrolled")
     if session and enrolled:
-        lines.append(f"  held out, one voice a session ({session['clips']} clips) | enrolled first "
-                     f"(teachbot enroll):")
+        lines.append(f"  held out, a recognizer per voice and room ({session['clips']} clips) | enrolled first, "
+                     f"in that room (teachbot enroll):")
         lines.append(f"    {'intent accuracy':<26}{pct(session['intent_accuracy']):>10} | "
                      f"{pct(enrolled['intent_accuracy'])}   (one recognizer for all voices: "
                      f"{pct(held['intent_accuracy'])})")

@@ -5,9 +5,9 @@ clip. A teacher talks to a recognizer of their own for a whole session, in one r
 (``teachbot enroll``). Here each held-out voice in each noise condition (its "room") gets a fresh recognizer
 (``session``), and then a fresh one with the profile of an enrollment in that room (``enrolled``): the voice
 reads ``speech.enrollment.ENROLLMENT_SENTENCES`` at ``ENROLL_RATE_WPM`` with the room's noise (``in_room``,
-made as the clips' noise is, other seeds), through the same ``Enrollment`` the command uses. The clips are the same in all three ways;
-the thresholds are the calibrated ones, for a recognizer with a profile those chosen on enrolled calibration
-voices (``ENROLLED_MIN_SCORE_BY_SNR``), as ``make_recognizer`` takes them.
+made as the clips' noise is, other seeds), through the same ``Enrollment`` the command uses. The clips are the
+same in all three ways; the thresholds are the calibrated ones, for a recognizer with a profile those chosen on
+enrolled calibration voices (``ENROLLED_MIN_SCORE_BY_SNR``), as ``make_recognizer`` takes them.
 """
 
 from __future__ import annotations
