@@ -367,16 +367,14 @@ def _render(clip: Clip, path: Path, seed: int) -> float:
     """Write the clip as a WAV file in its condition; return where its speech ends (seconds)."""
     import soundfile
 
-    from teachbot.hardware.audio.signal import MIC_FLOOR_DBFS, add_noise_floor, add_noise_snr, pad, resample
+    from teachbot.bench.asr_enroll import in_room
+    from teachbot.hardware.audio.signal import pad, resample
     from teachbot.speech.evaluation import speech_end
 
     c = clip.condition
     raw = resample(_synthesizer(c.engine, c.voice, c.rate_wpm).synthesize(clip.sentence), 16000)
     end = speech_end(raw, 0.5)
-    audio = pad(raw, 0.5, 0.8)
-    if c.noise != "floor":
-        audio = add_noise_snr(audio, 20.0 if c.noise == "snr20" else 10.0, seed=seed)
-    audio = resample(add_noise_floor(audio, MIC_FLOOR_DBFS, seed=seed + 1), c.sample_rate)
+    audio = resample(in_room(pad(raw, 0.5, 0.8), c.noise, seed=seed), c.sample_rate)
     x = audio.samples.astype(np.float64) / 32768.0
     if c.channels == 2:
         x = np.stack([x, 0.8 * x], axis=1)

@@ -24,7 +24,7 @@ SUMMARY_KEYS = ("clips", "in_grammar_clips", "oog_clips", "intent_accuracy", "se
 
 def in_room(clip, room: str, *, seed: int):
     """``clip`` as the microphone hears it in ``room``: "floor" (the microphone's own noise) or "snrNN" (room noise
-    NN dB under the speech, then the floor), made as the benchmark's clips are."""
+    NN dB under the speech, then the floor); the benchmark's held-out clips (``asr._render``) are made with it."""
     from teachbot.hardware.audio.signal import MIC_FLOOR_DBFS, add_noise_floor, add_noise_snr
 
     if room != "floor":
@@ -46,13 +46,6 @@ def enroll_voice(synthesizer, profile: Path, *, room: str = "floor", quick: bool
     return enrollment.finish(profile)
 
 
-def by_voice(clips) -> dict[str, list]:
-    out: dict[str, list] = {}
-    for clip in clips:
-        out.setdefault(clip.condition.voice_label, []).append(clip)
-    return out
-
-
 def by_session(clips) -> dict[tuple[str, str], list]:
     """The clips of each teacher in each room: (voice, noise condition) → clips."""
     out: dict[tuple[str, str], list] = {}
@@ -66,8 +59,7 @@ def hear_by_session(clips, families, progress, *, run_held_out, synthesizer, enr
     """Rows as ``run_held_out(experiment, clips, progress)`` gives them (``asr.run_held_out``), each voice in each
     room heard by a recognizer of its own (with the profile of an enrollment in that room when ``enroll``); and
     what each enrollment learned from. ``synthesizer(engine, voice, rate_wpm)`` says the enrollment sentences."""
-    from teachbot.hardware.audio.pocketsphinx_engine import (DEFAULT_MIN_SCORE_BY_SNR, ENROLLED_MIN_SCORE_BY_SNR,
-                                                             PocketSphinxConfig)
+    from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig
     from teachbot.hardware.audio.speaker_adaptation import AdaptationError
     from teachbot.speech.evaluation import Experiment
 
@@ -88,9 +80,8 @@ def hear_by_session(clips, families, progress, *, run_held_out, synthesizer, enr
                     enrollments[f"{label}/{room}"] = {
                         "recordings_used": result.used, "refused": len(result.refused), "speech_s": result.speech_s,
                         "fit_before": result.fit_before, "fit_after": result.fit_after}
-            anchors = ENROLLED_MIN_SCORE_BY_SNR if profile else DEFAULT_MIN_SCORE_BY_SNR  # as make_recognizer
-            exp = Experiment.build(config=PocketSphinxConfig(voice_profile=profile, min_score_by_snr=anchors),
-                                   stage_families=families, per_stage=0, oog=0)
+            exp = Experiment.build(config=PocketSphinxConfig.calibrated(profile), stage_families=families,
+                                   per_stage=0, oog=0)
             rows += run_held_out(exp, session_clips, None)
             if progress:
                 progress(f"asr held-out by session{' (enrolled)' if enroll else ''}: {label} in {room}, "

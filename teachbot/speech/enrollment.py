@@ -16,9 +16,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from teachbot.hardware.audio.base import Recognition
-from teachbot.hardware.audio.microphone import AudioSource, EndpointerConfig, Listener
-from teachbot.hardware.audio.signal import SAMPLE_RATE
+from teachbot.hardware.audio.microphone import AudioSource, EndpointerConfig, Listener, UtteranceRecorder
 from teachbot.hardware.audio.speaker_adaptation import (MIN_FRAMES, AcousticModel, AdaptationError, AlignedFrames,
                                                         Aligner, EnrollmentUtterance, estimate)
 
@@ -137,50 +135,6 @@ def read_recordings_list(folder: Path) -> list[tuple[Path, str]]:
     except UnicodeDecodeError:
         raise AdaptationError(f"{listing} is not UTF-8 text.") from None
     return out
-
-
-class UtteranceRecorder:
-    """Stands where the listener's recognizer stands and keeps the audio it is fed: one utterance, endpointed
-    (with its pre-roll) exactly as speech to the robot is."""
-
-    sample_rate = SAMPLE_RATE
-
-    def __init__(self) -> None:
-        self._parts: list[bytes] = []
-        self._active = "main"
-        self.last: np.ndarray | None = None
-        """(n,) int16 at 16 kHz: the last utterance heard."""
-
-    def set_grammar(self, jsgf: str, name: str = "main") -> None:
-        pass
-
-    def use(self, name: str) -> None:
-        self._active = name
-
-    @property
-    def active_grammar(self) -> str:
-        return self._active
-
-    def add_words(self, words: Iterable[str]) -> list[str]:
-        return []
-
-    def accepts(self, words: str, name: str | None = None) -> bool:
-        return False
-
-    def start(self) -> None:
-        self._parts = []
-
-    def feed(self, data: bytes) -> None:
-        self._parts.append(bytes(data))
-
-    def finish(self) -> Recognition:
-        self.last = np.frombuffer(b"".join(self._parts), dtype="<i2").astype(np.int16)
-        return Recognition(text=None, rejected="recorded", grammar=self._active)
-
-    def recognize(self, data: bytes) -> Recognition:
-        self.start()
-        self.feed(data)
-        return self.finish()
 
 
 def record_sentences(open_source: Callable[[], AudioSource], sentences: Iterable[str], enrollment: Enrollment,

@@ -50,13 +50,10 @@ def make_recognizer(vosk_model: str | None = None, environ: Mapping[str, str] | 
         if profile:
             raise AudioUnavailable("a voice profile adapts PocketSphinx's model, not Vosk's: give one or the other.")
         return VoskRecognizer(VoskConfig(model_path=path))
-    from teachbot.hardware.audio.pocketsphinx_engine import DEFAULT_MIN_SCORE, DEFAULT_MIN_SCORE_BY_SNR, \
-        ENROLLED_MIN_SCORE_BY_SNR, PocketSphinxConfig, PocketSphinxRecognizer
+    from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig, PocketSphinxRecognizer
 
     if min_score is None:  # the calibrated thresholds, by the utterance's SNR (and whether a profile adapts it)
-        anchors = ENROLLED_MIN_SCORE_BY_SNR if profile else DEFAULT_MIN_SCORE_BY_SNR
-        return PocketSphinxRecognizer(PocketSphinxConfig(min_score=DEFAULT_MIN_SCORE, min_score_by_snr=anchors,
-                                                         voice_profile=profile))
+        return PocketSphinxRecognizer(PocketSphinxConfig.calibrated(profile))
     return PocketSphinxRecognizer(PocketSphinxConfig(min_score=min_score, min_score_by_snr=(),  # as given
                                                      voice_profile=profile))
 

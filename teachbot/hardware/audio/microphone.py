@@ -18,6 +18,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Iterator, Protocol
 
+import numpy as np
+
 from teachbot.hardware.audio.base import AudioError, AudioUnavailable, Recognition, Recognizer, Speaker, Timings
 from teachbot.hardware.audio.signal import MIC_FLOOR_DBFS, SAMPLE_RATE, Clip, add_noise_floor, read_wav, resample, \
     stream_wav, wav_info
@@ -600,3 +602,23 @@ class _NullRecognizer:
 
     def finish(self) -> Recognition:
         return Recognition(text=None, rejected="no_hypothesis")
+
+
+class UtteranceRecorder(_NullRecognizer):
+    """Recognizes nothing and keeps the audio it is fed: one utterance, endpointed (with its pre-roll) exactly as
+    speech to the robot is (``speech.enrollment.record_sentences``)."""
+
+    def __init__(self) -> None:
+        self._parts: list[bytes] = []
+        self.last: np.ndarray | None = None
+        """(n,) int16 at 16 kHz: the last utterance heard."""
+
+    def start(self) -> None:
+        self._parts = []
+
+    def feed(self, data: bytes) -> None:
+        self._parts.append(bytes(data))
+
+    def finish(self) -> Recognition:
+        self.last = np.frombuffer(b"".join(self._parts), dtype="<i2").astype(np.int16)
+        return super().finish()

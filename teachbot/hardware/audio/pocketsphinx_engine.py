@@ -204,6 +204,13 @@ class PocketSphinxConfig:
     (intent / rejection 0.866 / 0.908 at the best threshold either way, en-us@185 and en-gb-x-rp@200) and it
     quadruples the decoding time (RTF 0.24 against 0.055, load ~3 on 2 cores)."""
 
+    @classmethod
+    def calibrated(cls, voice_profile: str | None = None) -> "PocketSphinxConfig":
+        """The calibrated thresholds by the utterance's SNR: with a voice profile, those chosen on the calibration
+        voices enrolled (``ENROLLED_MIN_SCORE_BY_SNR``), else ``DEFAULT_MIN_SCORE_BY_SNR``."""
+        anchors = ENROLLED_MIN_SCORE_BY_SNR if voice_profile else DEFAULT_MIN_SCORE_BY_SNR
+        return cls(min_score=DEFAULT_MIN_SCORE, min_score_by_snr=anchors, voice_profile=voice_profile)
+
 
 class PocketSphinxRecognizer:
     """The default recognizer. Not thread-safe: one listener owns it."""
