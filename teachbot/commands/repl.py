@@ -388,12 +388,14 @@ class _Turns:
 
 def _interactive(manager, lock, output, recorder, console, kb) -> None:
     """The prompt: typed turns go to a worker; what the robot says at any time is printed above the
-    prompt with its colours (``patch_stdout(raw=True)`` passes Rich's escape sequences through)."""
+    prompt with its colours (the console writes through :class:`AbovePrompt`, raw, so Rich's escape
+    sequences pass; ``patch_stdout`` keeps anything else printed from landing inside the prompt)."""
     from prompt_toolkit import PromptSession
     from prompt_toolkit.history import FileHistory
     from prompt_toolkit.patch_stdout import patch_stdout
 
     from teachbot.app import default_db_path
+    from teachbot.commands.above_prompt import AbovePrompt
 
     def leave() -> None:  # a turn ended the session ("goodbye") while the prompt waits for typing
         app = session.app
@@ -408,11 +410,13 @@ def _interactive(manager, lock, output, recorder, console, kb) -> None:
                             key_bindings=_jog_keys(manager.robot, lock, lambda text: console.print(text,
                                                                                                    highlight=False)),
                             refresh_interval=0.5)
+    above = AbovePrompt(lambda: session.app)
+    console.file = above  # the robot may speak while the teacher types
     try:
-        with patch_stdout(raw=True):  # the robot may speak while the teacher types
+        with patch_stdout(raw=True):
             while not turns.quit:
                 try:
-                    text = session.prompt("you> ")
+                    text = session.prompt("you> ", pre_run=above.prompt_starts)
                 except EOFError:  # Ctrl-D: leave, saying what is kept and how to go on
                     if turns.busy is not None:
                         console.print("[dim]Waiting for the robot to finish what it is doing…[/dim]")
@@ -436,3 +440,4 @@ def _interactive(manager, lock, output, recorder, console, kb) -> None:
     finally:
         turns.wait_idle(timeout=5.0)
         turns.close()
+        console.file = None  # sys.stdout again, for what is said after the session
