@@ -164,6 +164,10 @@ def build_parser(json_errors: bool = False) -> argparse.ArgumentParser:
     return parser
 
 
+SIGPIPE_STATUS = 141
+"""The exit status when whatever read the output stopped reading (a shell's 128 + SIGPIPE)."""
+
+
 def main(argv: list[str] | None = None) -> int:
     given = sys.argv[1:] if argv is None else argv
     parser = build_parser(json_errors="--json" in given)
@@ -183,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("\nBye.", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader left (``teachbot … | head``): stop quietly, as a shell tool does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to flush at exit
+        return SIGPIPE_STATUS
     except Exception as exc:  # never a traceback for a teacher (unless asked for with --debug)
         import logging
 

@@ -74,3 +74,20 @@ def test_a_usage_error_with_json_is_a_json_error_on_stdout(capsys):
         main(["bench", "no-such-bench"])  # without --json: argparse's usage on stderr, as usual
     out = capsys.readouterr()
     assert out.out == "" and "invalid choice" in out.err
+
+
+def test_output_read_by_a_reader_that_stops_early_ends_quietly():
+    """``teachbot replay … | head -1``: when the reader closes the pipe, no error line, the shell's status."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    transcripts = sorted(str(p) for p in (root / "transcripts").glob("*.transcript"))[:2]
+    child = subprocess.Popen([sys.executable, "-m", "teachbot.cli", "replay", *transcripts], cwd=root,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = child.stdout.readline()
+    child.stdout.close()  # as head does after its line
+    err = child.stderr.read()
+    child.wait(timeout=300)
+    assert first.startswith("PASS")
+    assert child.returncode == 141, err
+    assert err == ""
