@@ -318,6 +318,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--enrolled", action="store_true",
                         help="each voice enrolled first (teachbot enroll's sentences) and heard by a recognizer of "
                              "its own with its profile: the thresholds for a recognizer that has a voice profile")
+    parser.add_argument("--noise-compensation", action="store_true",
+                        help="the model compensated for each utterance's noise (PocketSphinxConfig.noise_compensation)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     voices = CALIBRATION_VOICES if args.quick else VOICES
@@ -325,7 +327,7 @@ def main(argv: list[str] | None = None) -> int:
     from teachbot.hardware.audio.pocketsphinx_engine import PocketSphinxConfig
     from teachbot.stages.machine import accepted_families
 
-    config = PocketSphinxConfig(min_score=None, phone_loop=args.phone_loop)
+    config = PocketSphinxConfig(min_score=None, phone_loop=args.phone_loop, noise_compensation=args.noise_compensation)
     if args.enrolled:
         exp, trials = _enrolled_trials(config, voices, conditions)
     else:

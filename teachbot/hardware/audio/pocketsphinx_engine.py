@@ -16,10 +16,14 @@ import math
 import re
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Iterable, Mapping
+
+import numpy as np
 
 from teachbot.hardware.audio.base import AudioError, AudioUnavailable, Recognition, Timings
 from teachbot.hardware.audio.denoise import DenoiseConfig, NoiseSuppressor
+from teachbot.hardware.audio.noise_compensation import NOISE_SECONDS
 from teachbot.hardware.audio.pronounce import VARIANTS, Pronouncer, valid_word
 from teachbot.hardware.audio.signal import SAMPLE_RATE, LevelMeter
 
@@ -197,6 +201,11 @@ class PocketSphinxConfig:
     """Short-time Wiener noise suppression of the audio before the decoder (``denoise.NoiseSuppressor``; it leaves
     audio whose noise is as quiet as a microphone's floor alone). ``None``: off, the default: on the calibration
     clips at 10 dB SNR it cost intent accuracy (0.737 -> 0.693 without threshold; ``asr_calibration.CALIBRATION``)."""
+    noise_compensation: bool = False
+    """Decode each utterance with the model compensated for its background noise (``noise_compensation``: PMC on
+    the static cepstra, the noise taken from the pre-roll's quiet frames; one model per noise level, kept for the
+    next utterances). Not with a voice profile, whose transform was estimated on the model as it is. Off by
+    default: on the calibration voices it gained at 20 dB and lost at 10 dB (``noise_compensation.MEASURED``)."""
     phone_loop: bool = False
     """Score against a free phone loop decoded alongside (the best any phone sequence fits the audio):
     ``score`` becomes grammar words' ln score per frame minus the phone loop's. Off by default: with the strict
@@ -260,6 +269,13 @@ class PocketSphinxRecognizer:
                 self._phones = pocketsphinx.Decoder(**phone_kwargs)
             except (RuntimeError, ValueError) as exc:
                 raise AudioUnavailable(f"PocketSphinx's phone loop could not start ({exc}).") from None
+        self._kwargs = kwargs
+        self._level: int | None = None  # the noise level the current decoder's model is compensated for
+        self._decoders: dict[int | None, object] = {None: self._decoder}  # by level, the current one last
+        self._pending: bytearray | None = None  # an utterance's start, held until its noise is known
+        self._compensator = None
+        if self.config.noise_compensation and not self.config.voice_profile:
+            self._compensator = self._noise_compensator()
         self._meter = LevelMeter(SAMPLE_RATE)
         self._suppressor = NoiseSuppressor(self.config.denoise) if self.config.denoise is not None else None
         self._pronouncer = Pronouncer(lookup=self._decoder.lookup_word, use_espeak=self.config.use_espeak_for_new_words)
@@ -340,6 +356,7 @@ class PocketSphinxRecognizer:
             raise AudioError(f"could not add the pronunciation '{phones}' for '{word}' "
                              "(phones must be ARPABET, e.g. 'T EH L IY').") from None
         self.added_words[word] = (phones, source)
+        self._decoders = {self._level: self._decoder}  # the others lack it: built again when needed
 
     # grammars ----------------------------------------------------------------------------------
     def set_grammar(self, jsgf: str, name: str = "main") -> None:
@@ -364,6 +381,7 @@ class PocketSphinxRecognizer:
             fsg = self._minimal(name, fsg)
         self._grammars[name] = jsgf
         self._fsgs[name] = fsg
+        self._decoders = {self._level: self._decoder}
         if self._active is None or self._active == name:
             self.use(name)
 
@@ -452,6 +470,7 @@ class PocketSphinxRecognizer:
         self._in_utt = True
         self._decode_s = 0.0
         self._samples = 0
+        self._pending = bytearray() if self._compensator is not None else None
 
     def feed(self, data: bytes) -> None:
         if not self._in_utt:
@@ -467,7 +486,12 @@ class PocketSphinxRecognizer:
                 self._utt_audio = bytearray()
             else:
                 self._utt_audio += data
-        self._process(data)
+        if self._pending is None:
+            self._process(data)
+        else:
+            self._pending += data
+            if len(self._pending) >= int(NOISE_SECONDS * SAMPLE_RATE) * 2:
+                self._settle_noise()
         self._decode_s += time.perf_counter() - t0
 
     def _process(self, data: bytes) -> None:
@@ -480,6 +504,8 @@ class PocketSphinxRecognizer:
     def finish(self) -> Recognition:
         t0 = time.perf_counter()
         if self._in_utt:
+            if self._pending is not None:
+                self._settle_noise()
             if self._suppressor is not None:
                 self._process(self._suppressor.flush())
             self._decoder.end_utt()
@@ -492,6 +518,67 @@ class PocketSphinxRecognizer:
         finalize = time.perf_counter() - t0
         timings = Timings(audio_s=self._samples / SAMPLE_RATE, decode_s=self._decode_s, finalize_s=finalize)
         return _with_timings(result, timings)
+
+    # noise compensation ----------------------------------------------------------------------------
+    MAX_DECODERS = 4
+    """Decoders kept for the noise levels heard last (each holds the model and every grammar)."""
+
+    def _noise_compensator(self):
+        import tempfile
+
+        from teachbot.hardware.audio.noise_compensation import NoiseCompensator
+        from teachbot.hardware.audio.speaker_adaptation import AdaptationError
+
+        self._models_dir = tempfile.TemporaryDirectory(prefix="teachbot-noise-models-")
+        speech_mean = np.array([float(v) for v in (self.config.cmn_init or CMN_INIT).split(",")])
+        try:
+            return NoiseCompensator(Path(self._models_dir.name), speech_mean, self.config.hmm)
+        except AdaptationError as exc:
+            raise AudioUnavailable(f"noise compensation cannot read the acoustic model: {exc}") from None
+
+    def _settle_noise(self) -> None:
+        """The utterance's noise is estimated from its start; the decoder for that noise level takes the
+        utterance (the held audio first)."""
+        held, self._pending = bytes(self._pending or b""), None
+        noise = self._compensator.estimate(np.frombuffer(held, dtype="<i2"))
+        if noise is not None and noise.level != self._level:
+            self._switch_to(noise)
+        self._process(held)
+
+    def _switch_to(self, noise) -> None:
+        cmn = self._cmn()
+        self._decoder.end_utt()  # nothing was decoded in it yet
+        decoder = self._decoders.pop(noise.level, None)
+        if decoder is None:
+            decoder = self._decoder_with(self._compensator.model_for(noise))
+        self._decoders[noise.level] = decoder
+        while len(self._decoders) > self.MAX_DECODERS:
+            del self._decoders[next(iter(self._decoders))]
+        self._decoder, self._level = decoder, noise.level
+        self._set_cmn(cmn)
+        if self._active is not None:
+            self._decoder.activate_search(self._active)
+        self._decoder.start_utt()
+
+    def _decoder_with(self, model: Path):
+        """A decoder on the acoustic model in ``model`` with this recognizer's words and grammars."""
+        import pocketsphinx
+
+        try:
+            decoder = pocketsphinx.Decoder(**{**self._kwargs, "hmm": str(model)})
+            for word, (phones, _source) in self.added_words.items():
+                decoder.add_word(word, phones, False)
+            for name, jsgf in self._grammars.items():
+                graph = self._graphs.get(name)
+                if graph is None:
+                    decoder.add_jsgf_string(name, jsgf)
+                    continue
+                final, transitions = graph.fsg_transitions()
+                decoder.add_fsg(name, decoder.create_fsg(name, start_state=graph.start, final_state=final,
+                                                         transitions=transitions))
+        except (RuntimeError, ValueError) as exc:
+            raise AudioError(f"PocketSphinx could not load the noise-compensated model ({exc}).") from None
+        return decoder
 
     def recognize(self, data: bytes) -> Recognition:
         self.start()
