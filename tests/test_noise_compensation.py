@@ -113,3 +113,17 @@ def test_with_a_voice_profile_the_model_is_not_compensated(tmp_path):
     rec.set_grammar("#JSGF V1.0;\ngrammar h;\npublic <u> = hello robot | emergency stop;\n", "g")
     assert rec.recognize(_noisy("hello_robot__en_us_170.flac", 10.0)).hypothesis == "hello robot"
     assert rec._level is None
+
+
+def test_a_model_that_cannot_be_written_leaves_the_recognizer_hearing_uncompensated(caplog):
+    rec = PocketSphinxRecognizer(PocketSphinxConfig(min_score=None, min_score_by_snr=(), noise_compensation=True))
+    rec.set_grammar("#JSGF V1.0;\ngrammar h;\npublic <u> = hello robot | emergency stop;\n", "g")
+
+    def full_disk(noise):
+        raise OSError(28, "No space left on device")
+
+    rec._compensator.model_for = full_disk
+    assert rec.recognize(_noisy("hello_robot__en_us_170.flac", 20.0)).text == "hello robot"
+    assert rec._compensator is None and rec._level is None
+    assert "noise compensation is off" in caplog.text
+    assert rec.recognize(_noisy("emergency_stop__en_us_170.flac", 20.0)).text == "emergency stop"

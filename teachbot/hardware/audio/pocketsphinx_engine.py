@@ -278,7 +278,7 @@ class PocketSphinxRecognizer:
             self._compensator = self._noise_compensator()
         self._meter = LevelMeter(SAMPLE_RATE)
         self._suppressor = NoiseSuppressor(self.config.denoise) if self.config.denoise is not None else None
-        self._pronouncer = Pronouncer(lookup=self._decoder.lookup_word, use_espeak=self.config.use_espeak_for_new_words)
+        self._pronouncer = Pronouncer(lookup=lambda word: self._decoder.lookup_word(word), use_espeak=self.config.use_espeak_for_new_words)
         self._grammars: dict[str, str] = {}
         self._fsgs: dict[str, object] = {}
         self._graphs: dict[str, object] = {}
@@ -539,18 +539,26 @@ class PocketSphinxRecognizer:
     def _settle_noise(self) -> None:
         """The utterance's noise is estimated from its start; the decoder for that noise level takes the
         utterance (the held audio first)."""
+        from teachbot.hardware.audio.speaker_adaptation import AdaptationError
+
         held, self._pending = bytes(self._pending or b""), None
-        noise = self._compensator.estimate(np.frombuffer(held, dtype="<i2"))
-        if noise is not None and noise.level != self._level:
-            self._switch_to(noise)
+        try:
+            noise = self._compensator.estimate(np.frombuffer(held, dtype="<i2"))
+            if noise is not None and noise.level != self._level:
+                self._switch_to(noise)
+        except (AudioError, AdaptationError, OSError, ValueError) as exc:  # the decoder in use hears on
+            import logging
+
+            logging.getLogger(__name__).warning("noise compensation is off from now on: %s", exc)
+            self._compensator = None
         self._process(held)
 
     def _switch_to(self, noise) -> None:
-        cmn = self._cmn()
-        self._decoder.end_utt()  # nothing was decoded in it yet
         decoder = self._decoders.pop(noise.level, None)
         if decoder is None:
             decoder = self._decoder_with(self._compensator.model_for(noise))
+        cmn = self._cmn()
+        self._decoder.end_utt()  # nothing was decoded in it yet
         self._decoders[noise.level] = decoder
         while len(self._decoders) > self.MAX_DECODERS:
             del self._decoders[next(iter(self._decoders))]
