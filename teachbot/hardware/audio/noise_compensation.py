@@ -31,7 +31,7 @@ from teachbot.hardware.audio.speaker_adaptation import AcousticModel, FrontEnd
 
 MEASURED = """
 Issue 15, 2026-12-24, load 2-3 on 2 cores. ``PocketSphinxConfig.noise_compensation`` stays off by default. The
-calibration material, on which every default is chosen, does not show a gain at 10 dB.
+calibration material, on which every default is chosen, shows no gain overall.
 
 Calibration voices: espeak-ng en-us@150 and en-gb@165; per condition 57 in-grammar and 30 out-of-grammar
 sentences of ``evaluation.CORPUS``; one recognizer hears floor, 20 dB and 10 dB in turn, as
@@ -49,8 +49,16 @@ So at 10 dB it goes either way with the noise drawn (the noise swells from clip 
 Held out: ``bench asr``'s held-out clips, a recognizer per voice and noise condition (``asr_enroll.by_session``),
 no enrollment, the thresholds without compensation. Read once; nothing was chosen on them.
 
-   10 dB (106 in-grammar, 14 out-of-grammar)  intent without threshold 0.509 -> 0.660, as judged 0.142 -> 0.208,
-                                              out-of-grammar accepted 0 -> 0
+   intent without threshold / as judged; out-of-grammar clips accepted
+                         the model as it is      compensated
+   floor (108, 14 oog)   0.880 / 0.843; 0 of 14  0.889 / 0.870; 0 of 14
+   20 dB (108, 12 oog)   0.870 / 0.778; 1 of 12  0.898 / 0.833; 1 of 12
+   10 dB (106, 14 oog)   0.509 / 0.142; 0 of 14  0.660 / 0.208; 0 of 14
+   all three, as judged  0.590                   0.640
+
+The held-out voices gain in every condition, but that cannot choose a default: on the calibration voices the
+two ways come out even (mean intent at 95 % rejection over floor, 20 dB and both 10 dB draws: 0.769 as it is,
+0.766 compensated).
 
 Measured on the way and dropped:
 - the deltas scaled by the log-add's slope as well: en-us@150 at 10 dB, intent of the hypotheses 0.842 ->
