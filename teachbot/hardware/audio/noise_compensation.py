@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from teachbot.hardware.audio.speaker_adaptation import AcousticModel, FrontEnd
+from teachbot.hardware.audio.speaker_adaptation import AcousticModel, FrontEnd, s3_parts
 
 MEASURED = """
 Issue 15, 2026-12-24, load 2-3 on 2 cores. ``PocketSphinxConfig.noise_compensation`` stays off by default. The
@@ -132,17 +132,15 @@ def write_means(model: AcousticModel, means: np.ndarray, folder: Path) -> Path:
         target = folder / entry.name
         if entry.name != "means" and not target.exists():
             target.symlink_to(entry.resolve())
-    data = (model.path / "means").read_bytes()
-    end = data.index(b"endhdr\n") + len(b"endhdr\n")
-    body = data[end + 4:]
+    header, body = s3_parts(model.path / "means")
     n_feat = struct.unpack("<I", body[4:8])[0]
     counts = body[:12 + 4 * n_feat + 4]                      # codebooks, streams, densities, lengths, total
     payload = counts + np.ascontiguousarray(means, dtype="<f4").tobytes()
     checksum = 0
     for word in np.frombuffer(payload, dtype="<u4").tolist():
         checksum = (((checksum << 20) | (checksum >> 12)) + word) & 0xFFFFFFFF
-    has_checksum = b"chksum0 yes" in data[:end]
-    (folder / "means").write_bytes(data[:end + 4] + payload + (struct.pack("<I", checksum) if has_checksum else b""))
+    has_checksum = b"chksum0 yes" in header
+    (folder / "means").write_bytes(header + payload + (struct.pack("<I", checksum) if has_checksum else b""))
     return folder
 
 

@@ -111,12 +111,17 @@ def read_transform(path: str | Path) -> MllrTransform:
 # --- the model's files -------------------------------------------------------------------------------
 
 
-def _s3_body(path: Path) -> bytes:
+def s3_parts(path: Path) -> tuple[bytes, bytes]:
+    """A SphinxTrain binary file as (its text header with the byte order mark after it, the body)."""
     data = path.read_bytes()
     end = data.index(b"endhdr\n") + len(b"endhdr\n")
     if struct.unpack("<I", data[end:end + 4])[0] != 0x11223344:
         raise AdaptationError(f"{path} is not a little-endian SphinxTrain file.")
-    return data[end + 4:]
+    return data[:end + 4], data[end + 4:]
+
+
+def _s3_body(path: Path) -> bytes:
+    return s3_parts(path)[1]
 
 
 def _gaussians(path: Path) -> np.ndarray:
